@@ -1,0 +1,296 @@
+r"""Kinematic model of the articulated wheel loader (paper Sec. 2.1, eq. 1-3).
+
+Convention used throughout wl_drake
+-----------------------------------
+* state ``x = [x_r, y_r, theta, gamma]``: rear-axle centre (m), rear-body heading
+  theta (rad), articulation angle ``gamma = front heading - rear heading`` (rad);
+* input ``u = [v, gdot]``: signed speed of the rear-axle centre (m/s, negative when
+  reversing) and articulation rate (rad/s);
+* geometry: the articulation joint J lies ``L_r`` ahead of the rear axle along
+  theta; the front axle lies ``L_f`` ahead of J along ``theta + gamma``.
+
+Derivation (no lateral slip at either axle)
+-------------------------------------------
+With ``e(a) = [cos a, sin a]`` and ``n(a) = [-sin a, cos a]``::
+
+    p_r = [x_r, y_r]
+    p_j = p_r + L_r e(theta)
+    p_f = p_j + L_f e(theta + gamma)
+
+The rear axle cannot slip sideways, so ``pdot_r = v e(theta)``, which gives the
+first two rows. Differentiating ``p_f``::
+
+    pdot_f = v e(theta) + L_r thetadot n(theta) + L_f (thetadot + gdot) n(theta + gamma)
+
+No lateral slip at the front axle means ``pdot_f . n(theta + gamma) = 0``. Using
+``e(theta) . n(theta+gamma) = -sin(gamma)`` and ``n(theta) . n(theta+gamma) = cos(gamma)``::
+
+    -v sin(gamma) + L_r thetadot cos(gamma) + L_f (thetadot + gdot) = 0
+    =>  thetadot = (v sin(gamma) - L_f gdot) / (L_r cos(gamma) + L_f)          (1)
+
+The paper's eq. (1) is written with the front-body speed ``v_f`` and has ``L_r`` where
+this geometry gives ``L_f`` (and vice versa); both agree when ``L_f = L_r`` (the
+default vehicle). The front-axle speed along its own heading is::
+
+    v_f = pdot_f . e(theta + gamma) = v cos(gamma) + L_r thetadot sin(gamma)
+
+Front-axle representation
+-------------------------
+``x_front = [x_f, y_f, theta, gamma]`` with the same input ``u``. Its dynamics are
+``[v_f cos(theta+gamma), v_f sin(theta+gamma), thetadot, gdot]``: theta, gamma and
+their rates do not depend on the position, so both representations share rows 3-4.
+
+Discretisation (eq. 3): ``x(k+1) = x(k) + Ts f(x(k), u(k))`` (explicit Euler), in
+whichever representation is used.
+
+The scheduling functions of the LPV model are the analytic Jacobians
+``df/dx`` and ``df/du`` below (:func:`jacobians_rear`, :func:`jacobians_front`); they are
+vectorised over many knots at once and tested against Drake's autodiff.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+STATE_NAMES = ("x_r", "y_r", "theta", "gamma")
+FRONT_STATE_NAMES = ("x_f", "y_f", "theta", "gamma")
+INPUT_NAMES = ("v", "gdot")
+NX = 4
+NU = 2
+
+
+@dataclass
+class VehicleParams:
+    """Geometry and limits of the articulated vehicle.
+
+    The paper's values (Table 1) are the defaults; ``a_max`` and ``gddot_max`` are the
+    physical input-rate limits the paper leaves implicit.
+    """
+
+    L_f: float = 1.6
+    """Articulation joint to front axle (m)."""
+    L_r: float = 1.6
+    """Rear axle to articulation joint (m)."""
+    v_max: float = 2.5
+    """Largest |v| of the rear-axle centre (m/s)."""
+    gdot_max: float = 0.25
+    """Largest articulation rate |gdot| (rad/s)."""
+    gamma_max: float = 0.40
+    """Largest articulation angle |gamma| (rad)."""
+    a_max: float = 1.0
+    """Largest longitudinal acceleration |dv/dt| (m/s^2)."""
+    gddot_max: float = 0.5
+    """Largest articulation acceleration |d gdot / dt| (rad/s^2)."""
+    width: float = 2.6
+    """Body width for footprint checks and drawing (m)."""
+    rear_overhang: float = 1.4
+    """Rear body extends this far behind the rear axle (m)."""
+    front_overhang: float = 1.0
+    """Front body (without the bucket) extends this far ahead of the front axle (m); the bucket reaches into the pile and over the truck, so it is not part of the footprint."""
+
+    @property
+    def input_max(self) -> np.ndarray:
+        """Input bounds ``[v_max, gdot_max]``."""
+        return np.array([self.v_max, self.gdot_max])
+
+    @property
+    def input_rate_max(self) -> np.ndarray:
+        """Input-rate bounds ``[a_max, gddot_max]`` (per second)."""
+        return np.array([self.a_max, self.gddot_max])
+
+    def min_turning_radius(self) -> float:
+        """Rear-axle turning radius at ``|gamma| = gamma_max`` and ``gdot = 0`` (m)."""
+        return circle_radius(self.gamma_max, self)
+
+
+def _heading_rate(gamma, v, gdot, p: VehicleParams):
+    """thetadot of eq. (1) in this geometry (works on any scalar/array type)."""
+    return (v * np.sin(gamma) - p.L_f * gdot) / (p.L_r * np.cos(gamma) + p.L_f)
+
+
+def f_rear(x, u, p: VehicleParams) -> np.ndarray:
+    """Continuous dynamics in the rear-axle representation, ``xdot = f(x, u)``.
+
+    Works elementwise on float, ``AutoDiffXd`` and ``symbolic.Expression`` entries.
+    """
+    _, _, theta, gamma = x
+    v, gdot = u
+    return np.array([v * np.cos(theta), v * np.sin(theta), _heading_rate(gamma, v, gdot, p), gdot])
+
+
+def front_speed(x, u, p: VehicleParams):
+    """Front-axle speed along the front heading ``theta + gamma`` (m/s)."""
+    gamma = x[3]
+    v, gdot = u
+    return v * np.cos(gamma) + p.L_r * _heading_rate(gamma, v, gdot, p) * np.sin(gamma)
+
+
+def f_front(x_front, u, p: VehicleParams) -> np.ndarray:
+    """Continuous dynamics in the front-axle representation ``[x_f, y_f, theta, gamma]``."""
+    _, _, theta, gamma = x_front
+    v, gdot = u
+    thetadot = _heading_rate(gamma, v, gdot, p)
+    v_f = v * np.cos(gamma) + p.L_r * thetadot * np.sin(gamma)
+    return np.array([v_f * np.cos(theta + gamma), v_f * np.sin(theta + gamma), thetadot, gdot])
+
+
+def rear_to_front(x, p: VehicleParams) -> np.ndarray:
+    """Rear-axle state -> front-axle state (same theta, gamma)."""
+    x_r, y_r, theta, gamma = x
+    return np.array(
+        [
+            x_r + p.L_r * np.cos(theta) + p.L_f * np.cos(theta + gamma),
+            y_r + p.L_r * np.sin(theta) + p.L_f * np.sin(theta + gamma),
+            theta,
+            gamma,
+        ]
+    )
+
+
+def front_to_rear(x_front, p: VehicleParams) -> np.ndarray:
+    """Front-axle state -> rear-axle state (same theta, gamma)."""
+    x_f, y_f, theta, gamma = x_front
+    return np.array(
+        [
+            x_f - p.L_r * np.cos(theta) - p.L_f * np.cos(theta + gamma),
+            y_f - p.L_r * np.sin(theta) - p.L_f * np.sin(theta + gamma),
+            theta,
+            gamma,
+        ]
+    )
+
+
+def axle_points(x: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rear axle, joint and front axle positions for states ``x`` of shape (..., 4).
+
+    Returns three arrays of shape (..., 2).
+    """
+    x = np.asarray(x, dtype=float)
+    theta, gamma = x[..., 2], x[..., 3]
+    rear = x[..., 0:2]
+    joint = rear + p.L_r * np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+    front = joint + p.L_f * np.stack([np.cos(theta + gamma), np.sin(theta + gamma)], axis=-1)
+    return rear, joint, front
+
+
+def euler_step(x, u, Ts: float, p: VehicleParams, *, front: bool = False) -> np.ndarray:
+    """Eq. (3): ``x(k+1) = x(k) + Ts f(x(k), u(k))`` in the chosen representation."""
+    f = f_front if front else f_rear
+    return np.asarray(x) + Ts * f(x, u, p)
+
+
+def circle_radius(gamma: float, p: VehicleParams) -> float:
+    """Radius of the rear-axle circle at constant articulation ``gamma`` (m).
+
+    With ``gdot = 0``, eq. (1) gives a curvature ``thetadot / v = sin(gamma) / (L_r cos(gamma) + L_f)``.
+    """
+    return float((p.L_r * np.cos(gamma) + p.L_f) / abs(np.sin(gamma)))
+
+
+def articulation_for_curvature(kappa, p: VehicleParams):
+    """Articulation angle that gives rear-axle curvature ``kappa`` (1/m) at ``gdot = 0``.
+
+    Solves ``sin(g) - kappa L_r cos(g) = kappa L_f`` for g in (-pi/2, pi/2)
+    (vectorised).
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    amp = np.sqrt(1.0 + (kappa * p.L_r) ** 2)
+    phi = np.arctan(kappa * p.L_r)
+    return np.arcsin(np.clip(kappa * p.L_f / amp, -1.0, 1.0)) + phi
+
+
+# ---------------------------------------------------------------------------
+# Analytic Jacobians: the LPV scheduling functions (vectorised over knots)
+# ---------------------------------------------------------------------------
+
+
+def _rate_partials(gamma, v, gdot, p: VehicleParams):
+    """thetadot and its partials wrt gamma, v, gdot (arrays)."""
+    s, c = np.sin(gamma), np.cos(gamma)
+    den = p.L_r * c + p.L_f
+    num = v * s - p.L_f * gdot
+    thetadot = num / den
+    d_gamma = (v * c * den + num * p.L_r * s) / den**2
+    d_v = s / den
+    d_gdot = -p.L_f / den
+    return thetadot, d_gamma, d_v, d_gdot
+
+
+def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_rear` at K knots.
+
+    ``x`` is (K, 4) or (4,), ``u`` is (K, 2) or (2,); a single knot returns 2-D arrays.
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    single = x.ndim == 1
+    x, u = np.atleast_2d(x), np.atleast_2d(u)
+    K = x.shape[0]
+    theta, gamma = x[:, 2], x[:, 3]
+    v, gdot = u[:, 0], u[:, 1]
+    _, r_g, r_v, r_gd = _rate_partials(gamma, v, gdot, p)
+    st, ct = np.sin(theta), np.cos(theta)
+    A = np.zeros((K, 4, 4))
+    A[:, 0, 2] = -v * st
+    A[:, 1, 2] = v * ct
+    A[:, 2, 3] = r_g
+    B = np.zeros((K, 4, 2))
+    B[:, 0, 0] = ct
+    B[:, 1, 0] = st
+    B[:, 2, 0] = r_v
+    B[:, 2, 1] = r_gd
+    B[:, 3, 1] = 1.0
+    return (A[0], B[0]) if single else (A, B)
+
+
+def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_front` at K knots."""
+    x_front = np.asarray(x_front, dtype=float)
+    u = np.asarray(u, dtype=float)
+    single = x_front.ndim == 1
+    x_front, u = np.atleast_2d(x_front), np.atleast_2d(u)
+    K = x_front.shape[0]
+    theta, gamma = x_front[:, 2], x_front[:, 3]
+    v, gdot = u[:, 0], u[:, 1]
+    rate, r_g, r_v, r_gd = _rate_partials(gamma, v, gdot, p)
+    sg, cg = np.sin(gamma), np.cos(gamma)
+    # v_f = v cos(g) + L_r rate sin(g)
+    vf = v * cg + p.L_r * rate * sg
+    vf_g = -v * sg + p.L_r * (r_g * sg + rate * cg)
+    vf_v = cg + p.L_r * r_v * sg
+    vf_gd = p.L_r * r_gd * sg
+    a = theta + gamma
+    sa, ca = np.sin(a), np.cos(a)
+    A = np.zeros((K, 4, 4))
+    A[:, 0, 2] = -vf * sa
+    A[:, 0, 3] = vf_g * ca - vf * sa
+    A[:, 1, 2] = vf * ca
+    A[:, 1, 3] = vf_g * sa + vf * ca
+    A[:, 2, 3] = r_g
+    B = np.zeros((K, 4, 2))
+    B[:, 0, 0] = vf_v * ca
+    B[:, 0, 1] = vf_gd * ca
+    B[:, 1, 0] = vf_v * sa
+    B[:, 1, 1] = vf_gd * sa
+    B[:, 2, 0] = r_v
+    B[:, 2, 1] = r_gd
+    B[:, 3, 1] = 1.0
+    return (A[0], B[0]) if single else (A, B)
+
+
+def f_rear_batch(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """:func:`f_rear` for K knots at once: x (K, 4), u (K, 2) -> (K, 4) floats."""
+    theta, gamma = x[:, 2], x[:, 3]
+    v, gdot = u[:, 0], u[:, 1]
+    return np.stack(
+        [v * np.cos(theta), v * np.sin(theta), _heading_rate(gamma, v, gdot, p), gdot], axis=1
+    )
+
+
+def wrap_angle(a):
+    """Wrap angles to (-pi, pi]."""
+    a = np.asarray(a, dtype=float)
+    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+    return np.where(w == -np.pi, np.pi, w)

@@ -1,0 +1,246 @@
+"""The planned loading cycle as data: two halves of knots, saved as ``plan.json``.
+
+A :class:`Plan` is what the NL-MPC planner (:mod:`wl_drake.planner`) produces and what
+every tracker follows. It records the scenario it was made for (name and content
+hash), so that a saved plan is never silently reused on another site, and it can be
+re-verified against the scenario at any time (:func:`verify_half`): dynamics residuals
+of eq. (3), endpoints, bounds, input rates, clearances and cusps.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from wl_drake.errors import UserError
+from wl_drake.geometry import Rectangle, footprint_clearance, signed_distance
+from wl_drake.model import VehicleParams, axle_points, f_rear_batch
+
+MOVING_SPEED = 0.05
+"""|v| (m/s) above which a knot counts as moving when counting cusps and directions."""
+
+
+@dataclass
+class PlanHalf:
+    """One half of the cycle (pile -> truck or truck -> pile), ``N + 1`` knots."""
+
+    name: str
+    t: np.ndarray
+    """Knot times local to the half (s), shape (N+1,)."""
+    x: np.ndarray
+    """Rear-axle states [x_r, y_r, theta, gamma], shape (N+1, 4)."""
+    u: np.ndarray
+    """Inputs [v, gdot], shape (N+1, 2); u[i] acts over [t_i, t_i + Ts)."""
+    direction: np.ndarray
+    """Driving direction per knot, +1 forward, -1 reverse (ints), shape (N+1,)."""
+    solver: str = ""
+    status: str = ""
+    solve_time_s: float = 0.0
+    iterations: int | None = None
+    cost: float = 0.0
+    min_clearance_m: float = 0.0
+    """Smallest clearance of rear axle, joint and front axle to any obstacle (m)."""
+    min_footprint_clearance_m: float = 0.0
+    """Smallest clearance of the two-body footprint to any obstacle (m); reported only."""
+
+    @property
+    def N(self) -> int:
+        return len(self.t) - 1
+
+    @property
+    def Ts(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k in ("t", "x", "u", "direction"):
+            d[k] = np.asarray(getattr(self, k)).tolist()
+        return d
+
+    @staticmethod
+    def from_dict(d: dict) -> "PlanHalf":
+        kw = dict(d)
+        kw["t"] = np.asarray(d["t"], dtype=float)
+        kw["x"] = np.asarray(d["x"], dtype=float).reshape(-1, 4)
+        kw["u"] = np.asarray(d["u"], dtype=float).reshape(-1, 2)
+        kw["direction"] = np.asarray(d["direction"], dtype=int)
+        return PlanHalf(**kw)
+
+
+@dataclass
+class Plan:
+    """The whole cycle: ``halves[0]`` pile -> truck, ``halves[1]`` truck -> pile."""
+
+    scenario: str
+    scenario_sha256: str
+    Ts: float
+    N: int
+    vehicle: dict
+    halves: list[PlanHalf] = field(default_factory=list)
+
+    @property
+    def half_duration(self) -> float:
+        """Duration of one half, ``N Ts`` (s)."""
+        return self.N * self.Ts
+
+    def vehicle_params(self) -> VehicleParams:
+        return VehicleParams(**self.vehicle)
+
+    def to_dict(self) -> dict:
+        return {
+            "scenario": self.scenario,
+            "scenario_sha256": self.scenario_sha256,
+            "Ts": self.Ts,
+            "N": self.N,
+            "vehicle": dict(self.vehicle),
+            "halves": [h.to_dict() for h in self.halves],
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=1))
+        return path
+
+    @staticmethod
+    def from_dict(d: dict) -> "Plan":
+        return Plan(
+            scenario=d["scenario"],
+            scenario_sha256=d["scenario_sha256"],
+            Ts=float(d["Ts"]),
+            N=int(d["N"]),
+            vehicle=dict(d["vehicle"]),
+            halves=[PlanHalf.from_dict(h) for h in d["halves"]],
+        )
+
+
+def load_plan(path: str | os.PathLike, scenario=None) -> Plan:
+    """Load ``plan.json``; with ``scenario`` given, refuse a plan made for another site."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as e:
+        raise UserError(f"{path}: cannot read plan: {e.strerror or e}") from None
+    except json.JSONDecodeError as e:
+        raise UserError(f"{path}: not a plan file (invalid JSON: {e.msg}, line {e.lineno})") from None
+    try:
+        plan = Plan.from_dict(data)
+    except (KeyError, TypeError, ValueError) as e:
+        raise UserError(f"{path}: not a plan file ({type(e).__name__}: {e})") from None
+    if len(plan.halves) != 2 or any(h.x.shape != (plan.N + 1, 4) for h in plan.halves):
+        raise UserError(f"{path}: not a plan file (expected two halves of N+1 = {plan.N + 1} knots)")
+    if scenario is not None and plan.scenario_sha256 != scenario.sha256():
+        raise UserError(
+            f"{path}: plan was made for scenario '{plan.scenario}' (sha256 {plan.scenario_sha256[:12]}...), "
+            f"not for '{scenario.name}' (sha256 {scenario.sha256()[:12]}...); plan again with `wl-drake plan`"
+        )
+    return plan
+
+
+def driving_direction(v: np.ndarray, threshold: float = MOVING_SPEED) -> np.ndarray:
+    """+1/-1 per knot from the sign of v; a knot at rest takes the next moving knot's sign.
+
+    Knots at rest after the last moving knot take its sign; a plan that never moves
+    is +1 throughout.
+    """
+    v = np.asarray(v, dtype=float)
+    d = np.zeros(len(v), dtype=int)
+    nxt = 0
+    for i in range(len(v) - 1, -1, -1):
+        if abs(v[i]) >= threshold:
+            nxt = 1 if v[i] > 0 else -1
+        d[i] = nxt
+    last = 1
+    for i in range(len(v)):
+        if d[i] == 0:
+            d[i] = last
+        last = d[i]
+    return d
+
+
+def cusp_count(v: np.ndarray, threshold: float = MOVING_SPEED) -> int:
+    """Number of sign changes of v among knots with |v| >= threshold."""
+    s = np.sign(np.asarray(v)[np.abs(v) >= threshold])
+    return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def point_clearances(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle]) -> np.ndarray:
+    """Clearance (m) of rear axle, joint, front axle: shape (K, 3), min over obstacles."""
+    pts = np.stack(axle_points(x, p), axis=1)  # (K, 3, 2)
+    if not obstacles:
+        return np.full(pts.shape[:2], np.inf)
+    return np.min(np.stack([signed_distance(pts, r) for r in obstacles]), axis=0)
+
+
+def min_footprint_clearance(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle]) -> float:
+    return float(min(footprint_clearance(xi, p, obstacles) for xi in x)) if obstacles else float("inf")
+
+
+@dataclass
+class HalfCheck:
+    """Invariants of a planned half; ``violations()`` lists what fails."""
+
+    dynamics_residual: float
+    """max |x_{i+1} - x_i - Ts f(x_i, u_i)|."""
+    endpoint_error: float
+    """max |x_0 - start|, |x_N - goal|, |u_0|, |u_N|."""
+    bound_excess: float
+    """Largest excess over |v|, |gdot|, |gamma| limits (<= 0 when held)."""
+    rate_excess: float
+    """Largest excess of |u_i - u_{i-1}| over [a_max, gddot_max] Ts (<= 0 when held)."""
+    min_clearance: float
+    safety_distance: float
+    cusps: int
+    reverse_first: bool
+
+    def violations(self, tol_dyn=1e-6, tol_end=1e-6, tol_bound=1e-6, tol_clear=1e-3) -> list[str]:
+        out = []
+        if self.dynamics_residual > tol_dyn:
+            out.append(f"dynamics residual {self.dynamics_residual:.2e} > {tol_dyn:g}")
+        if self.endpoint_error > tol_end:
+            out.append(f"endpoint error {self.endpoint_error:.2e} > {tol_end:g}")
+        if self.bound_excess > tol_bound:
+            out.append(f"state/input bound exceeded by {self.bound_excess:.2e}")
+        if self.rate_excess > tol_bound:
+            out.append(f"input-rate limit exceeded by {self.rate_excess:.2e}")
+        if self.min_clearance < self.safety_distance - tol_clear:
+            out.append(f"clearance {self.min_clearance:.3f} m < safety distance {self.safety_distance:g} m")
+        if self.cusps != 1:
+            out.append(f"{self.cusps} cusps (expected exactly one)")
+        if not self.reverse_first:
+            out.append("does not reverse first")
+        return out
+
+
+def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[Rectangle], safety_distance: float) -> HalfCheck:
+    """Re-verify a planned half against the model and the site (no solver involved)."""
+    x, u, Ts = half.x, half.u, half.Ts
+    defects = x[1:] - x[:-1] - Ts * f_rear_batch(x[:-1], u[:-1], p)
+    end = max(
+        np.abs(x[0] - np.asarray(start)).max(),
+        np.abs(x[-1] - np.asarray(goal)).max(),
+        np.abs(u[0]).max(),
+        np.abs(u[-1]).max(),
+    )
+    bound = max(
+        (np.abs(u[:, 0]) - p.v_max).max(),
+        (np.abs(u[:, 1]) - p.gdot_max).max(),
+        (np.abs(x[:, 3]) - p.gamma_max).max(),
+    )
+    rate = (np.abs(np.diff(u, axis=0)) - p.input_rate_max * Ts).max()
+    clear = float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf")
+    moving = u[np.abs(u[:, 0]) >= MOVING_SPEED, 0]
+    return HalfCheck(
+        dynamics_residual=float(np.abs(defects).max()),
+        endpoint_error=float(end),
+        bound_excess=float(bound),
+        rate_excess=float(rate),
+        min_clearance=clear,
+        safety_distance=safety_distance,
+        cusps=cusp_count(u[:, 0]),
+        reverse_first=bool(len(moving) > 0 and moving[0] < 0),
+    )

@@ -1,0 +1,383 @@
+r"""Offline NL-MPC planner of the Y-shaped loading cycle (paper Sec. 2.2, eq. 4, Table 1).
+
+Each half (pile -> truck, truck -> pile) is one nonlinear program in Drake's
+``MathematicalProgram``, solved with IPOPT (SNOPT selectable)::
+
+    min   sum_{i=0..N} ||R u_i||^2 + sum_{i=1..N} ||d_i||^2                  (4)
+    s.t.  d_i = R_d (u_i - u_{i-1})                          (lifted input rates)
+          x_{i+1} = x_i + Ts f(x_i, u_i),   i = 0..N-1       (eq. 3, Euler)
+          x_0 = start, x_N = goal, u_0 = u_N = 0             (at rest at both ends)
+          |v_i| <= v_max, |gdot_i| <= gdot_max, |gamma_i| <= gamma_max
+          |u_i - u_{i-1}| <= [a_max, gddot_max] Ts           (as bounds on d_i)
+          sd_m(p_j(x_i)) >= D   for the rear axle, joint and front axle p_j and
+                                every obstacle rectangle m, i = 1..N-1
+
+with R = diag(1, 1), R_d = 8 diag(1, 3) and ``sd`` the exact signed distance to the
+rectangle (:mod:`wl_drake.geometry`): C1 outside the rectangle, where the constraint is
+active since D > 0. The paper writes ``||.||_2``; the squared norm is the usual
+smooth reading and the one the reference CasADi costs (99.75 / 100.72) correspond to.
+
+What makes Drake's IPOPT converge fast (measured, see ``docs/planner.md``)
+-----------------------------------------------------------------------------
+* Drake passes IPOPT no Hessian, so IPOPT uses L-BFGS. The plain cost has a Hessian
+  with eigenvalues from 2 to ~4.6e3, which L-BFGS cannot follow (> 40 s, mostly not
+  converged). Lifting the rates into ``d_i`` with a sparse linear equality makes the
+  cost Hessian diagonal (2 I), and ``limited_memory_initialization = constant`` with
+  ``limited_memory_init_val = 2`` starts L-BFGS at that true curvature.
+* Dynamics and obstacle constraints are evaluated by vectorised numpy with analytic
+  gradients, several knots per binding, with their gradient sparsity declared.
+* SPRAL (Drake's IPOPT linear solver) with ``spral_scaling = none``, ``spral_nemin = 4``;
+  ``bound_push = bound_frac = 1e-6``; ``tol = 1e-4`` still gives dynamics defects far
+  below 1e-6, and the plan is re-verified on its own (:func:`wl_drake.plan.verify_half`).
+
+The turning point is not fixed: the initial guess (:mod:`wl_drake.initial_guess`)
+reverses first and then drives forward, and the optimiser moves the cusp.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+from wl_drake.errors import PlanningError
+from wl_drake.geometry import Rectangle, signed_distance_and_gradient
+from wl_drake.initial_guess import GuessConfig, initial_guess
+from wl_drake.model import VehicleParams, f_rear_batch, jacobians_rear
+from wl_drake.plan import (
+    Plan,
+    PlanHalf,
+    driving_direction,
+    min_footprint_clearance,
+    point_clearances,
+    verify_half,
+)
+
+HALF_NAMES = ("pile_to_truck", "truck_to_pile")
+
+
+@dataclass
+class PlannerConfig:
+    """Weights, solver choice and solver options of the planner (Table 1 defaults)."""
+
+    R: tuple[float, float] = (1.0, 1.0)
+    """Input weight diag (s/m, s/rad): cost ||R u||^2."""
+    R_d: tuple[float, float] = (8.0, 24.0)
+    """Input-rate weight diag, 8 diag(1, 3): cost ||R_d (u_i - u_{i-1})||^2."""
+    solver: str = "ipopt"
+    """'ipopt' (default) or 'snopt'."""
+    max_iterations: int = 3000
+    """Iteration limit of the solver (makes hostile sites end deterministically)."""
+    tol: float = 1e-4
+    """IPOPT's convergence tolerance."""
+    knots_per_binding: int = 10
+    """Knots evaluated per Python constraint call."""
+    enforce_rate_limits: bool = True
+    """Bound |u_i - u_{i-1}| by [a_max, gddot_max] Ts."""
+    guess: GuessConfig = field(default_factory=GuessConfig)
+
+
+# ---------------------------------------------------------------------------
+# Vectorised constraints with analytic gradients
+# ---------------------------------------------------------------------------
+
+
+def _chain(z, value: np.ndarray, jac: np.ndarray):
+    """Return value (float) or AutoDiff with derivatives jac @ dz (chain rule)."""
+    if z.dtype != object:
+        return value
+    dz = ExtractGradient(z)
+    return InitializeAutoDiff(value, jac @ dz)
+
+
+def _values(z) -> np.ndarray:
+    return ExtractValue(z).ravel() if z.dtype == object else np.asarray(z, dtype=float)
+
+
+class _DynamicsChunk:
+    """Defects x_{i+1} - x_i - Ts f(x_i, u_i) for k consecutive knots.
+
+    Variables: [x_0..x_k (4 (k+1)), u_0..u_{k-1} (2 k)], local to the chunk.
+    """
+
+    def __init__(self, k: int, Ts: float, p: VehicleParams):
+        self.k, self.Ts, self.p = k, Ts, p
+        nx = 4 * (k + 1)
+        self.nvar = nx + 2 * k
+        # Row 4i + r depends on x_{i+1}[r], all of x_i and u_i.
+        self.sparsity = [
+            (4 * i + r, c)
+            for i in range(k)
+            for r in range(4)
+            for c in [4 * i + j for j in range(4)] + [4 * (i + 1) + r, nx + 2 * i, nx + 2 * i + 1]
+        ]
+
+    def __call__(self, z):
+        zv = _values(z)
+        k, Ts = self.k, self.Ts
+        x = zv[: 4 * (k + 1)].reshape(k + 1, 4)
+        u = zv[4 * (k + 1):].reshape(k, 2)
+        value = (x[1:] - x[:-1] - Ts * f_rear_batch(x[:-1], u, self.p)).ravel()
+        if z.dtype != object:
+            return value
+        A, B = jacobians_rear(x[:-1], u, self.p)
+        J = np.zeros((4 * k, self.nvar))
+        nx = 4 * (k + 1)
+        eye = np.eye(4)
+        for i in range(k):
+            J[4 * i: 4 * i + 4, 4 * (i + 1): 4 * (i + 2)] = eye
+            J[4 * i: 4 * i + 4, 4 * i: 4 * i + 4] = -eye - Ts * A[i]
+            J[4 * i: 4 * i + 4, nx + 2 * i: nx + 2 * i + 2] = -Ts * B[i]
+        return _chain(z, value, J)
+
+
+class _ClearanceChunk:
+    """Signed distances of rear axle, joint and front axle of k knots to every obstacle.
+
+    Variables: x of the k knots (4 k). Output order: knot, point, obstacle.
+    """
+
+    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
+        self.k, self.p, self.obstacles = k, p, obstacles
+        self.nout = 3 * len(obstacles) * k
+        self.sparsity = [
+            (row, 4 * i + c)
+            for i in range(k)
+            for row in range(3 * len(obstacles) * i, 3 * len(obstacles) * (i + 1))
+            for c in range(4)
+        ]
+
+    def __call__(self, z):
+        zv = _values(z)
+        p, k, M = self.p, self.k, len(self.obstacles)
+        x = zv.reshape(k, 4)
+        th, ga = x[:, 2], x[:, 3]
+        e_r = np.stack([np.cos(th), np.sin(th)], axis=1)
+        n_r = np.stack([-np.sin(th), np.cos(th)], axis=1)
+        e_f = np.stack([np.cos(th + ga), np.sin(th + ga)], axis=1)
+        n_f = np.stack([-np.sin(th + ga), np.cos(th + ga)], axis=1)
+        rear = x[:, :2]
+        joint = rear + p.L_r * e_r
+        front = joint + p.L_f * e_f
+        pts = np.stack([rear, joint, front], axis=1)  # (k, 3, 2)
+        # dp/dtheta and dp/dgamma per point (k, 3, 2); dp/d(x, y) = I.
+        dth = np.stack([np.zeros_like(e_r), p.L_r * n_r, p.L_r * n_r + p.L_f * n_f], axis=1)
+        dga = np.stack([np.zeros_like(e_r), np.zeros_like(e_r), p.L_f * n_f], axis=1)
+        sds, grads = zip(*(signed_distance_and_gradient(pts, r) for r in self.obstacles))
+        sd = np.stack(sds, axis=-1)  # (k, 3, M)
+        value = sd.ravel()
+        if z.dtype != object:
+            return value
+        g = np.stack(grads, axis=-2)  # (k, 3, M, 2)
+        J = np.zeros((k, 3, M, k, 4))
+        blk = np.concatenate(
+            [g, np.sum(g * dth[:, :, None, :], axis=-1, keepdims=True), np.sum(g * dga[:, :, None, :], axis=-1, keepdims=True)],
+            axis=-1,
+        )  # (k, 3, M, 4)
+        idx = np.arange(k)
+        J[idx, :, :, idx, :] = blk
+        return _chain(z, value, J.reshape(3 * M * k, 4 * k))
+
+
+# ---------------------------------------------------------------------------
+# The program of one half
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class HalfProblem:
+    """The NLP of one half, built once; :meth:`solve` runs it from a guess."""
+
+    prog: MathematicalProgram
+    X: np.ndarray
+    U: np.ndarray
+    D: np.ndarray
+
+
+def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
+                       safety_distance: float, cfg: PlannerConfig) -> HalfProblem:
+    prog = MathematicalProgram()
+    X = prog.NewContinuousVariables(N + 1, 4, "x")
+    U = prog.NewContinuousVariables(N + 1, 2, "u")
+    D = prog.NewContinuousVariables(N, 2, "d")
+    R = np.asarray(cfg.R, float)
+    Rd = np.asarray(cfg.R_d, float)
+
+    # Cost: diagonal quadratic over all u and d (the lifted form, see module docstring).
+    z_cost = np.concatenate([U.ravel(), D.ravel()])
+    diag = np.concatenate([np.tile(2.0 * R**2, N + 1), np.full(2 * N, 2.0)])
+    prog.AddQuadraticCost(np.diag(diag), np.zeros(len(diag)), z_cost, is_convex=True)
+
+    # Lifted rates: d_i - R_d u_i + R_d u_{i-1} = 0, one small linear binding per knot.
+    Aeq = np.hstack([np.eye(2), -np.diag(Rd), np.diag(Rd)])
+    for i in range(1, N + 1):
+        prog.AddLinearEqualityConstraint(Aeq, np.zeros(2), np.concatenate([D[i - 1], U[i], U[i - 1]]))
+
+    # Bounds (one binding each so IPOPT sees plain variable bounds).
+    big = np.inf
+    prog.AddBoundingBoxConstraint(np.tile([-p.v_max, -p.gdot_max], N + 1), np.tile([p.v_max, p.gdot_max], N + 1), U.ravel())
+    prog.AddBoundingBoxConstraint(np.tile([-big, -big, -big, -p.gamma_max], N + 1),
+                                  np.tile([big, big, big, p.gamma_max], N + 1), X.ravel())
+    if cfg.enforce_rate_limits:
+        dmax = Rd * p.input_rate_max * Ts
+        prog.AddBoundingBoxConstraint(np.tile(-dmax, N), np.tile(dmax, N), D.ravel())
+    prog.AddBoundingBoxConstraint(np.asarray(start, float), np.asarray(start, float), X[0])
+    prog.AddBoundingBoxConstraint(np.asarray(goal, float), np.asarray(goal, float), X[N])
+    prog.AddBoundingBoxConstraint(np.zeros(2), np.zeros(2), U[0])
+    prog.AddBoundingBoxConstraint(np.zeros(2), np.zeros(2), U[N])
+
+    # Dynamics in chunks of k knots.
+    k = max(1, cfg.knots_per_binding)
+    for i0 in range(0, N, k):
+        kk = min(k, N - i0)
+        chunk = _DynamicsChunk(kk, Ts, p)
+        vars_ = np.concatenate([X[i0: i0 + kk + 1].ravel(), U[i0: i0 + kk].ravel()])
+        b = prog.AddConstraint(chunk, np.zeros(4 * kk), np.zeros(4 * kk), vars_, description=f"dynamics[{i0}:{i0 + kk}]")
+        b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
+
+    # Obstacles at the interior knots (the endpoints are fixed and validated).
+    if obstacles:
+        for i0 in range(1, N, k):
+            kk = min(k, N - i0)
+            chunk = _ClearanceChunk(kk, p, obstacles)
+            b = prog.AddConstraint(chunk, np.full(chunk.nout, safety_distance), np.full(chunk.nout, np.inf),
+                                   X[i0: i0 + kk].ravel(), description=f"clearance[{i0}:{i0 + kk}]")
+            b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
+    return HalfProblem(prog, X, U, D)
+
+
+def _ipopt_options(cfg: PlannerConfig, output_file: str) -> SolverOptions:
+    opts = SolverOptions()
+    sid = IpoptSolver.id()
+    for name, value in {
+        "tol": cfg.tol,
+        "max_iter": int(cfg.max_iterations),
+        "limited_memory_initialization": "constant",
+        "limited_memory_init_val": 2.0,
+        "bound_push": 1e-6,
+        "bound_frac": 1e-6,
+        "spral_scaling": "none",
+        "spral_nemin": 4,
+        "print_level": 0,
+        "output_file": output_file,
+        "file_print_level": 3,
+    }.items():
+        opts.SetOption(sid, name, value)
+    return opts
+
+
+_ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)")
+
+
+def _iterations_from(output_file: str) -> int | None:
+    try:
+        with open(output_file) as f:
+            m = _ITER_RE.findall(f.read())
+    except OSError:
+        return None
+    return int(m[-1]) if m else None
+
+
+def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
+              safety_distance: float, cfg: PlannerConfig | None = None) -> PlanHalf:
+    """Plan one half; raises :class:`PlanningError` when the solver fails."""
+    cfg = cfg or PlannerConfig()
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    problem = build_half_program(start, goal, N, Ts, p, obstacles, safety_distance, cfg)
+    x0, u0, guess_info = initial_guess(start, goal, N, Ts, p, obstacles, safety_distance, cfg.guess)
+    Rd = np.asarray(cfg.R_d, float)
+    guess = np.zeros(problem.prog.num_vars())
+    prog = problem.prog
+    prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
+    prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
+    prog.SetDecisionVariableValueInVector(problem.D, (u0[1:] - u0[:-1]) * Rd, guess)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if cfg.solver == "ipopt":
+            solver, out_file = IpoptSolver(), os.path.join(tmp, "ipopt.out")
+            options = _ipopt_options(cfg, out_file)
+        elif cfg.solver == "snopt":
+            solver, out_file = SnoptSolver(), None
+            options = SolverOptions()
+            options.SetOption(SnoptSolver.id(), "Major iterations limit", int(cfg.max_iterations))
+        else:
+            raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'ipopt' or 'snopt')")
+        t0 = time.perf_counter()
+        result = solver.Solve(prog, guess, options)
+        solve_time = time.perf_counter() - t0
+        iterations = _iterations_from(out_file) if out_file else None
+
+    x = result.GetSolution(problem.X)
+    u = result.GetSolution(problem.U)
+    if cfg.solver == "ipopt":
+        status = result.get_solver_details().ConvertStatusToString()
+    else:
+        status = f"info {result.get_solver_details().info}"
+    half = PlanHalf(
+        name=name,
+        t=np.arange(N + 1) * Ts,
+        x=x,
+        u=u,
+        direction=driving_direction(u[:, 0]),
+        solver=result.get_solver_id().name(),
+        status=status,
+        solve_time_s=solve_time,
+        iterations=iterations,
+        cost=float(result.get_optimal_cost()) if np.isfinite(result.get_optimal_cost()) else float("nan"),
+        min_clearance_m=float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf"),
+        min_footprint_clearance_m=min_footprint_clearance(x, p, obstacles),
+    )
+    check = verify_half(half, start, goal, p, obstacles, safety_distance)
+    problems = check.violations()
+    acceptable = status.startswith("Success") or status.startswith("Solve_Succeeded") or "cceptable" in status
+    if cfg.solver == "snopt":
+        acceptable = result.is_success()
+    if not (acceptable and not problems):
+        worst = problems[0] if problems else "none of the checked constraints (the solver still failed)"
+        hint = ""
+        needed = guess_info["path_length_m"] / (N * Ts)
+        if needed > 0.5 * p.v_max:
+            hint = (f"; the site looks too large for N Ts = {N * Ts:g} s (path ~{guess_info['path_length_m']:.1f} m "
+                    f"needs a mean speed of {needed:.2f} m/s): raise planner.N or planner.Ts")
+        raise PlanningError(
+            f"planning {name} failed: solver {half.solver} status '{status}' after "
+            f"{iterations if iterations is not None else '?'} iterations; most violated: {worst}{hint}"
+        )
+    return half
+
+
+def plan_cycle(scenario, cfg: PlannerConfig | None = None, *, progress=None) -> Plan:
+    """Plan both halves of the loading cycle of ``scenario``.
+
+    ``progress``: optional callable taking a one-line status string.
+    """
+    cfg = cfg or PlannerConfig()
+    p = scenario.vehicle
+    rects = scenario.rectangles()
+    N, Ts = scenario.planner.N, scenario.planner.Ts
+    ends = [(scenario.loading_pose, scenario.unloading_pose), (scenario.unloading_pose, scenario.loading_pose)]
+    halves = []
+    for name, (a, b) in zip(HALF_NAMES, ends):
+        if progress:
+            progress(f"planning {name} (N = {N}, Ts = {Ts:g} s) with {cfg.solver.upper()} ...")
+        half = plan_half(name, a, b, N, Ts, p, rects, scenario.safety_distance, cfg)
+        if progress:
+            progress(f"  {half.status}: {half.iterations} iterations, {half.solve_time_s:.2f} s, cost {half.cost:.2f}, "
+                     f"min clearance {half.min_clearance_m:.3f} m")
+        halves.append(half)
+    from dataclasses import asdict
+
+    return Plan(
+        scenario=scenario.name,
+        scenario_sha256=scenario.sha256(),
+        Ts=Ts,
+        N=N,
+        vehicle=asdict(p),
+        halves=halves,
+    )
