@@ -1,0 +1,50 @@
+# Quarry site: the second shipped layout (load with `--scenario quarry.yaml` or
+# `shipped_scenarios()["quarry"]`).
+#
+# Compared with the default site the whole working area is rotated by 0.35 rad (~20 deg)
+# and mirrored: the machine still faces the pile at the loading pose, but the truck
+# stands on its right-hand side (-y in the machine's frame), so the Y-shaped cycle turns
+# the other way. The pile is larger and further from the loading pose, the truck is
+# longer and wider, and a rock lies behind the cusp of the reversing leg, clear of the
+# natural Y path (the planned axle points pass it at ~2.7 m).
+#
+# Poses are rear-axle states [x_r (m), y_r (m), theta (rad), gamma (rad)]; obstacles are
+# rectangles with centre (m), size [length along yaw, width] (m) and yaw (rad).
+name: quarry
+
+vehicle:            # the paper's machine (Table 1); optional limits take their defaults
+  L_f: 1.6          # joint -> front axle (m)
+  L_r: 1.6          # rear axle -> joint (m)
+  v_max: 2.5        # m/s
+  gdot_max: 0.25    # rad/s
+  gamma_max: 0.4    # rad; min rear-axle turning radius ~7.9 m
+
+# At the pile face, square to it (theta = pile yaw). Front axle at (13.01, 6.10),
+# 1.15 m from the pile face.
+loading_pose: [10.0, 5.0, 0.35, 0.0]
+
+# Facing the truck's side square on (theta = truck yaw - pi/2): rear axle 6.5 m to
+# the right of and 3.7 m ahead of the loading pose in its frame (heading change -90
+# deg). Front axle at (16.80, -2.85), 2.30 m from the truck side (the default has
+# 1.20 m): the bucket, ~2.2 m ahead of the front axle, just reaches the side.
+unloading_pose: [15.7, 0.16, -1.2207963267948966, 0.0]
+
+obstacles:
+  - name: pile      # gravel pile, its 10 m face towards the loading pose
+    center: [16.03, 7.73]
+    size: [4.5, 10.0]
+    yaw: 0.35
+  - name: truck     # dump truck, long side towards the unloading pose
+    center: [18.07, -6.32]
+    size: [10.0, 2.8]
+    yaw: 0.35
+  - name: rock      # boulder ~4 m behind where the machine stops reversing
+    center: [2.57, 4.95]
+    size: [1.5, 1.2]
+    yaw: 0.85
+
+safety_distance: 1.0  # m, for rear axle, joint and front axle
+
+planner:
+  N: 100            # steps per half
+  Ts: 0.2           # s; each half lasts N Ts = 20 s
