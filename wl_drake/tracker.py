@@ -1,0 +1,244 @@
+r"""What the three MPC trackers share: error coordinates, the representation switch,
+the LeafSystem wrapper with its ports, and run-time fault handling.
+
+Representation switch (paper Sec. 3.2)
+--------------------------------------
+Each QP uses one state representation, chosen from the sign of the mean planned
+speed over the horizon window u*(k..k+N-1): front-axle state ``[x_f, y_f, theta, gamma]``
+when the plan drives forward, rear-axle state when it reverses; the input is always
+``[v, gdot]``. Tracking the leading axle is what keeps the trailing body on the path:
+with the rear axle tracked while driving forward, a steering correction first swings
+the rear axle the wrong way and the errors of the front body are not seen.
+
+* At a cusp the window holds both directions; the mean speed picks the side with more
+  motion in the window, so the switch happens a few knots before the planned cusp,
+  when the window is dominated by the coming direction. Both representations describe
+  the same vehicle, so the switch changes only which point the cost pulls to the path.
+* At the switch between halves (t = N Ts) the window of half 1 ends at rest at the
+  unloading pose (the horizon never looks into half 2); when the mean speed is zero
+  the representation of the next moving knot (``direction``) is used.
+
+Run-time faults
+---------------
+A solve that fails, is inaccurate or returns non-finite numbers is counted with its
+status; the tracker then applies the shifted previous solution (or the nominal input
+when there is none), clipped to the input and rate bounds. The command output is
+always finite.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from wl_drake.model import VehicleParams, rear_to_front, wrap_angle
+from wl_drake.mpc_settings import MpcSettings
+from wl_drake.plan import Plan
+from wl_drake.trajectory_source import NominalWindow, nominal_window
+
+
+@dataclass
+class ErrorFrame:
+    """A window expressed in the chosen representation."""
+
+    front: bool
+    """True: front-axle representation; False: rear-axle."""
+    x_nom: np.ndarray
+    """Nominal states in the representation, (N+1, 4); theta unwrapped near the measurement."""
+    x_meas: np.ndarray
+    """Measured state in the representation, (4,)."""
+    x_e0: np.ndarray
+    """Initial error x_meas - x_nom[0], heading error wrapped to (-pi, pi]."""
+    u_nom: np.ndarray
+    """Nominal inputs (N, 2)."""
+
+
+def use_front(window: NominalWindow, settings: MpcSettings) -> bool:
+    """The representation switch: True for the front-axle state."""
+    if settings.representation != "switch":
+        return settings.representation == "front"
+    mean_v = float(np.mean(window.u[:, 0]))
+    if abs(mean_v) > 1e-9:
+        return mean_v > 0.0
+    return bool(window.direction[0] > 0)
+
+
+def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSettings, p: VehicleParams) -> ErrorFrame:
+    front = use_front(window, settings)
+    x_nom = window.x.copy()
+    x_meas = np.asarray(x_meas_rear, float).copy()
+    if front:
+        x_nom = rear_to_front(x_nom.T, p).T
+        x_meas = rear_to_front(x_meas, p)
+    # Shift the nominal heading by whole turns so that theta errors are wrapped.
+    x_nom[:, 2] += (x_meas[2] - x_nom[0, 2]) - wrap_angle(x_meas[2] - x_nom[0, 2])
+    x_e0 = x_meas - x_nom[0]
+    return ErrorFrame(front, x_nom, x_meas, x_e0, window.u)
+
+
+@dataclass
+class StepOutcome:
+    """What a tracker core returns for one update."""
+
+    u_seq: np.ndarray
+    """Absolute input sequence u*(i) + u_e(i), (N, 2), or NaN on failure."""
+    success: bool
+    status: str
+    front: bool
+
+
+class TrackerCore(ABC):
+    """A pure tracking problem: no Context, unit-testable alone."""
+
+    name = "tracker"
+
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
+        settings.validate()
+        self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
+
+    @abstractmethod
+    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray) -> StepOutcome:
+        """One receding-horizon step from the measured rear-axle state."""
+
+
+@dataclass
+class StepRecord:
+    t: float
+    solve_time_s: float
+    success: bool
+    status: str
+    front: bool
+    injected: bool = False
+
+
+@dataclass
+class TrackerStats:
+    """Per-step record of a tracker (read by metrics and benchmarks)."""
+
+    records: list[StepRecord] = field(default_factory=list)
+
+    def solve_times(self) -> np.ndarray:
+        return np.array([r.solve_time_s for r in self.records])
+
+    def failures(self) -> list[StepRecord]:
+        return [r for r in self.records if not r.success and not r.injected]
+
+    def injected_failures(self) -> list[StepRecord]:
+        return [r for r in self.records if r.injected]
+
+
+@dataclass
+class FaultInjection:
+    """Deterministic fault injection (seeded)."""
+
+    solver_failure_rate: float = 0.0
+    """Probability that a step's solve is treated as failed."""
+    seed: int = 0
+
+
+class MpcTracker(LeafSystem):
+    """Periodic MPC tracker with the ports every tracker shares.
+
+    Inputs: ``state`` (measured [x_r, y_r, theta, gamma]), ``speed`` (measured, m/s),
+    ``plan`` (abstract :class:`~wl_drake.plan.Plan`). Outputs: ``u_cmd`` = [v_ref, gdot_cmd]
+    and the same split into ``v_ref`` and ``articulation_rate_cmd``, held between updates.
+    Discrete state: ``[u_cmd (2), previous input sequence (2N), has_previous (1)]``.
+    """
+
+    def __init__(self, core: TrackerCore, *, faults: FaultInjection | None = None):
+        super().__init__()
+        self.core = core
+        self.stats = TrackerStats()
+        self.faults = faults or FaultInjection()
+        self._rng = np.random.default_rng(self.faults.seed)
+        N = core.settings.horizon
+        self._N = N
+        self._state_port = self.DeclareVectorInputPort("state", 4)
+        self._speed_port = self.DeclareVectorInputPort("speed", 1)
+        self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(Plan("", "", 0.2, 1, {})))
+        self._xd = self.DeclareDiscreteState(BasicVector(np.zeros(2 + 2 * N + 1)))
+        self.DeclarePeriodicDiscreteUpdateEvent(core.Ts, 0.0, self._update)
+        self.DeclareVectorOutputPort("u_cmd", 2, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]),
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[1]),
+                                     prerequisites_of_calc={self.xd_ticket()})
+
+    def reset_stats(self) -> None:
+        self.stats = TrackerStats()
+        self._rng = np.random.default_rng(self.faults.seed)
+
+    def _held(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._xd).get_value()[:2]
+
+    def _calc_u(self, context, output):
+        output.SetFromVector(self._held(context))
+
+    def _fallback(self, u_last, prev_seq, has_prev, window) -> np.ndarray:
+        """Shifted previous solution, else the nominal; clipped to input and rate bounds."""
+        if has_prev:
+            seq = np.vstack([prev_seq[1:], prev_seq[-1:]])
+        else:
+            seq = window.u.copy()
+        p = self.core.vehicle
+        seq = np.clip(seq, -p.input_max, p.input_max)
+        if self.core.settings.formulation == "physical":
+            step = p.input_rate_max * self.core.Ts
+            prev = u_last
+            for i in range(len(seq)):
+                seq[i] = np.clip(seq[i], prev - step, prev + step)
+                prev = seq[i]
+        return seq
+
+    def _update(self, context, discrete_state):
+        t0 = time.perf_counter()
+        t = context.get_time()
+        xd = context.get_discrete_state(self._xd).get_value()
+        N = self._N
+        u_last = xd[:2]
+        prev_seq = xd[2:2 + 2 * N].reshape(N, 2)
+        has_prev = xd[-1] > 0.5
+        plan = self._plan_port.Eval(context)
+        x_meas = self._state_port.Eval(context)
+        window = nominal_window(plan, t, N)
+        injected = self.faults.solver_failure_rate > 0 and self._rng.random() < self.faults.solver_failure_rate
+        if not np.all(np.isfinite(x_meas)):
+            outcome = StepOutcome(np.full((N, 2), np.nan), False, "non-finite measurement", False)
+        elif injected:
+            outcome = StepOutcome(np.full((N, 2), np.nan), False, "injected failure", False)
+        else:
+            try:
+                outcome = self.core.step(window, x_meas, u_last)
+            except (RuntimeError, ValueError, np.linalg.LinAlgError) as e:  # a solver wrapper error is a failed step
+                outcome = StepOutcome(np.full((N, 2), np.nan), False, f"error: {e}", False)
+        seq = outcome.u_seq
+        ok = outcome.success and np.all(np.isfinite(seq))
+        if not ok:
+            seq = self._fallback(u_last, prev_seq, has_prev, window)
+        new = np.concatenate([seq[0], seq.ravel(), [1.0]])
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+        self.stats.records.append(
+            StepRecord(t, time.perf_counter() - t0, bool(ok), outcome.status if not injected else "injected failure",
+                       outcome.front, injected)
+        )
+
+
+def make_tracker(controller: str, settings: MpcSettings, vehicle: VehicleParams, Ts: float,
+                 *, faults: FaultInjection | None = None) -> MpcTracker:
+    """The one dispatch point: 'lpv', 'lti' or 'nl' -> an :class:`MpcTracker` named 'tracker'."""
+    if controller == "lpv":
+        from wl_drake.lpv_mpc import LpvMpc as Core
+    elif controller == "lti":
+        from wl_drake.lti_mpc import LtiMpc as Core
+    elif controller == "nl":
+        from wl_drake.nl_mpc import NlMpc as Core
+    else:
+        raise ValueError(f"controller: must be one of ('lpv', 'lti', 'nl'), got {controller!r}")
+    tracker = MpcTracker(Core(settings, vehicle, Ts), faults=faults)
+    tracker.set_name("tracker")
+    return tracker

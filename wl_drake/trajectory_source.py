@@ -1,0 +1,83 @@
+"""Serving the plan inside a diagram, and the nominal window every tracker previews.
+
+Time base (one cycle): half 0 (pile -> truck) runs over ``[0, N Ts)``, half 1
+(truck -> pile) over ``[N Ts, 2 N Ts)``; after ``2 N Ts`` the machine rests at the
+loading pose. Knot values are held over each ``Ts``. While tracking a half the
+horizon never looks into the next one: past a half's last knot the nominal is that
+half's final pose with zero input (the machine comes to rest at the unloading pose).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from wl_drake.plan import Plan
+
+_EPS = 1e-9  # guards floor(t / Ts) against round-off at update instants t = k Ts
+
+
+@dataclass(frozen=True)
+class NominalWindow:
+    """Planned states and inputs over a horizon, starting at the current knot."""
+
+    half: int
+    """Index of the half being tracked (0 or 1)."""
+    knot: int
+    """Knot index k within the half at the window's start."""
+    x: np.ndarray
+    """Nominal states x*(k..k+H), shape (H+1, 4)."""
+    u: np.ndarray
+    """Nominal inputs u*(k..k+H-1), shape (H, 2)."""
+    direction: np.ndarray
+    """Planned driving direction of knots k..k+H-1 (+1 / -1), shape (H,)."""
+
+
+def locate(plan: Plan, t: float) -> tuple[int, int]:
+    """(half, knot) of time ``t``; knot may exceed N past the end of the cycle."""
+    T_half = plan.N * plan.Ts
+    half = 0 if t < T_half - _EPS else 1
+    local = t - half * T_half
+    return half, int(np.floor(local / plan.Ts + _EPS))
+
+
+def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
+    """The nominal window of ``horizon`` steps starting at the knot of time ``t``."""
+    half, k = locate(plan, t)
+    h = plan.halves[half]
+    N = plan.N
+    idx = np.minimum(np.arange(k, k + horizon + 1), N)
+    x = h.x[idx]
+    u = h.u[np.minimum(idx[:-1], N)].copy()
+    u[idx[:-1] >= N] = 0.0  # at rest past the end of the half
+    direction = h.direction[idx[:-1]]
+    return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction)
+
+
+def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Held knot state and input at time ``t`` (the final pose at rest past each half)."""
+    w = nominal_window(plan, t, 1)
+    return w.x[0], w.u[0]
+
+
+class PlannedTrajectory(LeafSystem):
+    """Serves a :class:`~wl_drake.plan.Plan`: outputs ``x_ref``, ``u_ref`` and ``plan`` (abstract)."""
+
+    def __init__(self, plan: Plan):
+        super().__init__()
+        self.plan = plan
+        self.DeclareVectorOutputPort("x_ref", 4, self._calc_x)
+        self.DeclareVectorOutputPort("u_ref", 2, self._calc_u)
+        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(plan), self._calc_plan)
+
+    def _calc_x(self, context, output):
+        output.SetFromVector(reference_at(self.plan, context.get_time())[0])
+
+    def _calc_u(self, context, output):
+        output.SetFromVector(reference_at(self.plan, context.get_time())[1])
+
+    def _calc_plan(self, context, output):
+        output.set_value(self.plan)
