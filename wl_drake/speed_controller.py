@@ -1,0 +1,126 @@
+r"""Speed controller: the reference speed of the tracker becomes a traction force.
+
+The paper (Sec. 4, Fig. 3) sends the LPV-MPC's ``v_ref`` to a Stanley-style speed
+controller (Hoffmann et al., 2007) and leaves its details out. This one is a PI
+controller on the speed error ``e = v_ref - v`` with a rolling-resistance feed-forward,
+scaled by the mass so that the gains are accelerations::
+
+    F_raw = m_ff (K_p e + K_i z) + F_ff(v_ref),   F_ff = c_rr m_ff g tanh(v_ref / v_s)
+    F     = clip(F_raw, -F_max, F_max)
+    zdot  = w e,   w = 1 unless F_raw saturates and e pushes it further (conditional integration)
+
+With a point mass ``m vdot = F - c_rr m g tanh(v / v_s)`` whose mass and resistance
+match the feed-forward, and the force unsaturated, the loop is
+``vdot = K_p e + K_i z``, i.e. ``V / V_ref = (K_p s + K_i) / (s^2 + K_p s + K_i)``.
+The zero at ``-K_i / K_p`` makes every PI step response overshoot; the defaults
+(K_p = 2.0 1/s, K_i = 0.2 1/s^2) put it close to the slow pole so that its residue, and
+hence the overshoot, is small (about 4 %) while the fast pole (about -1.9) gives a
+5 % settling time of about 1.2 s. A larger K_i rejects disturbances (grade, model
+error) faster but raises the overshoot; the speed loop's residual error is a
+disturbance the trackers must absorb (paper Sec. 5.2).
+
+Anti-windup by conditional integration: while ``|F_raw| > F_max`` and the error has
+the sign of ``F_raw`` (integrating would push further into saturation) the integrator
+is frozen, so after a large reference jump (e.g. +2.5 -> -2.5 m/s) it holds what it
+held before the jump instead of accumulating the large error, and the speed does not
+overshoot the new reference. Back-calculation (T_t = 0.2 s) was tried first and
+rejected: with the proportional term alone beyond the limit (K_p |e| m_ff > F_max, as
+in the reversal) it drives z to the opposite sign to pull ``F_raw`` back to the limit,
+and that opposite integral then decays with the slow closed-loop pole (~ K_i / K_p), a
+tail of several seconds below the new reference (with K_p = 3, K_i = 0.4 still 0.14 m/s
+short 10 s after the reversal). The weight ``w`` fades from 1 to 0 over a band ``F_max
+.. F_max + windup_band`` rather than switching, so that ``zdot`` is continuous (it is
+also continuous where e changes sign, since there ``e = 0``) and the Simulator's error
+control is not forced into tiny steps at each saturation.
+
+At ``v_ref = 0`` and ``z = 0`` at rest the command is exactly zero: the feed-forward
+vanishes with ``tanh(0)``, so a parked machine is not pushed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+@dataclass
+class SpeedControllerParams:
+    """Gains, feed-forward model and limits of :class:`SpeedController`.
+
+    The feed-forward model (mass, rolling resistance, gravity, smoothing speed) defaults
+    to the values of :class:`wl_drake.kinematic_plant.LongitudinalParams`.
+    """
+
+    kp: float = 2.0
+    """Proportional gain K_p on the speed error, as an acceleration per speed (1/s)."""
+    ki: float = 0.2
+    """Integral gain K_i on the integrated speed error (1/s^2)."""
+    mass: float = 20000.0
+    """Mass m_ff that scales the gains to force and sets the feed-forward (kg)."""
+    rolling_resistance: float = 0.04
+    """Rolling-resistance coefficient c_rr of the feed-forward (dimensionless)."""
+    gravity: float = 9.81
+    """Gravitational acceleration g of the feed-forward (m/s^2)."""
+    smoothing_speed: float = 0.05
+    """Speed v_s of the tanh that gives the feed-forward the sign of v_ref (m/s)."""
+    force_max: float = 180e3
+    """Largest |traction_cmd|, about the tractive force of a 20 t wheel loader (N)."""
+    windup_band: float = 9000.0
+    """Width of the force band above ``force_max`` over which integration fades out (N)."""
+
+    def __post_init__(self) -> None:
+        for field in ("kp", "ki", "mass", "gravity", "smoothing_speed", "force_max", "windup_band"):
+            if not getattr(self, field) > 0.0:
+                raise ValueError(f"SpeedControllerParams.{field} must be > 0, got {getattr(self, field)}")
+        if not self.rolling_resistance >= 0.0:
+            raise ValueError(
+                f"SpeedControllerParams.rolling_resistance must be >= 0, got {self.rolling_resistance}"
+            )
+
+    def feed_forward(self, v_ref):
+        """Rolling-resistance feed-forward ``c_rr m_ff g tanh(v_ref / v_s)`` (N)."""
+        return self.rolling_resistance * self.mass * self.gravity * np.tanh(np.asarray(v_ref) / self.smoothing_speed)
+
+
+class SpeedController(LeafSystem):
+    """PI speed controller with feed-forward and conditional-integration anti-windup.
+
+    Inputs ``v_ref`` (m/s) and ``speed`` (measured, m/s); output ``traction_cmd`` (N).
+    One continuous state, the integrated speed error z (m). See the module docstring
+    for the control law.
+    """
+
+    def __init__(self, *, params: SpeedControllerParams | None = None):
+        super().__init__()
+        self.params = params or SpeedControllerParams()
+        self.DeclareContinuousState(BasicVector([0.0]), 0, 0, 1)
+        self._v_ref_port = self.DeclareVectorInputPort("v_ref", 1)
+        self._speed_port = self.DeclareVectorInputPort("speed", 1)
+        self._traction_port = self.DeclareVectorOutputPort("traction_cmd", 1, self._calc_traction)
+
+    def set_integral(self, context, z: float) -> None:
+        """Set the integrated speed error z (m) in this system's own ``context``."""
+        context.SetContinuousState([float(z)])
+
+    def _forces(self, context) -> tuple[float, float, float]:
+        """(speed error e, unsaturated force F_raw, saturated force F)."""
+        p = self.params
+        v_ref = self._v_ref_port.Eval(context)[0]
+        e = v_ref - self._speed_port.Eval(context)[0]
+        z = context.get_continuous_state_vector().GetAtIndex(0)
+        raw = p.mass * (p.kp * e + p.ki * z) + float(p.feed_forward(v_ref))
+        return e, raw, float(np.clip(raw, -p.force_max, p.force_max))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        p = self.params
+        e, raw, force = self._forces(context)
+        weight = 1.0
+        if e * raw > 0.0:  # integrating would push F_raw further out: fade out past the limit
+            weight = float(np.clip(1.0 - (abs(raw) - p.force_max) / p.windup_band, 0.0, 1.0))
+        zdot = weight * e
+        derivatives.get_mutable_vector().SetAtIndex(0, zdot)
+
+    def _calc_traction(self, context, output):
+        output.SetAtIndex(0, self._forces(context)[2])
