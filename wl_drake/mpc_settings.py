@@ -8,6 +8,7 @@ import numpy as np
 
 CONTROLLERS = ("lpv", "lti", "nl")
 SOLVERS = ("clarabel", "osqp")
+NL_SOLVERS = ("snopt", "ipopt")
 FORMULATIONS = ("physical", "paper")
 REPRESENTATIONS = ("switch", "rear", "front")
 LINEARIZATION_POINTS = ("operating", "nominal")
@@ -45,6 +46,9 @@ class MpcSettings:
     lti_linearization: str = "operating"
     """LTI-MPC linearisation point: 'operating' (measured state, last applied input) or
     'nominal' (the planned knot k)."""
+    nl_solver: str = "snopt"
+    """NL-MPC's NLP solver through MathematicalProgram: 'snopt' (default) or 'ipopt'
+    (see :mod:`wl_drake.nl_mpc` for the measured difference)."""
     nl_max_iterations: int = 200
     """IPOPT iteration limit per NL-MPC step."""
     nl_max_time_s: float = 1.0
@@ -60,6 +64,8 @@ class MpcSettings:
             raise ValueError(f"horizon: must be an integer >= 1, got {self.horizon!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver: must be one of {SOLVERS}, got {self.solver!r}")
+        if self.nl_solver not in NL_SOLVERS:
+            raise ValueError(f"nl_solver: must be one of {NL_SOLVERS}, got {self.nl_solver!r}")
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"formulation: must be one of {FORMULATIONS}, got {self.formulation!r}")
         if self.representation not in REPRESENTATIONS:

@@ -63,7 +63,7 @@ HALF_NAMES = ("pile_to_truck", "truck_to_pile")
 
 
 @dataclass
-class PlannerConfig:
+class PlannerOptions:
     """Weights, solver choice and solver options of the planner (Table 1 defaults)."""
 
     R: tuple[float, float] = (1.0, 1.0)
@@ -201,7 +201,7 @@ class HalfProblem:
 
 
 def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-                       safety_distance: float, cfg: PlannerConfig) -> HalfProblem:
+                       safety_distance: float, cfg: PlannerOptions) -> HalfProblem:
     prog = MathematicalProgram()
     X = prog.NewContinuousVariables(N + 1, 4, "x")
     U = prog.NewContinuousVariables(N + 1, 2, "u")
@@ -252,7 +252,7 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
     return HalfProblem(prog, X, U, D)
 
 
-def _ipopt_options(cfg: PlannerConfig, output_file: str) -> SolverOptions:
+def _ipopt_options(cfg: PlannerOptions, output_file: str) -> SolverOptions:
     opts = SolverOptions()
     sid = IpoptSolver.id()
     for name, value in {
@@ -285,9 +285,9 @@ def _iterations_from(output_file: str) -> int | None:
 
 
 def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-              safety_distance: float, cfg: PlannerConfig | None = None) -> PlanHalf:
+              safety_distance: float, cfg: PlannerOptions | None = None) -> PlanHalf:
     """Plan one half; raises :class:`PlanningError` when the solver fails."""
-    cfg = cfg or PlannerConfig()
+    cfg = cfg or PlannerOptions()
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     problem = build_half_program(start, goal, N, Ts, p, obstacles, safety_distance, cfg)
     x0, u0, guess_info = initial_guess(start, goal, N, Ts, p, obstacles, safety_distance, cfg.guess)
@@ -352,12 +352,12 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
     return half
 
 
-def plan_cycle(scenario, cfg: PlannerConfig | None = None, *, progress=None) -> Plan:
+def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None) -> Plan:
     """Plan both halves of the loading cycle of ``scenario``.
 
     ``progress``: optional callable taking a one-line status string.
     """
-    cfg = cfg or PlannerConfig()
+    cfg = cfg or PlannerOptions()
     p = scenario.vehicle
     rects = scenario.rectangles()
     N, Ts = scenario.planner.N, scenario.planner.Ts

@@ -1,0 +1,198 @@
+r"""Nonlinear MPC tracker, the paper's other baseline (Sec. 4).
+
+The same cost and constraints as LPV-MPC (:mod:`wl_drake.lpv_mpc`) on the full nonlinear
+Euler model of the chosen representation instead of its linearisation::
+
+    min  sum_{i=1}^{N-1} ||Q (x_i - x*_i)||^2 + ||Q_f (x_N - x*_N)||^2 + sum_{i<N} ||R (u_i - u*_i)||^2
+         + w2 ||s||^2 + w1 sum(s)
+    s.t. x_{i+1} = x_i + Ts f(x_i, u_i),  x_0 = measured state        (eq. 3)
+         |u_i| <= u_max;  |u_i - u_{i-1}| <= [a_max, gddot_max] Ts ('physical')
+         |gamma_i| <= gamma_max + s_i, s_i >= 0
+
+solved through ``MathematicalProgram`` with SNOPT (default) or IPOPT (``MpcSettings.nl_solver``).
+Why SNOPT by default, measured on the default cycle (kinematic plant, +0.5 m, N = 10, first half):
+Drake gives IPOPT no Hessian, and its L-BFGS approximation meets the Lagrangian curvature
+of the dynamics times the large multipliers that Q_f = 10 Q produces; even with the
+variables scaled to a unit cost Hessian, IPOPT hit its iteration limit on 12 of 100 steps
+(median 54 ms per step), while SNOPT solved every step (median 14 ms), to the same
+tracking error. One program per representation is
+built once (front-axle while the plan drives forward, rear-axle while it reverses,
+as in :mod:`wl_drake.tracker`); per step only the linear cost term, the bounds on
+x_0 and the first rate row change. Warm start: the previous solution shifted by one
+step, rolled out through the model from the measured state (dynamically consistent).
+The dynamics of all N steps are one vectorised constraint with analytic gradients.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import time
+
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+from wl_drake.model import VehicleParams, f_front, f_rear, jacobians_front, jacobians_rear
+from wl_drake.mpc_settings import MpcSettings
+from wl_drake.planner import _chain, _values
+from wl_drake.tracker import StepOutcome, TrackerCore, error_frame
+from wl_drake.trajectory_source import NominalWindow
+
+
+def _batch(f):
+    def fb(x, u, p):
+        return np.asarray(f(x.T, u.T, p)).T
+    return fb
+
+
+class _Defects:
+    """x_{i+1} - x_i - Ts f(x_i, u_i), i < N, over variables [x_0..x_N, u_0..u_{N-1}]."""
+
+    def __init__(self, N: int, Ts: float, p: VehicleParams, front: bool):
+        self.N, self.Ts, self.p = N, Ts, p
+        self.f = _batch(f_front if front else f_rear)
+        self.jac = jacobians_front if front else jacobians_rear
+        nx = 4 * (N + 1)
+        self.nvar = nx + 2 * N
+        self.sparsity = [
+            (4 * i + r, c)
+            for i in range(N)
+            for r in range(4)
+            for c in [4 * i + j for j in range(4)] + [4 * (i + 1) + r, nx + 2 * i, nx + 2 * i + 1]
+        ]
+        J = np.zeros((4 * N, self.nvar))
+        for i in range(N):
+            J[4 * i:4 * i + 4, 4 * (i + 1):4 * (i + 2)] = np.eye(4)
+        self._J0 = J
+
+    def __call__(self, z):
+        zv = _values(z)
+        N, Ts = self.N, self.Ts
+        x = zv[:4 * (N + 1)].reshape(N + 1, 4)
+        u = zv[4 * (N + 1):].reshape(N, 2)
+        value = (x[1:] - x[:-1] - Ts * self.f(x[:-1], u, self.p)).ravel()
+        if z.dtype != object:
+            return value
+        A, B = self.jac(x[:-1], u, self.p)
+        J = self._J0.copy()
+        nx = 4 * (N + 1)
+        for i in range(N):
+            J[4 * i:4 * i + 4, 4 * i:4 * i + 4] = -np.eye(4) - Ts * A[i]
+            J[4 * i:4 * i + 4, nx + 2 * i:nx + 2 * i + 2] = -Ts * B[i]
+        return _chain(z, value, J)
+
+
+class _Program:
+    """The NLP of one representation, built once."""
+
+    def __init__(self, s: MpcSettings, p: VehicleParams, Ts: float, front: bool):
+        N = s.horizon
+        prog = self.prog = MathematicalProgram()
+        self.X = prog.NewContinuousVariables(N + 1, 4, "x")
+        self.U = prog.NewContinuousVariables(N, 2, "u")
+        self.S = prog.NewContinuousVariables(N, "s")
+        w = np.tile(s.state_weight, N)
+        w[-4:] = s.terminal_weight
+        self.w_x = w
+        self.w_u = np.tile(s.input_weight, N)
+        self.cost_vars = np.concatenate([self.X[1:].ravel(), self.U.ravel(), self.S])
+        diag = np.concatenate([2 * w, 2 * self.w_u, np.full(N, 2 * s.gamma_slack_quadratic)])
+        self._b = np.concatenate([np.zeros(4 * N + 2 * N), np.full(N, s.gamma_slack_linear)])
+        self.cost = prog.AddQuadraticCost(np.diag(diag), self._b.copy(), self.cost_vars, is_convex=True)
+        self.x0 = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4), self.X[0])
+        prog.AddBoundingBoxConstraint(np.tile(-p.input_max, N), np.tile(p.input_max, N), self.U.ravel())
+        prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), self.S)
+        g = self.X[1:, 3]
+        I = np.eye(N)
+        prog.AddLinearConstraint(np.hstack([I, -I]), np.full(N, -np.inf), np.full(N, p.gamma_max), np.concatenate([g, self.S]))
+        prog.AddLinearConstraint(np.hstack([I, I]), np.full(N, -p.gamma_max), np.full(N, np.inf), np.concatenate([g, self.S]))
+        self.rate = None
+        if s.formulation == "physical":
+            Dm = np.eye(2 * N) - np.eye(2 * N, k=-2)
+            step = np.tile(p.input_rate_max * Ts, N)
+            self._rate_step = step
+            self.rate = prog.AddLinearConstraint(Dm, -step, step, self.U.ravel())
+        # The cost weights span 1e-2..1e5: without scaling, L-BFGS needs hundreds of
+        # iterations. Scale each variable by 1/sqrt(its weight) so IPOPT sees Hessian ~ 2 I.
+        for var, wt in zip(self.cost_vars, diag / 2.0):
+            prog.SetVariableScaling(var, float(1.0 / np.sqrt(wt)))
+        self.defects = _Defects(N, Ts, p, front)
+        b = prog.AddConstraint(self.defects, np.zeros(4 * N), np.zeros(4 * N),
+                               np.concatenate([self.X.ravel(), self.U.ravel()]), description="dynamics")
+        b.evaluator().SetGradientSparsityPattern(self.defects.sparsity)
+        self.options = SolverOptions()
+        if s.nl_solver == "snopt":
+            sid = SnoptSolver.id()
+            self.options.SetOption(sid, "Major optimality tolerance", 1e-5)
+            self.options.SetOption(sid, "Major iterations limit", int(s.nl_max_iterations))
+        else:
+            sid = IpoptSolver.id()
+            for k, v in {
+                "tol": 1e-4,
+                "acceptable_tol": 1e-3,
+                "acceptable_iter": 3,
+                "max_iter": int(s.nl_max_iterations),
+                "max_wall_time": float(s.nl_max_time_s),
+                "print_level": 0,
+                "bound_push": 1e-6,
+                "bound_frac": 1e-6,
+                "spral_scaling": "none",
+                "spral_nemin": 4,
+                "mu_strategy": "adaptive",
+                "limited_memory_initialization": "constant",
+                "limited_memory_init_val": 2.0,
+            }.items():
+                self.options.SetOption(sid, k, v)
+
+
+class NlMpc(TrackerCore):
+    """NL-MPC: IPOPT on the nonlinear Euler model, warm-started from the shifted solution."""
+
+    name = "nl"
+
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
+        super().__init__(settings, vehicle, Ts)
+        self.programs = {front: _Program(settings, vehicle, Ts, front) for front in (False, True)}
+        self.solver = SnoptSolver() if settings.nl_solver == "snopt" else IpoptSolver()
+        self._prev_u: np.ndarray | None = None
+
+    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray) -> StepOutcome:
+        s, p, Ts, N = self.settings, self.vehicle, self.Ts, self.settings.horizon
+        frame = error_frame(window, x_meas, s, p)
+        P = self.programs[frame.front]
+        # Linear cost term -2 W x* (and -2 R u*), slack term fixed.
+        b = P._b.copy()
+        b[:4 * N] = -2.0 * P.w_x * frame.x_nom[1:].ravel()
+        b[4 * N:6 * N] = -2.0 * P.w_u * frame.u_nom.ravel()
+        diag = np.diag(P.cost.evaluator().Q())
+        P.cost.evaluator().UpdateCoefficients(np.diag(diag), b, 0.0, is_convex=True)
+        P.x0.evaluator().set_bounds(frame.x_meas, frame.x_meas)
+        if P.rate is not None:
+            lo, hi = -P._rate_step.copy(), P._rate_step.copy()
+            lo[:2] += u_last
+            hi[:2] += u_last
+            P.rate.evaluator().set_bounds(lo, hi)
+        # Warm start: shifted previous inputs (the nominal at the first step), rolled out.
+        if self._prev_u is None:
+            u_guess = frame.u_nom.copy()
+        else:
+            u_guess = np.vstack([self._prev_u[1:], frame.u_nom[-1:]])
+        u_guess = np.clip(u_guess, -p.input_max, p.input_max)
+        x_guess = np.empty((N + 1, 4))
+        x_guess[0] = frame.x_meas
+        f = P.defects.f
+        for i in range(N):
+            x_guess[i + 1] = x_guess[i] + Ts * f(x_guess[i:i + 1], u_guess[i:i + 1], p)[0]
+        guess = np.concatenate([x_guess.ravel(), u_guess.ravel(),
+                                np.maximum(np.abs(x_guess[1:, 3]) - p.gamma_max, 0.0)])
+        t0 = time.perf_counter()
+        result = self.solver.Solve(P.prog, guess, P.options)
+        elapsed = time.perf_counter() - t0
+        status = result.get_solution_result().name
+        ok = result.is_success()
+        if ok and elapsed > s.nl_max_time_s:
+            ok, status = False, f"time limit exceeded ({elapsed:.2f} s > {s.nl_max_time_s:g} s)"
+        u = result.GetSolution(P.U)
+        if not ok or not np.all(np.isfinite(u)):
+            self._prev_u = None
+            return StepOutcome(np.full((N, 2), np.nan), False, status, frame.front)
+        self._prev_u = u
+        return StepOutcome(u, True, status, frame.front)
