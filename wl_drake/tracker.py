@@ -114,6 +114,8 @@ class StepRecord:
     status: str
     front: bool
     injected: bool = False
+    u: tuple[float, float] = (0.0, 0.0)
+    """The command applied from this step on, [v_ref, gdot_cmd]."""
 
 
 @dataclass
@@ -224,7 +226,7 @@ class MpcTracker(LeafSystem):
         discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
         self.stats.records.append(
             StepRecord(t, time.perf_counter() - t0, bool(ok), outcome.status if not injected else "injected failure",
-                       outcome.front, injected)
+                       outcome.front, injected, (float(seq[0, 0]), float(seq[0, 1])))
         )
 
 
