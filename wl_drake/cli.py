@@ -3,6 +3,11 @@
 Commands
 --------
 validate   load and check a scenario file and print a summary of the site
+plan       plan the loading cycle (NL-MPC + IPOPT): plan.json, plan.png
+run        plan (or load a plan) and track the cycle with one controller
+compare    all three trackers on one plan: Table 3 and the paper's Fig. 5-7
+diagram    export the loading-cycle diagram as Graphviz (.dot, .svg)
+plot       redraw the figures of a saved run
 
 Adding a command: write ``_add_<command>(subparsers)`` that creates its parser (use
 :func:`_add_scenario_arg` for ``--scenario``) and sets ``handler=`` to a function
@@ -58,6 +63,213 @@ def _add_validate(subparsers) -> None:
     parser.set_defaults(handler=_cmd_validate)
 
 
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {v}")
+    return v
+
+
+def _finite_float(text: str) -> float:
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def _add_plan_arg(parser) -> None:
+    parser.add_argument("--plan", metavar="FILE", default=None,
+                        help="reuse a saved plan.json (from `wl-drake plan`) instead of planning again")
+
+
+def _add_loop_args(parser, *, plant_default: str = "kinematic") -> None:
+    from wl_drake.loading_cycle import PLANTS
+    from wl_drake.mpc_settings import FORMULATIONS, SOLVERS
+
+    parser.add_argument("--plant", choices=PLANTS, default=plant_default, help=f"plant model (default: {plant_default})")
+    parser.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N (default: 10)")
+    parser.add_argument("--solver", choices=SOLVERS, default=None, help="QP solver of LPV-/LTI-MPC (default: clarabel)")
+    parser.add_argument("--formulation", choices=FORMULATIONS, default=None,
+                        help="'physical' keeps the input-rate bounds (default), 'paper' drops them")
+    parser.add_argument("--settings", metavar="FILE", default=None, help="YAML/JSON file of CycleSettings overrides")
+    parser.add_argument("--lateral-offset", type=_finite_float, default=None, metavar="M",
+                        help="initial lateral offset of the rear axle, + to the left (default: 0.5)")
+    parser.add_argument("--seed", type=int, default=None, help="disturbance/noise seed (default: 0)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def settings_from_args(args):
+    """CycleSettings from --settings, then the explicit flags on top."""
+    from dataclasses import replace
+
+    from wl_drake.config import load_dataclass
+    from wl_drake.loading_cycle import CycleSettings
+
+    s = load_dataclass(CycleSettings, args.settings) if getattr(args, "settings", None) else CycleSettings()
+    mpc = s.mpc
+    if getattr(args, "horizon", None) is not None:
+        mpc = replace(mpc, horizon=args.horizon)
+    if getattr(args, "solver", None) is not None:
+        mpc = replace(mpc, solver=args.solver)
+    if getattr(args, "formulation", None) is not None:
+        mpc = replace(mpc, formulation=args.formulation)
+    try:
+        mpc.validate()
+    except ValueError as e:
+        raise UserError(f"settings: mpc.{e}") from None
+    s = replace(s, mpc=mpc)
+    if getattr(args, "lateral_offset", None) is not None:
+        s = replace(s, lateral_offset=args.lateral_offset)
+    if getattr(args, "seed", None) is not None:
+        s = replace(s, seed=args.seed)
+    return s
+
+
+def _cmd_plan(args) -> int:
+    from wl_drake import experiments as ex
+    from wl_drake.planner import PlannerOptions
+
+    scenario = scenario_from_args(args)
+    out = ex.output_dir(args.out)
+    plan = ex.get_plan(scenario, options=PlannerOptions(solver=args.planner_solver), quiet=args.quiet)
+    ex.save_plan_outputs(scenario, plan, out)
+    for h in plan.halves:
+        print(f"{h.name}: {h.status}, {h.iterations} iterations, {h.solve_time_s:.2f} s, cost {h.cost:.2f}, "
+              f"min clearance {h.min_clearance_m:.3f} m (footprint {h.min_footprint_clearance_m:.3f} m)")
+    print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}")
+    return 0
+
+
+def _add_plan(subparsers) -> None:
+    parser = subparsers.add_parser("plan", help="plan the loading cycle", description=_cmd_plan.__doc__ or
+                                   "Plan both halves of the loading cycle with the NL-MPC planner (IPOPT).")
+    _add_scenario_arg(parser)
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.set_defaults(handler=_cmd_plan)
+
+
+def _cmd_run(args) -> int:
+    from wl_drake import experiments as ex
+
+    scenario = scenario_from_args(args)
+    settings = settings_from_args(args)
+    out = ex.output_dir(args.out)
+    plan = ex.get_plan(scenario, args.plan, quiet=args.quiet)
+    result, metrics = ex.run_cycle(scenario, plan, controller=args.controller, plant=args.plant,
+                                   settings=settings, quiet=args.quiet)
+    ex.write_run(out, scenario, plan, result, metrics, settings)
+    print(f"{ex.LABELS[args.controller]} on the {args.plant} plant: mean |e| = {metrics['mean_abs_tracking_error_m']:.3f} m, "
+          f"max {metrics['max_tracking_error_m']:.3f} m, solver failures {metrics['solver_failures']}, "
+          f"collisions {metrics['collisions']}, wall time {metrics['wall_time_s']:.2f} s")
+    print(f"wrote {out}/metrics.json, log.csv and figures")
+    if not ex.run_ok(metrics):
+        why = "diverged" if metrics["diverged"] else "collided"
+        _error(f"the run {why} (max tracking error {metrics['max_tracking_error_m']:.2f} m, "
+               f"{metrics['collisions']} samples in collision); its files are written")
+        return 4
+    return 0
+
+
+def _add_run(subparsers) -> None:
+    from wl_drake.mpc_settings import CONTROLLERS
+
+    parser = subparsers.add_parser("run", help="track the loading cycle with one controller",
+                                   description="Plan (or load a plan) and run the closed-loop loading cycle.")
+    _add_scenario_arg(parser)
+    _add_plan_arg(parser)
+    parser.add_argument("--controller", choices=CONTROLLERS, default="lpv", help="tracker (default: lpv)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    _add_loop_args(parser)
+    parser.set_defaults(handler=_cmd_run)
+
+
+def _cmd_compare(args) -> int:
+    from wl_drake import experiments as ex
+
+    scenario = scenario_from_args(args)
+    settings = settings_from_args(args)
+    out = ex.output_dir(args.out)
+    plan = ex.get_plan(scenario, args.plan, quiet=args.quiet)
+    doc = ex.compare(scenario, plan, plant=args.plant, settings=settings, seeds=args.seeds, out=out, quiet=args.quiet)
+    print(ex.table3(doc))
+    print(f"wrote {out}/comparison.json and fig5_tracking.png, fig6_angles.png, fig7_lpv_commands.png")
+    bad = [c for c, m in doc["results"].items() if not ex.run_ok(m)]
+    if bad:
+        _error(f"runs of {', '.join(bad)} diverged or collided; files are written")
+        return 4
+    return 0
+
+
+def _add_compare(subparsers) -> None:
+    parser = subparsers.add_parser("compare", help="compare NL-, LPV- and LTI-MPC on one plan (Table 3)",
+                                   description="Run all three trackers on one plan; print Table 3 beside the paper's.")
+    _add_scenario_arg(parser)
+    _add_plan_arg(parser)
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--seeds", type=_positive_int, default=1, help="disturbance seeds per controller (default: 1)")
+    _add_loop_args(parser)
+    parser.set_defaults(handler=_cmd_compare)
+
+
+def _cmd_diagram(args) -> int:
+    from wl_drake import experiments as ex
+
+    scenario = scenario_from_args(args)
+    settings = settings_from_args(args)
+    out = ex.output_dir(args.out)
+    plan = ex.get_plan(scenario, args.plan, quiet=args.quiet)
+    for p in ex.export_diagram(scenario, plan, controller=args.controller, plant=args.plant, settings=settings, out=out):
+        print(f"wrote {p}")
+    return 0
+
+
+def _add_diagram(subparsers) -> None:
+    from wl_drake.mpc_settings import CONTROLLERS
+
+    parser = subparsers.add_parser("diagram", help="export the diagram as Graphviz",
+                                   description="Write the loading-cycle diagram as .dot (and .svg with Graphviz).")
+    _add_scenario_arg(parser)
+    _add_plan_arg(parser)
+    parser.add_argument("--controller", choices=CONTROLLERS, default="lpv")
+    parser.add_argument("--out", required=True, metavar="DIR")
+    _add_loop_args(parser)
+    parser.set_defaults(handler=_cmd_diagram)
+
+
+def _cmd_plot(args) -> int:
+    from wl_drake import experiments as ex
+
+    def scenario_for(metrics):
+        if args.scenario is not None:
+            return scenario_from_args(args)
+        shipped = shipped_scenarios()
+        if metrics.get("scenario") in shipped:
+            return load_scenario(shipped[metrics["scenario"]])
+        raise UserError(f"run used scenario '{metrics.get('scenario')}', which is not shipped: pass --scenario FILE")
+
+    for p in ex.redraw(args.run_dir, scenario_for):
+        print(f"wrote {p}")
+    return 0
+
+
+def _add_plot(subparsers) -> None:
+    parser = subparsers.add_parser("plot", help="redraw the figures of a saved run",
+                                   description="Redraw the figures of a run directory without simulating.")
+    parser.add_argument("run_dir", metavar="RUN_DIR")
+    _add_scenario_arg(parser)
+    parser.set_defaults(handler=_cmd_plot)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -67,6 +279,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_validate(subparsers)
+    _add_plan(subparsers)
+    _add_run(subparsers)
+    _add_compare(subparsers)
+    _add_diagram(subparsers)
+    _add_plot(subparsers)
     return parser
 
 
