@@ -81,6 +81,13 @@ class PlannerOptions:
     enforce_rate_limits: bool = True
     """Bound |u_i - u_{i-1}| by [a_max, gddot_max] Ts."""
     guess: GuessConfig = field(default_factory=GuessConfig)
+    lift_rates: bool = True
+    """Lift the input rates into variables d_i (diagonal cost Hessian). False: the plain
+    formulation with the banded cost Hessian (kept for the ablation benchmark)."""
+    declare_sparsity: bool = True
+    """Declare the gradient sparsity of the Python constraints to IPOPT."""
+    ipopt_overrides: dict = field(default_factory=dict)
+    """IPOPT options that replace or extend the tuned defaults (name -> value)."""
 
 
 # ---------------------------------------------------------------------------
@@ -209,15 +216,26 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
     R = np.asarray(cfg.R, float)
     Rd = np.asarray(cfg.R_d, float)
 
-    # Cost: diagonal quadratic over all u and d (the lifted form, see module docstring).
-    z_cost = np.concatenate([U.ravel(), D.ravel()])
-    diag = np.concatenate([np.tile(2.0 * R**2, N + 1), np.full(2 * N, 2.0)])
-    prog.AddQuadraticCost(np.diag(diag), np.zeros(len(diag)), z_cost, is_convex=True)
-
-    # Lifted rates: d_i - R_d u_i + R_d u_{i-1} = 0, one small linear binding per knot.
-    Aeq = np.hstack([np.eye(2), -np.diag(Rd), np.diag(Rd)])
-    for i in range(1, N + 1):
-        prog.AddLinearEqualityConstraint(Aeq, np.zeros(2), np.concatenate([D[i - 1], U[i], U[i - 1]]))
+    if cfg.lift_rates:
+        # Cost: diagonal quadratic over all u and d (the lifted form, see module docstring).
+        z_cost = np.concatenate([U.ravel(), D.ravel()])
+        diag = np.concatenate([np.tile(2.0 * R**2, N + 1), np.full(2 * N, 2.0)])
+        prog.AddQuadraticCost(np.diag(diag), np.zeros(len(diag)), z_cost, is_convex=True)
+        # Lifted rates: d_i - R_d u_i + R_d u_{i-1} = 0, one small linear binding per knot.
+        Aeq = np.hstack([np.eye(2), -np.diag(Rd), np.diag(Rd)])
+        for i in range(1, N + 1):
+            prog.AddLinearEqualityConstraint(Aeq, np.zeros(2), np.concatenate([D[i - 1], U[i], U[i - 1]]))
+    else:
+        # Plain: sum ||R u_i||^2 + ||R_d (u_i - u_{i-1})||^2 directly on u (banded Hessian);
+        # d is then only the rate bound's image, d_i = R_d (u_i - u_{i-1}).
+        n = 2 * (N + 1)
+        Dm = (np.eye(n) - np.eye(n, k=-2))[2:]
+        W = np.diag(np.tile(Rd**2, N))
+        H = 2.0 * (np.diag(np.tile(R**2, N + 1)) + Dm.T @ W @ Dm)
+        prog.AddQuadraticCost(H, np.zeros(n), U.ravel(), is_convex=True)
+        Aeq = np.hstack([np.eye(2), -np.diag(Rd), np.diag(Rd)])
+        for i in range(1, N + 1):
+            prog.AddLinearEqualityConstraint(Aeq, np.zeros(2), np.concatenate([D[i - 1], U[i], U[i - 1]]))
 
     # Bounds (one binding each so IPOPT sees plain variable bounds).
     big = np.inf
@@ -239,7 +257,8 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
         chunk = _DynamicsChunk(kk, Ts, p)
         vars_ = np.concatenate([X[i0: i0 + kk + 1].ravel(), U[i0: i0 + kk].ravel()])
         b = prog.AddConstraint(chunk, np.zeros(4 * kk), np.zeros(4 * kk), vars_, description=f"dynamics[{i0}:{i0 + kk}]")
-        b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
+        if cfg.declare_sparsity:
+            b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
 
     # Obstacles at the interior knots (the endpoints are fixed and validated).
     if obstacles:
@@ -248,7 +267,8 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
             chunk = _ClearanceChunk(kk, p, obstacles)
             b = prog.AddConstraint(chunk, np.full(chunk.nout, safety_distance), np.full(chunk.nout, np.inf),
                                    X[i0: i0 + kk].ravel(), description=f"clearance[{i0}:{i0 + kk}]")
-            b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
+            if cfg.declare_sparsity:
+                b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
     return HalfProblem(prog, X, U, D)
 
 
@@ -267,6 +287,7 @@ def _ipopt_options(cfg: PlannerOptions, output_file: str) -> SolverOptions:
         "print_level": 0,
         "output_file": output_file,
         "file_print_level": 3,
+        **cfg.ipopt_overrides,
     }.items():
         opts.SetOption(sid, name, value)
     return opts
