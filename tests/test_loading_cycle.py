@@ -1,0 +1,122 @@
+"""The closed-loop loading cycle (paper Fig. 3): diagram structure and end-to-end runs
+on the kinematic plant."""
+
+import numpy as np
+import pytest
+
+from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
+from wl_drake.metrics import compute_metrics
+
+SUBSYSTEMS = ("trajectory_source", "tracker", "speed_controller", "plant")
+PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "speed")
+
+
+@pytest.fixture(scope="module")
+def scenario_plan():
+    from wl_drake.planner import plan_cycle
+    from wl_drake.scenario import load_scenario
+
+    s = load_scenario()
+    return s, plan_cycle(s)
+
+
+@pytest.fixture(scope="module")
+def run(scenario_plan):
+    """Cached closed-loop runs: run(controller, offset, t_final=None) -> (result, metrics)."""
+    s, plan = scenario_plan
+    cache = {}
+
+    def _run(controller, offset, t_final=None):
+        key = (controller, offset, t_final)
+        if key not in cache:
+            cs = CycleSettings(lateral_offset=offset)
+            diagram, systems = build_loading_cycle(s, plan, controller=controller, plant="kinematic", settings=cs)
+            result = simulate_cycle(diagram, systems, s, plan, cs, t_final=t_final)
+            cache[key] = (result, compute_metrics(result, plan, s))
+        return cache[key]
+
+    return _run
+
+
+@pytest.mark.parametrize("controller", ["lpv", "lti", "nl"])
+def test_diagram_structure(controller, scenario_plan):
+    s, plan = scenario_plan
+    diagram, systems = build_loading_cycle(s, plan, controller=controller)
+    for name in SUBSYSTEMS:
+        assert diagram.HasSubsystemNamed(name), name
+    assert diagram.GetSubsystemByName("tracker") is systems.tracker
+    assert diagram.GetSubsystemByName("trajectory_source") is systems.source
+    assert diagram.GetSubsystemByName("speed_controller") is systems.speed_controller
+    assert diagram.GetSubsystemByName("plant") is systems.plant
+    assert systems.tracker.core.name == controller
+    g = diagram.GetGraphvizString()
+    for name in SUBSYSTEMS:
+        assert f"name={name}\n" in g, name
+    for port in PORTS:
+        assert f">{port}</TD>" in g, port
+    # the wiring of Fig. 3
+    tr, sc, pl, src = systems.tracker, systems.speed_controller, systems.plant, systems.source
+    connections = {
+        (tr.GetInputPort("plan"), src.GetOutputPort("plan")),
+        (tr.GetInputPort("state"), pl.GetOutputPort("state")),
+        (tr.GetInputPort("speed"), pl.GetOutputPort("speed")),
+        (sc.GetInputPort("v_ref"), tr.GetOutputPort("v_ref")),
+        (sc.GetInputPort("speed"), pl.GetOutputPort("speed")),
+        (pl.GetInputPort("traction_cmd"), sc.GetOutputPort("traction_cmd")),
+        (pl.GetInputPort("articulation_rate_cmd"), tr.GetOutputPort("articulation_rate_cmd")),
+    }
+    wired = diagram.connection_map()
+    for (sys_in, sys_out) in connections:
+        key = (sys_in.get_system(), sys_in.get_index())
+        assert wired[key] == (sys_out.get_system(), sys_out.get_index()), sys_in.get_name()
+
+
+def test_build_rejects_unknown_controller(scenario_plan):
+    s, plan = scenario_plan
+    with pytest.raises(ValueError, match="controller"):
+        build_loading_cycle(s, plan, controller="pid")
+
+
+def test_short_cycle_lpv(run, scenario_plan):
+    s, plan = scenario_plan
+    result, m = run("lpv", 0.5, 8.0)
+    assert m["finite"]
+    assert np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.u_cmd))
+    assert result.t[-1] == pytest.approx(8.0, abs=plan.Ts)
+    assert m["solve_time_s"]["count"] == round(8.0 / plan.Ts)
+    assert m["mean_abs_tracking_error_m"] < 0.3
+    assert m["solver_failures"] == 0
+    assert m["injected_failures"] == 0
+
+
+@pytest.mark.parametrize("offset", [0.5, -0.5])
+def test_full_cycle_lpv(offset, run, scenario_plan):
+    s, plan = scenario_plan
+    result, m = run("lpv", offset)
+    assert m["finite"] and not m["diverged"]
+    assert m["solve_time_s"]["count"] == 2 * plan.N
+    assert m["solver_failures"] == 0, m["solver_failure_statuses"]
+    assert m["collisions"] == 0
+    assert m["max_tracking_error_m"] < 1.0
+    assert m["pose_error_at_loading"]["t_s"] == pytest.approx(2 * plan.half_duration, abs=0.1)
+    assert m["pose_error_at_loading"]["position_m"] < 0.2
+
+
+@pytest.mark.parametrize("offset", [0.5, -0.5])
+def test_lpv_tracks_better_than_lti(offset, run):
+    _, m_lpv = run("lpv", offset)
+    _, m_lti = run("lti", offset)
+    assert m_lti["finite"]
+    assert m_lpv["mean_abs_tracking_error_m"] < m_lti["mean_abs_tracking_error_m"], (
+        m_lpv["mean_abs_tracking_error_m"], m_lti["mean_abs_tracking_error_m"])
+
+
+def test_full_cycle_nl(run, scenario_plan):
+    s, plan = scenario_plan
+    _, m_nl = run("nl", 0.5)
+    _, m_lpv = run("lpv", 0.5)
+    assert m_nl["finite"] and not m_nl["diverged"]
+    assert m_nl["solver_failures"] == 0, m_nl["solver_failure_statuses"]
+    assert m_nl["collisions"] == 0
+    assert m_nl["mean_abs_tracking_error_m"] < 1.5 * m_lpv["mean_abs_tracking_error_m"]
+    assert m_nl["pose_error_at_loading"]["position_m"] < 0.2
