@@ -1,7 +1,6 @@
 """The three MPC trackers (paper Sec. 3): port contract, the QP against closed forms,
 zero-error fixed point, representation switch, rate bounds and fault handling."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -9,10 +8,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
 from wl_drake.lpv_mpc import LinearMpcQp, LpvMpc
-from wl_drake.lti_mpc import LtiMpc
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.nl_mpc import NlMpc
 from wl_drake.tracker import FaultInjection, error_frame, make_tracker, use_front
 from wl_drake.trajectory_source import NominalWindow, nominal_window
 

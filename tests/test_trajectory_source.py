@@ -1,8 +1,6 @@
 """PlannedTrajectory and the nominal window the trackers preview."""
 
 import numpy as np
-import pytest
-from pydrake.systems.analysis import Simulator
 
 from wl_drake.plan import Plan, PlanHalf, driving_direction
 from wl_drake.trajectory_source import PlannedTrajectory, nominal_window, reference_at

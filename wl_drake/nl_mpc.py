@@ -5,7 +5,7 @@ Euler model of the chosen representation instead of its linearisation::
 
     min  sum_{i=1}^{N-1} ||Q (x_i - x*_i)||^2 + ||Q_f (x_N - x*_N)||^2 + sum_{i<N} ||R (u_i - u*_i)||^2
          + w2 ||s||^2 + w1 sum(s)
-    s.t. x_{i+1} = x_i + Ts f(x_i, u_i),  x_0 = measured state        (eq. 3)
+    s.t. x_{i+1} = x_i + Ts f(x_i, u_i),  x_0 = measured state        (eq. 3; see _Defects)
          |u_i| <= u_max;  |u_i - u_{i-1}| <= [a_max, gddot_max] Ts ('physical')
          |gamma_i| <= gamma_max + s_i, s_i >= 0
 
@@ -30,26 +30,38 @@ import time
 
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
-from wl_drake.model import VehicleParams, f_front, f_rear, jacobians_front, jacobians_rear
+from wl_drake.model import VehicleParams, f_rear_batch, front_to_rear, jacobians_rear, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.planner import _chain, _values
 from wl_drake.tracker import StepOutcome, TrackerCore, error_frame
 from wl_drake.trajectory_source import NominalWindow
 
 
-def _batch(f):
-    def fb(x, u, p):
-        return np.asarray(f(x.T, u.T, p)).T
-    return fb
+def _offset_jacobian(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Dh (K, 4, 4) of the front-axle offset h(theta, gamma) = rear_to_front(x) - x."""
+    th, ga = x[:, 2], x[:, 3]
+    D = np.zeros((len(x), 4, 4))
+    D[:, 0, 2] = -p.L_r * np.sin(th) - p.L_f * np.sin(th + ga)
+    D[:, 0, 3] = -p.L_f * np.sin(th + ga)
+    D[:, 1, 2] = p.L_r * np.cos(th) + p.L_f * np.cos(th + ga)
+    D[:, 1, 3] = p.L_f * np.cos(th + ga)
+    return D
 
 
 class _Defects:
-    """x_{i+1} - x_i - Ts f(x_i, u_i), i < N, over variables [x_0..x_N, u_0..u_{N-1}]."""
+    """x_{i+1} - G(x_i, u_i), i < N, over variables [x_0..x_N, u_0..u_{N-1}].
+
+    Rear representation: G = x + Ts f_rear(x, u) (eq. 3). Front representation: the same
+    Euler step of the rear-axle model written in front-axle coordinates,
+    ``G(y, u) = F(F^-1(y) + Ts f_rear(F^-1(y), u))`` with ``F = rear_to_front``, so that the
+    plan (Euler-consistent in the rear representation) is an exact solution at zero error.
+    An Euler step of ``f_front`` differs from it by O(Ts^2) (~1e-3 m per step here), which
+    made NL-MPC correct a perfectly tracked plan. With ``F(x) = x + h(theta, gamma)``:
+    ``dG/dy = (I + Dh(x+)) (I + Ts A_r(x)) (I - Dh(x))``, ``dG/du = (I + Dh(x+)) Ts B_r(x)``.
+    """
 
     def __init__(self, N: int, Ts: float, p: VehicleParams, front: bool):
-        self.N, self.Ts, self.p = N, Ts, p
-        self.f = _batch(f_front if front else f_rear)
-        self.jac = jacobians_front if front else jacobians_rear
+        self.N, self.Ts, self.p, self.front = N, Ts, p, front
         nx = 4 * (N + 1)
         self.nvar = nx + 2 * N
         self.sparsity = [
@@ -63,20 +75,35 @@ class _Defects:
             J[4 * i:4 * i + 4, 4 * (i + 1):4 * (i + 2)] = np.eye(4)
         self._J0 = J
 
+    def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """G(x, u) for K knots (K, 4)."""
+        p = self.p
+        xr = front_to_rear(x.T, p).T if self.front else x
+        xr_next = xr + self.Ts * f_rear_batch(xr, u, p)
+        return rear_to_front(xr_next.T, p).T if self.front else xr_next
+
     def __call__(self, z):
         zv = _values(z)
-        N, Ts = self.N, self.Ts
+        N, Ts, p = self.N, self.Ts, self.p
         x = zv[:4 * (N + 1)].reshape(N + 1, 4)
         u = zv[4 * (N + 1):].reshape(N, 2)
-        value = (x[1:] - x[:-1] - Ts * self.f(x[:-1], u, self.p)).ravel()
+        value = (x[1:] - self.step(x[:-1], u)).ravel()
         if z.dtype != object:
             return value
-        A, B = self.jac(x[:-1], u, self.p)
+        xr = front_to_rear(x[:-1].T, p).T if self.front else x[:-1]
+        A, B = jacobians_rear(xr, u, p)
+        Gx = np.eye(4) + Ts * A
+        Gu = Ts * B
+        if self.front:
+            xr_next = xr + Ts * f_rear_batch(xr, u, p)
+            Dn = np.eye(4) + _offset_jacobian(xr_next, p)
+            Gx = Dn @ Gx @ (np.eye(4) - _offset_jacobian(xr, p))
+            Gu = Dn @ Gu
         J = self._J0.copy()
         nx = 4 * (N + 1)
         for i in range(N):
-            J[4 * i:4 * i + 4, 4 * i:4 * i + 4] = -np.eye(4) - Ts * A[i]
-            J[4 * i:4 * i + 4, nx + 2 * i:nx + 2 * i + 2] = -Ts * B[i]
+            J[4 * i:4 * i + 4, 4 * i:4 * i + 4] = -Gx[i]
+            J[4 * i:4 * i + 4, nx + 2 * i:nx + 2 * i + 2] = -Gu[i]
         return _chain(z, value, J)
 
 
@@ -155,7 +182,7 @@ class NlMpc(TrackerCore):
         self._prev_u: np.ndarray | None = None
 
     def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray) -> StepOutcome:
-        s, p, Ts, N = self.settings, self.vehicle, self.Ts, self.settings.horizon
+        s, p, N = self.settings, self.vehicle, self.settings.horizon
         frame = error_frame(window, x_meas, s, p)
         P = self.programs[frame.front]
         # Linear cost term -2 W x* (and -2 R u*), slack term fixed.
@@ -178,9 +205,8 @@ class NlMpc(TrackerCore):
         u_guess = np.clip(u_guess, -p.input_max, p.input_max)
         x_guess = np.empty((N + 1, 4))
         x_guess[0] = frame.x_meas
-        f = P.defects.f
         for i in range(N):
-            x_guess[i + 1] = x_guess[i] + Ts * f(x_guess[i:i + 1], u_guess[i:i + 1], p)[0]
+            x_guess[i + 1] = P.defects.step(x_guess[i:i + 1], u_guess[i:i + 1])[0]
         guess = np.concatenate([x_guess.ravel(), u_guess.ravel(),
                                 np.maximum(np.abs(x_guess[1:, 3]) - p.gamma_max, 0.0)])
         t0 = time.perf_counter()
