@@ -36,7 +36,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import StepOutcome, TrackerCore, error_frame
+from wl_drake.tracker import StepOutcome, TrackerCore, augment, error_frame
 from wl_drake.trajectory_source import NominalWindow
 
 
@@ -76,9 +76,10 @@ class LinearMpcQp:
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
         N = self.N = settings.horizon
         self.rate_limited = settings.formulation == "physical"
+        n = settings.state_dim
         w_state = np.tile(settings.state_weight, N + 1)
-        w_state[:4] = 0.0  # x_e(0) is given: its cost is a constant
-        w_state[-4:] = settings.terminal_weight
+        w_state[:n] = 0.0  # x_e(0) is given: its cost is a constant
+        w_state[-n:] = settings.terminal_weight
         self._w_state = w_state
         self._Rbar = np.diag(np.tile(settings.input_weight, N))
         prog = self.prog = MathematicalProgram()
@@ -123,7 +124,7 @@ class LinearMpcQp:
               gamma_nom: np.ndarray, u_last: np.ndarray) -> QpSolution:
         """Solve for the corrections.
 
-        ``A`` (N,4,4), ``B`` (N,4,2): discrete error dynamics; ``u_nom`` (N,2): u*(k..k+N-1);
+        ``A`` (N,n,n), ``B`` (N,n,2): discrete error dynamics (n = 4, or 5 with the speed lag); ``u_nom`` (N,2): u*(k..k+N-1);
         ``gamma_nom`` (N+1,): gamma*(k..k+N); ``u_last``: the input applied over the last
         step (zero at the start of a run: the machine is at rest).
         """
@@ -166,10 +167,13 @@ class LpvMpc(TrackerCore):
         self.qp = LinearMpcQp(settings, vehicle, Ts)
         self._eye = np.eye(4)
 
-    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray) -> StepOutcome:
-        frame = error_frame(window, x_meas, self.settings, self.vehicle)
+    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
+             v_meas: float | None = None) -> StepOutcome:
+        frame = error_frame(window, x_meas, self.settings, self.vehicle, self.Ts, v_meas)
         jac = jacobians_front if frame.front else jacobians_rear
-        dfdx, dfdu = jac(frame.x_nom[:-1], frame.u_nom, self.vehicle)
-        sol = self.qp.solve(frame.x_e0, self._eye + self.Ts * dfdx, self.Ts * dfdu, frame.u_nom,
-                            window.x[:, 3], u_last)
+        dfdx, dfdu = jac(frame.x_nom[:-1], frame.u_lin, self.vehicle)
+        A, B = self._eye + self.Ts * dfdx, self.Ts * dfdu
+        if frame.alpha > 0.0:
+            A, B = augment(A, B, frame.alpha)
+        sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last)
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)

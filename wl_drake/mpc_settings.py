@@ -40,6 +40,12 @@ class MpcSettings:
     """Quadratic penalty on the articulation-bound slack (1/rad^2)."""
     gamma_slack_linear: float = 1e4
     """Linear penalty on the articulation-bound slack (1/rad): exact penalty for small violations."""
+    speed_lag_s: float = 0.0
+    """Time constant (s) of a first-order lag from the speed command v_ref to the vehicle's
+    speed, modelled in the prediction of all three trackers (0: the paper's model, speed
+    follows v_ref at once). With a lag the state gains the speed, ``v(i+1) = v(i) +
+    alpha (v_ref(i) - v(i))`` with ``alpha = 1 - exp(-Ts / speed_lag_s)``, the measured speed
+    is its initial value, and the nominal command is ``v_ref* = v* + (v*(i+1) - v*(i)) / alpha``."""
     representation: str = "switch"
     """'switch' (paper Sec. 3.2: front-axle state driving forward, rear-axle reversing),
     or 'rear' / 'front' only, for experiments."""
@@ -76,20 +82,32 @@ class MpcSettings:
             w = np.asarray(getattr(self, name), float)
             if not np.all(np.isfinite(w)) or np.any(w < 0):
                 raise ValueError(f"{name}: weights must be finite and >= 0, got {getattr(self, name)!r}")
+        if not (np.isfinite(self.speed_lag_s) and self.speed_lag_s >= 0):
+            raise ValueError(f"speed_lag_s: must be finite and >= 0, got {self.speed_lag_s!r}")
         for name in ("Qf_factor", "gamma_slack_quadratic", "gamma_slack_linear", "nl_max_time_s", "osqp_eps"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be finite and > 0, got {v!r}")
 
     @property
+    def models_speed_lag(self) -> bool:
+        return self.speed_lag_s > 0.0
+
+    @property
+    def state_dim(self) -> int:
+        """4, or 5 with the modelled speed lag (the speed is then a state)."""
+        return 5 if self.models_speed_lag else 4
+
+    @property
     def state_weight(self) -> np.ndarray:
-        """diag of Q' Q."""
-        return np.asarray(self.Q, float) ** 2
+        """diag of Q' Q (zero on the speed state of the lag model: Q stays the paper's)."""
+        w = np.asarray(self.Q, float) ** 2
+        return np.append(w, 0.0) if self.models_speed_lag else w
 
     @property
     def terminal_weight(self) -> np.ndarray:
         """diag of Q_f' Q_f."""
-        return (self.Qf_factor * np.asarray(self.Q, float)) ** 2
+        return self.Qf_factor**2 * self.state_weight
 
     @property
     def input_weight(self) -> np.ndarray:

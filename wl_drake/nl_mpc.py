@@ -33,7 +33,7 @@ from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, Solve
 from wl_drake.model import VehicleParams, f_rear_batch, front_to_rear, jacobians_rear, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.planner import _chain, _values
-from wl_drake.tracker import StepOutcome, TrackerCore, error_frame
+from wl_drake.tracker import StepOutcome, TrackerCore, augment, error_frame, speed_lag_alpha
 from wl_drake.trajectory_source import NominalWindow
 
 
@@ -60,50 +60,63 @@ class _Defects:
     ``dG/dy = (I + Dh(x+)) (I + Ts A_r(x)) (I - Dh(x))``, ``dG/du = (I + Dh(x+)) Ts B_r(x)``.
     """
 
-    def __init__(self, N: int, Ts: float, p: VehicleParams, front: bool):
-        self.N, self.Ts, self.p, self.front = N, Ts, p, front
-        nx = 4 * (N + 1)
+    def __init__(self, N: int, Ts: float, p: VehicleParams, front: bool, alpha: float = 0.0):
+        self.N, self.Ts, self.p, self.front, self.alpha = N, Ts, p, front, alpha
+        n = self.n = 5 if alpha > 0.0 else 4
+        nx = n * (N + 1)
         self.nvar = nx + 2 * N
+        # Row n i + r depends on all of x_i, on x_{i+1}[r] and on u_i.
         self.sparsity = [
-            (4 * i + r, c)
+            (n * i + r, c)
             for i in range(N)
-            for r in range(4)
-            for c in [4 * i + j for j in range(4)] + [4 * (i + 1) + r, nx + 2 * i, nx + 2 * i + 1]
+            for r in range(n)
+            for c in [n * i + j for j in range(n)] + [n * (i + 1) + r, nx + 2 * i, nx + 2 * i + 1]
         ]
-        J = np.zeros((4 * N, self.nvar))
+        J = np.zeros((n * N, self.nvar))
         for i in range(N):
-            J[4 * i:4 * i + 4, 4 * (i + 1):4 * (i + 2)] = np.eye(4)
+            J[n * i:n * i + n, n * (i + 1):n * (i + 2)] = np.eye(n)
         self._J0 = J
 
+    def _kinematic_input(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """[v, gdot] that drives the kinematics: the speed state under the lag model."""
+        return np.column_stack([x[:, 4], u[:, 1]]) if self.n == 5 else u
+
     def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """G(x, u) for K knots (K, 4)."""
+        """G(x, u) for K knots (K, n)."""
         p = self.p
-        xr = front_to_rear(x.T, p).T if self.front else x
-        xr_next = xr + self.Ts * f_rear_batch(xr, u, p)
-        return rear_to_front(xr_next.T, p).T if self.front else xr_next
+        uk = self._kinematic_input(x, u)
+        xr = front_to_rear(x[:, :4].T, p).T if self.front else x[:, :4]
+        xr_next = xr + self.Ts * f_rear_batch(xr, uk, p)
+        nxt = rear_to_front(xr_next.T, p).T if self.front else xr_next
+        if self.n == 5:
+            nxt = np.column_stack([nxt, x[:, 4] + self.alpha * (u[:, 0] - x[:, 4])])
+        return nxt
 
     def __call__(self, z):
         zv = _values(z)
-        N, Ts, p = self.N, self.Ts, self.p
-        x = zv[:4 * (N + 1)].reshape(N + 1, 4)
-        u = zv[4 * (N + 1):].reshape(N, 2)
+        N, Ts, p, n = self.N, self.Ts, self.p, self.n
+        x = zv[:n * (N + 1)].reshape(N + 1, n)
+        u = zv[n * (N + 1):].reshape(N, 2)
         value = (x[1:] - self.step(x[:-1], u)).ravel()
         if z.dtype != object:
             return value
-        xr = front_to_rear(x[:-1].T, p).T if self.front else x[:-1]
-        A, B = jacobians_rear(xr, u, p)
+        uk = self._kinematic_input(x[:-1], u)
+        xr = front_to_rear(x[:-1, :4].T, p).T if self.front else x[:-1, :4]
+        A, B = jacobians_rear(xr, uk, p)
         Gx = np.eye(4) + Ts * A
         Gu = Ts * B
         if self.front:
-            xr_next = xr + Ts * f_rear_batch(xr, u, p)
+            xr_next = xr + Ts * f_rear_batch(xr, uk, p)
             Dn = np.eye(4) + _offset_jacobian(xr_next, p)
             Gx = Dn @ Gx @ (np.eye(4) - _offset_jacobian(xr, p))
             Gu = Dn @ Gu
+        if n == 5:
+            Gx, Gu = augment(Gx, Gu, self.alpha)
         J = self._J0.copy()
-        nx = 4 * (N + 1)
+        nx = n * (N + 1)
         for i in range(N):
-            J[4 * i:4 * i + 4, 4 * i:4 * i + 4] = -Gx[i]
-            J[4 * i:4 * i + 4, nx + 2 * i:nx + 2 * i + 2] = -Gu[i]
+            J[n * i:n * i + n, n * i:n * i + n] = -Gx[i]
+            J[n * i:n * i + n, nx + 2 * i:nx + 2 * i + 2] = -Gu[i]
         return _chain(z, value, J)
 
 
@@ -112,19 +125,20 @@ class _Program:
 
     def __init__(self, s: MpcSettings, p: VehicleParams, Ts: float, front: bool):
         N = s.horizon
+        n = s.state_dim
         prog = self.prog = MathematicalProgram()
-        self.X = prog.NewContinuousVariables(N + 1, 4, "x")
+        self.X = prog.NewContinuousVariables(N + 1, n, "x")
         self.U = prog.NewContinuousVariables(N, 2, "u")
         self.S = prog.NewContinuousVariables(N, "s")
         w = np.tile(s.state_weight, N)
-        w[-4:] = s.terminal_weight
+        w[-n:] = s.terminal_weight
         self.w_x = w
         self.w_u = np.tile(s.input_weight, N)
         self.cost_vars = np.concatenate([self.X[1:].ravel(), self.U.ravel(), self.S])
         diag = np.concatenate([2 * w, 2 * self.w_u, np.full(N, 2 * s.gamma_slack_quadratic)])
-        self._b = np.concatenate([np.zeros(4 * N + 2 * N), np.full(N, s.gamma_slack_linear)])
+        self._b = np.concatenate([np.zeros(n * N + 2 * N), np.full(N, s.gamma_slack_linear)])
         self.cost = prog.AddQuadraticCost(np.diag(diag), self._b.copy(), self.cost_vars, is_convex=True)
-        self.x0 = prog.AddBoundingBoxConstraint(np.zeros(4), np.zeros(4), self.X[0])
+        self.x0 = prog.AddBoundingBoxConstraint(np.zeros(n), np.zeros(n), self.X[0])
         prog.AddBoundingBoxConstraint(np.tile(-p.input_max, N), np.tile(p.input_max, N), self.U.ravel())
         prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), self.S)
         g = self.X[1:, 3]
@@ -139,10 +153,11 @@ class _Program:
             self.rate = prog.AddLinearConstraint(Dm, -step, step, self.U.ravel())
         # The cost weights span 1e-2..1e5: without scaling, L-BFGS needs hundreds of
         # iterations. Scale each variable by 1/sqrt(its weight) so IPOPT sees Hessian ~ 2 I.
+        # (The unweighted speed state of the lag model keeps scale 1.)
         for var, wt in zip(self.cost_vars, diag / 2.0):
-            prog.SetVariableScaling(var, float(1.0 / np.sqrt(wt)))
-        self.defects = _Defects(N, Ts, p, front)
-        b = prog.AddConstraint(self.defects, np.zeros(4 * N), np.zeros(4 * N),
+            prog.SetVariableScaling(var, float(1.0 / np.sqrt(wt)) if wt > 0 else 1.0)
+        self.defects = _Defects(N, Ts, p, front, speed_lag_alpha(s, Ts))
+        b = prog.AddConstraint(self.defects, np.zeros(n * N), np.zeros(n * N),
                                np.concatenate([self.X.ravel(), self.U.ravel()]), description="dynamics")
         b.evaluator().SetGradientSparsityPattern(self.defects.sparsity)
         self.options = SolverOptions()
@@ -181,17 +196,22 @@ class NlMpc(TrackerCore):
         self.solver = SnoptSolver() if settings.nl_solver == "snopt" else IpoptSolver()
         self._prev_u: np.ndarray | None = None
 
-    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray) -> StepOutcome:
-        s, p, N = self.settings, self.vehicle, self.settings.horizon
-        frame = error_frame(window, x_meas, s, p)
+    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
+             v_meas: float | None = None) -> StepOutcome:
+        s, p, N, n = self.settings, self.vehicle, self.settings.horizon, self.settings.state_dim
+        frame = error_frame(window, x_meas, s, p, self.Ts, v_meas)
         P = self.programs[frame.front]
+        x_nom = frame.x_nom
+        x_start = frame.x_meas
+        if n == 5:
+            x_nom = np.column_stack([x_nom, np.append(frame.u_lin[:, 0], frame.u_lin[-1, 0])])
+            x_start = np.append(x_start, frame.u_lin[0, 0] + frame.x_e0[4])
         # Linear cost term -2 W x* (and -2 R u*), slack term fixed.
         b = P._b.copy()
-        b[:4 * N] = -2.0 * P.w_x * frame.x_nom[1:].ravel()
-        b[4 * N:6 * N] = -2.0 * P.w_u * frame.u_nom.ravel()
-        diag = np.diag(P.cost.evaluator().Q())
-        P.cost.evaluator().UpdateCoefficients(np.diag(diag), b, 0.0, is_convex=True)
-        P.x0.evaluator().set_bounds(frame.x_meas, frame.x_meas)
+        b[:n * N] = -2.0 * P.w_x * x_nom[1:].ravel()
+        b[n * N:(n + 2) * N] = -2.0 * P.w_u * frame.u_nom.ravel()
+        P.cost.evaluator().UpdateCoefficients(P.cost.evaluator().Q(), b, 0.0, is_convex=True)
+        P.x0.evaluator().set_bounds(x_start, x_start)
         if P.rate is not None:
             lo, hi = -P._rate_step.copy(), P._rate_step.copy()
             lo[:2] += u_last
@@ -203,8 +223,8 @@ class NlMpc(TrackerCore):
         else:
             u_guess = np.vstack([self._prev_u[1:], frame.u_nom[-1:]])
         u_guess = np.clip(u_guess, -p.input_max, p.input_max)
-        x_guess = np.empty((N + 1, 4))
-        x_guess[0] = frame.x_meas
+        x_guess = np.empty((N + 1, n))
+        x_guess[0] = x_start
         for i in range(N):
             x_guess[i + 1] = P.defects.step(x_guess[i:i + 1], u_guess[i:i + 1])[0]
         guess = np.concatenate([x_guess.ravel(), u_guess.ravel(),

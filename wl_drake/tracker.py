@@ -55,7 +55,32 @@ class ErrorFrame:
     x_e0: np.ndarray
     """Initial error x_meas - x_nom[0], heading error wrapped to (-pi, pi]."""
     u_nom: np.ndarray
-    """Nominal inputs (N, 2)."""
+    """Nominal commands [v_ref*, gdot*] (N, 2); v_ref* = v* without a speed-lag model."""
+    u_lin: np.ndarray
+    """The plan's inputs [v*, gdot*] (N, 2): the kinematic linearisation point."""
+    alpha: float = 0.0
+    """Speed-lag factor 1 - exp(-Ts / speed_lag_s); 0 without the lag model."""
+
+
+def speed_lag_alpha(settings: MpcSettings, Ts: float) -> float:
+    """alpha of the speed-lag model (0 when it is off)."""
+    return float(1.0 - np.exp(-Ts / settings.speed_lag_s)) if settings.models_speed_lag else 0.0
+
+
+def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """Error dynamics with the speed lag: state [x_e, v_e], input [v_ref_e, gdot_e].
+
+    ``x_e+ = A x_e + B[:, 0] v_e + B[:, 1] gdot_e`` and ``v_e+ = (1 - alpha) v_e + alpha v_ref_e``.
+    """
+    N = A.shape[0]
+    Aa = np.zeros((N, 5, 5))
+    Aa[:, :4, :4] = A
+    Aa[:, :4, 4] = B[:, :, 0]
+    Aa[:, 4, 4] = 1.0 - alpha
+    Ba = np.zeros((N, 5, 2))
+    Ba[:, :4, 1] = B[:, :, 1]
+    Ba[:, 4, 0] = alpha
+    return Aa, Ba
 
 
 def use_front(window: NominalWindow, settings: MpcSettings) -> bool:
@@ -68,7 +93,8 @@ def use_front(window: NominalWindow, settings: MpcSettings) -> bool:
     return bool(window.direction[0] > 0)
 
 
-def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSettings, p: VehicleParams) -> ErrorFrame:
+def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSettings, p: VehicleParams,
+                Ts: float = 0.2, v_meas: float | None = None) -> ErrorFrame:
     front = use_front(window, settings)
     x_nom = window.x.copy()
     x_meas = np.asarray(x_meas_rear, float).copy()
@@ -78,7 +104,15 @@ def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSet
     # Shift the nominal heading by whole turns so that theta errors are wrapped.
     x_nom[:, 2] += (x_meas[2] - x_nom[0, 2]) - wrap_angle(x_meas[2] - x_nom[0, 2])
     x_e0 = x_meas - x_nom[0]
-    return ErrorFrame(front, x_nom, x_meas, x_e0, window.u)
+    alpha = speed_lag_alpha(settings, Ts)
+    u_nom = window.u
+    if alpha > 0.0:
+        v = window.u[:, 0]
+        v_next = np.append(v[1:], v[-1])
+        u_nom = np.column_stack([v + (v_next - v) / alpha, window.u[:, 1]])
+        v0 = v[0] if v_meas is None or not np.isfinite(v_meas) else float(v_meas)
+        x_e0 = np.append(x_e0, v0 - v[0])
+    return ErrorFrame(front, x_nom, x_meas, x_e0, u_nom, window.u, alpha)
 
 
 @dataclass
@@ -102,8 +136,9 @@ class TrackerCore(ABC):
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
 
     @abstractmethod
-    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray) -> StepOutcome:
-        """One receding-horizon step from the measured rear-axle state."""
+    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
+             v_meas: float | None = None) -> StepOutcome:
+        """One receding-horizon step from the measured rear-axle state (and speed)."""
 
 
 @dataclass
@@ -215,7 +250,8 @@ class MpcTracker(LeafSystem):
             outcome = StepOutcome(np.full((N, 2), np.nan), False, "injected failure", False)
         else:
             try:
-                outcome = self.core.step(window, x_meas, u_last)
+                v_meas = float(self._speed_port.Eval(context)[0]) if self._speed_port.HasValue(context) else None
+                outcome = self.core.step(window, x_meas, u_last, v_meas)
             except (RuntimeError, ValueError, np.linalg.LinAlgError) as e:  # a solver wrapper error is a failed step
                 outcome = StepOutcome(np.full((N, 2), np.nan), False, f"error: {e}", False)
         seq = outcome.u_seq
