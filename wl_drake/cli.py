@@ -8,6 +8,7 @@ run        plan (or load a plan) and track the cycle with one controller
 compare    all three trackers on one plan: Table 3 and the paper's Fig. 5-7
 diagram    export the loading-cycle diagram as Graphviz (.dot, .svg)
 plot       redraw the figures of a saved run
+burden     per-step cost of each tracker vs the horizon (the paper's Fig. 8)
 
 Adding a command: write ``_add_<command>(subparsers)`` that creates its parser (use
 :func:`_add_scenario_arg` for ``--scenario``) and sets ``handler=`` to a function
@@ -270,6 +271,35 @@ def _add_plot(subparsers) -> None:
     parser.set_defaults(handler=_cmd_plot)
 
 
+def _cmd_burden(args) -> int:
+    from wl_drake import experiments as ex
+
+    scenario = scenario_from_args(args)
+    settings = settings_from_args(args)
+    out = ex.output_dir(args.out)
+    plan = ex.get_plan(scenario, args.plan, quiet=args.quiet)
+    doc = ex.burden(scenario, plan, plant=args.plant, settings=settings, horizons=args.horizons,
+                    controllers=args.controllers, out=out, quiet=args.quiet)
+    print(ex.burden_table(doc))
+    print(f"wrote {out}/burden.json and burden.png")
+    return 0
+
+
+def _add_burden(subparsers) -> None:
+    from wl_drake.mpc_settings import CONTROLLERS
+
+    parser = subparsers.add_parser("burden", help="per-step cost of each tracker vs the horizon (Fig. 8)",
+                                   description="Closed loop for each tracker and horizon on one plan; "
+                                               "per-step time of the tracker update (median, p5, p95, max).")
+    _add_scenario_arg(parser)
+    _add_plan_arg(parser)
+    parser.add_argument("--horizons", type=_positive_int, nargs="+", default=[5, 10, 15, 20, 30, 40])
+    parser.add_argument("--controllers", choices=CONTROLLERS, nargs="+", default=list(CONTROLLERS))
+    parser.add_argument("--out", required=True, metavar="DIR")
+    _add_loop_args(parser)
+    parser.set_defaults(handler=_cmd_burden)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -284,6 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compare(subparsers)
     _add_diagram(subparsers)
     _add_plot(subparsers)
+    _add_burden(subparsers)
     return parser
 
 

@@ -282,3 +282,49 @@ def export_diagram(scenario, plan: Plan, *, controller: str, plant: str, setting
         say("note: Graphviz's `dot` is not installed, so only the .dot file was written "
             "(install graphviz, e.g. `apt-get install graphviz`, for .svg)")
     return paths
+
+
+def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizons, controllers=("lpv", "lti", "nl"),
+           out: Path, quiet: bool = False) -> dict:
+    """Per-step cost of each tracker's update vs the horizon (paper Fig. 8); one plan reused."""
+    doc = {"plant": plant, "scenario": scenario.name, "horizons": [int(h) for h in horizons],
+           "controllers": {c: {} for c in controllers}}
+    for c in controllers:
+        for N in horizons:
+            s = replace(settings, mpc=replace(settings.mpc, horizon=int(N)))
+            if not quiet:
+                say(f"{LABELS[c]}, N = {N} ...")
+            result, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
+            t = result.step_times
+            doc["controllers"][c][str(N)] = {
+                "median_s": float(np.median(t)),
+                "p5_s": float(np.percentile(t, 5)),
+                "p95_s": float(np.percentile(t, 95)),
+                "max_s": float(np.max(t)),
+                "mean_s": float(np.mean(t)),
+                "steps": int(len(t)),
+                "solver_failures": m["solver_failures"],
+                "mean_abs_tracking_error_m": m["mean_abs_tracking_error_m"],
+            }
+    doc["manifest"] = manifest(scenario, settings)
+    (out / "burden.json").write_text(json.dumps(doc, indent=1))
+    from wl_drake.plotting import burden_figure
+
+    burden_figure(doc).savefig(out / "burden.png", dpi=110)
+    return doc
+
+
+def burden_table(doc: dict) -> str:
+    hs = doc["horizons"]
+    lines = [f"per-step time of the tracker update, median [p5, p95] in ms ({doc['plant']} plant)",
+             f"{'N':>4} " + " ".join(f"{LABELS[c]:>22}" for c in doc["controllers"]) + "   LPV/LTI"]
+    for h in hs:
+        cells = []
+        for c, d in doc["controllers"].items():
+            e = d[str(h)]
+            cells.append(f"{e['median_s'] * 1e3:7.2f} [{e['p5_s'] * 1e3:5.2f},{e['p95_s'] * 1e3:6.2f}]")
+        ratio = ""
+        if "lpv" in doc["controllers"] and "lti" in doc["controllers"]:
+            ratio = f"{doc['controllers']['lpv'][str(h)]['median_s'] / doc['controllers']['lti'][str(h)]['median_s']:8.2f}"
+        lines.append(f"{h:>4} " + " ".join(f"{x:>22}" for x in cells) + ratio)
+    return "\n".join(lines)
