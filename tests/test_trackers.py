@@ -10,7 +10,7 @@ from pydrake.systems.analysis import Simulator
 from wl_drake.lpv_mpc import LinearMpcQp, LpvMpc
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import FaultInjection, error_frame, make_tracker, use_front
+from wl_drake.tracker import augment, FaultInjection, error_frame, make_tracker, use_front
 from wl_drake.trajectory_source import NominalWindow, nominal_window
 
 CONTROLLERS = ("lpv", "lti", "nl")
@@ -43,9 +43,9 @@ def _context(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
     return ctx
 
 
-def _update(tracker, plan, t, x_meas, u_last=(0.0, 0.0)):
+def _update(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
     """One periodic update; returns the new command [v_ref, gdot_cmd]."""
-    ctx = _context(tracker, plan, t, x_meas, u_last)
+    ctx = _context(tracker, plan, t, x_meas, u_last, speed)
     return tracker.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).get_value()[:2].copy()
 
 
@@ -124,7 +124,7 @@ def test_single_step_qp_matches_closed_form():
     """N = 1, straight nominal (theta = gamma = 0, v* = 1): u = -(B'WB + R)^-1 B'W A x_e0."""
     p = VehicleParams()
     Ts = 0.2
-    st = MpcSettings(horizon=1, formulation="paper")
+    st = MpcSettings(horizon=1, formulation="paper", speed_lag_s=0.0)
     qp = LinearMpcQp(st, p, Ts)
     # Hand-written Jacobians of f_rear at theta = gamma = 0, v = 1, gdot = 0:
     # xdot = v, ydot = v theta, thetadot = (v gamma - L_f gdot) / (L_r + L_f), gammadot = gdot.
@@ -172,7 +172,7 @@ RICCATI_KNOTS = [(0, 6), (0, 30), (0, 74), (0, 90), (1, 22), (1, 58), (1, 86)]
 def test_lpv_qp_equals_riccati_lq_when_constraints_inactive(representation, scenario_plan):
     s, plan = scenario_plan
     p, Ts = s.vehicle, plan.Ts
-    st = MpcSettings(formulation="paper", representation=representation)
+    st = MpcSettings(formulation="paper", representation=representation, speed_lag_s=0.0)
     N = st.horizon
     core = LpvMpc(st, p, Ts)
     W, Wf, R = np.diag(st.state_weight), np.diag(st.terminal_weight), np.diag(st.input_weight)
@@ -217,7 +217,7 @@ ZERO_ERROR_KNOTS = [(0, 5), (0, 80), (0, 95), (1, 5), (1, 20), (1, 60), (1, 80),
 @pytest.mark.parametrize("controller,kw", [("lpv", {}), ("lti", {"lti_linearization": "nominal"})])
 def test_zero_error_gives_nominal_input_linear(controller, kw, scenario_plan):
     s, plan = scenario_plan
-    tracker = make_tracker(controller, MpcSettings(**kw), s.vehicle, plan.Ts)
+    tracker = make_tracker(controller, MpcSettings(**kw, speed_lag_s=0.0), s.vehicle, plan.Ts)
     for half, k in ZERO_ERROR_KNOTS:
         h = plan.halves[half]
         u = _update(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
@@ -228,7 +228,7 @@ def test_zero_error_gives_nominal_input_linear(controller, kw, scenario_plan):
 def test_zero_error_gives_nominal_input_nl_reversing(scenario_plan):
     """Reversing knots (rear-axle representation): the plan is a fixed point of NL-MPC."""
     s, plan = scenario_plan
-    tracker = make_tracker("nl", MpcSettings(), s.vehicle, plan.Ts)
+    tracker = make_tracker("nl", MpcSettings(speed_lag_s=0.0), s.vehicle, plan.Ts)
     n = 0
     for half, k in ZERO_ERROR_KNOTS:
         h = plan.halves[half]
@@ -254,7 +254,7 @@ def test_zero_error_gives_nominal_input_nl_forward(scenario_plan):
     consistent with the plan (e.g. x_f+ = F(F^-1(x_f) + Ts f_rear(F^-1(x_f), u))).
     """
     s, plan = scenario_plan
-    tracker = make_tracker("nl", MpcSettings(), s.vehicle, plan.Ts)
+    tracker = make_tracker("nl", MpcSettings(speed_lag_s=0.0), s.vehicle, plan.Ts)
     worst = []
     for half, k in ZERO_ERROR_KNOTS:
         h = plan.halves[half]
@@ -321,7 +321,7 @@ def test_use_front_on_the_plan(scenario_plan):
 
 def test_error_frame_front_position_and_wrapped_heading():
     p = VehicleParams()
-    st = MpcSettings()
+    st = MpcSettings(speed_lag_s=0.0)
     x_nom0 = np.array([2.0, -1.0, 0.3, 0.2])
     w = _window([1.0] * 10, x0=x_nom0)
     x_meas = x_nom0 + np.array([0.1, -0.2, 0.05, 0.02])
@@ -347,7 +347,7 @@ def test_error_frame_wraps_heading(theta_nom, v):
     w = _window([v] * 10, x0=x_nom0)
     x_meas = x_nom0.copy()
     x_meas[2] += 2 * np.pi + 0.1
-    fr = error_frame(w, x_meas, MpcSettings(), p)
+    fr = error_frame(w, x_meas, MpcSettings(speed_lag_s=0.0), p)
     assert fr.x_e0[2] == pytest.approx(0.1, abs=1e-12)
     # the whole nominal is shifted by the same whole turn
     np.testing.assert_allclose(np.diff(fr.x_nom[:, 2]), 0.0, atol=1e-12)
@@ -355,7 +355,7 @@ def test_error_frame_wraps_heading(theta_nom, v):
     # positions: the same as a measurement with theta_nom + 0.1
     x_alt = x_nom0.copy()
     x_alt[2] += 0.1
-    fr_alt = error_frame(w, x_alt, MpcSettings(), p)
+    fr_alt = error_frame(w, x_alt, MpcSettings(speed_lag_s=0.0), p)
     np.testing.assert_allclose(fr.x_e0, fr_alt.x_e0, atol=1e-9)
 
 
@@ -438,3 +438,39 @@ def test_non_finite_measurement_gives_finite_command(controller, scenario_plan):
         assert r.status == "non-finite measurement"
     assert len(tracker.stats.failures()) == 2
     assert tracker.stats.injected_failures() == []
+
+
+# ---------------------------------------------------------------------------
+# The speed-lag model (MpcSettings.speed_lag_s > 0)
+# ---------------------------------------------------------------------------
+
+
+def test_augment_is_the_lagged_speed_in_the_error_dynamics():
+    rng = np.random.default_rng(3)
+    A, B = rng.normal(size=(3, 4, 4)), rng.normal(size=(3, 4, 2))
+    Aa, Ba = augment(A, B, 0.3)
+    z, u = rng.normal(size=5), rng.normal(size=2)
+    nxt = Aa[1] @ z + Ba[1] @ u
+    # position/heading rows see the speed state, not the speed command
+    np.testing.assert_allclose(nxt[:4], A[1] @ z[:4] + B[1] @ np.array([z[4], u[1]]))
+    assert nxt[4] == pytest.approx(0.7 * z[4] + 0.3 * u[0])
+
+
+@pytest.mark.parametrize("controller,kw,tol", [("lpv", {}, 1e-6), ("lti", {"lti_linearization": "nominal"}, 1e-6),
+                                               ("nl", {}, 1e-4)])
+def test_zero_error_with_speed_lag_gives_the_nominal_command(controller, kw, tol, scenario_plan):
+    """Measured pose and speed on the plan: the command is v_ref* = v* + (v*(k+1) - v*(k)) / alpha.
+
+    Formulation 'paper': v_ref* may change by more than a_max Ts between knots (its jerk term),
+    and an active rate bound would (correctly) move the command off the nominal.
+    """
+    s, plan = scenario_plan
+    st = MpcSettings(**kw, speed_lag_s=0.5, formulation="paper")
+    alpha = 1.0 - np.exp(-plan.Ts / 0.5)
+    tracker = make_tracker(controller, st, s.vehicle, plan.Ts)
+    for half, k in ZERO_ERROR_KNOTS[:5]:
+        h = plan.halves[half]
+        u_last = np.array([h.u[k - 1, 0] + (h.u[k, 0] - h.u[k - 1, 0]) / alpha, h.u[k - 1, 1]])
+        u = _update(tracker, plan, _t(plan, half, k), h.x[k], u_last=u_last, speed=h.u[k, 0])
+        expected = [h.u[k, 0] + (h.u[k + 1, 0] - h.u[k, 0]) / alpha, h.u[k, 1]]
+        np.testing.assert_allclose(u, expected, rtol=0, atol=tol, err_msg=f"half {half} knot {k}")

@@ -218,7 +218,7 @@ def _add_compare(subparsers) -> None:
     _add_plan_arg(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     parser.add_argument("--seeds", type=_positive_int, default=1, help="disturbance seeds per controller (default: 1)")
-    _add_loop_args(parser)
+    _add_loop_args(parser, plant_default="highfidelity")
     parser.set_defaults(handler=_cmd_compare)
 
 

@@ -40,10 +40,12 @@ class MpcSettings:
     """Quadratic penalty on the articulation-bound slack (1/rad^2)."""
     gamma_slack_linear: float = 1e4
     """Linear penalty on the articulation-bound slack (1/rad): exact penalty for small violations."""
-    speed_lag_s: float = 0.0
+    speed_lag_s: float = 0.5
     """Time constant (s) of a first-order lag from the speed command v_ref to the vehicle's
-    speed, modelled in the prediction of all three trackers (0: the paper's model, speed
-    follows v_ref at once). With a lag the state gains the speed, ``v(i+1) = v(i) +
+    speed, modelled in the prediction of all three trackers alike; 0 gives the paper's model
+    (speed follows v_ref at once). The default is the design time constant 1/kp of the
+    default speed controller (kp = 2 1/s), not a value fitted to tracking results; without
+    it LPV-MPC fell into a speed limit cycle on the high-fidelity plant (docs/results.md). With a lag the state gains the speed, ``v(i+1) = v(i) +
     alpha (v_ref(i) - v(i))`` with ``alpha = 1 - exp(-Ts / speed_lag_s)``, the measured speed
     is its initial value, and the nominal command is ``v_ref* = v* + (v*(i+1) - v*(i)) / alpha``."""
     representation: str = "switch"

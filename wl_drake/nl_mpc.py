@@ -204,7 +204,7 @@ class NlMpc(TrackerCore):
         x_nom = frame.x_nom
         x_start = frame.x_meas
         if n == 5:
-            x_nom = np.column_stack([x_nom, np.append(frame.u_lin[:, 0], frame.u_lin[-1, 0])])
+            x_nom = np.column_stack([x_nom, np.append(frame.u_lin[:, 0], window.u_end[0])])
             x_start = np.append(x_start, frame.u_lin[0, 0] + frame.x_e0[4])
         # Linear cost term -2 W x* (and -2 R u*), slack term fixed.
         b = P._b.copy()

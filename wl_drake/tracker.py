@@ -108,7 +108,7 @@ def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSet
     u_nom = window.u
     if alpha > 0.0:
         v = window.u[:, 0]
-        v_next = np.append(v[1:], v[-1])
+        v_next = np.append(v[1:], window.u_end[0])
         u_nom = np.column_stack([v + (v_next - v) / alpha, window.u[:, 1]])
         v0 = v[0] if v_meas is None or not np.isfinite(v_meas) else float(v_meas)
         x_e0 = np.append(x_e0, v0 - v[0])

@@ -9,7 +9,7 @@ half's final pose with zero input (the machine comes to rest at the unloading po
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -34,6 +34,8 @@ class NominalWindow:
     """Nominal inputs u*(k..k+H-1), shape (H, 2)."""
     direction: np.ndarray
     """Planned driving direction of knots k..k+H-1 (+1 / -1), shape (H,)."""
+    u_end: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """Nominal input u*(k+H) just past the window (zero past the end of the half)."""
 
 
 def locate(plan: Plan, t: float) -> tuple[int, int]:
@@ -54,7 +56,8 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
     u = h.u[np.minimum(idx[:-1], N)].copy()
     u[idx[:-1] >= N] = 0.0  # at rest past the end of the half
     direction = h.direction[idx[:-1]]
-    return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction)
+    u_end = h.u[idx[-1]].copy() if k + horizon < N else np.zeros(2)
+    return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction, u_end=u_end)
 
 
 def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
