@@ -74,6 +74,23 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def _probability(text: str) -> float:
+    v = _finite_float(text)
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {v:g}")
+    return v
+
+
 def _finite_float(text: str) -> float:
     import math
 
@@ -103,7 +120,11 @@ def _add_loop_args(parser, *, plant_default: str = "kinematic") -> None:
     parser.add_argument("--settings", metavar="FILE", default=None, help="YAML/JSON file of CycleSettings overrides")
     parser.add_argument("--lateral-offset", type=_finite_float, default=None, metavar="M",
                         help="initial lateral offset of the rear axle, + to the left (default: 0.5)")
-    parser.add_argument("--seed", type=int, default=None, help="disturbance/noise seed (default: 0)")
+    parser.add_argument("--seed", type=_nonneg_int, default=None, help="disturbance/noise/fault seed (default: 0)")
+    parser.add_argument("--inject-solver-failure-rate", type=_probability, default=None, metavar="P",
+                        help="treat each tracker solve as failed with probability P (fault injection)")
+    parser.add_argument("--sensor-dropout-rate", type=_probability, default=None, metavar="P",
+                        help="lose each measurement sample with probability P, holding the last (fault injection)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -131,6 +152,15 @@ def settings_from_args(args):
         s = replace(s, lateral_offset=args.lateral_offset)
     if getattr(args, "seed", None) is not None:
         s = replace(s, seed=args.seed)
+    if getattr(args, "inject_solver_failure_rate", None) is not None:
+        s = replace(s, inject_solver_failure_rate=args.inject_solver_failure_rate)
+    if getattr(args, "sensor_dropout_rate", None) is not None:
+        s = replace(s, sensor_dropout_rate=args.sensor_dropout_rate)
+    for name in ("inject_solver_failure_rate", "sensor_dropout_rate"):
+        if not 0.0 <= getattr(s, name) <= 1.0:
+            raise UserError(f"settings: {name}: must be a probability in [0, 1], got {getattr(s, name)}")
+    if s.log_period <= 0.0:
+        raise UserError(f"settings: log_period: must be > 0, got {s.log_period}")
     return s
 
 

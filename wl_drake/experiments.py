@@ -139,6 +139,8 @@ def load_result(path: Path) -> RunResult:
     kw["step_status"] = [str(s) for s in kw["step_status"]]
     kw["wall_time_s"] = float(kw["wall_time_s"])
     kw["sim_time_s"] = float(kw["sim_time_s"])
+    if "sensor_dropouts" in kw:
+        kw["sensor_dropouts"] = int(kw["sensor_dropouts"])
     return RunResult(**kw)
 
 

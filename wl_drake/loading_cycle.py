@@ -25,6 +25,7 @@ from pydrake.systems.primitives import VectorLogSink
 from wl_drake.kinematic_plant import LongitudinalParams, make_kinematic_plant, set_plant_initial_state
 from wl_drake.mpc_settings import CONTROLLERS, MpcSettings
 from wl_drake.plan import Plan
+from wl_drake.sensor_dropout import SensorDropout
 from wl_drake.speed_controller import SpeedController, SpeedControllerParams
 from wl_drake.tracker import FaultInjection, MpcTracker, make_tracker
 from wl_drake.trajectory_source import PlannedTrajectory
@@ -51,6 +52,8 @@ class CycleSettings:
     """Disturbance / noise seed of the high-fidelity plant and of fault injection."""
     inject_solver_failure_rate: float = 0.0
     """Probability that a tracker step is treated as a failed solve (fault injection)."""
+    sensor_dropout_rate: float = 0.0
+    """Probability that a measurement sample is lost and the last one held (fault injection)."""
     highfidelity: dict = field(default_factory=dict)
     """Overrides of the high-fidelity plant's parameters (field -> value)."""
 
@@ -71,6 +74,8 @@ class CycleSystems:
     """Tracker command [v_ref, gdot_cmd]."""
     reference_log: VectorLogSink
     """Held plan reference x_ref."""
+    sensor_dropout: SensorDropout | None = None
+    """Present when ``sensor_dropout_rate > 0``."""
 
 
 def initial_state(scenario, settings: CycleSettings) -> np.ndarray:
@@ -113,9 +118,18 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     builder.AddSystem(plant_sys)
     c = builder.Connect
     c(source.GetOutputPort("plan"), tracker.GetInputPort("plan"))
-    c(plant_sys.GetOutputPort("state"), tracker.GetInputPort("state"))
-    c(plant_sys.GetOutputPort("speed"), tracker.GetInputPort("speed"))
+    measured_state, measured_speed = plant_sys.GetOutputPort("state"), plant_sys.GetOutputPort("speed")
+    dropout = None
+    if settings.sensor_dropout_rate > 0.0:
+        dropout = builder.AddNamedSystem(
+            "sensor_dropout", SensorDropout(rate=settings.sensor_dropout_rate, period=plan.Ts, seed=settings.seed))
+        c(measured_state, dropout.GetInputPort("state_in"))
+        c(measured_speed, dropout.GetInputPort("speed_in"))
+        measured_state, measured_speed = dropout.GetOutputPort("state"), dropout.GetOutputPort("speed")
+    c(measured_state, tracker.GetInputPort("state"))
+    c(measured_speed, tracker.GetInputPort("speed"))
     c(tracker.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
+    # The speed loop runs on the machine at a high rate: it sees the plant's speed directly.
     c(plant_sys.GetOutputPort("speed"), speed.GetInputPort("speed"))
     c(speed.GetOutputPort("traction_cmd"), plant_sys.GetInputPort("traction_cmd"))
     c(tracker.GetOutputPort("articulation_rate_cmd"), plant_sys.GetInputPort("articulation_rate_cmd"))
@@ -134,6 +148,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         speed_log=log("speed_logger", plant_sys.GetOutputPort("true_speed"), 1),
         command_log=log("command_logger", tracker.GetOutputPort("u_cmd"), 2),
         reference_log=log("reference_logger", source.GetOutputPort("x_ref"), 4),
+        sensor_dropout=dropout,
     )
     diagram = builder.Build()
     diagram.set_name("loading_cycle")
@@ -163,6 +178,8 @@ class RunResult:
     """Command applied at each tracker step (S, 2)."""
     wall_time_s: float
     sim_time_s: float
+    sensor_dropouts: int = 0
+    """Measurement samples lost and held (fault injection)."""
 
 
 def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan, settings: CycleSettings | None = None,
@@ -211,4 +228,6 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
         step_u=np.array([r.u for r in recs]).reshape(-1, 2),
         wall_time_s=wall,
         sim_time_s=float(t_final),
+        sensor_dropouts=(systems.sensor_dropout.dropouts(systems.sensor_dropout.GetMyContextFromRoot(ctx))
+                         if systems.sensor_dropout is not None else 0),
     )

@@ -99,6 +99,7 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         "solver_failures": int(np.count_nonzero(real_fail)),
         "solver_failure_statuses": statuses,
         "injected_failures": int(np.count_nonzero(result.step_injected)),
+        "sensor_dropouts": int(getattr(result, "sensor_dropouts", 0)),
         "speed_sign_changes": sign_changes(result.step_u[:, 0]),
         "min_clearance_m": float(clear.min()) if rects else float("inf"),
         "min_footprint_clearance_m": float(foot),
