@@ -10,12 +10,12 @@ Euler model of the chosen representation instead of its linearisation::
          |gamma_i| <= gamma_max + s_i, s_i >= 0
 
 solved through ``MathematicalProgram`` with SNOPT (default) or IPOPT (``MpcSettings.nl_solver``).
-Why SNOPT by default, measured on the default cycle (kinematic plant, +0.5 m, N = 10, first half):
-Drake gives IPOPT no Hessian, and its L-BFGS approximation meets the Lagrangian curvature
-of the dynamics times the large multipliers that Q_f = 10 Q produces; even with the
-variables scaled to a unit cost Hessian, IPOPT hit its iteration limit on 12 of 100 steps
-(median 54 ms per step), while SNOPT solved every step (median 14 ms), to the same
-tracking error. One program per representation is
+Why SNOPT by default, measured on the default cycle (kinematic plant, +0.5 m, N = 10, whole
+cycle, `wl-drake run --controller nl [--settings nl_solver: ipopt]`): Drake gives IPOPT no
+Hessian, and its L-BFGS approximation meets the Lagrangian curvature of the dynamics times
+the large multipliers that Q_f = 10 Q produces; even with the variables scaled to a unit cost
+Hessian, IPOPT hit its iteration limit on 58 of 200 steps (median 110 ms per step, mean error
+0.066 m), while SNOPT solved every step (median 5.7 ms, p95 12 ms, mean error 0.058 m). One program per representation is
 built once (front-axle while the plan drives forward, rear-axle while it reverses,
 as in :mod:`wl_drake.tracker`); per step only the linear cost term, the bounds on
 x_0 and the first rate row change. Warm start: the previous solution shifted by one
@@ -227,8 +227,11 @@ class NlMpc(TrackerCore):
         x_guess[0] = x_start
         for i in range(N):
             x_guess[i + 1] = P.defects.step(x_guess[i:i + 1], u_guess[i:i + 1])[0]
-        guess = np.concatenate([x_guess.ravel(), u_guess.ravel(),
-                                np.maximum(np.abs(x_guess[1:, 3]) - p.gamma_max, 0.0)])
+        # By variable, not by position: Drake orders a matrix of variables column-major.
+        guess = np.zeros(P.prog.num_vars())
+        P.prog.SetDecisionVariableValueInVector(P.X, x_guess, guess)
+        P.prog.SetDecisionVariableValueInVector(P.U, u_guess, guess)
+        P.prog.SetDecisionVariableValueInVector(P.S, np.maximum(np.abs(x_guess[1:, 3]) - p.gamma_max, 0.0), guess)
         t0 = time.perf_counter()
         result = self.solver.Solve(P.prog, guess, P.options)
         elapsed = time.perf_counter() - t0

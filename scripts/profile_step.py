@@ -1,0 +1,101 @@
+"""Where one LPV-MPC step's time goes: window, Jacobians, condensing, program updates, solve.
+
+Replays the steps of a closed-loop run of the default cycle and times each stage of
+`LpvMpc.step` separately (medians over all steps), then Drake's Solve against the raw
+solver time it reports, and the LeafSystem/Simulator overhead (update event time in the
+loop minus the core's step time).
+"""
+
+import argparse
+import sys
+import time
+
+import numpy as np
+from pydrake.solvers import ClarabelSolver
+
+from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
+from wl_drake.lpv_mpc import LpvMpc, condense
+from wl_drake.model import jacobians_front, jacobians_rear
+from wl_drake.mpc_settings import MpcSettings
+from wl_drake.planner import plan_cycle
+from wl_drake.scenario import load_scenario
+from wl_drake.tracker import augment, error_frame
+from wl_drake.trajectory_source import nominal_window
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--horizon", type=int, default=10)
+    parser.add_argument("--solver", choices=("clarabel", "osqp"), default="clarabel")
+    args = parser.parse_args(argv)
+    scenario = load_scenario()
+    plan = plan_cycle(scenario)
+    settings = CycleSettings(mpc=MpcSettings(horizon=args.horizon, solver=args.solver))
+    diagram, systems = build_loading_cycle(scenario, plan, controller="lpv", settings=settings)
+    t0 = time.perf_counter()
+    result = simulate_cycle(diagram, systems, scenario, plan, settings)
+    loop_wall = time.perf_counter() - t0
+    core = LpvMpc(settings.mpc, scenario.vehicle, plan.Ts)
+    qp = core.qp
+    stages = {k: [] for k in ("window", "error frame", "jacobians", "condense + H, g", "program updates",
+                              "Drake Solve", "solver time", "whole core step")}
+    N = args.horizon
+    for k, t in enumerate(result.step_t):
+        i = int(np.argmin(np.abs(result.t - t)))
+        x, v = result.x[i], result.speed[i]
+        u_last = result.step_u[k - 1] if k else np.zeros(2)
+        c0 = time.perf_counter()
+        w = nominal_window(plan, t, N)
+        c1 = time.perf_counter()
+        fr = error_frame(w, x, settings.mpc, scenario.vehicle, plan.Ts, v)
+        c2 = time.perf_counter()
+        jac = jacobians_front if fr.front else jacobians_rear
+        dfdx, dfdu = jac(fr.x_nom[:-1], fr.u_lin, scenario.vehicle)
+        A, B = np.eye(4) + plan.Ts * dfdx, plan.Ts * dfdu
+        if fr.alpha > 0:
+            A, B = augment(A, B, fr.alpha)
+        c3 = time.perf_counter()
+        Phi, Gam = condense(A, B)
+        WG = qp._w_state[:, None] * Gam
+        H = 2.0 * (Gam.T @ WG + qp._Rbar)
+        g = 2.0 * (WG.T @ (Phi @ fr.x_e0))
+        c4 = time.perf_counter()
+        qp._H[:2 * N, :2 * N] = H
+        qp._g[:2 * N] = g
+        qp.cost.evaluator().UpdateCoefficients(qp._H, qp._g, 0.0, is_convex=True)
+        un = fr.u_nom.ravel()
+        qp.input_box.evaluator().set_bounds(-qp._umax - un, qp._umax - un)
+        rhs = w.x[1:, 3] + fr.x_e0[3]
+        inf = np.full(N, np.inf)
+        gm = scenario.vehicle.gamma_max
+        qp.gamma_rows.evaluator().set_bounds(np.concatenate([-inf, -gm - rhs]), np.concatenate([gm - rhs, inf]))
+        du = np.empty(2 * N)
+        du[2:] = un[2:] - un[:-2]
+        du[:2] = un[:2] - u_last
+        qp.rate_rows.evaluator().set_bounds(-qp._rate_step - du, qp._rate_step - du)
+        c5 = time.perf_counter()
+        res = qp.solver.Solve(qp.prog, None, qp.options)
+        c6 = time.perf_counter()
+        own = res.get_solver_details().solve_time if isinstance(qp.solver, ClarabelSolver) else res.get_solver_details().run_time
+        c7 = time.perf_counter()
+        core.step(w, x, u_last, v)
+        c8 = time.perf_counter()
+        for name, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4, c6 - c5, own, c8 - c7)):
+            stages[name].append(dt)
+    med = {k: float(np.median(v)) * 1e6 for k, v in stages.items()}
+    print(f"LPV-MPC step profile, N = {N}, solver {args.solver}, {len(result.step_t)} steps (medians, us)")
+    for k, v in med.items():
+        print(f"  {k:<20} {v:8.1f}")
+    own = med["solver time"]
+    print(f"  Drake Solve overhead over the solver's own time: {med['Drake Solve'] - own:.1f} us "
+          f"({med['Drake Solve'] / max(own, 1e-9):.1f}x)")
+    upd = np.median(result.step_times) * 1e6
+    print(f"  update event in the closed loop (whole tracker update): {upd:.1f} us; "
+          f"LeafSystem wrapper = {upd - med['whole core step']:.1f} us over the core step")
+    per_period = loop_wall / len(result.step_t) * 1e6
+    print(f"  closed loop wall time per tracker period (plant, speed loop, logging, events): {per_period:.0f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
