@@ -15,7 +15,9 @@ cycle, `wl-drake run --controller nl [--settings nl_solver: ipopt]`): Drake give
 Hessian, and its L-BFGS approximation meets the Lagrangian curvature of the dynamics times
 the large multipliers that Q_f = 10 Q produces; even with the variables scaled to a unit cost
 Hessian, IPOPT hit its iteration limit on 58 of 200 steps (median 110 ms per step, mean error
-0.066 m), while SNOPT solved every step (median 5.7 ms, p95 12 ms, mean error 0.058 m). One program per representation is
+0.066 m), while SNOPT solved every step (median 5.7 ms, p95 12 ms, mean error 0.058 m).
+
+One program per representation is
 built once (front-axle while the plan drives forward, rear-axle while it reverses,
 as in :mod:`wl_drake.tracker`); per step only the linear cost term, the bounds on
 x_0 and the first rate row change. Warm start: the previous solution shifted by one
