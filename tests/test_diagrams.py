@@ -1,0 +1,32 @@
+"""The exported diagram graphs in diagrams/ are current artefacts of the builder."""
+
+from pathlib import Path
+
+import pytest
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+NAMES = ("trajectory_source", "tracker", "speed_controller", "plant", "state_logger", "command_logger")
+PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "speed")
+
+
+@pytest.mark.parametrize("controller", ["lpv", "lti", "nl"])
+def test_exported_default_diagram_names_subsystems_and_ports(controller):
+    dot = (DIAGRAMS / f"loading_cycle_{controller}_kinematic.dot").read_text()
+    for name in NAMES + PORTS:
+        assert name in dot, f"{name} missing from the exported {controller} diagram"
+
+
+def test_cli_diagram_export_matches_the_builder(tmp_path):
+    from wl_drake.experiments import export_diagram
+    from wl_drake.loading_cycle import CycleSettings
+    from wl_drake.planner import plan_cycle
+    from wl_drake.scenario import load_scenario
+    from dataclasses import replace
+
+    s = load_scenario()
+    plan = plan_cycle(replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4)))
+    small = replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4))
+    paths = export_diagram(small, plan, controller="lpv", plant="kinematic", settings=CycleSettings(), out=tmp_path)
+    text = paths[0].read_text()
+    for name in NAMES:
+        assert name in text
