@@ -17,15 +17,16 @@ def test_exported_default_diagram_names_subsystems_and_ports(controller):
 
 
 def test_cli_diagram_export_matches_the_builder(tmp_path):
+    from dataclasses import replace
+
     from wl_drake.experiments import export_diagram
     from wl_drake.loading_cycle import CycleSettings
     from wl_drake.planner import plan_cycle
     from wl_drake.scenario import load_scenario
-    from dataclasses import replace
 
     s = load_scenario()
-    plan = plan_cycle(replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4)))
-    small = replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4))
+    small = replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4))  # a reduced, fast plan
+    plan = plan_cycle(small)
     paths = export_diagram(small, plan, controller="lpv", plant="kinematic", settings=CycleSettings(), out=tmp_path)
     text = paths[0].read_text()
     for name in NAMES:
