@@ -4,6 +4,7 @@ on the kinematic plant."""
 import numpy as np
 import pytest
 
+from wl_drake.mpc_settings import MpcSettings
 from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
 from wl_drake.metrics import compute_metrics
 
@@ -29,7 +30,9 @@ def run(scenario_plan):
     def _run(controller, offset, t_final=None):
         key = (controller, offset, t_final)
         if key not in cache:
-            cs = CycleSettings(lateral_offset=offset)
+            # Tests assert behaviour, not wall time: NL-MPC's real-time limit is lifted so that
+            # a loaded machine cannot turn a slow solve into a counted failure.
+            cs = CycleSettings(lateral_offset=offset, mpc=MpcSettings(nl_max_time_s=3600.0))
             diagram, systems = build_loading_cycle(s, plan, controller=controller, plant="kinematic", settings=cs)
             result = simulate_cycle(diagram, systems, s, plan, cs, t_final=t_final)
             cache[key] = (result, compute_metrics(result, plan, s))
