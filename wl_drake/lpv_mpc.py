@@ -36,7 +36,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import StepOutcome, TrackerCore, augment, error_frame
+from wl_drake.tracker import ErrorFrame, StepOutcome, TrackerCore, augment, error_frame
 from wl_drake.trajectory_source import NominalWindow
 
 
@@ -157,23 +157,33 @@ class LinearMpcQp:
         return QpSolution(u_e, True, "Success", float(np.max(sol[2 * N:], initial=0.0)))
 
 
-class LpvMpc(TrackerCore):
-    """LPV-MPC: the QP with (A_i, B_i) scheduled along the planned knots k..k+N-1."""
-
-    name = "lpv"
+class LinearMpc(TrackerCore):
+    """A tracker that solves :class:`LinearMpcQp`; subclasses choose the (A_i, B_i)."""
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
         super().__init__(settings, vehicle, Ts)
         self.qp = LinearMpcQp(settings, vehicle, Ts)
-        self._eye = np.eye(4)
+
+    def kinematic_jacobians(self, frame: ErrorFrame, u_last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """df/dx (N, 4, 4) and df/du (N, 4, 2) of the kinematic model over the horizon."""
+        raise NotImplementedError
 
     def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
              v_meas: float | None = None) -> StepOutcome:
         frame = error_frame(window, x_meas, self.settings, self.vehicle, self.Ts, v_meas)
-        jac = jacobians_front if frame.front else jacobians_rear
-        dfdx, dfdu = jac(frame.x_nom[:-1], frame.u_lin, self.vehicle)
-        A, B = self._eye + self.Ts * dfdx, self.Ts * dfdu
+        dfdx, dfdu = self.kinematic_jacobians(frame, np.asarray(u_last, float))
+        A, B = np.eye(4) + self.Ts * dfdx, self.Ts * dfdu
         if frame.alpha > 0.0:
             A, B = augment(A, B, frame.alpha)
         sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last)
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)
+
+
+class LpvMpc(LinearMpc):
+    """LPV-MPC: (A_i, B_i) scheduled along the planned knots k..k+N-1 (eq. 9)."""
+
+    name = "lpv"
+
+    def kinematic_jacobians(self, frame: ErrorFrame, u_last: np.ndarray):
+        jac = jacobians_front if frame.front else jacobians_rear
+        return jac(frame.x_nom[:-1], frame.u_lin, self.vehicle)
