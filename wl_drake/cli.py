@@ -9,6 +9,7 @@ compare    all three trackers on one plan: Table 3 and the paper's Fig. 5-7
 diagram    export the loading-cycle diagram as Graphviz (.dot, .svg)
 plot       redraw the figures of a saved run
 burden     per-step cost of each tracker vs the horizon (the paper's Fig. 8)
+sweep      Monte Carlo sweep: random offsets, payload, lags, seeds; sweep.csv, summary.json
 
 Adding a command: write ``_add_<command>(subparsers)`` that creates its parser (use
 :func:`_add_scenario_arg` for ``--scenario``) and sets ``handler=`` to a function
@@ -203,6 +204,7 @@ def _cmd_run(args) -> int:
           f"max {metrics['max_tracking_error_m']:.3f} m, solver failures {metrics['solver_failures']}, "
           f"collisions {metrics['collisions']}, wall time {metrics['wall_time_s']:.2f} s")
     print(f"wrote {out}/metrics.json, log.csv and figures")
+    _view(args, scenario, plan, {args.controller: result})
     if not ex.run_ok(metrics):
         why = "diverged" if metrics["diverged"] else "collided"
         _error(f"the run {why} (max tracking error {metrics['max_tracking_error_m']:.2f} m, "
@@ -221,7 +223,32 @@ def _add_run(subparsers) -> None:
     parser.add_argument("--controller", choices=CONTROLLERS, default="lpv", help="tracker (default: lpv)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     _add_loop_args(parser)
+    _add_view_args(parser)
     parser.set_defaults(handler=_cmd_run)
+
+
+def _add_view_args(parser) -> None:
+    parser.add_argument("--meshcat", action="store_true",
+                        help="replay the cycle live in Meshcat after the run (prints the URL on stderr; "
+                             "on a terminal, Enter starts the replay and Enter quits)")
+    parser.add_argument("--html", metavar="FILE", default=None,
+                        help="save the cycle as a self-contained Meshcat HTML recording that plays offline")
+
+
+def _view(args, scenario, plan, results) -> None:
+    """``--html`` and ``--meshcat`` of run and compare: replay the logged runs."""
+    if not (args.html or args.meshcat):
+        return
+    from wl_drake import visualizer
+
+    if args.html:
+        try:
+            path = visualizer.record_cycle_html(scenario, plan, results, args.html)
+        except OSError as e:
+            raise UserError(f"--html {args.html}: cannot write there ({e.strerror or e})") from None
+        print(f"wrote {path} (Meshcat recording of the cycle; open it in a browser)")
+    if args.meshcat:
+        visualizer.serve_replay(scenario, plan, results)
 
 
 def _cmd_compare(args) -> int:
@@ -234,6 +261,12 @@ def _cmd_compare(args) -> int:
     doc = ex.compare(scenario, plan, plant=args.plant, settings=settings, seeds=args.seeds, out=out, quiet=args.quiet)
     print(ex.table3(doc))
     print(f"wrote {out}/comparison.json and fig5_tracking.png, fig6_angles.png, fig7_lpv_commands.png")
+    if args.html or args.meshcat:
+        # ex.compare does not return its runs: the first seed of each tracker is run again
+        # (same settings and seed, so the same run) for the ghosts of the recording.
+        runs = {c: ex.run_cycle(scenario, plan, controller=c, plant=args.plant, settings=settings, quiet=True)[0]
+                for c in doc["results"]}
+        _view(args, scenario, plan, runs)
     bad = [c for c, m in doc["results"].items() if not ex.run_ok(m)]
     if bad:
         _error(f"runs of {', '.join(bad)} diverged or collided; files are written")
@@ -249,6 +282,7 @@ def _add_compare(subparsers) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     parser.add_argument("--seeds", type=_positive_int, default=1, help="disturbance seeds per controller (default: 1)")
     _add_loop_args(parser, plant_default="highfidelity")
+    _add_view_args(parser)
     parser.set_defaults(handler=_cmd_compare)
 
 
@@ -330,6 +364,61 @@ def _add_burden(subparsers) -> None:
     parser.set_defaults(handler=_cmd_burden)
 
 
+def _cmd_sweep(args) -> int:
+    from wl_drake import experiments as ex
+    from wl_drake import sweep
+
+    if args.scheduler and args.workers is not None:
+        raise UserError("--workers sizes the local cluster; it cannot be combined with --scheduler")
+    scenario = scenario_from_args(args)
+    settings = settings_from_args(args)
+    out = ex.output_dir(args.out)
+    plan = sweep.load_plan_for(scenario, args.plan, out, args.resume, quiet=args.quiet)
+    doc = sweep.run_sweep(scenario, plan, out=out, n=args.n, controllers=args.controllers, plant=args.plant,
+                          settings=settings, seed=args.sweep_seed, workers=args.workers, scheduler=args.scheduler,
+                          resume=args.resume, quiet=args.quiet)
+    print(sweep.summary_table(doc))
+    print(f"wrote {out}/sweep.csv, summary.json and sweep.png")
+    return 0
+
+
+def _add_sweep(subparsers) -> None:
+    from wl_drake.loading_cycle import PLANTS
+    from wl_drake.mpc_settings import CONTROLLERS, FORMULATIONS, SOLVERS
+
+    parser = subparsers.add_parser(
+        "sweep", help="Monte Carlo sweep over random offsets, payload, actuator lags and seeds",
+        description="Run each controller on n random draws (lateral offset +-1 m, heading +-0.1 rad, payload "
+                    "+-30 %%, actuator lags +-50 %%, disturbance seed), in parallel with dask.distributed; "
+                    "writes sweep.csv (row by row), summary.json and sweep.png.")
+    _add_scenario_arg(parser)
+    _add_plan_arg(parser)
+    parser.add_argument("--n", type=_positive_int, default=500, help="runs per controller (default: 500)")
+    parser.add_argument("--controllers", choices=CONTROLLERS, nargs="+", default=list(CONTROLLERS),
+                        help="trackers to sweep (default: all)")
+    parser.add_argument("--plant", choices=PLANTS, default="highfidelity", help="plant model (default: highfidelity)")
+    parser.add_argument("--seed", dest="sweep_seed", type=_nonneg_int, default=0,
+                        help="seed of the random draws (default: 0)")
+    parser.add_argument("--workers", type=_nonneg_int, default=None,
+                        help="worker processes of the local Dask cluster (default: one per core; 0: serial)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                        help="use this existing Dask scheduler instead of a local cluster")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the sweep in --out, skipping the runs already in sweep.csv")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N (default: 10)")
+    parser.add_argument("--solver", choices=SOLVERS, default=None, help="QP solver of LPV-/LTI-MPC (default: clarabel)")
+    parser.add_argument("--formulation", choices=FORMULATIONS, default=None,
+                        help="'physical' keeps the input-rate bounds (default), 'paper' drops them")
+    parser.add_argument("--settings", metavar="FILE", default=None, help="YAML/JSON file of CycleSettings overrides")
+    parser.add_argument("--inject-solver-failure-rate", type=_probability, default=None, metavar="P",
+                        help="treat each tracker solve as failed with probability P (fault injection)")
+    parser.add_argument("--sensor-dropout-rate", type=_probability, default=None, metavar="P",
+                        help="lose each measurement sample with probability P, holding the last (fault injection)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.set_defaults(handler=_cmd_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -345,6 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_diagram(subparsers)
     _add_plot(subparsers)
     _add_burden(subparsers)
+    _add_sweep(subparsers)
     return parser
 
 
