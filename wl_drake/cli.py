@@ -454,3 +454,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _error("interrupted")
         return 130
+    except BrokenPipeError:
+        # stdout closed early (`wl-drake ... | head`): not an error of ours; silence the
+        # interpreter's own report at exit by pointing stdout at devnull.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
