@@ -235,7 +235,11 @@ def _check_duplicate_keys(node: yaml.Node, path: str, source: str) -> None:
 
 def _parse_yaml(text: str, source: str):
     """Parse one YAML/JSON document into plain data (dict, list, str, int, float, ...)."""
-    loader = _StrictLoader(text)
+    try:
+        # The loader reads the text when it is created: characters YAML forbids raise here.
+        loader = _StrictLoader(text)
+    except yaml.YAMLError as e:
+        raise ScenarioError(source, "", f"not valid YAML or JSON ({getattr(e, 'reason', None) or e})") from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -334,9 +338,13 @@ class _Validator:
         # as "1.0" or "nan" are rejected too (yaml_load_typed would silently convert them).
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(path, f"expected a number, got {_describe(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an int beyond the float range (about 1.8e308)
+            x = math.inf
         if not math.isfinite(x):
-            self.fail(path, f"expected a finite number, got {value!r}")
+            shown = f"{value!r}" if len(repr(value)) <= 24 else f"an integer of {len(str(abs(value)))} digits"
+            self.fail(path, f"expected a finite number, got {shown}")
         if lower == ">0" and not x > 0.0:
             self.fail(path, f"must be > 0, got {value!r}")
         if lower == ">=0" and not x >= 0.0:
