@@ -389,7 +389,7 @@ def _add_sweep(subparsers) -> None:
     parser = subparsers.add_parser(
         "sweep", help="Monte Carlo sweep over random offsets, payload, actuator lags and seeds",
         description="Run each controller on n random draws (lateral offset +-1 m, heading +-0.1 rad, payload "
-                    "+-30 %%, actuator lags +-50 %%, disturbance seed), in parallel with dask.distributed; "
+                    "+-30 %, actuator lags +-50 %, disturbance seed), in parallel with dask.distributed; "
                     "writes sweep.csv (row by row), summary.json and sweep.png.")
     _add_scenario_arg(parser)
     _add_plan_arg(parser)
