@@ -269,8 +269,13 @@ def _cmd_compare(args) -> int:
         _view(args, scenario, plan, runs)
     bad = [c for c, m in doc["results"].items() if not ex.run_ok(m)]
     if bad:
-        _error(f"runs of {', '.join(bad)} diverged or collided; files are written")
-        return 4
+        # A baseline that fails is a result of the comparison, not a failure of the command.
+        msg = (f"{', '.join(ex.LABELS[c] for c in bad)} diverged or collided "
+               f"(see metrics 'diverged' and 'collisions' in comparison.json)")
+        if args.strict:
+            _error(msg)
+            return 4
+        print(f"{PROG}: warning: {msg}", file=sys.stderr)
     return 0
 
 
@@ -281,6 +286,8 @@ def _add_compare(subparsers) -> None:
     _add_plan_arg(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     parser.add_argument("--seeds", type=_positive_int, default=1, help="disturbance seeds per controller (default: 1)")
+    parser.add_argument("--strict", action="store_true",
+                        help="exit 4 when any tracker's run diverged or collided (default: a warning)")
     _add_loop_args(parser, plant_default="highfidelity")
     _add_view_args(parser)
     parser.set_defaults(handler=_cmd_compare)
