@@ -62,6 +62,9 @@ def test_jacobians_match_autodiff(p, front):
         np.testing.assert_allclose(np.hstack([A[k], B[k]]), J, atol=1e-9, rtol=0)
 
 
+# numpy's object-dtype path probes float conversion of symbolic entries before calling
+# Expression.sin/cos and warns; the results are exact symbolic expressions all the same.
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_jacobians_match_symbolic_differentiation():
     p = VehicleParams(L_f=1.3, L_r=1.9)
     xs = [Variable(n) for n in model.STATE_NAMES]

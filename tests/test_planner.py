@@ -75,7 +75,7 @@ def test_cli_plan_exit_code_3_on_failure(tmp_path):
     bad = tmp_path / "short.json"
     bad.write_text(json.dumps(doc))
     r = subprocess.run([sys.executable, "-m", "wl_drake", "plan", "--scenario", str(bad), "--out", str(tmp_path / "o"),
-                        "--quiet"], capture_output=True, text=True, timeout=300)
+                        "--quiet", "--max-iterations", "300"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 3
     assert "Traceback" not in r.stderr
     assert "planning pile_to_truck failed" in r.stderr

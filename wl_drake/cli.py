@@ -171,7 +171,8 @@ def _cmd_plan(args) -> int:
 
     scenario = scenario_from_args(args)
     out = ex.output_dir(args.out)
-    plan = ex.get_plan(scenario, options=PlannerOptions(solver=args.planner_solver), quiet=args.quiet)
+    options = PlannerOptions(solver=args.planner_solver, max_iterations=args.max_iterations)
+    plan = ex.get_plan(scenario, options=options, quiet=args.quiet)
     ex.save_plan_outputs(scenario, plan, out)
     for h in plan.halves:
         print(f"{h.name}: {h.status}, {h.iterations} iterations, {h.solve_time_s:.2f} s, cost {h.cost:.2f}, "
@@ -186,6 +187,8 @@ def _add_plan(subparsers) -> None:
     _add_scenario_arg(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     parser.add_argument("--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)")
+    parser.add_argument("--max-iterations", type=_positive_int, default=3000,
+                        help="solver iteration limit per half; a plan not found within it exits 3 (default: 3000)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(handler=_cmd_plan)
 
