@@ -474,3 +474,33 @@ def test_zero_error_with_speed_lag_gives_the_nominal_command(controller, kw, tol
         u = _update(tracker, plan, _t(plan, half, k), h.x[k], u_last=u_last, speed=h.u[k, 0])
         expected = [h.u[k, 0] + (h.u[k + 1, 0] - h.u[k, 0]) / alpha, h.u[k, 1]]
         np.testing.assert_allclose(u, expected, rtol=0, atol=tol, err_msg=f"half {half} knot {k}")
+
+
+@pytest.mark.parametrize("formulation", ["physical", "paper"])
+def test_articulation_row_presolve_leaves_the_optimum_unchanged(formulation, scenario_plan):
+    """Rows dropped because the input bounds keep gamma off its limit are never active."""
+    from wl_drake.lpv_mpc import LpvMpc
+
+    s, plan = scenario_plan
+    st = MpcSettings(formulation=formulation)
+    exact, presolved = LpvMpc(st, s.vehicle, plan.Ts), LpvMpc(st, s.vehicle, plan.Ts)
+    exact.qp.presolve_gamma = False
+    rng = np.random.default_rng(11)
+    dropped = 0
+    for half in (0, 1):
+        for k in range(1, plan.N, 7):
+            h = plan.halves[half]
+            x = h.x[k] + rng.normal(scale=[0.2, 0.2, 0.05, 0.05])
+            w = nominal_window(plan, _t(plan, half, k), st.horizon)
+            a = exact.step(w, x, h.u[k - 1], h.u[k, 0])
+            b = presolved.step(w, x, h.u[k - 1], h.u[k, 0])
+            assert a.success and b.success
+            # The applied (first) input is equal to the interior-point solver's accuracy. The tail
+            # of the speed sequence is weakly determined (late speed commands move mostly the
+            # unweighted speed state of the lag model, at a cost of R'R = 0.01 each), so the two
+            # equivalent QPs' solutions land up to ~5e-3 apart there.
+            np.testing.assert_allclose(b.u_seq[0], a.u_seq[0], atol=1e-4, err_msg=f"half {half} knot {k}")
+            np.testing.assert_allclose(b.u_seq, a.u_seq, atol=2e-2, err_msg=f"half {half} knot {k}")
+            ub = presolved.qp.gamma_rows.evaluator().upper_bound()
+            dropped += int(np.count_nonzero(np.isinf(ub[: st.horizon])))
+    assert dropped > 0  # the presolve did drop rows on this plan

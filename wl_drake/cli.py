@@ -353,7 +353,7 @@ def _cmd_burden(args) -> int:
     out = ex.output_dir(args.out)
     plan = ex.get_plan(scenario, args.plan, quiet=args.quiet)
     doc = ex.burden(scenario, plan, plant=args.plant, settings=settings, horizons=args.horizons,
-                    controllers=args.controllers, out=out, quiet=args.quiet)
+                    controllers=args.controllers, out=out, quiet=args.quiet, repeats=args.repeats)
     print(ex.burden_table(doc))
     print(f"wrote {out}/burden.json and burden.png")
     return 0
@@ -369,6 +369,8 @@ def _add_burden(subparsers) -> None:
     _add_plan_arg(parser)
     parser.add_argument("--horizons", type=_positive_int, nargs="+", default=[5, 10, 15, 20, 30, 40])
     parser.add_argument("--controllers", choices=CONTROLLERS, nargs="+", default=list(CONTROLLERS))
+    parser.add_argument("--repeats", type=_positive_int, default=1,
+                        help="cycles per tracker and horizon, interleaved, step times pooled (default: 1)")
     parser.add_argument("--out", required=True, metavar="DIR")
     _add_loop_args(parser)
     parser.set_defaults(handler=_cmd_burden)

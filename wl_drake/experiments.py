@@ -287,27 +287,37 @@ def export_diagram(scenario, plan: Plan, *, controller: str, plant: str, setting
 
 
 def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizons, controllers=("lpv", "lti", "nl"),
-           out: Path, quiet: bool = False) -> dict:
-    """Per-step cost of each tracker's update vs the horizon (paper Fig. 8); one plan reused."""
+           out: Path, quiet: bool = False, repeats: int = 1) -> dict:
+    """Per-step cost of each tracker's update vs the horizon (paper Fig. 8); one plan reused.
+
+    Controllers are interleaved within each horizon and repetition, so that a slow drift of
+    the machine's speed (large on shared VMs) biases no controller against another; the step
+    times of all repetitions are pooled.
+    """
     doc = {"plant": plant, "scenario": scenario.name, "horizons": [int(h) for h in horizons],
-           "controllers": {c: {} for c in controllers}}
-    for c in controllers:
-        for N in horizons:
-            s = replace(settings, mpc=replace(settings.mpc, horizon=int(N)))
-            if not quiet:
-                say(f"{LABELS[c]}, N = {N} ...")
-            result, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
-            t = result.step_times
-            doc["controllers"][c][str(N)] = {
-                "median_s": float(np.median(t)),
-                "p5_s": float(np.percentile(t, 5)),
-                "p95_s": float(np.percentile(t, 95)),
-                "max_s": float(np.max(t)),
-                "mean_s": float(np.mean(t)),
-                "steps": int(len(t)),
-                "solver_failures": m["solver_failures"],
-                "mean_abs_tracking_error_m": m["mean_abs_tracking_error_m"],
-            }
+           "repeats": int(repeats), "controllers": {c: {} for c in controllers}}
+    pooled = {(c, int(N)): ([], []) for c in controllers for N in horizons}
+    for N in horizons:
+        for r in range(repeats):
+            for c in controllers:
+                s = replace(settings, mpc=replace(settings.mpc, horizon=int(N)))
+                if not quiet:
+                    say(f"{LABELS[c]}, N = {N}" + (f", repetition {r + 1}/{repeats}" if repeats > 1 else "") + " ...")
+                result, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
+                pooled[(c, int(N))][0].extend(result.step_times)
+                pooled[(c, int(N))][1].append(m)
+    for (c, N), (t, ms) in pooled.items():
+        t = np.asarray(t)
+        doc["controllers"][c][str(N)] = {
+            "median_s": float(np.median(t)),
+            "p5_s": float(np.percentile(t, 5)),
+            "p95_s": float(np.percentile(t, 95)),
+            "max_s": float(np.max(t)),
+            "mean_s": float(np.mean(t)),
+            "steps": int(len(t)),
+            "solver_failures": int(sum(m["solver_failures"] for m in ms)),
+            "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
+        }
     doc["manifest"] = manifest(scenario, settings)
     (out / "burden.json").write_text(json.dumps(doc, indent=1))
     from wl_drake.plotting import burden_figure
