@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver
 
 from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
-from wl_drake.lpv_mpc import LpvMpc, condense
+from wl_drake.lpv_mpc import LpvMpc
 from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.planner import plan_cycle
@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     loop_wall = time.perf_counter() - t0
     core = LpvMpc(settings.mpc, scenario.vehicle, plan.Ts)
     qp = core.qp
-    stages = {k: [] for k in ("window", "error frame", "jacobians", "condense + H, g", "program updates",
+    stages = {k: [] for k in ("window", "error frame", "jacobians", "condense + H, g", "program updates (+ presolve)",
                               "Drake Solve", "solver time", "whole core step")}
     N = args.horizon
     for k, t in enumerate(result.step_t):
@@ -55,28 +55,15 @@ def main(argv=None) -> int:
         if fr.alpha > 0:
             A, B = augment(A, B, fr.alpha)
         c3 = time.perf_counter()
-        Phi, Gam = condense(A, B)
-        WG = qp._w_state[:, None] * Gam
-        H = 2.0 * (Gam.T @ WG + qp._Rbar)
-        g = 2.0 * (WG.T @ (Phi @ fr.x_e0))
+        H, g = qp.condensed_cost(fr.x_e0, A, B)
         c4 = time.perf_counter()
-        qp._H[:2 * N, :2 * N] = H
-        qp._g[:2 * N] = g
-        qp.cost.evaluator().UpdateCoefficients(qp._H, qp._g, 0.0, is_convex=True)
-        un = fr.u_nom.ravel()
-        qp.input_box.evaluator().set_bounds(-qp._umax - un, qp._umax - un)
-        rhs = w.x[1:, 3] + fr.x_e0[3]
-        inf = np.full(N, np.inf)
-        gm = scenario.vehicle.gamma_max
-        qp.gamma_rows.evaluator().set_bounds(np.concatenate([-inf, -gm - rhs]), np.concatenate([gm - rhs, inf]))
-        du = np.empty(2 * N)
-        du[2:] = un[2:] - un[:-2]
-        du[:2] = un[:2] - u_last
-        qp.rate_rows.evaluator().set_bounds(-qp._rate_step - du, qp._rate_step - du)
+        qp.set_cost(H, g)
+        qp.set_bounds(fr.x_e0, fr.u_nom, w.x[:, 3], u_last)
         c5 = time.perf_counter()
-        res = qp.solver.Solve(qp.prog, None, qp.options)
+        qp.solve_current()
         c6 = time.perf_counter()
-        own = res.get_solver_details().solve_time if isinstance(qp.solver, ClarabelSolver) else res.get_solver_details().run_time
+        d = qp.last_result.get_solver_details()
+        own = d.solve_time if isinstance(qp.solver, ClarabelSolver) else d.run_time
         c7 = time.perf_counter()
         core.step(w, x, u_last, v)
         c8 = time.perf_counter()

@@ -30,7 +30,7 @@ def main(argv=None) -> int:
         coll = "/".join(str(r[c]["collisions"]) for c in ("nl", "lpv", "lti"))
         print(f"| {doc['plant']} | {doc['scenario']} | {doc['formulation']} | {doc['lateral_offset_m']:+g} m | {doc['seeds']} | "
               f"{cell(r['nl'])} | {cell(r['lpv'])} | {cell(r['lti'])} | {order} | {fails} | {coll} |")
-    print(f"| paper (AGX Dynamics) | | | +0.5 m | | 0.103 | 0.120 | 0.246 | yes | | |")
+    print("| paper (AGX Dynamics) | | | +0.5 m | | 0.103 | 0.120 | 0.246 | yes | | |")
     return 0
 
 

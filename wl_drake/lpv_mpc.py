@@ -74,8 +74,10 @@ class LinearMpcQp:
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
         settings.validate()
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
+        # Drop articulation rows that cannot be active (exact; switched off only to test that).
         self.presolve_gamma = True
-        """Drop articulation rows that cannot be active (exact; off only to test that it is)."""
+        # Drake's MathematicalProgramResult of the latest solve (solver details for profiling).
+        self.last_result = None
         N = self.N = settings.horizon
         self.rate_limited = settings.formulation == "physical"
         n = settings.state_dim
@@ -142,12 +144,25 @@ class LinearMpcQp:
         ``gamma_nom`` (N+1,): gamma*(k..k+N); ``u_last``: the input applied over the last
         step (zero at the start of a run: the machine is at rest).
         """
-        N = self.N
+        self.set_cost(*self.condensed_cost(x_e0, A, B))
+        self.set_bounds(x_e0, u_nom, gamma_nom, u_last)
+        return self.solve_current()
+
+    def condensed_cost(self, x_e0, A, B) -> tuple[np.ndarray, np.ndarray]:
+        """H (2N x 2N) and g (2N) of the cost in U: 0.5 U' H U + g' U (+ const)."""
         Phi, Gam = condense(A, B)
         WG = self._w_state[:, None] * Gam
-        self._H[:2 * N, :2 * N] = 2.0 * (Gam.T @ WG + self._Rbar)
-        self._g[:2 * N] = 2.0 * (WG.T @ (Phi @ x_e0))
+        return 2.0 * (Gam.T @ WG + self._Rbar), 2.0 * (WG.T @ (Phi @ x_e0))
+
+    def set_cost(self, H: np.ndarray, g: np.ndarray) -> None:
+        N = self.N
+        self._H[:2 * N, :2 * N] = H
+        self._g[:2 * N] = g
         self.cost.evaluator().UpdateCoefficients(self._H, self._g, 0.0, is_convex=True)
+
+    def set_bounds(self, x_e0, u_nom, gamma_nom, u_last) -> None:
+        """Input box, articulation rows (with the exact presolve) and rate rows."""
+        N = self.N
         un = u_nom.ravel()
         self.input_box.evaluator().set_bounds(-self._umax - un, self._umax - un)
         gmax = self.vehicle.gamma_max
@@ -168,7 +183,12 @@ class LinearMpcQp:
             du[2:] = un[2:] - un[:-2]
             du[:2] = un[:2] - np.asarray(u_last, float)
             self.rate_rows.evaluator().set_bounds(-self._rate_step - du, self._rate_step - du)
+
+    def solve_current(self) -> QpSolution:
+        """Solve the program with its current coefficients and bounds."""
+        N = self.N
         result = self.solver.Solve(self.prog, None, self.options)
+        self.last_result = result
         ok = result.is_success()
         if not ok:
             return QpSolution(np.full((N, 2), np.nan), False, result.get_solution_result().name)
