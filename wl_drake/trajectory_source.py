@@ -62,8 +62,11 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
 
 def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Held knot state and input at time ``t`` (the final pose at rest past each half)."""
-    w = nominal_window(plan, t, 1)
-    return w.x[0], w.u[0]
+    half, k = locate(plan, t)
+    h = plan.halves[half]
+    if k >= plan.N:
+        return h.x[plan.N], np.zeros(2)
+    return h.x[k], h.u[k]
 
 
 class PlannedTrajectory(LeafSystem):
@@ -72,9 +75,11 @@ class PlannedTrajectory(LeafSystem):
     def __init__(self, plan: Plan):
         super().__init__()
         self.plan = plan
-        self.DeclareVectorOutputPort("x_ref", 4, self._calc_x)
-        self.DeclareVectorOutputPort("u_ref", 2, self._calc_u)
-        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(plan), self._calc_plan)
+        # The references depend on the clock alone; the plan on nothing that changes.
+        self.DeclareVectorOutputPort("x_ref", 4, self._calc_x, prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort("u_ref", 2, self._calc_u, prerequisites_of_calc={self.time_ticket()})
+        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(plan), self._calc_plan,
+                                       prerequisites_of_calc={self.nothing_ticket()})
 
     def _calc_x(self, context, output):
         output.SetFromVector(reference_at(self.plan, context.get_time())[0])
