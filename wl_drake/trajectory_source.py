@@ -51,13 +51,15 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
     half, k = locate(plan, t)
     h = plan.halves[half]
     N = plan.N
+    if k + horizon < N:  # the common case, inside the half: views of the plan
+        return NominalWindow(half=half, knot=k, x=h.x[k:k + horizon + 1], u=h.u[k:k + horizon],
+                             direction=h.direction[k:k + horizon], u_end=h.u[k + horizon])
     idx = np.minimum(np.arange(k, k + horizon + 1), N)
     x = h.x[idx]
-    u = h.u[np.minimum(idx[:-1], N)].copy()
+    u = h.u[idx[:-1]].copy()
     u[idx[:-1] >= N] = 0.0  # at rest past the end of the half
     direction = h.direction[idx[:-1]]
-    u_end = h.u[idx[-1]].copy() if k + horizon < N else np.zeros(2)
-    return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction, u_end=u_end)
+    return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction, u_end=np.zeros(2))
 
 
 def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
