@@ -243,15 +243,12 @@ def test_zero_error_gives_nominal_input_nl_reversing(scenario_plan):
 
 
 def test_zero_error_gives_nominal_input_nl_forward(scenario_plan):
-    """Forward knots (front-axle representation).
+    """Forward knots (front-axle representation): the plan is a fixed point of NL-MPC too.
 
-    KNOWN DEFECT (wl_drake/nl_mpc.py, ``_Defects``: ``self.f = _batch(f_front ...)``):
-    NL-MPC predicts the front-axle state with explicit Euler of ``f_front``, while the
-    plan is Euler-consistent in the rear-axle representation (the planner's eq. 3).
-    ``rear_to_front`` of the plan therefore has a front-Euler defect of ~1e-3 m per step,
-    and at zero measured error NL-MPC corrects the nominal by ~1e-2 rad/s in gdot
-    instead of returning u*(k). This test fails until the front prediction is made
-    consistent with the plan (e.g. x_f+ = F(F^-1(x_f) + Ts f_rear(F^-1(x_f), u))).
+    The plan is Euler-consistent in the rear-axle representation (the planner's eq. 3), so
+    NL-MPC's front-axle prediction is the rear Euler step written in front coordinates
+    (``nl_mpc._Defects``); an Euler step of ``f_front`` would miss the plan by ~1e-3 m per
+    step and correct a perfectly tracked plan by ~1e-2 rad/s.
     """
     s, plan = scenario_plan
     tracker = make_tracker("nl", MpcSettings(speed_lag_s=0.0), s.vehicle, plan.Ts)

@@ -261,15 +261,12 @@ def _cmd_compare(args) -> int:
     settings = settings_from_args(args)
     out = ex.output_dir(args.out)
     plan = ex.get_plan(scenario, args.plan, quiet=args.quiet)
-    doc = ex.compare(scenario, plan, plant=args.plant, settings=settings, seeds=args.seeds, out=out, quiet=args.quiet)
+    doc, runs = ex.compare(scenario, plan, plant=args.plant, settings=settings, seeds=args.seeds, out=out,
+                           quiet=args.quiet)
     print(ex.table3(doc))
     print(f"wrote {out}/comparison.json and fig5_tracking.png, fig6_angles.png, fig7_lpv_commands.png")
     if args.html or args.meshcat:
-        # ex.compare does not return its runs: the first seed of each tracker is run again
-        # (same settings and seed, so the same run) for the ghosts of the recording.
-        runs = {c: ex.run_cycle(scenario, plan, controller=c, plant=args.plant, settings=settings, quiet=True)[0]
-                for c in doc["results"]}
-        _view(args, scenario, plan, runs)
+        _view(args, scenario, plan, runs)  # the ghosts: each tracker's run of the first seed
     bad = [c for c, m in doc["results"].items() if not ex.run_ok(m)]
     if bad:
         # A baseline that fails is a result of the comparison, not a failure of the command.

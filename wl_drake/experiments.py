@@ -122,11 +122,6 @@ def write_log_csv(result: RunResult, path: Path) -> None:
             w.writerow([f"{v:.6g}" for v in row])
 
 
-def read_log_csv(path: Path) -> dict[str, np.ndarray]:
-    data = np.genfromtxt(path, delimiter=",", names=True)
-    return {k: np.asarray(data[k]) for k in data.dtype.names}
-
-
 def save_result(result: RunResult, path: Path) -> None:
     """All arrays of a run (for `wl-drake plot`)."""
     np.savez_compressed(path, **{k: (np.asarray(v) if not isinstance(v, list) else np.array(v, dtype=str))
@@ -207,8 +202,11 @@ def _mean_metrics(per_seed: list[dict]) -> dict:
 
 
 def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds: int = 1,
-            controllers=("nl", "lpv", "lti"), out: Path, quiet: bool = False) -> dict:
-    """All trackers on one plan; writes comparison.json and the paper's figures."""
+            controllers=("nl", "lpv", "lti"), out: Path, quiet: bool = False) -> tuple[dict, dict[str, RunResult]]:
+    """All trackers on one plan; writes comparison.json and the paper's figures.
+
+    Returns the comparison document and each tracker's run of the first seed.
+    """
     results: dict[str, dict] = {}
     first_runs: dict[str, RunResult] = {}
     for c in controllers:
@@ -247,7 +245,7 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
     angles_figure(plan, first_runs).savefig(out / "fig6_angles.png", dpi=110)
     if "lpv" in first_runs:
         commands_figure(first_runs["lpv"], plan).savefig(out / "fig7_lpv_commands.png", dpi=110)
-    return doc
+    return doc, first_runs
 
 
 def table3(doc: dict) -> str:

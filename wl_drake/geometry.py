@@ -75,11 +75,6 @@ def signed_distance_and_gradient(points: np.ndarray, rect: Rectangle) -> tuple[n
     return sd, grad
 
 
-def point_in_rectangle(points: np.ndarray, rect: Rectangle) -> np.ndarray:
-    """True where a point lies inside (or on) the rectangle."""
-    return signed_distance(points, rect) <= 0.0
-
-
 def vehicle_polygons(x: np.ndarray, p) -> tuple[np.ndarray, np.ndarray]:
     """Rear- and front-body outlines (4, 2 each) of a rear-axle state ``x``.
 
