@@ -19,7 +19,7 @@ from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.planner import plan_cycle
 from wl_drake.scenario import load_scenario
-from wl_drake.tracker import augment, error_frame
+from wl_drake.tracker import discrete_error_dynamics, error_frame
 from wl_drake.trajectory_source import nominal_window
 
 
@@ -51,14 +51,12 @@ def main(argv=None) -> int:
         c2 = time.perf_counter()
         jac = jacobians_front if fr.front else jacobians_rear
         dfdx, dfdu = jac(fr.x_nom[:-1], fr.u_lin, scenario.vehicle)
-        A, B = np.eye(4) + plan.Ts * dfdx, plan.Ts * dfdu
-        if fr.alpha > 0:
-            A, B = augment(A, B, fr.alpha)
+        A, B = discrete_error_dynamics(dfdx, dfdu, plan.Ts, fr.alpha)
         c3 = time.perf_counter()
         H, g = qp.condensed_cost(fr.x_e0, A, B)
         c4 = time.perf_counter()
+        qp.set_bounds(fr.x_e0, fr.u_nom, w.x[:, 3], u_last)  # chooses the program, so before set_cost
         qp.set_cost(H, g)
-        qp.set_bounds(fr.x_e0, fr.u_nom, w.x[:, 3], u_last)
         c5 = time.perf_counter()
         qp.solve_current()
         c6 = time.perf_counter()

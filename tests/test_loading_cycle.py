@@ -123,3 +123,23 @@ def test_full_cycle_nl(run, scenario_plan):
     assert m_nl["collisions"] == 0
     assert m_nl["mean_abs_tracking_error_m"] < 1.5 * m_lpv["mean_abs_tracking_error_m"]
     assert m_nl["pose_error_at_loading"]["position_m"] < 0.2
+
+
+def test_integrator_failure_is_a_clear_simulation_error(scenario_plan):
+    """A command that drives the articulation through its singular angle (gamma = pi, where
+    L_r cos(gamma) + L_f = 0) stops the integrator: that is one SimulationError naming the
+    time, not a traceback from inside the Simulator."""
+    from wl_drake.errors import SimulationError
+    from wl_drake.tracker import StepOutcome
+
+    s, plan = scenario_plan
+    cs = CycleSettings()
+    diagram, systems = build_loading_cycle(s, plan, controller="lpv", plant="kinematic", settings=cs)
+    N = cs.mpc.horizon
+
+    def runaway(window, x_meas, u_last, v_meas=None):
+        return StepOutcome(np.tile([1.0, 100.0], (N, 1)), True, "Success", False)
+
+    systems.tracker.core.step = runaway
+    with pytest.raises(SimulationError, match=r"stopped at t = \d+\.\d\d s of 40\.0 s: .*0 failed steps of \d+"):
+        simulate_cycle(diagram, systems, s, plan, cs)

@@ -10,7 +10,7 @@ from pydrake.systems.analysis import Simulator
 from wl_drake.lpv_mpc import LinearMpcQp, LpvMpc
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import augment, FaultInjection, error_frame, make_tracker, use_front
+from wl_drake.tracker import augment, discrete_error_dynamics, FaultInjection, error_frame, make_tracker, use_front
 from wl_drake.trajectory_source import NominalWindow, nominal_window
 
 CONTROLLERS = ("lpv", "lti", "nl")
@@ -442,6 +442,22 @@ def test_non_finite_measurement_gives_finite_command(controller, scenario_plan):
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("alpha", [0.0, 0.33])
+def test_discrete_error_dynamics_is_the_augmented_euler_step(alpha):
+    rng = np.random.default_rng(4)
+    J, Ju = rng.normal(size=(6, 4, 4)), rng.normal(size=(6, 4, 2))
+    A, B = discrete_error_dynamics(J, Ju, 0.2, alpha)
+    A0, B0 = np.eye(4) + 0.2 * J, 0.2 * Ju
+    if alpha:
+        A0, B0 = augment(A0, B0, alpha)
+    np.testing.assert_allclose(A, A0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(B, B0, rtol=0, atol=1e-15)
+    # one Jacobian pair broadcast over the horizon (LTI-MPC)
+    Ab, Bb = discrete_error_dynamics(np.broadcast_to(J[0], (6, 4, 4)), np.broadcast_to(Ju[0], (6, 4, 2)), 0.2, alpha)
+    np.testing.assert_allclose(Ab, np.broadcast_to(A0[0], Ab.shape), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(Bb, np.broadcast_to(B0[0], Bb.shape), rtol=0, atol=1e-15)
+
+
 def test_augment_is_the_lagged_speed_in_the_error_dynamics():
     rng = np.random.default_rng(3)
     A, B = rng.normal(size=(3, 4, 4)), rng.normal(size=(3, 4, 2))
@@ -474,16 +490,20 @@ def test_zero_error_with_speed_lag_gives_the_nominal_command(controller, kw, tol
 
 
 @pytest.mark.parametrize("formulation", ["physical", "paper"])
-def test_articulation_row_presolve_leaves_the_optimum_unchanged(formulation, scenario_plan):
-    """Rows dropped because the input bounds keep gamma off its limit are never active."""
+def test_row_presolve_leaves_the_optimum_unchanged(formulation, scenario_plan):
+    """Rows dropped because the hard bounds make them redundant are never active.
+
+    Articulation rows: the input (and rate) bounds keep gamma off its limit. Input-box rows
+    (rate-limited formulation): the rate bounds keep u(i) inside the box.
+    """
     from wl_drake.lpv_mpc import LpvMpc
 
     s, plan = scenario_plan
     st = MpcSettings(formulation=formulation)
     exact, presolved = LpvMpc(st, s.vehicle, plan.Ts), LpvMpc(st, s.vehicle, plan.Ts)
-    exact.qp.presolve_gamma = False
+    exact.qp.presolve = False
     rng = np.random.default_rng(11)
-    dropped = 0
+    dropped_gamma = dropped_box = 0
     for half in (0, 1):
         for k in range(1, plan.N, 7):
             h = plan.halves[half]
@@ -498,6 +518,51 @@ def test_articulation_row_presolve_leaves_the_optimum_unchanged(formulation, sce
             # equivalent QPs' solutions land up to ~5e-3 apart there.
             np.testing.assert_allclose(b.u_seq[0], a.u_seq[0], atol=1e-4, err_msg=f"half {half} knot {k}")
             np.testing.assert_allclose(b.u_seq, a.u_seq, atol=2e-2, err_msg=f"half {half} knot {k}")
-            ub = presolved.qp.gamma_rows.evaluator().upper_bound()
-            dropped += int(np.count_nonzero(np.isinf(ub[: st.horizon])))
-    assert dropped > 0  # the presolve did drop rows on this plan
+            assert exact.qp.active is exact.qp.soft
+            P = presolved.qp.active
+            if P.gamma_rows is None:
+                dropped_gamma += st.horizon
+            else:
+                dropped_gamma += int(np.count_nonzero(np.isinf(P.gamma_rows.evaluator().upper_bound()[: st.horizon])))
+            dropped_box += int(np.count_nonzero(np.isinf(P.input_box.evaluator().upper_bound())))
+    assert dropped_gamma > 0  # the presolve did drop rows on this plan
+    if formulation == "physical":
+        assert dropped_box > 0
+    else:
+        assert dropped_box == 0  # without rate rows nothing makes the box redundant
+
+
+def test_short_horizon_solves_the_program_without_slacks(scenario_plan):
+    """At N = 3 gamma cannot reach its limit from mid-range: the slack-free program is solved."""
+    from wl_drake.lpv_mpc import LpvMpc
+
+    s, plan = scenario_plan
+    st = MpcSettings(horizon=3)
+    exact, presolved = LpvMpc(st, s.vehicle, plan.Ts), LpvMpc(st, s.vehicle, plan.Ts)
+    exact.qp.presolve = False
+    h = plan.halves[0]
+    ks = [k for k in range(1, plan.N - 5) if abs(h.x[k, 3]) < 0.1]
+    assert ks
+    for k in ks[:5]:
+        w = nominal_window(plan, _t(plan, 0, k), 3)
+        x = h.x[k] + np.array([0.05, -0.05, 0.02, 0.01])
+        a, b = exact.step(w, x, h.u[k - 1], h.u[k, 0]), presolved.step(w, x, h.u[k - 1], h.u[k, 0])
+        assert presolved.qp.active is presolved.qp.plain
+        assert a.success and b.success
+        np.testing.assert_allclose(b.u_seq, a.u_seq, atol=1e-5, err_msg=f"knot {k}")
+
+
+def test_osqp_solves_the_same_qp_as_clarabel(scenario_plan):
+    """The QP solver is a setting: OSQP (Drake's build, its own option names) gives the
+    same applied input as Clarabel, to OSQP's tolerance."""
+    from wl_drake.lpv_mpc import LpvMpc
+
+    s, plan = scenario_plan
+    cores = [LpvMpc(MpcSettings(solver=name, osqp_eps=1e-6), s.vehicle, plan.Ts) for name in ("clarabel", "osqp")]
+    h = plan.halves[1]
+    for k in (10, 40, 70):
+        w = nominal_window(plan, _t(plan, 1, k), 10)
+        x = h.x[k] + np.array([0.1, -0.1, 0.02, 0.01])
+        a, b = (c.step(w, x, h.u[k - 1], h.u[k, 0]) for c in cores)
+        assert a.success and b.success, (a.status, b.status)
+        np.testing.assert_allclose(b.u_seq[0], a.u_seq[0], atol=1e-3, err_msg=f"knot {k}")

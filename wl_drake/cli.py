@@ -17,14 +17,15 @@ Adding a command: write ``_add_<command>(subparsers)`` that creates its parser (
 arguments and call library functions. Bad input raises
 :class:`~wl_drake.errors.UserError` (a :class:`~wl_drake.scenario.ScenarioError` is
 one); :func:`main` prints it as one line ``wl-drake: error: <message>`` on stderr and
-returns the error's exit code (2 for bad input, 3 when planning fails), no traceback.
+returns the error's exit code (2 for bad input, 3 when planning fails, 5 when the
+simulation cannot be carried to its end), no traceback.
 """
 
 import argparse
 import sys
 
 from wl_drake import __version__
-from wl_drake.errors import PlanningError, UserError
+from wl_drake.errors import PlanningError, SimulationError, UserError
 from wl_drake.scenario import Scenario, describe_scenario, load_scenario, resolve_scenario, shipped_scenarios
 
 PROG = "wl-drake"
@@ -457,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.handler(args))
-    except (UserError, PlanningError) as e:
+    except (UserError, PlanningError, SimulationError) as e:
         _error(str(e))
         return int(getattr(e, "exit_code", 2))
     except KeyboardInterrupt:

@@ -11,3 +11,9 @@ class PlanningError(Exception):
     """The planner found no plan from its initial guess: exit code 3."""
 
     exit_code = 3
+
+
+class SimulationError(Exception):
+    """The closed loop could not be simulated to the end (the plant's integrator gave up): exit code 5."""
+
+    exit_code = 5

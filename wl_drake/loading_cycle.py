@@ -22,6 +22,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
+from wl_drake.errors import SimulationError
 from wl_drake.kinematic_plant import LongitudinalParams, make_kinematic_plant, set_plant_initial_state
 from wl_drake.mpc_settings import CONTROLLERS, MpcSettings
 from wl_drake.plan import Plan
@@ -203,7 +204,18 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     t = 0.0
     while t < t_final - 1e-12:
         t = min(t + chunk, t_final)
-        simulator.AdvanceTo(t)
+        try:
+            simulator.AdvanceTo(t)
+        except RuntimeError as e:
+            # Drake's integrator gives up when the plant's state runs away; say where, and how
+            # the tracker was doing, instead of a traceback from inside the Simulator.
+            recs = systems.tracker.stats.records
+            failed = sum(not r.success for r in recs)
+            first = str(e).split(". ")[0]
+            raise SimulationError(
+                f"the simulation stopped at t = {simulator.get_context().get_time():.2f} s of {t_final:.1f} s: "
+                f"{first}; the tracker had {failed} failed steps of {len(recs)}"
+            ) from e
         if progress:
             progress(t, t_final)
     wall = time.perf_counter() - wall0

@@ -29,6 +29,7 @@ the faster form here (``docs/performance.md``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +37,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import ErrorFrame, StepOutcome, TrackerCore, augment, error_frame
+from wl_drake.tracker import ErrorFrame, StepOutcome, TrackerCore, discrete_error_dynamics, error_frame
 from wl_drake.trajectory_source import NominalWindow
 
 
@@ -51,17 +52,46 @@ class QpSolution:
     slack_max: float = 0.0
 
 
-def condense(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Phi ((N+1) 4 x 4) and Gamma ((N+1) 4 x 2N) of x_e = Phi x_e(0) + Gamma U."""
-    N, n, m = B.shape
-    Phi = np.zeros((N + 1, n, n))
-    Gam = np.zeros((N + 1, n, N * m))
-    Phi[0] = np.eye(n)
-    for i in range(N):
-        Phi[i + 1] = A[i] @ Phi[i]
-        Gam[i + 1] = A[i] @ Gam[i]
-        Gam[i + 1, :, i * m:(i + 1) * m] = B[i]
-    return Phi.reshape((N + 1) * n, n), Gam.reshape((N + 1) * n, N * m)
+class Condenser:
+    """The stacked predictions ``E = [Phi x_e(0) | Gamma]`` of one horizon, shape (N+1, n, 1 + N m).
+
+    Row block i holds ``x_e(i) = Phi_i x_e(0) + Gamma_i U`` with ``Phi_{i+1} = A_i Phi_i`` and
+    ``Gamma_{i+1} = A_i Gamma_i + [0 .. B_i .. 0]``. The free response rides along as
+    column 0, so each step of the recursion is one small matrix product on the first
+    1 + i m columns (the rest of row block i is zero: causality). The buffer and its views
+    are made once; per step only their values change.
+    """
+
+    def __init__(self, N: int, n: int, m: int = 2):
+        self.E = np.zeros((N + 1, n, 1 + N * m))
+        self._x0 = self.E[0, :, 0]
+        self._steps = [(self.E[i, :, :1 + i * m], self.E[i + 1, :, :1 + i * m],
+                        self.E[i + 1, :, 1 + i * m:1 + (i + 1) * m]) for i in range(N)]
+
+    def __call__(self, A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
+        self._x0[:] = x0
+        for a, b, (src, dst, b_dst) in zip(A, B, self._steps):
+            np.matmul(a, src, out=dst)
+            b_dst[...] = b
+        return self.E
+
+
+def condense(A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """:class:`Condenser` for one horizon ``A`` (N, n, n), ``B`` (N, n, m): a new array."""
+    return Condenser(*B.shape)(A, B, x0).copy()
+
+
+@dataclass
+class _Program:
+    """One built-once QP in U (and, with ``slack``, the articulation slacks s)."""
+
+    prog: MathematicalProgram
+    cost: object
+    input_box: object
+    rate_rows: object | None
+    gamma_rows: object | None
+    H: np.ndarray
+    g: np.ndarray
 
 
 class LinearMpcQp:
@@ -69,13 +99,18 @@ class LinearMpcQp:
 
     LPV-MPC passes the Jacobians along the plan; adaptive LTI-MPC the same matrix at
     every step of the horizon (:mod:`wl_drake.lti_mpc`).
+
+    Two programs are built once: one with the soft articulation rows and their N slacks,
+    one without. An exact presolve (:meth:`set_bounds`) drops the rows that the hard
+    bounds make redundant; when no articulation row is left, the slacks would sit at
+    zero, and the smaller program (2N variables instead of 3N) is solved.
     """
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
         settings.validate()
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
-        # Drop articulation rows that cannot be active (exact; switched off only to test that).
-        self.presolve_gamma = True
+        # Drop rows that cannot be active (exact; switched off only to test that).
+        self.presolve = True
         # Drake's MathematicalProgramResult of the latest solve (solver details for profiling).
         self.last_result = None
         N = self.N = settings.horizon
@@ -86,55 +121,93 @@ class LinearMpcQp:
         w_state[-n:] = settings.terminal_weight
         self._w_state = w_state
         self._Rbar = np.diag(np.tile(settings.input_weight, N))
-        prog = self.prog = MathematicalProgram()
-        self.U = prog.NewContinuousVariables(2 * N, "u_e")
-        self.s = prog.NewContinuousVariables(N, "s")
-        z = np.concatenate([self.U, self.s])
-        nz = 3 * N
-        self._H = np.zeros((nz, nz))
-        self._H[2 * N:, 2 * N:] = 2.0 * settings.gamma_slack_quadratic * np.eye(N)
-        self._g = np.zeros(nz)
-        self._g[2 * N:] = settings.gamma_slack_linear
-        self.cost = prog.AddQuadraticCost(self._H, self._g, z, is_convex=True)
-        self.input_box = prog.AddBoundingBoxConstraint(np.full(2 * N, -np.inf), np.full(2 * N, np.inf), self.U)
-        prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), self.s)
+        self._condensers = {}  # by state dimension (4, or 5 with the speed lag)
         # gamma_e(i) = gamma_e(0) + Ts sum_{j<i} gdot_e(j), i = 1..N
-        Gg = np.zeros((N, 2 * N))
+        self._Gg = np.zeros((N, 2 * N))
         for i in range(1, N + 1):
-            Gg[i - 1, 1:2 * i:2] = Ts
-        I = np.eye(N)
-        self.gamma_rows = prog.AddLinearConstraint(
-            np.block([[Gg, -I], [Gg, I]]), np.full(2 * N, -np.inf), np.full(2 * N, np.inf), z
-        )
-        if self.rate_limited:
-            Dm = np.eye(2 * N) - np.eye(2 * N, k=-2)
-            self.rate_rows = prog.AddLinearConstraint(Dm, np.full(2 * N, -np.inf), np.full(2 * N, np.inf), self.U)
+            self._Gg[i - 1, 1:2 * i:2] = Ts
+        self.soft = self._build(slack=True)
+        self.plain = self._build(slack=False)
+        self.active = self.soft
         self._rate_step = np.tile(vehicle.input_rate_max * Ts, N)
         self._umax = np.tile(vehicle.input_max, N)
+        self._neg_umax = -self._umax
+        # Reach of u(i) - u(-1) under the rate bounds: (i + 1) [a_max, gddot_max] Ts.
+        self._rate_reach = np.repeat(np.arange(1, N + 1), 2) * self._rate_step
+        self._gdot_max = np.full(N, vehicle.gdot_max)
+        self._gddot_spread = vehicle.gddot_max * Ts * np.arange(1, N + 1)
+        # Articulation rows [Gg U - s <= upper; Gg U + s >= lower]: one side of each is infinite.
+        self._gamma_lo = np.full(2 * N, -np.inf)
+        self._gamma_hi = np.full(2 * N, np.inf)
+        self._du = np.empty(2 * N)
+        self._ul = np.empty(2 * N)
+        self._reach_lo, self._reach_hi = np.empty(N), np.empty(N)
         if settings.solver == "clarabel":
             self.solver = ClarabelSolver()
             self.options = SolverOptions()
             self.options.SetOption(ClarabelSolver.id(), "iterative_refinement_enable",
                                    bool(settings.clarabel_iterative_refinement))
+            # Drake passes no row with an infinite bound, so Clarabel's own presolve finds nothing.
+            self.options.SetOption(ClarabelSolver.id(), "presolve_enable", False)
         else:
             self.solver = OsqpSolver()
             self.options = SolverOptions()
             for k in ("eps_abs", "eps_rel"):
                 self.options.SetOption(OsqpSolver.id(), k, settings.osqp_eps)
             self.options.SetOption(OsqpSolver.id(), "max_iter", 20000)
-            self.options.SetOption(OsqpSolver.id(), "polish", 1)
+            self.options.SetOption(OsqpSolver.id(), "polishing", 1)
+
+    @property
+    def prog(self) -> MathematicalProgram:
+        """The program solved by the latest :meth:`solve_current` (or set up by :meth:`set_bounds`)."""
+        return self.active.prog
+
+    @property
+    def cost(self):
+        return self.active.cost
+
+    def _build(self, slack: bool) -> _Program:
+        N, st = self.N, self.settings
+        prog = MathematicalProgram()
+        U = prog.NewContinuousVariables(2 * N, "u_e")
+        nz = 3 * N if slack else 2 * N
+        H, g = np.zeros((nz, nz)), np.zeros(nz)
+        gamma_rows = None
+        if slack:
+            s = prog.NewContinuousVariables(N, "s")
+            z = np.concatenate([U, s])
+            H[2 * N:, 2 * N:] = 2.0 * st.gamma_slack_quadratic * np.eye(N)
+            g[2 * N:] = st.gamma_slack_linear
+            prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), s)
+            I = np.eye(N)
+            gamma_rows = prog.AddLinearConstraint(
+                np.block([[self._Gg, -I], [self._Gg, I]]), np.full(2 * N, -np.inf), np.full(2 * N, np.inf), z
+            )
+        else:
+            z = U
+        cost = prog.AddQuadraticCost(H, g, z, is_convex=True)
+        input_box = prog.AddBoundingBoxConstraint(np.full(2 * N, -np.inf), np.full(2 * N, np.inf), U)
+        rate_rows = None
+        if self.rate_limited:
+            Dm = np.eye(2 * N) - np.eye(2 * N, k=-2)
+            rate_rows = prog.AddLinearConstraint(Dm, np.full(2 * N, -np.inf), np.full(2 * N, np.inf), U)
+        return _Program(prog, cost, input_box, rate_rows, gamma_rows, H, g)
 
     def _reachable_gamma(self, gamma0: float, gdot_last: float) -> tuple[np.ndarray, np.ndarray]:
         """Interval of gamma(1..N) reachable under |gdot| <= gdot_max (and the rate bound)."""
-        p, N, Ts = self.vehicle, self.N, self.Ts
+        lo, hi = self._reach_lo, self._reach_hi
         if self.rate_limited:
-            spread = p.gddot_max * Ts * np.arange(1, N + 1)
-            hi = np.minimum(p.gdot_max, gdot_last + spread)
-            lo = np.maximum(-p.gdot_max, gdot_last - spread)
+            np.minimum(self._gdot_max, self._gddot_spread + gdot_last, out=hi)
+            np.maximum(-self._gdot_max, gdot_last - self._gddot_spread, out=lo)
         else:
-            hi = np.full(N, p.gdot_max)
-            lo = -hi
-        return gamma0 + Ts * np.cumsum(lo), gamma0 + Ts * np.cumsum(hi)
+            hi[:], lo[:] = self._gdot_max, -self._gdot_max
+        np.cumsum(hi, out=hi)
+        np.cumsum(lo, out=lo)
+        hi *= self.Ts
+        lo *= self.Ts
+        hi += gamma0
+        lo += gamma0
+        return lo, hi
 
     def solve(self, x_e0: np.ndarray, A: np.ndarray, B: np.ndarray, u_nom: np.ndarray,
               gamma_nom: np.ndarray, u_last: np.ndarray) -> QpSolution:
@@ -144,59 +217,89 @@ class LinearMpcQp:
         ``gamma_nom`` (N+1,): gamma*(k..k+N); ``u_last``: the input applied over the last
         step (zero at the start of a run: the machine is at rest).
         """
-        self.set_cost(*self.condensed_cost(x_e0, A, B))
         self.set_bounds(x_e0, u_nom, gamma_nom, u_last)
+        self.set_cost(*self.condensed_cost(x_e0, A, B))
         return self.solve_current()
 
     def condensed_cost(self, x_e0, A, B) -> tuple[np.ndarray, np.ndarray]:
-        """H (2N x 2N) and g (2N) of the cost in U: 0.5 U' H U + g' U (+ const)."""
-        Phi, Gam = condense(A, B)
-        WG = self._w_state[:, None] * Gam
-        return 2.0 * (Gam.T @ WG + self._Rbar), 2.0 * (WG.T @ (Phi @ x_e0))
+        """H (2N x 2N) and g (2N) of the cost in U: 0.5 U' H U + g' U (+ const).
+
+        With ``E = [Phi x_e(0) | Gamma]`` and ``M = E' W E``: ``H = 2 (M[1:, 1:] + R)``,
+        ``g = 2 M[1:, 0]`` (one product gives both).
+        """
+        n = A.shape[1]
+        condenser = self._condensers.get(n)
+        if condenser is None:
+            condenser = self._condensers[n] = Condenser(self.N, n)
+        E = condenser(A, B, x_e0).reshape(-1, 1 + 2 * self.N)
+        M = E.T @ (self._w_state[:, None] * E)
+        return 2.0 * (M[1:, 1:] + self._Rbar), 2.0 * M[1:, 0]
 
     def set_cost(self, H: np.ndarray, g: np.ndarray) -> None:
-        N = self.N
-        self._H[:2 * N, :2 * N] = H
-        self._g[:2 * N] = g
-        self.cost.evaluator().UpdateCoefficients(self._H, self._g, 0.0, is_convex=True)
+        """Cost of the program chosen by the latest :meth:`set_bounds` (call that first)."""
+        P, N = self.active, self.N
+        P.H[:2 * N, :2 * N] = H
+        P.g[:2 * N] = g
+        P.cost.evaluator().UpdateCoefficients(P.H, P.g, 0.0, is_convex=True)
 
     def set_bounds(self, x_e0, u_nom, gamma_nom, u_last) -> None:
-        """Input box, articulation rows (with the exact presolve) and rate rows."""
+        """Input box, articulation rows and rate rows, with the exact presolve; chooses the program.
+
+        Presolve: a row that the hard bounds keep from ever being reached cannot be active,
+        so its bound is dropped (Drake leaves rows with infinite bounds out of the solver's
+        problem). The optimum is unchanged; the solver works on fewer rows:
+
+        * articulation rows: gamma(i) reachable under the articulation-rate box (and the
+          rate bound) never reaches +-gamma_max;
+        * input box rows (rate-limited formulation): u(i) within u(-1) +- (i + 1) rate Ts
+          stays inside the box.
+        """
         N = self.N
-        un = u_nom.ravel()
-        self.input_box.evaluator().set_bounds(-self._umax - un, self._umax - un)
+        un = u_nom.reshape(-1)
+        u_last = np.asarray(u_last, float)
+        lo, hi = self._neg_umax - un, self._umax - un
         gmax = self.vehicle.gamma_max
-        rhs = gamma_nom[1:] + x_e0[3]
-        inf = np.full(N, np.inf)
-        upper, lower = gmax - rhs, -gmax - rhs
-        # Exact presolve: a row that the hard input (and rate) bounds keep from ever reaching
-        # |gamma| = gamma_max cannot be active, so its bound is dropped (Drake leaves rows with
-        # infinite bounds out of the solver's problem). The optimum is unchanged; the solve is
-        # ~40 % faster on steps far from the articulation limit.
-        if self.presolve_gamma:
-            reach_lo, reach_hi = self._reachable_gamma(gamma_nom[0] + x_e0[3], float(u_last[1]))
-            upper = np.where(reach_hi > gmax, upper, np.inf)
-            lower = np.where(reach_lo < -gmax, lower, -np.inf)
-        self.gamma_rows.evaluator().set_bounds(np.concatenate([-inf, lower]), np.concatenate([upper, inf]))
+        g0 = x_e0[3]
+        upper, lower = (gmax - g0) - gamma_nom[1:], (-gmax - g0) - gamma_nom[1:]
+        P = self.soft
+        if self.presolve:
+            if self.rate_limited:
+                ul = self._ul
+                ul[0::2], ul[1::2] = u_last[0], u_last[1]
+                lo[ul - self._rate_reach >= self._neg_umax] = -np.inf
+                hi[ul + self._rate_reach <= self._umax] = np.inf
+            reach_lo, reach_hi = self._reachable_gamma(gamma_nom[0] + g0, u_last[1])
+            keep_up, keep_lo = reach_hi > gmax, reach_lo < -gmax
+            if keep_up.any() or keep_lo.any():
+                upper[~keep_up] = np.inf
+                lower[~keep_lo] = -np.inf
+            else:
+                P = self.plain
+        self.active = P
+        P.input_box.evaluator().set_bounds(lo, hi)
+        if P.gamma_rows is not None:
+            self._gamma_lo[N:] = lower
+            self._gamma_hi[:N] = upper
+            P.gamma_rows.evaluator().set_bounds(self._gamma_lo, self._gamma_hi)
         if self.rate_limited:
-            du = np.empty(2 * N)
+            du = self._du
             du[2:] = un[2:] - un[:-2]
-            du[:2] = un[:2] - np.asarray(u_last, float)
-            self.rate_rows.evaluator().set_bounds(-self._rate_step - du, self._rate_step - du)
+            du[:2] = un[:2] - u_last
+            P.rate_rows.evaluator().set_bounds(-self._rate_step - du, self._rate_step - du)
 
     def solve_current(self) -> QpSolution:
-        """Solve the program with its current coefficients and bounds."""
+        """Solve the chosen program with its current coefficients and bounds."""
         N = self.N
-        result = self.solver.Solve(self.prog, None, self.options)
+        result = self.solver.Solve(self.active.prog, None, self.options)
         self.last_result = result
         ok = result.is_success()
         if not ok:
             return QpSolution(np.full((N, 2), np.nan), False, result.get_solution_result().name)
         sol = result.get_x_val()
-        u_e = sol[:2 * N].reshape(N, 2)
-        if not np.all(np.isfinite(u_e)):
+        if not math.isfinite(sol.sum()):  # NaN and inf propagate into the sum
             return QpSolution(np.full((N, 2), np.nan), False, "non-finite solution")
-        return QpSolution(u_e, True, "Success", float(np.max(sol[2 * N:], initial=0.0)))
+        slack = sol[2 * N:]
+        return QpSolution(sol[:2 * N].reshape(N, 2), True, "Success", float(slack.max()) if len(slack) else 0.0)
 
 
 class LinearMpc(TrackerCore):
@@ -214,9 +317,7 @@ class LinearMpc(TrackerCore):
              v_meas: float | None = None) -> StepOutcome:
         frame = error_frame(window, x_meas, self.settings, self.vehicle, self.Ts, v_meas)
         dfdx, dfdu = self.kinematic_jacobians(frame, np.asarray(u_last, float))
-        A, B = np.eye(4) + self.Ts * dfdx, self.Ts * dfdu
-        if frame.alpha > 0.0:
-            A, B = augment(A, B, frame.alpha)
+        A, B = discrete_error_dynamics(dfdx, dfdu, self.Ts, frame.alpha)
         sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last)
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)
 

@@ -226,7 +226,10 @@ def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.n
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
     single = x.ndim == 1
-    x, u = np.atleast_2d(x), np.atleast_2d(u)
+    if single:
+        x = x[None]
+    if u.ndim == 1:
+        u = u[None]
     K = x.shape[0]
     theta, gamma = x[:, 2], x[:, 3]
     v, gdot = u[:, 0], u[:, 1]
@@ -250,7 +253,10 @@ def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams) -> tup
     x_front = np.asarray(x_front, dtype=float)
     u = np.asarray(u, dtype=float)
     single = x_front.ndim == 1
-    x_front, u = np.atleast_2d(x_front), np.atleast_2d(u)
+    if single:
+        x_front = x_front[None]
+    if u.ndim == 1:
+        u = u[None]
     K = x_front.shape[0]
     theta, gamma = x_front[:, 2], x_front[:, 3]
     v, gdot = u[:, 0], u[:, 1]

@@ -21,13 +21,15 @@ the rear axle the wrong way and the errors of the front body are not seen.
 Run-time faults
 ---------------
 A solve that fails, is inaccurate or returns non-finite numbers is counted with its
-status; the tracker then applies the shifted previous solution (or the nominal input
-when there is none), clipped to the input and rate bounds. The command output is
-always finite.
+status; the tracker then applies the shifted previous solution, padded with the plan's
+inputs (the plan's inputs alone when there is none or after N failures in a row),
+never driving |gamma| further past gamma_max, clipped to the input and rate bounds.
+The command output is always finite.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -36,7 +38,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from wl_drake.model import VehicleParams, rear_to_front, wrap_angle
+from wl_drake.model import VehicleParams, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.plan import Plan
 from wl_drake.trajectory_source import NominalWindow, nominal_window
@@ -64,7 +66,7 @@ class ErrorFrame:
 
 def speed_lag_alpha(settings: MpcSettings, Ts: float) -> float:
     """alpha of the speed-lag model (0 when it is off)."""
-    return float(1.0 - np.exp(-Ts / settings.speed_lag_s)) if settings.models_speed_lag else 0.0
+    return 1.0 - math.exp(-Ts / settings.speed_lag_s) if settings.models_speed_lag else 0.0
 
 
 def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
@@ -83,36 +85,73 @@ def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.
     return Aa, Ba
 
 
+def discrete_error_dynamics(dfdx: np.ndarray, dfdu: np.ndarray, Ts: float,
+                            alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """``A_i = I + Ts df/dx``, ``B_i = Ts df/du`` (eq. 9), with the speed lag when ``alpha > 0``.
+
+    Equal to :func:`augment` of the Euler discretisation, built in one pass. ``dfdx``
+    (K, 4, 4) and ``dfdu`` (K, 4, 2) may be broadcast views (LTI-MPC).
+    """
+    K = dfdx.shape[0]
+    n = 5 if alpha > 0.0 else 4
+    A = np.zeros((K, n, n))
+    B = np.zeros((K, n, 2))
+    np.multiply(dfdx, Ts, out=A[:, :4, :4])
+    A.reshape(K, n * n)[:, ::n + 1] += 1.0
+    if alpha > 0.0:
+        np.multiply(dfdu[:, :, 0], Ts, out=A[:, :4, 4])
+        A[:, 4, 4] = 1.0 - alpha
+        np.multiply(dfdu[:, :, 1], Ts, out=B[:, :4, 1])
+        B[:, 4, 0] = alpha
+    else:
+        np.multiply(dfdu, Ts, out=B)
+    return A, B
+
+
 def use_front(window: NominalWindow, settings: MpcSettings) -> bool:
     """The representation switch: True for the front-axle state."""
     if settings.representation != "switch":
         return settings.representation == "front"
-    mean_v = float(np.mean(window.u[:, 0]))
-    if abs(mean_v) > 1e-9:
-        return mean_v > 0.0
+    sum_v = float(window.u[:, 0].sum())
+    if abs(sum_v) > 1e-9 * len(window.u):
+        return sum_v > 0.0
     return bool(window.direction[0] > 0)
+
+
+def _wrap(a: float) -> float:
+    """A scalar angle wrapped to (-pi, pi] (:func:`~wl_drake.model.wrap_angle` for floats)."""
+    w = math.remainder(a, 2.0 * math.pi)
+    return math.pi if w == -math.pi else w
 
 
 def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSettings, p: VehicleParams,
                 Ts: float = 0.2, v_meas: float | None = None) -> ErrorFrame:
     front = use_front(window, settings)
-    x_nom = window.x.copy()
-    x_meas = np.asarray(x_meas_rear, float).copy()
     if front:
-        x_nom = rear_to_front(x_nom.T, p).T
-        x_meas = rear_to_front(x_meas, p)
+        # The measurement converted with the window: one vectorised call.
+        both = rear_to_front(np.vstack([x_meas_rear, window.x]).T, p).T
+        x_meas, x_nom = both[0], both[1:]
+    else:
+        x_meas, x_nom = np.array(x_meas_rear, dtype=float), window.x.copy()
     # Shift the nominal heading by whole turns so that theta errors are wrapped.
-    x_nom[:, 2] += (x_meas[2] - x_nom[0, 2]) - wrap_angle(x_meas[2] - x_nom[0, 2])
-    x_e0 = x_meas - x_nom[0]
+    d = float(x_meas[2] - x_nom[0, 2])
+    turns = d - _wrap(d)
+    if turns != 0.0:
+        x_nom[:, 2] += turns
     alpha = speed_lag_alpha(settings, Ts)
-    u_nom = window.u
+    u = window.u
     if alpha > 0.0:
-        v = window.u[:, 0]
-        v_next = np.append(v[1:], window.u_end[0])
-        u_nom = np.column_stack([v + (v_next - v) / alpha, window.u[:, 1]])
-        v0 = v[0] if v_meas is None or not np.isfinite(v_meas) else float(v_meas)
-        x_e0 = np.append(x_e0, v0 - v[0])
-    return ErrorFrame(front, x_nom, x_meas, x_e0, u_nom, window.u, alpha)
+        u_nom = u.copy()
+        u_nom[:-1, 0] += (u[1:, 0] - u[:-1, 0]) / alpha
+        u_nom[-1, 0] += (window.u_end[0] - u[-1, 0]) / alpha
+        v_star = float(u[0, 0])
+        v0 = v_star if v_meas is None or not math.isfinite(v_meas) else float(v_meas)
+        x_e0 = np.empty(5)
+        x_e0[:4] = x_meas - x_nom[0]
+        x_e0[4] = v0 - v_star
+    else:
+        u_nom, x_e0 = u, x_meas - x_nom[0]
+    return ErrorFrame(front, x_nom, x_meas, x_e0, u_nom, u, alpha)
 
 
 @dataclass
@@ -199,6 +238,7 @@ class MpcTracker(LeafSystem):
         self._speed_port = self.DeclareVectorInputPort("speed", 1)
         self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(Plan("", "", 0.2, 1, {})))
         self._xd = self.DeclareDiscreteState(BasicVector(np.zeros(2 + 2 * N + 1)))
+        self._new_xd = np.ones(2 + 2 * N + 1)  # the update's output buffer; has_previous = 1
         self.DeclarePeriodicDiscreteUpdateEvent(core.Ts, 0.0, self._update)
         self.DeclareVectorOutputPort("u_cmd", 2, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]),
@@ -216,13 +256,22 @@ class MpcTracker(LeafSystem):
     def _calc_u(self, context, output):
         output.SetFromVector(self._held(context))
 
-    def _fallback(self, u_last, prev_seq, has_prev, window) -> np.ndarray:
-        """Shifted previous solution, else the nominal; clipped to input and rate bounds."""
+    def _fallback(self, u_last, prev_seq, has_prev, window, gamma_meas) -> np.ndarray:
+        """The command sequence after a failed step.
+
+        The previous solution shifted by one step, its free last slot filled with the
+        plan's input at that time (so that after N failures in a row the plan's inputs are
+        applied, feed-forward); the plan's inputs when there is no previous solution.
+        The articulation rate is not allowed to drive a measured |gamma| >= gamma_max
+        further out, and the sequence is clipped to the input (and rate) bounds.
+        """
         if has_prev:
-            seq = np.vstack([prev_seq[1:], prev_seq[-1:]])
+            seq = np.vstack([prev_seq[1:], window.u[-1:]])
         else:
             seq = window.u.copy()
         p = self.core.vehicle
+        if math.isfinite(gamma_meas) and abs(gamma_meas) >= p.gamma_max:
+            seq[0, 1] = min(seq[0, 1], 0.0) if gamma_meas > 0 else max(seq[0, 1], 0.0)
         seq = np.clip(seq, -p.input_max, p.input_max)
         if self.core.settings.formulation == "physical":
             step = p.input_rate_max * self.core.Ts
@@ -255,10 +304,12 @@ class MpcTracker(LeafSystem):
             except (RuntimeError, ValueError, np.linalg.LinAlgError) as e:  # a solver wrapper error is a failed step
                 outcome = StepOutcome(np.full((N, 2), np.nan), False, f"error: {e}", False)
         seq = outcome.u_seq
-        ok = outcome.success and np.all(np.isfinite(seq))
+        ok = outcome.success and math.isfinite(seq.sum())  # NaN and inf propagate into the sum
         if not ok:
-            seq = self._fallback(u_last, prev_seq, has_prev, window)
-        new = np.concatenate([seq[0], seq.ravel(), [1.0]])
+            seq = self._fallback(u_last, prev_seq, has_prev, window, float(x_meas[3]))
+        new = self._new_xd
+        new[:2] = seq[0]
+        new[2:-1] = seq.reshape(-1)
         discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
         self.stats.records.append(
             StepRecord(t, time.perf_counter() - t0, bool(ok), outcome.status if not injected else "injected failure",
