@@ -520,11 +520,12 @@ def test_row_presolve_leaves_the_optimum_unchanged(formulation, scenario_plan):
             np.testing.assert_allclose(b.u_seq, a.u_seq, atol=2e-2, err_msg=f"half {half} knot {k}")
             assert exact.qp.active is exact.qp.soft
             P = presolved.qp.active
-            if P.gamma_rows is None:
+            upper = P.rows.evaluator().upper_bound()
+            if P.gamma_up is None:
                 dropped_gamma += st.horizon
             else:
-                dropped_gamma += int(np.count_nonzero(np.isinf(P.gamma_rows.evaluator().upper_bound()[: st.horizon])))
-            dropped_box += int(np.count_nonzero(np.isinf(P.input_box.evaluator().upper_bound())))
+                dropped_gamma += int(np.count_nonzero(np.isinf(upper[P.gamma_up])))
+            dropped_box += int(np.count_nonzero(np.isinf(upper[P.box])))
     assert dropped_gamma > 0  # the presolve did drop rows on this plan
     if formulation == "physical":
         assert dropped_box > 0

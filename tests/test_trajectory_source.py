@@ -3,7 +3,7 @@
 import numpy as np
 
 from wl_drake.plan import Plan, PlanHalf, driving_direction
-from wl_drake.trajectory_source import PlannedTrajectory, nominal_window, reference_at
+from wl_drake.trajectory_source import PlannedTrajectory, PlanPreview, nominal_window, reference_at
 
 
 def _plan(N=10, Ts=0.2):
@@ -50,3 +50,48 @@ def test_system_outputs():
     assert src.GetOutputPort("x_ref").Eval(ctx)[0] == 2
     assert src.GetOutputPort("u_ref").Eval(ctx).shape == (2,)
     assert src.GetOutputPort("plan").Eval(ctx) is plan
+
+
+def test_plan_preview_windows_equal_nominal_windows():
+    """Every window of the padded preview is nominal_window's, value for value, including
+    at the switch between halves and past the end of the cycle."""
+    from wl_drake.model import VehicleParams, rear_to_front
+
+    plan = _plan()
+    plan.halves[1].u[3:7, 1] = 0.1
+    p = VehicleParams()
+    alpha = 0.33
+    for H in (1, 3, 10, 14):
+        preview = PlanPreview(plan, H, p, alpha)
+        for t in np.arange(0.0, 5.0, 0.1):
+            a, b = preview.window(t), nominal_window(plan, t, H)
+            assert (a.half, a.knot) == (b.half, b.knot), t
+            for name in ("x", "u", "direction", "u_end"):
+                np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=f"{name} t={t} H={H}")
+            np.testing.assert_allclose(a.x_front, rear_to_front(b.x.T, p).T, rtol=0, atol=1e-12)
+            v_next = np.append(b.u[1:, 0], b.u_end[0])
+            np.testing.assert_allclose(a.u_ref[:, 0], b.u[:, 0] + (v_next - b.u[:, 0]) / alpha, rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(a.u_ref[:, 1], b.u[:, 1])
+
+
+def test_error_frame_is_the_same_from_a_preview():
+    """error_frame uses the preview's precomputed front states and commands when present."""
+    from wl_drake.model import VehicleParams
+    from wl_drake.mpc_settings import MpcSettings
+    from wl_drake.tracker import error_frame
+
+    plan = _plan()
+    p, st = VehicleParams(), MpcSettings()
+    alpha = 1.0 - np.exp(-plan.Ts / st.speed_lag_s)
+    preview = PlanPreview(plan, st.horizon, p, alpha)
+    rng = np.random.default_rng(0)
+    fronts = set()
+    for t in (0.0, 0.6, 1.0, 1.8, 2.4, 3.0):
+        x = reference_at(plan, t)[0] + rng.normal(scale=0.1, size=4)
+        a = error_frame(preview.window(t), x, st, p, plan.Ts, 0.3)
+        b = error_frame(nominal_window(plan, t, st.horizon), x, st, p, plan.Ts, 0.3)
+        assert a.front == b.front
+        fronts.add(a.front)
+        for name in ("x_nom", "x_meas", "x_e0", "u_nom", "u_lin"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-12, err_msg=f"{name} t={t}")
+    assert fronts == {True, False}  # both representations were compared

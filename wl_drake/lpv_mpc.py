@@ -83,13 +83,23 @@ def condense(A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
 
 @dataclass
 class _Program:
-    """One built-once QP in U (and, with ``slack``, the articulation slacks s)."""
+    """One built-once QP in U (and, with slacks, the articulation slacks s).
+
+    All rows that change per step sit in one linear constraint ``rows`` (one bound update
+    per step): the input box ``[box]``, the rate rows ``[rate]`` and the articulation rows
+    ``Gg U - s <= upper`` at ``[gamma_up]`` and ``Gg U + s >= lower`` at ``[gamma_lo]``.
+    ``lo`` and ``hi`` are the bound buffers written in place.
+    """
 
     prog: MathematicalProgram
     cost: object
-    input_box: object
-    rate_rows: object | None
-    gamma_rows: object | None
+    rows: object
+    lo: np.ndarray
+    hi: np.ndarray
+    box: slice
+    rate: slice | None
+    gamma_up: slice | None
+    gamma_lo: slice | None
     H: np.ndarray
     g: np.ndarray
 
@@ -134,14 +144,12 @@ class LinearMpcQp:
         self._neg_umax = -self._umax
         # Reach of u(i) - u(-1) under the rate bounds: (i + 1) [a_max, gddot_max] Ts.
         self._rate_reach = np.repeat(np.arange(1, N + 1), 2) * self._rate_step
-        self._gdot_max = np.full(N, vehicle.gdot_max)
-        self._gddot_spread = vehicle.gddot_max * Ts * np.arange(1, N + 1)
-        # Articulation rows [Gg U - s <= upper; Gg U + s >= lower]: one side of each is infinite.
-        self._gamma_lo = np.full(2 * N, -np.inf)
-        self._gamma_hi = np.full(2 * N, np.inf)
+        # Extreme articulation rates gdot(i) - gdot(-1) reachable under the rate bound (rows: up,
+        # down); without the rate bound only the box limits them.
+        spread = vehicle.gddot_max * Ts * np.arange(1, N + 1) if self.rate_limited else np.full(N, np.inf)
+        self._rate_spread = np.vstack([spread, -spread])
         self._du = np.empty(2 * N)
         self._ul = np.empty(2 * N)
-        self._reach_lo, self._reach_hi = np.empty(N), np.empty(N)
         if settings.solver == "clarabel":
             self.solver = ClarabelSolver()
             self.options = SolverOptions()
@@ -170,9 +178,14 @@ class LinearMpcQp:
         N, st = self.N, self.settings
         prog = MathematicalProgram()
         U = prog.NewContinuousVariables(2 * N, "u_e")
-        nz = 3 * N if slack else 2 * N
+        ns = N if slack else 0
+        nz = 2 * N + ns
         H, g = np.zeros((nz, nz)), np.zeros(nz)
-        gamma_rows = None
+        blocks = [np.eye(2 * N, nz)]
+        box, rate, gamma_up, gamma_lo = slice(0, 2 * N), None, None, None
+        if self.rate_limited:
+            blocks.append(np.eye(2 * N, nz) - np.eye(2 * N, nz, k=-2))
+            rate = slice(2 * N, 4 * N)
         if slack:
             s = prog.NewContinuousVariables(N, "s")
             z = np.concatenate([U, s])
@@ -180,34 +193,29 @@ class LinearMpcQp:
             g[2 * N:] = st.gamma_slack_linear
             prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), s)
             I = np.eye(N)
-            gamma_rows = prog.AddLinearConstraint(
-                np.block([[self._Gg, -I], [self._Gg, I]]), np.full(2 * N, -np.inf), np.full(2 * N, np.inf), z
-            )
+            start = sum(len(b) for b in blocks)
+            blocks += [np.hstack([self._Gg, -I]), np.hstack([self._Gg, I])]
+            gamma_up, gamma_lo = slice(start, start + N), slice(start + N, start + 2 * N)
         else:
             z = U
         cost = prog.AddQuadraticCost(H, g, z, is_convex=True)
-        input_box = prog.AddBoundingBoxConstraint(np.full(2 * N, -np.inf), np.full(2 * N, np.inf), U)
-        rate_rows = None
-        if self.rate_limited:
-            Dm = np.eye(2 * N) - np.eye(2 * N, k=-2)
-            rate_rows = prog.AddLinearConstraint(Dm, np.full(2 * N, -np.inf), np.full(2 * N, np.inf), U)
-        return _Program(prog, cost, input_box, rate_rows, gamma_rows, H, g)
+        A = np.vstack(blocks)
+        lo, hi = np.full(len(A), -np.inf), np.full(len(A), np.inf)
+        rows = prog.AddLinearConstraint(A, lo, hi, z)
+        return _Program(prog, cost, rows, lo, hi, box, rate, gamma_up, gamma_lo, H, g)
 
-    def _reachable_gamma(self, gamma0: float, gdot_last: float) -> tuple[np.ndarray, np.ndarray]:
-        """Interval of gamma(1..N) reachable under |gdot| <= gdot_max (and the rate bound)."""
-        lo, hi = self._reach_lo, self._reach_hi
-        if self.rate_limited:
-            np.minimum(self._gdot_max, self._gddot_spread + gdot_last, out=hi)
-            np.maximum(-self._gdot_max, gdot_last - self._gddot_spread, out=lo)
-        else:
-            hi[:], lo[:] = self._gdot_max, -self._gdot_max
-        np.cumsum(hi, out=hi)
-        np.cumsum(lo, out=lo)
-        hi *= self.Ts
-        lo *= self.Ts
-        hi += gamma0
-        lo += gamma0
-        return lo, hi
+    def _articulation_rows_kept(self, gamma0: float, gdot_last: float) -> tuple[np.ndarray, np.ndarray]:
+        """Which rows gamma(i) <= gamma_max (first) and gamma(i) >= -gamma_max (second) can be
+        active, i = 1..N: those that gamma reaches under |gdot| <= gdot_max (and the rate
+        bound, |gdot(i) - gdot(-1)| <= (i + 1) gddot_max Ts).
+
+        The extreme rates, stacked as two rows, are clipped and summed in one pass:
+        ``gamma_hi(i) = gamma0 + Ts sum_{j<i} min(gdot_max, gdot(-1) + (j + 1) gddot_max Ts)``.
+        """
+        rates = np.clip(self._rate_spread + gdot_last, -self.vehicle.gdot_max, self.vehicle.gdot_max)
+        reach = np.cumsum(rates, axis=1)
+        gmax, Ts = self.vehicle.gamma_max, self.Ts
+        return reach[0] > (gmax - gamma0) / Ts, reach[1] < (-gmax - gamma0) / Ts
 
     def solve(self, x_e0: np.ndarray, A: np.ndarray, B: np.ndarray, u_nom: np.ndarray,
               gamma_nom: np.ndarray, u_last: np.ndarray) -> QpSolution:
@@ -254,38 +262,39 @@ class LinearMpcQp:
         * input box rows (rate-limited formulation): u(i) within u(-1) +- (i + 1) rate Ts
           stays inside the box.
         """
-        N = self.N
         un = u_nom.reshape(-1)
         u_last = np.asarray(u_last, float)
-        lo, hi = self._neg_umax - un, self._umax - un
+        P = self.soft
         gmax = self.vehicle.gamma_max
         g0 = x_e0[3]
-        upper, lower = (gmax - g0) - gamma_nom[1:], (-gmax - g0) - gamma_nom[1:]
-        P = self.soft
         if self.presolve:
-            if self.rate_limited:
-                ul = self._ul
-                ul[0::2], ul[1::2] = u_last[0], u_last[1]
-                lo[ul - self._rate_reach >= self._neg_umax] = -np.inf
-                hi[ul + self._rate_reach <= self._umax] = np.inf
-            reach_lo, reach_hi = self._reachable_gamma(gamma_nom[0] + g0, u_last[1])
-            keep_up, keep_lo = reach_hi > gmax, reach_lo < -gmax
-            if keep_up.any() or keep_lo.any():
-                upper[~keep_up] = np.inf
-                lower[~keep_lo] = -np.inf
-            else:
+            keep_up, keep_lo = self._articulation_rows_kept(gamma_nom[0] + g0, u_last[1])
+            if not (keep_up.any() or keep_lo.any()):
                 P = self.plain
         self.active = P
-        P.input_box.evaluator().set_bounds(lo, hi)
-        if P.gamma_rows is not None:
-            self._gamma_lo[N:] = lower
-            self._gamma_hi[:N] = upper
-            P.gamma_rows.evaluator().set_bounds(self._gamma_lo, self._gamma_hi)
-        if self.rate_limited:
+        lo, hi = P.lo, P.hi
+        box_lo, box_hi = lo[P.box], hi[P.box]
+        np.subtract(self._neg_umax, un, out=box_lo)
+        np.subtract(self._umax, un, out=box_hi)
+        if self.presolve and self.rate_limited:
+            ul = self._ul
+            ul[0::2], ul[1::2] = u_last[0], u_last[1]
+            box_lo[ul - self._rate_reach >= self._neg_umax] = -np.inf
+            box_hi[ul + self._rate_reach <= self._umax] = np.inf
+        if P.gamma_up is not None:
+            upper, lower = hi[P.gamma_up], lo[P.gamma_lo]
+            np.subtract(gmax - g0, gamma_nom[1:], out=upper)
+            np.subtract(-gmax - g0, gamma_nom[1:], out=lower)
+            if self.presolve:
+                upper[~keep_up] = np.inf
+                lower[~keep_lo] = -np.inf
+        if P.rate is not None:
             du = self._du
             du[2:] = un[2:] - un[:-2]
             du[:2] = un[:2] - u_last
-            P.rate_rows.evaluator().set_bounds(-self._rate_step - du, self._rate_step - du)
+            np.subtract(-self._rate_step, du, out=lo[P.rate])
+            np.subtract(self._rate_step, du, out=hi[P.rate])
+        P.rows.evaluator().set_bounds(lo, hi)
 
     def solve_current(self) -> QpSolution:
         """Solve the chosen program with its current coefficients and bounds."""

@@ -41,7 +41,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from wl_drake.model import VehicleParams, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.plan import Plan
-from wl_drake.trajectory_source import NominalWindow, nominal_window
+from wl_drake.trajectory_source import NominalWindow, PlanPreview
 
 
 @dataclass
@@ -85,6 +85,9 @@ def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.
     return Aa, Ba
 
 
+_EYE4 = np.eye(4)
+
+
 def discrete_error_dynamics(dfdx: np.ndarray, dfdu: np.ndarray, Ts: float,
                             alpha: float) -> tuple[np.ndarray, np.ndarray]:
     """``A_i = I + Ts df/dx``, ``B_i = Ts df/du`` (eq. 9), with the speed lag when ``alpha > 0``.
@@ -96,8 +99,7 @@ def discrete_error_dynamics(dfdx: np.ndarray, dfdu: np.ndarray, Ts: float,
     n = 5 if alpha > 0.0 else 4
     A = np.zeros((K, n, n))
     B = np.zeros((K, n, 2))
-    np.multiply(dfdx, Ts, out=A[:, :4, :4])
-    A.reshape(K, n * n)[:, ::n + 1] += 1.0
+    np.add(Ts * dfdx, _EYE4, out=A[:, :4, :4])
     if alpha > 0.0:
         np.multiply(dfdu[:, :, 0], Ts, out=A[:, :4, 4])
         A[:, 4, 4] = 1.0 - alpha
@@ -127,12 +129,14 @@ def _wrap(a: float) -> float:
 def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSettings, p: VehicleParams,
                 Ts: float = 0.2, v_meas: float | None = None) -> ErrorFrame:
     front = use_front(window, settings)
-    if front:
+    if not front:
+        x_meas, x_nom = np.array(x_meas_rear, dtype=float), window.x.copy()
+    elif window.x_front is not None:
+        x_meas, x_nom = rear_to_front(np.asarray(x_meas_rear, dtype=float), p), window.x_front.copy()
+    else:
         # The measurement converted with the window: one vectorised call.
         both = rear_to_front(np.vstack([x_meas_rear, window.x]).T, p).T
         x_meas, x_nom = both[0], both[1:]
-    else:
-        x_meas, x_nom = np.array(x_meas_rear, dtype=float), window.x.copy()
     # Shift the nominal heading by whole turns so that theta errors are wrapped.
     d = float(x_meas[2] - x_nom[0, 2])
     turns = d - _wrap(d)
@@ -141,9 +145,12 @@ def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSet
     alpha = speed_lag_alpha(settings, Ts)
     u = window.u
     if alpha > 0.0:
-        u_nom = u.copy()
-        u_nom[:-1, 0] += (u[1:, 0] - u[:-1, 0]) / alpha
-        u_nom[-1, 0] += (window.u_end[0] - u[-1, 0]) / alpha
+        if window.u_ref is not None:
+            u_nom = window.u_ref
+        else:
+            u_nom = u.copy()
+            u_nom[:-1, 0] += (u[1:, 0] - u[:-1, 0]) / alpha
+            u_nom[-1, 0] += (window.u_end[0] - u[-1, 0]) / alpha
         v_star = float(u[0, 0])
         v0 = v_star if v_meas is None or not math.isfinite(v_meas) else float(v_meas)
         x_e0 = np.empty(5)
@@ -239,6 +246,7 @@ class MpcTracker(LeafSystem):
         self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(Plan("", "", 0.2, 1, {})))
         self._xd = self.DeclareDiscreteState(BasicVector(np.zeros(2 + 2 * N + 1)))
         self._new_xd = np.ones(2 + 2 * N + 1)  # the update's output buffer; has_previous = 1
+        self._preview: PlanPreview | None = None  # the windows of the plan on the input port
         self.DeclarePeriodicDiscreteUpdateEvent(core.Ts, 0.0, self._update)
         self.DeclareVectorOutputPort("u_cmd", 2, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]),
@@ -291,9 +299,11 @@ class MpcTracker(LeafSystem):
         has_prev = xd[-1] > 0.5
         plan = self._plan_port.Eval(context)
         x_meas = self._state_port.Eval(context)
-        window = nominal_window(plan, t, N)
+        if self._preview is None or self._preview.plan is not plan:
+            self._preview = PlanPreview(plan, N, self.core.vehicle, speed_lag_alpha(self.core.settings, self.core.Ts))
+        window = self._preview.window(t)
         injected = self.faults.solver_failure_rate > 0 and self._rng.random() < self.faults.solver_failure_rate
-        if not np.all(np.isfinite(x_meas)):
+        if not math.isfinite(x_meas.sum()):  # NaN and inf propagate into the sum
             outcome = StepOutcome(np.full((N, 2), np.nan), False, "non-finite measurement", False)
         elif injected:
             outcome = StepOutcome(np.full((N, 2), np.nan), False, "injected failure", False)

@@ -20,9 +20,12 @@ from wl_drake.plan import Plan
 _EPS = 1e-9  # guards floor(t / Ts) against round-off at update instants t = k Ts
 
 
-@dataclass(frozen=True)
+@dataclass
 class NominalWindow:
-    """Planned states and inputs over a horizon, starting at the current knot."""
+    """Planned states and inputs over a horizon, starting at the current knot.
+
+    Its arrays are views of the plan: read them, do not write them. (Not a frozen
+    dataclass: one is made per tracker step, and a frozen one costs ~2x to make.)"""
 
     half: int
     """Index of the half being tracked (0 or 1)."""
@@ -36,6 +39,11 @@ class NominalWindow:
     """Planned driving direction of knots k..k+H-1 (+1 / -1), shape (H,)."""
     u_end: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """Nominal input u*(k+H) just past the window (zero past the end of the half)."""
+    x_front: np.ndarray | None = None
+    """``x`` in the front-axle representation, when a :class:`PlanPreview` precomputed it."""
+    u_ref: np.ndarray | None = None
+    """Nominal commands ``[v_ref*, gdot*]`` of the speed-lag model (see
+    :func:`~wl_drake.tracker.error_frame`), when a :class:`PlanPreview` precomputed them."""
 
 
 def locate(plan: Plan, t: float) -> tuple[int, int]:
@@ -60,6 +68,45 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
     u[idx[:-1] >= N] = 0.0  # at rest past the end of the half
     direction = h.direction[idx[:-1]]
     return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction, u_end=np.zeros(2))
+
+
+class PlanPreview:
+    """The windows of one plan for one horizon, as views of arrays made once.
+
+    Each half is padded with ``horizon`` knots at rest at its final pose, so that every
+    window (:func:`nominal_window`'s, value for value) is a slice. With a vehicle, the
+    front-axle states are precomputed too, and with a speed-lag factor ``alpha > 0`` the
+    nominal commands ``v_ref* = v* + (v*(i+1) - v*(i)) / alpha``: the per-step work of
+    the trackers is then only what depends on the measurement. Everything here is the
+    plan's, so LPV-, LTI- and NL-MPC draw on it alike.
+    """
+
+    def __init__(self, plan: Plan, horizon: int, vehicle=None, alpha: float = 0.0):
+        from wl_drake.model import rear_to_front  # the model does not depend on this module
+
+        self.plan, self.horizon = plan, horizon
+        N, H = plan.N, horizon
+        self._halves = []
+        for h in plan.halves:
+            x = np.vstack([h.x, np.repeat(h.x[N:N + 1], H, axis=0)])
+            u = np.vstack([h.u[:N], np.zeros((H + 1, 2))])
+            d = np.concatenate([h.direction, np.repeat(h.direction[N:N + 1], H)])
+            xf = rear_to_front(x.T, vehicle).T.copy() if vehicle is not None else None
+            ur = None
+            if alpha > 0.0:
+                ur = u[:-1].copy()
+                ur[:, 0] += (u[1:, 0] - u[:-1, 0]) / alpha
+            self._halves.append((x, u, d, xf, ur))
+
+    def window(self, t: float) -> NominalWindow:
+        """The window at time ``t`` (equal to ``nominal_window(plan, t, horizon)``)."""
+        half, k = locate(self.plan, t)
+        k = min(k, self.plan.N)
+        x, u, d, xf, ur = self._halves[half]
+        H = self.horizon
+        return NominalWindow(half=half, knot=k, x=x[k:k + H + 1], u=u[k:k + H], direction=d[k:k + H],
+                             u_end=u[k + H], x_front=None if xf is None else xf[k:k + H + 1],
+                             u_ref=None if ur is None else ur[k:k + H])
 
 
 def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
