@@ -567,3 +567,21 @@ def test_osqp_solves_the_same_qp_as_clarabel(scenario_plan):
         a, b = (c.step(w, x, h.u[k - 1], h.u[k, 0]) for c in cores)
         assert a.success and b.success, (a.status, b.status)
         np.testing.assert_allclose(b.u_seq[0], a.u_seq[0], atol=1e-3, err_msg=f"knot {k}")
+
+
+@pytest.mark.parametrize("N,n", [(1, 4), (10, 5), (40, 5)])
+def test_condensed_prediction_equals_the_rollout(N, n):
+    """E [1; U] = [x_e(0); ...; x_e(N)] of x_e(i+1) = A_i x_e(i) + B_i u_e(i), also when the
+    condenser's buffers are reused for a second horizon."""
+    from wl_drake.lpv_mpc import Condenser
+
+    rng = np.random.default_rng(N)
+    condenser = Condenser(N, n)
+    for _ in range(2):
+        A, B = np.eye(n) + 0.2 * rng.normal(size=(N, n, n)), rng.normal(size=(N, n, 2))
+        x0, U = rng.normal(size=n), rng.normal(size=2 * N)
+        xs = [x0]
+        for i in range(N):
+            xs.append(A[i] @ xs[-1] + B[i] @ U[2 * i:2 * i + 2])
+        E = condenser(A, B, x0)
+        np.testing.assert_allclose(E @ np.concatenate([[1.0], U]), np.array(xs), rtol=1e-12, atol=1e-12)

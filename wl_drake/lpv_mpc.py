@@ -65,14 +65,17 @@ class Condenser:
     def __init__(self, N: int, n: int, m: int = 2):
         self.E = np.zeros((N + 1, n, 1 + N * m))
         self._x0 = self.E[0, :, 0]
-        self._steps = [(self.E[i, :, :1 + i * m], self.E[i + 1, :, :1 + i * m],
-                        self.E[i + 1, :, 1 + i * m:1 + (i + 1) * m]) for i in range(N)]
+        self._steps = [(self.E[i, :, :1 + i * m], self.E[i + 1, :, :1 + i * m]) for i in range(N)]
+        # B_i sits at row block i + 1, columns 1 + i m .. 1 + (i + 1) m: all placed in one
+        # assignment (the recursion never writes those columns of that row block).
+        self._b_rows = np.repeat(np.arange(1, N + 1), m).reshape(N, m)
+        self._b_cols = 1 + np.arange(N * m).reshape(N, m)
 
     def __call__(self, A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
         self._x0[:] = x0
-        for a, b, (src, dst, b_dst) in zip(A, B, self._steps):
+        self.E[self._b_rows, :, self._b_cols] = B.transpose(0, 2, 1)
+        for a, (src, dst) in zip(A, self._steps):
             np.matmul(a, src, out=dst)
-            b_dst[...] = b
         return self.E
 
 
