@@ -19,8 +19,8 @@ from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.planner import plan_cycle
 from wl_drake.scenario import load_scenario
-from wl_drake.tracker import discrete_error_dynamics, error_frame
-from wl_drake.trajectory_source import nominal_window
+from wl_drake.tracker import discrete_error_dynamics, error_frame, speed_lag_alpha
+from wl_drake.trajectory_source import PlanPreview
 
 
 def main(argv=None) -> int:
@@ -40,12 +40,14 @@ def main(argv=None) -> int:
     stages = {k: [] for k in ("window", "error frame", "jacobians", "condense + H, g", "program updates (+ presolve)",
                               "Drake Solve", "solver time", "whole core step")}
     N = args.horizon
+    # The tracker's own view of the plan (padded windows, precomputed front states and commands).
+    preview = PlanPreview(plan, N, scenario.vehicle, speed_lag_alpha(settings.mpc, plan.Ts))
     for k, t in enumerate(result.step_t):
         i = int(np.argmin(np.abs(result.t - t)))
         x, v = result.x[i], result.speed[i]
         u_last = result.step_u[k - 1] if k else np.zeros(2)
         c0 = time.perf_counter()
-        w = nominal_window(plan, t, N)
+        w = preview.window(t)
         c1 = time.perf_counter()
         fr = error_frame(w, x, settings.mpc, scenario.vehicle, plan.Ts, v)
         c2 = time.perf_counter()
