@@ -19,7 +19,7 @@ from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.planner import plan_cycle
 from wl_drake.scenario import load_scenario
-from wl_drake.tracker import discrete_error_dynamics, error_frame, speed_lag_alpha
+from wl_drake.tracker import ErrorDynamics, error_frame, speed_lag_alpha
 from wl_drake.trajectory_source import PlanPreview
 
 
@@ -37,11 +37,12 @@ def main(argv=None) -> int:
     loop_wall = time.perf_counter() - t0
     core = LpvMpc(settings.mpc, scenario.vehicle, plan.Ts)
     qp = core.qp
-    stages = {k: [] for k in ("window", "error frame", "jacobians", "condense + H, g", "program updates (+ presolve)",
+    stages = {k: [] for k in ("window", "error frame", "jacobians + discretisation", "condense + H, g", "program updates (+ presolve)",
                               "Drake Solve", "solver time", "whole core step")}
     N = args.horizon
     # The tracker's own view of the plan (padded windows, precomputed front states and commands).
     preview = PlanPreview(plan, N, scenario.vehicle, speed_lag_alpha(settings.mpc, plan.Ts))
+    dynamics = {front: ErrorDynamics(N, plan.Ts, speed_lag_alpha(settings.mpc, plan.Ts)) for front in (False, True)}
     for k, t in enumerate(result.step_t):
         i = int(np.argmin(np.abs(result.t - t)))
         x, v = result.x[i], result.speed[i]
@@ -52,8 +53,7 @@ def main(argv=None) -> int:
         fr = error_frame(w, x, settings.mpc, scenario.vehicle, plan.Ts, v)
         c2 = time.perf_counter()
         jac = jacobians_front if fr.front else jacobians_rear
-        dfdx, dfdu = jac(fr.x_nom[:-1], fr.u_lin, scenario.vehicle)
-        A, B = discrete_error_dynamics(dfdx, dfdu, plan.Ts, fr.alpha)
+        A, B = dynamics[fr.front](jac, fr.x_nom[:-1], fr.u_lin, scenario.vehicle)
         c3 = time.perf_counter()
         H, g = qp.condensed_cost(fr.x_e0, A, B)
         c4 = time.perf_counter()

@@ -10,7 +10,7 @@ from pydrake.systems.analysis import Simulator
 from wl_drake.lpv_mpc import LinearMpcQp, LpvMpc
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear, rear_to_front
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import augment, discrete_error_dynamics, FaultInjection, error_frame, make_tracker, use_front
+from wl_drake.tracker import augment, ErrorDynamics, FaultInjection, error_frame, make_tracker, use_front
 from wl_drake.trajectory_source import NominalWindow, nominal_window
 
 CONTROLLERS = ("lpv", "lti", "nl")
@@ -443,19 +443,27 @@ def test_non_finite_measurement_gives_finite_command(controller, scenario_plan):
 
 
 @pytest.mark.parametrize("alpha", [0.0, 0.33])
-def test_discrete_error_dynamics_is_the_augmented_euler_step(alpha):
+def test_error_dynamics_in_place_is_the_augmented_euler_step(alpha):
+    """The reused [A | B] buffer equals augment(I + Ts df/dx, Ts df/du) of the model's own
+    Jacobians, call after call (a stale entry of an earlier call would show)."""
+    from wl_drake.model import jacobians_front, jacobians_rear
+
     rng = np.random.default_rng(4)
-    J, Ju = rng.normal(size=(6, 4, 4)), rng.normal(size=(6, 4, 2))
-    A, B = discrete_error_dynamics(J, Ju, 0.2, alpha)
-    A0, B0 = np.eye(4) + 0.2 * J, 0.2 * Ju
-    if alpha:
-        A0, B0 = augment(A0, B0, alpha)
-    np.testing.assert_allclose(A, A0, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(B, B0, rtol=0, atol=1e-15)
-    # one Jacobian pair broadcast over the horizon (LTI-MPC)
-    Ab, Bb = discrete_error_dynamics(np.broadcast_to(J[0], (6, 4, 4)), np.broadcast_to(Ju[0], (6, 4, 2)), 0.2, alpha)
-    np.testing.assert_allclose(Ab, np.broadcast_to(A0[0], Ab.shape), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(Bb, np.broadcast_to(B0[0], Bb.shape), rtol=0, atol=1e-15)
+    p = VehicleParams()
+    buffers = {}
+    for call in range(6):
+        jac = (jacobians_front, jacobians_rear)[call % 2]
+        dyn = buffers.setdefault(jac, ErrorDynamics(7, 0.2, alpha))
+        x = rng.normal(size=(7, 4)) * [5.0, 5.0, 2.0, 0.3]
+        u = rng.normal(size=(7, 2)) * [1.5, 0.2]
+        J, Ju = jac(x, u, p)
+        assert np.all(J[:, np.arange(4), np.arange(4)] == 0.0)  # what the buffer relies on
+        A0, B0 = np.eye(4) + 0.2 * J, 0.2 * Ju
+        if alpha:
+            A0, B0 = augment(A0, B0, alpha)
+        A, B = dyn(jac, x, u, p)
+        np.testing.assert_allclose(A, A0, rtol=0, atol=1e-15, err_msg=f"call {call}")
+        np.testing.assert_allclose(B, B0, rtol=0, atol=1e-15, err_msg=f"call {call}")
 
 
 def test_augment_is_the_lagged_speed_in_the_error_dynamics():

@@ -37,7 +37,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear
 from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import ErrorFrame, StepOutcome, TrackerCore, discrete_error_dynamics, error_frame
+from wl_drake.tracker import ErrorDynamics, ErrorFrame, StepOutcome, TrackerCore, error_frame, speed_lag_alpha
 from wl_drake.trajectory_source import NominalWindow
 
 
@@ -315,21 +315,31 @@ class LinearMpcQp:
 
 
 class LinearMpc(TrackerCore):
-    """A tracker that solves :class:`LinearMpcQp`; subclasses choose the (A_i, B_i)."""
+    """A tracker that solves :class:`LinearMpcQp`; subclasses choose where to linearise."""
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
         super().__init__(settings, vehicle, Ts)
         self.qp = LinearMpcQp(settings, vehicle, Ts)
+        self._alpha = speed_lag_alpha(settings, Ts)
+        self._dynamics = {}  # (front, K) -> ErrorDynamics
 
-    def kinematic_jacobians(self, frame: ErrorFrame, u_last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """df/dx (N, 4, 4) and df/du (N, 4, 2) of the kinematic model over the horizon."""
+    def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States (K, 4) and inputs (K, 2) in the frame's representation; K = N, or 1 for one
+        point held over the horizon."""
         raise NotImplementedError
 
     def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
              v_meas: float | None = None) -> StepOutcome:
         frame = error_frame(window, x_meas, self.settings, self.vehicle, self.Ts, v_meas)
-        dfdx, dfdu = self.kinematic_jacobians(frame, np.asarray(u_last, float))
-        A, B = discrete_error_dynamics(dfdx, dfdu, self.Ts, frame.alpha)
+        x_lin, u_lin = self.linearisation_points(frame, np.asarray(u_last, float))
+        key = (frame.front, len(x_lin))
+        dynamics = self._dynamics.get(key)
+        if dynamics is None:
+            dynamics = self._dynamics[key] = ErrorDynamics(len(x_lin), self.Ts, self._alpha)
+        A, B = dynamics(jacobians_front if frame.front else jacobians_rear, x_lin, u_lin, self.vehicle)
+        N = self.settings.horizon
+        if len(A) != N:  # one point held over the horizon
+            A, B = np.broadcast_to(A, (N,) + A.shape[1:]), np.broadcast_to(B, (N,) + B.shape[1:])
         sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last)
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)
 
@@ -339,6 +349,5 @@ class LpvMpc(LinearMpc):
 
     name = "lpv"
 
-    def kinematic_jacobians(self, frame: ErrorFrame, u_last: np.ndarray):
-        jac = jacobians_front if frame.front else jacobians_rear
-        return jac(frame.x_nom[:-1], frame.u_lin, self.vehicle)
+    def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray):
+        return frame.x_nom[:-1], frame.u_lin

@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 
 from wl_drake.lpv_mpc import LinearMpc
-from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.tracker import ErrorFrame
 
 
@@ -26,8 +25,7 @@ class LtiMpc(LinearMpc):
 
     name = "lti"
 
-    def kinematic_jacobians(self, frame: ErrorFrame, u_last: np.ndarray):
-        jac = jacobians_front if frame.front else jacobians_rear
+    def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray):
         if self.settings.lti_linearization == "operating":
             u_op = u_last.copy()
             if frame.alpha > 0.0:
@@ -35,6 +33,4 @@ class LtiMpc(LinearMpc):
             x_op = frame.x_meas
         else:
             x_op, u_op = frame.x_nom[0], frame.u_lin[0]
-        dfdx, dfdu = jac(x_op, u_op, self.vehicle)
-        N = self.settings.horizon
-        return np.broadcast_to(dfdx, (N, 4, 4)), np.broadcast_to(dfdu, (N, 4, 2))
+        return x_op[None], u_op[None]

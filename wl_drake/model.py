@@ -218,10 +218,14 @@ def _rate_partials(gamma, v, gdot, p: VehicleParams):
     return thetadot, d_gamma, d_v, d_gdot
 
 
-def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams,
+                  out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_rear` at K knots.
 
     ``x`` is (K, 4) or (4,), ``u`` is (K, 2) or (2,); a single knot returns 2-D arrays.
+    ``out``: (K, 4, 4) and (K, 4, 2) arrays (views allowed) to write into instead; only the
+    entries that can be non-zero are written (the others must hold zeros; the diagonal of
+    ``df/dx`` is one of them, in both representations).
     """
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
@@ -235,11 +239,10 @@ def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.n
     v, gdot = u[:, 0], u[:, 1]
     _, r_g, r_v, r_gd = _rate_partials(gamma, v, gdot, p)
     st, ct = np.sin(theta), np.cos(theta)
-    A = np.zeros((K, 4, 4))
+    A, B = (np.zeros((K, 4, 4)), np.zeros((K, 4, 2))) if out is None else out
     A[:, 0, 2] = -v * st
     A[:, 1, 2] = v * ct
     A[:, 2, 3] = r_g
-    B = np.zeros((K, 4, 2))
     B[:, 0, 0] = ct
     B[:, 1, 0] = st
     B[:, 2, 0] = r_v
@@ -248,8 +251,10 @@ def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.n
     return (A[0], B[0]) if single else (A, B)
 
 
-def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
-    """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_front` at K knots."""
+def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams,
+                   out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_front` at K knots (``out``: as
+    in :func:`jacobians_rear`)."""
     x_front = np.asarray(x_front, dtype=float)
     u = np.asarray(u, dtype=float)
     single = x_front.ndim == 1
@@ -269,13 +274,12 @@ def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams) -> tup
     vf_gd = p.L_r * r_gd * sg
     a = theta + gamma
     sa, ca = np.sin(a), np.cos(a)
-    A = np.zeros((K, 4, 4))
+    A, B = (np.zeros((K, 4, 4)), np.zeros((K, 4, 2))) if out is None else out
     A[:, 0, 2] = -vf * sa
     A[:, 0, 3] = vf_g * ca - vf * sa
     A[:, 1, 2] = vf * ca
     A[:, 1, 3] = vf_g * sa + vf * ca
     A[:, 2, 3] = r_g
-    B = np.zeros((K, 4, 2))
     B[:, 0, 0] = vf_v * ca
     B[:, 0, 1] = vf_gd * ca
     B[:, 1, 0] = vf_v * sa

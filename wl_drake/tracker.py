@@ -85,29 +85,38 @@ def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.
     return Aa, Ba
 
 
-_EYE4 = np.eye(4)
+class ErrorDynamics:
+    """``A_i = I + Ts df/dx``, ``B_i = Ts df/du`` (eq. 9) over K knots, built in place.
 
-
-def discrete_error_dynamics(dfdx: np.ndarray, dfdu: np.ndarray, Ts: float,
-                            alpha: float) -> tuple[np.ndarray, np.ndarray]:
-    """``A_i = I + Ts df/dx``, ``B_i = Ts df/du`` (eq. 9), with the speed lag when ``alpha > 0``.
-
-    Equal to :func:`augment` of the Euler discretisation, built in one pass. ``dfdx``
-    (K, 4, 4) and ``dfdu`` (K, 4, 2) may be broadcast views (LTI-MPC).
+    With the speed lag (``alpha > 0``) the state gains the speed and the input is the speed
+    command, as in :func:`augment`. ``A`` and ``B`` live side by side in one buffer
+    ``[A | B]`` of shape (K, n, n + 2), so that the kinematic ``df/du`` is one view of it
+    (its speed column is column n - 1 of ``A`` with the lag, its rate column is column 1
+    of ``B``) and the model's Jacobians are written straight into it
+    (``jacobians_*(..., out=(dfdx, dfdu))``); the speed row and all structural zeros are
+    set once. Use one instance per representation (their sparsity differs).
     """
-    K = dfdx.shape[0]
-    n = 5 if alpha > 0.0 else 4
-    A = np.zeros((K, n, n))
-    B = np.zeros((K, n, 2))
-    np.add(Ts * dfdx, _EYE4, out=A[:, :4, :4])
-    if alpha > 0.0:
-        np.multiply(dfdu[:, :, 0], Ts, out=A[:, :4, 4])
-        A[:, 4, 4] = 1.0 - alpha
-        np.multiply(dfdu[:, :, 1], Ts, out=B[:, :4, 1])
-        B[:, 4, 0] = alpha
-    else:
-        np.multiply(dfdu, Ts, out=B)
-    return A, B
+
+    def __init__(self, K: int, Ts: float, alpha: float):
+        n = 5 if alpha > 0.0 else 4
+        self.Ts = Ts
+        self._AB = AB = np.zeros((K, n, n + 2))
+        self.A, self.B = AB[:, :, :n], AB[:, :, n:]
+        self.dfdx = AB[:, :4, :4]
+        self.dfdu = AB[:, :4, 4::2] if n == 5 else AB[:, :4, 4:6]
+        self._kinematic_rows = AB[:, :4, :]
+        if n == 5:
+            AB[:, 4, 4] = 1.0 - alpha
+            AB[:, 4, 5] = alpha
+        self._diag = np.arange(4)
+
+    def __call__(self, jacobians, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) at knots ``x`` (K, 4), ``u`` (K, 2) of ``jacobians`` (``model.jacobians_*``)."""
+        jacobians(x, u, p, out=(self.dfdx, self.dfdu))
+        self._kinematic_rows *= self.Ts
+        # df/dx has a zero diagonal, so the identity is assigned, not added (the buffer is reused).
+        self.dfdx[:, self._diag, self._diag] = 1.0
+        return self.A, self.B
 
 
 def use_front(window: NominalWindow, settings: MpcSettings) -> bool:
