@@ -9,6 +9,7 @@ half's final pose with zero input (the machine comes to rest at the unloading po
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,7 +52,7 @@ def locate(plan: Plan, t: float) -> tuple[int, int]:
     T_half = plan.N * plan.Ts
     half = 0 if t < T_half - _EPS else 1
     local = t - half * T_half
-    return half, int(np.floor(local / plan.Ts + _EPS))
+    return half, max(0, math.floor(local / plan.Ts + _EPS))  # never before the half, within the guard
 
 
 def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
