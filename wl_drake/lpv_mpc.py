@@ -151,6 +151,7 @@ class LinearMpcQp:
         # down); without the rate bound only the box limits them.
         spread = vehicle.gddot_max * Ts * np.arange(1, N + 1) if self.rate_limited else np.full(N, np.inf)
         self._rate_spread = np.vstack([spread, -spread])
+        self._cumsum = np.triu(np.ones((N, N)))  # r @ this = running sums of r
         self._du = np.empty(2 * N)
         self._ul = np.empty(2 * N)
         if settings.solver == "clarabel":
@@ -215,8 +216,11 @@ class LinearMpcQp:
         The extreme rates, stacked as two rows, are clipped and summed in one pass:
         ``gamma_hi(i) = gamma0 + Ts sum_{j<i} min(gdot_max, gdot(-1) + (j + 1) gddot_max Ts)``.
         """
-        rates = np.clip(self._rate_spread + gdot_last, -self.vehicle.gdot_max, self.vehicle.gdot_max)
-        reach = np.cumsum(rates, axis=1)
+        rates = self._rate_spread + gdot_last
+        gdm = self.vehicle.gdot_max
+        np.minimum(rates, gdm, out=rates)
+        np.maximum(rates, -gdm, out=rates)
+        reach = rates @ self._cumsum  # the running sums, as one product
         gmax, Ts = self.vehicle.gamma_max, self.Ts
         return reach[0] > (gmax - gamma0) / Ts, reach[1] < (-gmax - gamma0) / Ts
 

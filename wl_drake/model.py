@@ -209,12 +209,12 @@ def articulation_for_curvature(kappa, p: VehicleParams):
 def _rate_partials(gamma, v, gdot, p: VehicleParams):
     """thetadot and its partials wrt gamma, v, gdot (arrays)."""
     s, c = np.sin(gamma), np.cos(gamma)
-    den = p.L_r * c + p.L_f
-    num = v * s - p.L_f * gdot
-    thetadot = num / den
-    d_gamma = (v * c * den + num * p.L_r * s) / den**2
-    d_v = s / den
-    d_gdot = -p.L_f / den
+    inv_den = 1.0 / (p.L_r * c + p.L_f)
+    thetadot = (v * s - p.L_f * gdot) * inv_den
+    # d/dgamma of num / den: (v c den + num L_r s) / den^2 = (v c + L_r s thetadot) / den
+    d_gamma = (v * c + p.L_r * s * thetadot) * inv_den
+    d_v = s * inv_den
+    d_gdot = -p.L_f * inv_den
     return thetadot, d_gamma, d_v, d_gdot
 
 

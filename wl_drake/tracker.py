@@ -104,16 +104,18 @@ class ErrorDynamics:
         self.A, self.B = AB[:, :, :n], AB[:, :, n:]
         self.dfdx = AB[:, :4, :4]
         self.dfdu = AB[:, :4, 4::2] if n == 5 else AB[:, :4, 4:6]
-        self._kinematic_rows = AB[:, :4, :]
-        if n == 5:
-            AB[:, 4, 4] = 1.0 - alpha
-            AB[:, 4, 5] = alpha
+        # The speed row [0 0 0 0 1-alpha | alpha 0] before scaling by Ts (the whole buffer is
+        # scaled at once: one contiguous product).
+        self._speed_row = np.array([1.0 - alpha, alpha]) / Ts
+        self._speed = AB[:, 4, 4:6] if n == 5 else None
         self._diag = np.arange(4)
 
     def __call__(self, jacobians, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) at knots ``x`` (K, 4), ``u`` (K, 2) of ``jacobians`` (``model.jacobians_*``)."""
         jacobians(x, u, p, out=(self.dfdx, self.dfdu))
-        self._kinematic_rows *= self.Ts
+        if self._speed is not None:
+            self._speed[...] = self._speed_row
+        self._AB *= self.Ts
         # df/dx has a zero diagonal, so the identity is assigned, not added (the buffer is reused).
         self.dfdx[:, self._diag, self._diag] = 1.0
         return self.A, self.B
