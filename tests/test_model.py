@@ -44,6 +44,7 @@ def test_front_representation_round_trip_and_dynamics(p):
     for x, u in zip(STATES, INPUTS):
         xf = model.rear_to_front(x, p)
         np.testing.assert_allclose(model.front_to_rear(xf, p), x, atol=1e-12)
+        np.testing.assert_allclose(model.rear_to_front_point(x, p), xf, rtol=0, atol=1e-14)
         # f_front is the time derivative of rear_to_front along f_rear.
         ff = model.f_front(xf, u, p)
         np.testing.assert_allclose(ff[:2], _front_axle_velocity(x, u, p), atol=1e-12)

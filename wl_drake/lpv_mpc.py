@@ -105,6 +105,14 @@ class _Program:
     gamma_lo: slice | None
     H: np.ndarray
     g: np.ndarray
+    H_u: np.ndarray = None
+    """The input block ``H[:2N, :2N]`` (a view), written per step."""
+    g_u: np.ndarray = None
+    """``g[:2N]`` (a view)."""
+
+    def __post_init__(self):
+        m = self.box.stop  # 2N: one box row per input
+        self.H_u, self.g_u = self.H[:m, :m], self.g[:m]
 
 
 class LinearMpcQp:
@@ -233,14 +241,17 @@ class LinearMpcQp:
         step (zero at the start of a run: the machine is at rest).
         """
         self.set_bounds(x_e0, u_nom, gamma_nom, u_last)
-        self.set_cost(*self.condensed_cost(x_e0, A, B))
+        P = self.active
+        self.condensed_cost(x_e0, A, B, out=(P.H_u, P.g_u))  # straight into the program's buffers
+        P.cost.evaluator().UpdateCoefficients(P.H, P.g, 0.0, is_convex=True)
         return self.solve_current()
 
-    def condensed_cost(self, x_e0, A, B) -> tuple[np.ndarray, np.ndarray]:
+    def condensed_cost(self, x_e0, A, B, out: tuple[np.ndarray, np.ndarray] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
         """H (2N x 2N) and g (2N) of the cost in U: 0.5 U' H U + g' U (+ const).
 
         With ``E = [Phi x_e(0) | Gamma]`` and ``M = E' W E``: ``H = 2 (M[1:, 1:] + R)``,
-        ``g = 2 M[1:, 0]`` (one product gives both).
+        ``g = 2 M[1:, 0]`` (one product gives both). ``out``: arrays to write H and g into.
         """
         n = A.shape[1]
         condenser = self._condensers.get(n)
@@ -248,13 +259,19 @@ class LinearMpcQp:
             condenser = self._condensers[n] = Condenser(self.N, n)
         E = condenser(A, B, x_e0).reshape(-1, 1 + 2 * self.N)
         M = E.T @ (self._w_state[:, None] * E)
-        return 2.0 * (M[1:, 1:] + self._Rbar), 2.0 * M[1:, 0]
+        if out is None:
+            return 2.0 * (M[1:, 1:] + self._Rbar), 2.0 * M[1:, 0]
+        H, g = out
+        np.add(M[1:, 1:], self._Rbar, out=H)
+        H *= 2.0
+        np.multiply(M[1:, 0], 2.0, out=g)
+        return H, g
 
     def set_cost(self, H: np.ndarray, g: np.ndarray) -> None:
         """Cost of the program chosen by the latest :meth:`set_bounds` (call that first)."""
-        P, N = self.active, self.N
-        P.H[:2 * N, :2 * N] = H
-        P.g[:2 * N] = g
+        P = self.active
+        P.H_u[...] = H
+        P.g_u[...] = g
         P.cost.evaluator().UpdateCoefficients(P.H, P.g, 0.0, is_convex=True)
 
     def set_bounds(self, x_e0, u_nom, gamma_nom, u_last) -> None:

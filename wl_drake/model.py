@@ -50,6 +50,7 @@ vectorised over many knots at once and tested against Drake's autodiff.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,6 +150,15 @@ def rear_to_front(x, p: VehicleParams) -> np.ndarray:
     )
 
 
+def rear_to_front_point(x, p: VehicleParams) -> np.ndarray:
+    """:func:`rear_to_front` of one float state, in scalar math (numpy costs ~10x more on four
+    numbers; this runs at every tracker step)."""
+    x_r, y_r, theta, gamma = (float(c) for c in x)
+    a = theta + gamma
+    return np.array([x_r + p.L_r * math.cos(theta) + p.L_f * math.cos(a),
+                     y_r + p.L_r * math.sin(theta) + p.L_f * math.sin(a), theta, gamma])
+
+
 def front_to_rear(x_front, p: VehicleParams) -> np.ndarray:
     """Front-axle state -> rear-axle state (same theta, gamma)."""
     x_f, y_f, theta, gamma = x_front
@@ -240,8 +250,10 @@ def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams,
     _, r_g, r_v, r_gd = _rate_partials(gamma, v, gdot, p)
     st, ct = np.sin(theta), np.cos(theta)
     A, B = (np.zeros((K, 4, 4)), np.zeros((K, 4, 2))) if out is None else out
-    A[:, 0, 2] = -v * st
-    A[:, 1, 2] = v * ct
+    # Products go straight into their entries (out=): this runs at every tracker step.
+    np.multiply(v, st, out=A[:, 0, 2])
+    np.negative(A[:, 0, 2], out=A[:, 0, 2])
+    np.multiply(v, ct, out=A[:, 1, 2])
     A[:, 2, 3] = r_g
     B[:, 0, 0] = ct
     B[:, 1, 0] = st
@@ -267,23 +279,29 @@ def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams,
     v, gdot = u[:, 0], u[:, 1]
     rate, r_g, r_v, r_gd = _rate_partials(gamma, v, gdot, p)
     sg, cg = np.sin(gamma), np.cos(gamma)
-    # v_f = v cos(g) + L_r rate sin(g)
-    vf = v * cg + p.L_r * rate * sg
-    vf_g = -v * sg + p.L_r * (r_g * sg + rate * cg)
-    vf_v = cg + p.L_r * r_v * sg
-    vf_gd = p.L_r * r_gd * sg
+    # v_f = v cos(g) + L_r rate sin(g), and its partials
+    lsg = p.L_r * sg
+    vf = v * cg + rate * lsg
+    vf_g = r_g * lsg + p.L_r * rate * cg - v * sg
+    vf_v = cg + r_v * lsg
+    vf_gd = r_gd * lsg
     a = theta + gamma
     sa, ca = np.sin(a), np.cos(a)
     A, B = (np.zeros((K, 4, 4)), np.zeros((K, 4, 2))) if out is None else out
-    A[:, 0, 2] = -vf * sa
-    A[:, 0, 3] = vf_g * ca - vf * sa
-    A[:, 1, 2] = vf * ca
-    A[:, 1, 3] = vf_g * sa + vf * ca
+    # Products go straight into their entries (out=): this runs at every tracker step.
+    vf_sa, vf_ca = vf * sa, vf * ca
+    mul = np.multiply
+    np.negative(vf_sa, out=A[:, 0, 2])
+    mul(vf_g, ca, out=A[:, 0, 3])
+    A[:, 0, 3] -= vf_sa
+    A[:, 1, 2] = vf_ca
+    mul(vf_g, sa, out=A[:, 1, 3])
+    A[:, 1, 3] += vf_ca
     A[:, 2, 3] = r_g
-    B[:, 0, 0] = vf_v * ca
-    B[:, 0, 1] = vf_gd * ca
-    B[:, 1, 0] = vf_v * sa
-    B[:, 1, 1] = vf_gd * sa
+    mul(vf_v, ca, out=B[:, 0, 0])
+    mul(vf_gd, ca, out=B[:, 0, 1])
+    mul(vf_v, sa, out=B[:, 1, 0])
+    mul(vf_gd, sa, out=B[:, 1, 1])
     B[:, 2, 0] = r_v
     B[:, 2, 1] = r_gd
     B[:, 3, 1] = 1.0

@@ -38,7 +38,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from wl_drake.model import VehicleParams, rear_to_front
+from wl_drake.model import VehicleParams, rear_to_front, rear_to_front_point
 from wl_drake.mpc_settings import MpcSettings
 from wl_drake.plan import Plan
 from wl_drake.trajectory_source import NominalWindow, PlanPreview
@@ -143,7 +143,7 @@ def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSet
     if not front:
         x_meas, x_nom = np.array(x_meas_rear, dtype=float), window.x.copy()
     elif window.x_front is not None:
-        x_meas, x_nom = rear_to_front(np.asarray(x_meas_rear, dtype=float), p), window.x_front.copy()
+        x_meas, x_nom = rear_to_front_point(x_meas_rear, p), window.x_front.copy()
     else:
         # The measurement converted with the window: one vectorised call.
         both = rear_to_front(np.vstack([x_meas_rear, window.x]).T, p).T
