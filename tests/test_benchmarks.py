@@ -53,5 +53,6 @@ def test_burden_command_writes_well_formed_json_and_figure(tmp_path):
         for h in ("3", "6"):
             e = doc["controllers"][c][h]
             assert 0 < e["p5_s"] <= e["median_s"] <= e["p95_s"] <= e["max_s"]
+            assert len(e["repeat_medians_s"]) == doc["repeats"] and min(e["repeat_medians_s"]) > 0
             assert e["mean_abs_tracking_error_m"] >= 0
     assert (tmp_path / "burden.png").stat().st_size > 10_000

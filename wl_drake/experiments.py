@@ -290,11 +290,12 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
 
     Controllers are interleaved within each horizon and repetition, so that a slow drift of
     the machine's speed (large on shared VMs) biases no controller against another; the step
-    times of all repetitions are pooled.
+    times of all repetitions are pooled. ``repeat_medians_s`` keeps each repetition's median,
+    to show how much the machine moved between them.
     """
     doc = {"plant": plant, "scenario": scenario.name, "horizons": [int(h) for h in horizons],
            "repeats": int(repeats), "controllers": {c: {} for c in controllers}}
-    pooled = {(c, int(N)): ([], []) for c in controllers for N in horizons}
+    pooled = {(c, int(N)): ([], [], []) for c in controllers for N in horizons}
     for N in horizons:
         for r in range(repeats):
             for c in controllers:
@@ -304,7 +305,8 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
                 result, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
                 pooled[(c, int(N))][0].extend(result.step_times)
                 pooled[(c, int(N))][1].append(m)
-    for (c, N), (t, ms) in pooled.items():
+                pooled[(c, int(N))][2].append(float(np.median(result.step_times)))
+    for (c, N), (t, ms, repeat_medians) in pooled.items():
         t = np.asarray(t)
         doc["controllers"][c][str(N)] = {
             "median_s": float(np.median(t)),
@@ -312,6 +314,7 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
             "p95_s": float(np.percentile(t, 95)),
             "max_s": float(np.max(t)),
             "mean_s": float(np.mean(t)),
+            "repeat_medians_s": repeat_medians,
             "steps": int(len(t)),
             "solver_failures": int(sum(m["solver_failures"] for m in ms)),
             "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
