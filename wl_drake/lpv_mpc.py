@@ -20,11 +20,13 @@ The cost reads ``||Q x||^2`` as ``x' Q' Q x`` (see :class:`~wl_drake.mpc_setting
 ``gamma_e(i) = gamma_e(0) + Ts sum_{j<i} gdot_e(j)`` in both representations, so the
 articulation and rate rows are constant matrices: per step only the cost (H, g) and
 the bounds change. The program is built once; each step calls ``UpdateCoefficients``
-on one quadratic cost and ``set_bounds`` on three constraints.
+on one quadratic cost and ``set_bounds`` on one linear constraint that holds every
+changing row.
 
 Condensed vs sparse: the condensed form has 3N variables instead of 9N + 4 and one
-cost binding instead of N dynamics bindings; with Drake's per-binding overhead it is
-the faster form here (``docs/performance.md``).
+cost binding instead of N dynamics bindings; it is the faster form here, also against
+a sparse form with one dynamics binding (Clarabel 205 us against 307 us at N = 10,
+``docs/performance.md``).
 """
 
 from __future__ import annotations
@@ -77,11 +79,6 @@ class Condenser:
         for a, (src, dst) in zip(A, self._steps):
             np.matmul(a, src, out=dst)
         return self.E
-
-
-def condense(A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
-    """:class:`Condenser` for one horizon ``A`` (N, n, n), ``B`` (N, n, m): a new array."""
-    return Condenser(*B.shape)(A, B, x0).copy()
 
 
 @dataclass
