@@ -143,3 +143,16 @@ def test_integrator_failure_is_a_clear_simulation_error(scenario_plan):
     systems.tracker.core.step = runaway
     with pytest.raises(SimulationError, match=r"stopped at t = \d+\.\d\d s of 40\.0 s: .*0 failed steps of \d+"):
         simulate_cycle(diagram, systems, s, plan, cs)
+
+
+def test_every_solve_failing_still_completes_the_cycle(scenario_plan):
+    """With all solves failing the tracker falls back to the shifted solution padded with the
+    plan's inputs (then the plan's inputs alone), never driving |gamma| past its limit: the
+    run ends, open loop on the plan, with the articulation within its bound."""
+    s, plan = scenario_plan
+    cs = CycleSettings(inject_solver_failure_rate=1.0)
+    diagram, systems = build_loading_cycle(s, plan, controller="lpv", plant="kinematic", settings=cs)
+    result = simulate_cycle(diagram, systems, s, plan, cs)
+    assert result.step_injected.all()
+    assert np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.u_cmd))
+    assert np.max(np.abs(result.x[:, 3])) <= s.vehicle.gamma_max + 1e-6

@@ -22,9 +22,9 @@ Run-time faults
 ---------------
 A solve that fails, is inaccurate or returns non-finite numbers is counted with its
 status; the tracker then applies the shifted previous solution, padded with the plan's
-inputs (the plan's inputs alone when there is none or after N failures in a row),
-never driving |gamma| further past gamma_max, clipped to the input and rate bounds.
-The command output is always finite.
+inputs (the plan's inputs alone when there is none or after N failures in a row), with
+the articulation rate braked when holding it would carry |gamma| past gamma_max,
+clipped to the input and rate bounds. The command output is always finite.
 """
 
 from __future__ import annotations
@@ -281,24 +281,41 @@ class MpcTracker(LeafSystem):
         The previous solution shifted by one step, its free last slot filled with the
         plan's input at that time (so that after N failures in a row the plan's inputs are
         applied, feed-forward); the plan's inputs when there is no previous solution.
-        The articulation rate is not allowed to drive a measured |gamma| >= gamma_max
-        further out, and the sequence is clipped to the input (and rate) bounds.
+        The articulation rate is braked (:meth:`_articulation_guard`), and the sequence is
+        clipped to the input (and rate) bounds.
         """
         if has_prev:
             seq = np.vstack([prev_seq[1:], window.u[-1:]])
         else:
             seq = window.u.copy()
-        p = self.core.vehicle
-        if math.isfinite(gamma_meas) and abs(gamma_meas) >= p.gamma_max:
-            seq[0, 1] = min(seq[0, 1], 0.0) if gamma_meas > 0 else max(seq[0, 1], 0.0)
+        p, Ts = self.core.vehicle, self.core.Ts
+        rate_limited = self.core.settings.formulation == "physical"
+        if math.isfinite(gamma_meas):
+            seq[0, 1] = self._articulation_guard(seq[0, 1], gamma_meas, float(u_last[1]),
+                                                 p.gddot_max * Ts if rate_limited else math.inf)
         seq = np.clip(seq, -p.input_max, p.input_max)
-        if self.core.settings.formulation == "physical":
-            step = p.input_rate_max * self.core.Ts
+        if rate_limited:
+            step = p.input_rate_max * Ts
             prev = u_last
             for i in range(len(seq)):
                 seq[i] = np.clip(seq[i], prev - step, prev + step)
                 prev = seq[i]
         return seq
+
+    def _articulation_guard(self, gdot: float, gamma: float, gdot_last: float, step: float) -> float:
+        """The articulation-rate command of a fallback, braked (at the rate bound ``step`` per
+        period) when holding ``gdot`` for one period and then braking to rest would carry
+        |gamma| past gamma_max."""
+        gmax, Ts = self.core.vehicle.gamma_max, self.core.Ts
+        sign = 1.0 if gdot > 0 else -1.0
+        c = abs(gdot)
+        if c == 0.0:
+            return gdot
+        n = math.floor(c / step) if math.isfinite(step) else 0  # periods to brake to rest
+        travel = Ts * (c + n * c - step * n * (n + 1) / 2)
+        if sign * gamma + travel <= gmax:
+            return gdot
+        return sign * max(sign * gdot_last - step, 0.0) if math.isfinite(step) else 0.0
 
     def _update(self, context, discrete_state):
         t0 = time.perf_counter()
