@@ -69,6 +69,18 @@ def test_too_short_a_horizon_fails_with_a_clear_message():
         plan_cycle(short, PlannerOptions(max_iterations=300))
 
 
+def test_too_cramped_a_site_fails_naming_the_geometry():
+    """The unloading pose 3.5 m beside the loading pose (the truck moved with it): no room for
+    the cusp and a turn at the 7.9 m minimum radius. The message points at the geometry too,
+    not only at the time, although the initial guess loops wide."""
+    scenario = load_scenario()
+    truck = scenario.obstacles[1]
+    close = replace(scenario, unloading_pose=[3.7, 3.5, scenario.unloading_pose[2], 0.0],
+                    obstacles=[scenario.obstacles[0], replace(truck, center=[truck.center[0], 9.2])])
+    with pytest.raises(PlanningError, match="no room for a reverse-then-forward path at the minimum turning radius 7.89 m"):
+        plan_cycle(close, PlannerOptions(max_iterations=300))
+
+
 def test_cli_plan_exit_code_3_on_failure(tmp_path):
     doc = json.loads(open(shipped_scenarios()["default"]).read())
     doc["planner"]["N"] = 15
