@@ -312,6 +312,12 @@ BAD_DATA = [
     ("negative-front-overhang", _set("vehicle.front_overhang", -2.2), "vehicle.front_overhang", "must be >= 0"),
     ("gamma-max-right-angle", _set("vehicle.gamma_max", 1.6), "vehicle.gamma_max", "must be < 1.5708"),
     ("safety-zero", _set("safety_distance", 0.0), "safety_distance", "must be > 0"),
+    # finite but absurd: these overflowed in numpy downstream
+    ("pose-huge", _set("unloading_pose[0]", 1e300), "unloading_pose[0]", "must be within +-1e+06"),
+    ("center-huge", _set("obstacles[0].center[1]", -2e6), "obstacles[0].center[1]", "must be within +-1e+06"),
+    ("gamma-max-subnormal", _set("vehicle.gamma_max", 5e-324), "vehicle.gamma_max", "must be >= 1e-06"),
+    ("Ts-tiny", _set("planner.Ts", 1e-9), "planner.Ts", "must be >= 1e-06"),
+    ("N-huge", _set("planner.N", 2**63), "planner.N", "must be <= 100000"),
     ("size-zero", _set("obstacles[1].size[0]", 0.0), "obstacles[1].size[0]", "must be > 0"),
     ("size-negative", _set("obstacles[0].size[1]", -8.0), "obstacles[0].size[1]", "must be > 0"),
     # list lengths

@@ -259,6 +259,13 @@ def _parse_yaml(text: str, source: str):
 # Validation of the raw document
 # ---------------------------------------------------------------------------
 
+MAX_MAGNITUDE = 1e6
+"""Largest |number| in a scenario document: positions and sizes (m), angles (rad), speeds (m/s)."""
+MIN_POSITIVE = 1e-6
+"""Smallest value of a quantity that must be positive (its units: m, s, rad, m/s)."""
+MAX_STEPS = 100_000
+"""Largest planner.N: steps per half (the planner's problem grows linearly with it)."""
+
 _TOP_REQUIRED = (
     "name",
     "vehicle",
@@ -345,19 +352,29 @@ class _Validator:
         if not math.isfinite(x):
             shown = f"{value!r}" if len(repr(value)) <= 24 else f"an integer of {len(str(abs(value)))} digits"
             self.fail(path, f"expected a finite number, got {shown}")
+        if abs(x) > MAX_MAGNITUDE:
+            # Finite but absurd (1e308 m): the geometry would overflow in numpy and no site is this big.
+            self.fail(path, f"must be within +-{MAX_MAGNITUDE:g} (lengths in m, angles in rad, speeds in m/s), "
+                            f"got {value!r}")
         if lower == ">0" and not x > 0.0:
             self.fail(path, f"must be > 0, got {value!r}")
+        if lower == ">0" and x < MIN_POSITIVE:
+            # Positive but vanishing (a subnormal): divisions by it overflow downstream.
+            self.fail(path, f"must be >= {MIN_POSITIVE:g}, got {value!r}")
         if lower == ">=0" and not x >= 0.0:
             self.fail(path, f"must be >= 0, got {value!r}")
         if upper is not None and not x < upper:
             self.fail(path, f"must be < {upper:.6g}, got {value!r}")
         return x
 
-    def integer(self, value, path: str, *, positive: bool) -> int:
+    def integer(self, value, path: str, *, positive: bool, upper: int | None = None) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(path, f"expected an integer, got {_describe(value)}")
         if positive and value <= 0:
             self.fail(path, f"must be > 0, got {value!r}")
+        if upper is not None and value > upper:
+            shown = f"{value!r}" if len(repr(value)) <= 24 else f"an integer of {len(str(abs(value)))} digits"
+            self.fail(path, f"must be <= {upper}, got {shown}")
         return value
 
     def string(self, value, path: str) -> str:
@@ -412,7 +429,7 @@ class _Validator:
         self.number(top["safety_distance"], "safety_distance", lower=">0")
 
         planner = self.mapping(top["planner"], "planner", _PLANNER_REQUIRED)
-        self.integer(planner["N"], "planner.N", positive=True)
+        self.integer(planner["N"], "planner.N", positive=True, upper=MAX_STEPS)
         self.number(planner["Ts"], "planner.Ts", lower=">0")
 
     def poses(self, scenario: Scenario) -> None:
