@@ -1,6 +1,7 @@
 """The NL-MPC planner: constraint satisfaction of real plans, re-verified without the solver."""
 
 import json
+import re
 import subprocess
 import sys
 from dataclasses import replace
@@ -91,3 +92,44 @@ def test_cli_plan_exit_code_3_on_failure(tmp_path):
     assert r.returncode == 3
     assert "Traceback" not in r.stderr
     assert "planning pile_to_truck failed" in r.stderr
+
+
+def test_articulation_margin_plans_inside_the_margin_and_records_it(tmp_path):
+    """The plan keeps |gamma| <= gamma_max - margin, still verifies against the machine's
+    limits (one cusp, reversing first, clearances), and plan.json carries the margin."""
+    small = load_scenario()
+    margin = 0.03
+    plan = plan_cycle(small, PlannerOptions(articulation_margin=margin))
+    ends = [(small.loading_pose, small.unloading_pose), (small.unloading_pose, small.loading_pose)]
+    for half, (a, b) in zip(plan.halves, ends):
+        assert np.max(np.abs(half.x[:, 3])) <= small.vehicle.gamma_max - margin + 1e-6
+        assert verify_half(half, a, b, small.vehicle, small.rectangles(), small.safety_distance).violations() == []
+    assert plan.articulation_margin == margin
+    plan.save(tmp_path / "plan.json")
+    assert load_plan(tmp_path / "plan.json", small).articulation_margin == margin
+    # A plan file from before the option reads as margin 0.
+    doc = json.loads((tmp_path / "plan.json").read_text())
+    del doc["articulation_margin"]
+    (tmp_path / "old.json").write_text(json.dumps(doc))
+    assert load_plan(tmp_path / "old.json", small).articulation_margin == 0.0
+
+
+@pytest.mark.parametrize("margin, problem", [(0.4, "must be in [0, gamma_max = 0.4) rad"), (-0.01, "must be in"),
+                                             (float("nan"), "must be in")])
+def test_articulation_margin_out_of_range_is_a_clear_error(margin, problem):
+    with pytest.raises(ValueError, match=re.escape(problem)):
+        plan_cycle(load_scenario(), PlannerOptions(articulation_margin=margin))
+
+
+def test_articulation_margin_must_leave_the_poses_feasible():
+    scenario = load_scenario()
+    bent = replace(scenario, loading_pose=[0.0, 0.0, 0.0, 0.38])
+    with pytest.raises(ValueError, match="plans \\|gamma\\| <= 0.35 rad, but loading_pose has gamma = 0.38"):
+        plan_cycle(bent, PlannerOptions(articulation_margin=0.05))
+
+
+def test_cli_plan_rejects_a_bad_margin_with_exit_2(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "wl_drake", "plan", "--articulation-margin", "0.5", "--out", str(tmp_path),
+                        "--quiet"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "wl-drake: error: --articulation-margin: must be in [0, gamma_max = 0.4) rad, got 0.5"

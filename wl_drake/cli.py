@@ -172,7 +172,13 @@ def _cmd_plan(args) -> int:
 
     scenario = scenario_from_args(args)
     out = ex.output_dir(args.out)
-    options = PlannerOptions(solver=args.planner_solver, max_iterations=args.max_iterations)
+    options = PlannerOptions(solver=args.planner_solver, max_iterations=args.max_iterations,
+                             articulation_margin=args.articulation_margin)
+    try:
+        options.validate(scenario.vehicle, {"loading_pose": scenario.loading_pose,
+                                            "unloading_pose": scenario.unloading_pose})
+    except ValueError as e:
+        raise UserError(f"--articulation-margin: {str(e).removeprefix('articulation_margin: ')}") from None
     plan = ex.get_plan(scenario, options=options, quiet=args.quiet)
     ex.save_plan_outputs(scenario, plan, out)
     for h in plan.halves:
@@ -190,6 +196,9 @@ def _add_plan(subparsers) -> None:
     parser.add_argument("--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)")
     parser.add_argument("--max-iterations", type=_positive_int, default=3000,
                         help="solver iteration limit per half; a plan not found within it exits 3 (default: 3000)")
+    parser.add_argument("--articulation-margin", type=float, default=0.0, metavar="RAD",
+                        help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "
+                             "(default: 0, the paper's planner; docs/results.md measures 0.03)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(handler=_cmd_plan)
 

@@ -81,6 +81,8 @@ class Plan:
     N: int
     vehicle: dict
     halves: list[PlanHalf] = field(default_factory=list)
+    articulation_margin: float = 0.0
+    """The planner's margin below gamma_max (rad): the plan keeps |gamma| <= gamma_max - margin."""
 
     @property
     def half_duration(self) -> float:
@@ -97,6 +99,7 @@ class Plan:
             "Ts": self.Ts,
             "N": self.N,
             "vehicle": dict(self.vehicle),
+            "articulation_margin": self.articulation_margin,
             "halves": [h.to_dict() for h in self.halves],
         }
 
@@ -115,6 +118,7 @@ class Plan:
             N=int(d["N"]),
             vehicle=dict(d["vehicle"]),
             halves=[PlanHalf.from_dict(h) for h in d["halves"]],
+            articulation_margin=float(d.get("articulation_margin", 0.0)),  # plans before the option: 0
         )
 
 

@@ -36,11 +36,12 @@ reverses first and then drives forward, and the optimiser moves the cusp.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
@@ -88,6 +89,21 @@ class PlannerOptions:
     """Declare the gradient sparsity of the Python constraints to IPOPT."""
     ipopt_overrides: dict = field(default_factory=dict)
     """IPOPT options that replace or extend the tuned defaults (name -> value)."""
+    articulation_margin: float = 0.0
+    """Plan with ``|gamma| <= gamma_max - articulation_margin`` (rad); the trackers keep
+    ``gamma_max``, so the margin is articulation authority left for feedback. 0 is the
+    paper's planner. docs/results.md measures 0.03 rad on the high-fidelity plant."""
+
+    def validate(self, p: VehicleParams, poses: dict | None = None) -> None:
+        """Raise ValueError naming the offending option; ``poses``: name -> fixed pose of a half."""
+        m = self.articulation_margin
+        if not (math.isfinite(m) and 0.0 <= m < p.gamma_max):
+            raise ValueError(f"articulation_margin: must be in [0, gamma_max = {p.gamma_max:g}) rad, got {m!r}")
+        limit = p.gamma_max - m
+        for name, pose in (poses or {}).items():
+            if abs(pose[3]) > limit + 1e-12:
+                raise ValueError(f"articulation_margin: {m:g} rad plans |gamma| <= {limit:g} rad, "
+                                 f"but {name} has gamma = {pose[3]:g} rad")
 
 
 # ---------------------------------------------------------------------------
@@ -310,8 +326,10 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
     """Plan one half; raises :class:`PlanningError` when the solver fails."""
     cfg = cfg or PlannerOptions()
     start, goal = np.asarray(start, float), np.asarray(goal, float)
-    problem = build_half_program(start, goal, N, Ts, p, obstacles, safety_distance, cfg)
-    x0, u0, guess_info = initial_guess(start, goal, N, Ts, p, obstacles, safety_distance, cfg.guess)
+    # The program and its guess see the planning limit; the plan is verified against the machine's.
+    p_plan = replace(p, gamma_max=p.gamma_max - cfg.articulation_margin) if cfg.articulation_margin else p
+    problem = build_half_program(start, goal, N, Ts, p_plan, obstacles, safety_distance, cfg)
+    x0, u0, guess_info = initial_guess(start, goal, N, Ts, p_plan, obstacles, safety_distance, cfg.guess)
     Rd = np.asarray(cfg.R_d, float)
     guess = np.zeros(problem.prog.num_vars())
     prog = problem.prog
@@ -361,7 +379,9 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
         acceptable = result.is_success()
     if not (acceptable and not problems):
         worst = problems[0] if problems else "none of the checked constraints (the solver still failed)"
-        hint = _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
+        # A solver failure gets a hint at what to change; a solved plan that fails a check
+        # (a second cusp, say) is described by that check alone.
+        hint = "" if acceptable else _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
         raise PlanningError(
             f"planning {name} failed: solver {half.solver} status '{status}' after "
             f"{iterations if iterations is not None else '?'} iterations; most violated: {worst}{hint}"
@@ -396,6 +416,7 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None) ->
     """
     cfg = cfg or PlannerOptions()
     p = scenario.vehicle
+    cfg.validate(p, {"loading_pose": scenario.loading_pose, "unloading_pose": scenario.unloading_pose})
     rects = scenario.rectangles()
     N, Ts = scenario.planner.N, scenario.planner.Ts
     ends = [(scenario.loading_pose, scenario.unloading_pose), (scenario.unloading_pose, scenario.loading_pose)]
@@ -417,4 +438,5 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None) ->
         N=N,
         vehicle=asdict(p),
         halves=halves,
+        articulation_margin=float(cfg.articulation_margin),
     )
