@@ -108,6 +108,7 @@ def run_cycle(scenario, plan: Plan, *, controller: str, plant: str, settings: Cy
         representation=settings.mpc.representation,
         lateral_offset_m=settings.lateral_offset,
         seed=settings.seed,
+        plan_articulation_margin_rad=plan.articulation_margin,
     )
     if controller == "lti":
         metrics["lti_linearization"] = settings.mpc.lti_linearization
@@ -233,6 +234,7 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
         "horizon": settings.mpc.horizon,
         "lateral_offset_m": settings.lateral_offset,
         "seeds": seeds,
+        "plan_articulation_margin_rad": plan.articulation_margin,
         "results": results,
         "paper": dict(PAPER_TABLE3),
         "manifest": manifest(scenario, settings),
