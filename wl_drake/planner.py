@@ -7,7 +7,7 @@ Each half (pile -> truck, truck -> pile) is one nonlinear program in Drake's
     s.t.  d_i = R_d (u_i - u_{i-1})                          (lifted input rates)
           x_{i+1} = x_i + Ts f(x_i, u_i),   i = 0..N-1       (eq. 3, Euler)
           x_0 = start, x_N = goal, u_0 = u_N = 0             (at rest at both ends)
-          |v_i| <= v_max, |gdot_i| <= gdot_max, |gamma_i| <= gamma_max
+          |v_i| <= v_max, |gdot_i| <= gdot_max, |gamma_i| <= gamma_max - margin
           |u_i - u_{i-1}| <= [a_max, gddot_max] Ts           (as bounds on d_i)
           sd_m(p_j(x_i)) >= D   for the rear axle, joint and front axle p_j and
                                 every obstacle rectangle m, i = 1..N-1
@@ -16,6 +16,8 @@ with R = diag(1, 1), R_d = 8 diag(1, 3) and ``sd`` the exact signed distance to 
 rectangle (:mod:`wl_drake.geometry`): C1 outside the rectangle, where the constraint is
 active since D > 0. The paper writes ``||.||_2``; the squared norm is the usual
 smooth reading and the one the reference CasADi costs (99.75 / 100.72) correspond to.
+``margin`` is :attr:`PlannerOptions.articulation_margin` (0, the paper's planner, by default):
+articulation the trackers keep for feedback, since they are bounded by gamma_max itself.
 
 What makes Drake's IPOPT converge fast (measured, see ``docs/planner.md``)
 -----------------------------------------------------------------------------
