@@ -384,6 +384,9 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
         # A solver failure gets a hint at what to change; a solved plan that fails a check
         # (a second cusp, say) is described by that check alone.
         hint = "" if acceptable else _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
+        if cfg.articulation_margin > 0:
+            hint += (f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
+                     f"one may plan this site")
         raise PlanningError(
             f"planning {name} failed: solver {half.solver} status '{status}' after "
             f"{iterations if iterations is not None else '?'} iterations; most violated: {worst}{hint}"
