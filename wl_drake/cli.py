@@ -175,8 +175,7 @@ def _cmd_plan(args) -> int:
     options = PlannerOptions(solver=args.planner_solver, max_iterations=args.max_iterations,
                              articulation_margin=args.articulation_margin)
     try:
-        options.validate(scenario.vehicle, {"loading_pose": scenario.loading_pose,
-                                            "unloading_pose": scenario.unloading_pose})
+        options.validate_for(scenario)
     except ValueError as e:
         raise UserError(f"--articulation-margin: {str(e).removeprefix('articulation_margin: ')}") from None
     plan = ex.get_plan(scenario, options=options, quiet=args.quiet)

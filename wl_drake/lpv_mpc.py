@@ -32,7 +32,7 @@ a sparse form with one dynamics binding (Clarabel 205 us against 307 us at N = 1
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
@@ -102,9 +102,9 @@ class _Program:
     gamma_lo: slice | None
     H: np.ndarray
     g: np.ndarray
-    H_u: np.ndarray = None
+    H_u: np.ndarray = field(init=False)
     """The input block ``H[:2N, :2N]`` (a view), written per step."""
-    g_u: np.ndarray = None
+    g_u: np.ndarray = field(init=False)
     """``g[:2N]`` (a view)."""
 
     def __post_init__(self):
@@ -240,7 +240,7 @@ class LinearMpcQp:
         self.set_bounds(x_e0, u_nom, gamma_nom, u_last)
         P = self.active
         self.condensed_cost(x_e0, A, B, out=(P.H_u, P.g_u))  # straight into the program's buffers
-        P.cost.evaluator().UpdateCoefficients(P.H, P.g, 0.0, is_convex=True)
+        self._push_cost()
         return self.solve_current()
 
     def condensed_cost(self, x_e0, A, B, out: tuple[np.ndarray, np.ndarray] | None = None
@@ -269,6 +269,11 @@ class LinearMpcQp:
         P = self.active
         P.H_u[...] = H
         P.g_u[...] = g
+        self._push_cost()
+
+    def _push_cost(self) -> None:
+        """Hand the active program's cost buffers to Drake."""
+        P = self.active
         P.cost.evaluator().UpdateCoefficients(P.H, P.g, 0.0, is_convex=True)
 
     def set_bounds(self, x_e0, u_nom, gamma_nom, u_last) -> None:

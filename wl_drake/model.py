@@ -228,6 +228,13 @@ def _rate_partials(gamma, v, gdot, p: VehicleParams):
     return thetadot, d_gamma, d_v, d_gdot
 
 
+def _as_knots(x, u) -> tuple[np.ndarray, np.ndarray, bool]:
+    """States (K, 4) and inputs (K, 2) as float arrays; ``single``: one knot was given."""
+    x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+    single = x.ndim == 1
+    return (x[None] if single else x), (u[None] if u.ndim == 1 else u), single
+
+
 def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams,
                   out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_rear` at K knots.
@@ -237,13 +244,7 @@ def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams,
     entries that can be non-zero are written (the others must hold zeros; the diagonal of
     ``df/dx`` is one of them, in both representations).
     """
-    x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    single = x.ndim == 1
-    if single:
-        x = x[None]
-    if u.ndim == 1:
-        u = u[None]
+    x, u, single = _as_knots(x, u)
     K = x.shape[0]
     theta, gamma = x[:, 2], x[:, 3]
     v, gdot = u[:, 0], u[:, 1]
@@ -267,13 +268,7 @@ def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams,
                    out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_front` at K knots (``out``: as
     in :func:`jacobians_rear`)."""
-    x_front = np.asarray(x_front, dtype=float)
-    u = np.asarray(u, dtype=float)
-    single = x_front.ndim == 1
-    if single:
-        x_front = x_front[None]
-    if u.ndim == 1:
-        u = u[None]
+    x_front, u, single = _as_knots(x_front, u)
     K = x_front.shape[0]
     theta, gamma = x_front[:, 2], x_front[:, 3]
     v, gdot = u[:, 0], u[:, 1]

@@ -96,6 +96,11 @@ class PlannerOptions:
     ``gamma_max``, so the margin is articulation authority left for feedback. 0 is the
     paper's planner. docs/results.md measures 0.03 rad on the high-fidelity plant."""
 
+    def validate_for(self, scenario) -> None:
+        """:meth:`validate` against a scenario's vehicle and its two poses."""
+        self.validate(scenario.vehicle, {"loading_pose": scenario.loading_pose,
+                                         "unloading_pose": scenario.unloading_pose})
+
     def validate(self, p: VehicleParams, poses: dict | None = None) -> None:
         """Raise ValueError naming the offending option; ``poses``: name -> fixed pose of a half."""
         m = self.articulation_margin
@@ -421,7 +426,7 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None) ->
     """
     cfg = cfg or PlannerOptions()
     p = scenario.vehicle
-    cfg.validate(p, {"loading_pose": scenario.loading_pose, "unloading_pose": scenario.unloading_pose})
+    cfg.validate_for(scenario)
     rects = scenario.rectangles()
     N, Ts = scenario.planner.N, scenario.planner.Ts
     ends = [(scenario.loading_pose, scenario.unloading_pose), (scenario.unloading_pose, scenario.loading_pose)]
