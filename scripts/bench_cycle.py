@@ -10,9 +10,9 @@ import sys
 
 import numpy as np
 
-from wl_drake.experiments import get_plan, run_cycle
-from wl_drake.loading_cycle import CycleSettings
-from wl_drake.scenario import load_scenario, resolve_scenario
+from wl_drake.analysis import get_plan, run_cycle
+from wl_drake.sim import CycleSettings
+from wl_drake.site import load_scenario, resolve_scenario
 
 
 def main(argv=None) -> int:

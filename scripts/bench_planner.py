@@ -9,8 +9,8 @@ import sys
 
 import numpy as np
 
-from wl_drake.planner import HALF_NAMES, PlannerOptions, plan_half
-from wl_drake.scenario import load_scenario, resolve_scenario
+from wl_drake.planning import HALF_NAMES, PlannerOptions, plan_half
+from wl_drake.site import load_scenario, resolve_scenario
 
 CASADI_EXACT_HESSIAN = {"pile_to_truck": (0.33, 32, 99.75), "truck_to_pile": (0.85, 72, 100.72)}
 

@@ -18,12 +18,10 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
-from wl_drake.lpv_mpc import LpvMpc
-from wl_drake.mpc_settings import MpcSettings
-from wl_drake.planner import plan_cycle
-from wl_drake.scenario import load_scenario, resolve_scenario
-from wl_drake.trajectory_source import nominal_window
+from wl_drake.control import LpvMpc, MpcSettings, nominal_window
+from wl_drake.planning import plan_cycle
+from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
+from wl_drake.site import load_scenario, resolve_scenario
 
 
 def qp_data(qp):

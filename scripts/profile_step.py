@@ -13,14 +13,18 @@ import time
 import numpy as np
 from pydrake.solvers import ClarabelSolver
 
-from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
-from wl_drake.lpv_mpc import LpvMpc
+from wl_drake.control import (
+    ErrorDynamics,
+    LpvMpc,
+    MpcSettings,
+    PlanPreview,
+    error_frame,
+    speed_lag_alpha,
+)
 from wl_drake.model import jacobians_front, jacobians_rear
-from wl_drake.mpc_settings import MpcSettings
-from wl_drake.planner import plan_cycle
-from wl_drake.scenario import load_scenario
-from wl_drake.tracker import ErrorDynamics, error_frame, speed_lag_alpha
-from wl_drake.trajectory_source import PlanPreview
+from wl_drake.planning import plan_cycle
+from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
+from wl_drake.site import load_scenario
 
 
 def main(argv=None) -> int:

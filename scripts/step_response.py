@@ -15,7 +15,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from wl_drake.highfidelity_plant import (  # noqa: E402
+from wl_drake.model import VehicleParams  # noqa: E402
+from wl_drake.plants.highfidelity.plant import (  # noqa: E402
     ARTICULATION_STEP,
     TRACTION_STEP,
     HighFidelityParams,
@@ -23,7 +24,6 @@ from wl_drake.highfidelity_plant import (  # noqa: E402
     simulate_open_loop,
     step_responses,
 )
-from wl_drake.model import VehicleParams  # noqa: E402
 
 DEFAULT_OUTPUT = pathlib.Path(__file__).resolve().parents[1] / "docs" / "figures" / "step_response.png"
 

@@ -13,11 +13,10 @@ import json
 import sys
 from pathlib import Path
 
-from wl_drake.config import dataclass_from_mapping
-from wl_drake.experiments import run_cycle
-from wl_drake.loading_cycle import CycleSettings
-from wl_drake.planner import plan_cycle
-from wl_drake.scenario import load_scenario
+from wl_drake.analysis import run_cycle
+from wl_drake.planning import plan_cycle
+from wl_drake.sim import CycleSettings
+from wl_drake.site import dataclass_from_mapping, load_scenario
 
 DATA = Path(__file__).with_name("data") / "refactoring_guard.json"
 METRICS = ("mean_abs_tracking_error_m", "max_tracking_error_m", "mean_abs_tracking_error_front_m",

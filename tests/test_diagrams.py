@@ -19,10 +19,10 @@ def test_exported_default_diagram_names_subsystems_and_ports(controller):
 def test_cli_diagram_export_matches_the_builder(tmp_path):
     from dataclasses import replace
 
-    from wl_drake.experiments import export_diagram
-    from wl_drake.loading_cycle import CycleSettings
-    from wl_drake.planner import plan_cycle
-    from wl_drake.scenario import load_scenario
+    from wl_drake.analysis import export_diagram
+    from wl_drake.planning import plan_cycle
+    from wl_drake.sim import CycleSettings
+    from wl_drake.site import load_scenario
 
     s = load_scenario()
     small = replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4))  # a reduced, fast plan

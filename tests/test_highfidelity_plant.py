@@ -1,4 +1,4 @@
-"""Physics and contracts of the high-fidelity plant (``wl_drake.highfidelity_plant``)."""
+"""Physics and contracts of the high-fidelity plant (``wl_drake.plants.highfidelity.plant``)."""
 
 import dataclasses
 import math
@@ -11,7 +11,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from wl_drake.highfidelity_plant import (
+from wl_drake.model import VehicleParams
+from wl_drake.plants import ArticulatedVehicle
+from wl_drake.plants.highfidelity.plant import (
     GRAVITY,
     HighFidelityParams,
     HighFidelityWheelLoader,
@@ -19,8 +21,6 @@ from wl_drake.highfidelity_plant import (
     make_highfidelity_plant,
     simulate_open_loop,
 )
-from wl_drake.model import VehicleParams
-from wl_drake.vehicle_plant import ArticulatedVehicle
 
 VEHICLE = VehicleParams()
 LOADED = 1e3  # payload_until_s far beyond every run: loaded throughout

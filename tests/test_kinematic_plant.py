@@ -8,7 +8,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from wl_drake.kinematic_plant import (
+from wl_drake.control import SpeedController
+from wl_drake.model import VehicleParams, circle_radius
+from wl_drake.plants.kinematic import (
     PLANT_INPUT_PORTS,
     PLANT_OUTPUT_PORTS,
     LongitudinalParams,
@@ -16,8 +18,6 @@ from wl_drake.kinematic_plant import (
     make_kinematic_plant,
     set_plant_initial_state,
 )
-from wl_drake.model import VehicleParams, circle_radius
-from wl_drake.speed_controller import SpeedController
 
 V_REF = 1.5  # m/s
 GDOT = 0.05  # rad/s; reaches gamma = 0.2 rad (half of gamma_max) in 4 s

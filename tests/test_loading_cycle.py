@@ -4,9 +4,9 @@ on the kinematic plant."""
 import numpy as np
 import pytest
 
-from wl_drake.mpc_settings import MpcSettings
-from wl_drake.loading_cycle import CycleSettings, build_loading_cycle, simulate_cycle
-from wl_drake.metrics import compute_metrics
+from wl_drake.analysis import compute_metrics
+from wl_drake.control import MpcSettings
+from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
 
 SUBSYSTEMS = ("trajectory_source", "tracker", "speed_controller", "plant")
 PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "speed")
@@ -14,8 +14,8 @@ PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "spe
 
 @pytest.fixture(scope="module")
 def scenario_plan():
-    from wl_drake.planner import plan_cycle
-    from wl_drake.scenario import load_scenario
+    from wl_drake.planning import plan_cycle
+    from wl_drake.site import load_scenario
 
     s = load_scenario()
     return s, plan_cycle(s)
@@ -129,8 +129,8 @@ def test_integrator_failure_is_a_clear_simulation_error(scenario_plan):
     """A command that drives the articulation through its singular angle (gamma = pi, where
     L_r cos(gamma) + L_f = 0) stops the integrator: that is one SimulationError naming the
     time, not a traceback from inside the Simulator."""
+    from wl_drake.control import StepOutcome
     from wl_drake.errors import SimulationError
-    from wl_drake.tracker import StepOutcome
 
     s, plan = scenario_plan
     cs = CycleSettings()

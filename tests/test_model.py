@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
-from pydrake.symbolic import Expression, Jacobian, Variable, Evaluate
+from pydrake.symbolic import Evaluate, Expression, Jacobian, Variable
 
-from wl_drake import model
 from wl_drake.model import VehicleParams
+from wl_drake.model import kinematics as model
 
 RNG = np.random.default_rng(7)
 # Random states within the vehicle's range and inputs within (and a bit beyond) its limits.

@@ -10,9 +10,15 @@ import numpy as np
 import pytest
 
 from wl_drake.errors import PlanningError
-from wl_drake.plan import cusp_count, load_plan, point_clearances, verify_half
-from wl_drake.planner import PlannerOptions, plan_cycle
-from wl_drake.scenario import load_scenario, shipped_scenarios
+from wl_drake.planning import (
+    PlannerOptions,
+    cusp_count,
+    load_plan,
+    plan_cycle,
+    point_clearances,
+    verify_half,
+)
+from wl_drake.site import load_scenario, shipped_scenarios
 
 
 @pytest.fixture(scope="module", params=sorted(shipped_scenarios()))

@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from wl_drake import plotting
-from wl_drake.geometry import Rectangle, signed_distance
-from wl_drake.loading_cycle import RunResult
-from wl_drake.model import VehicleParams
-from wl_drake.plan import Plan, PlanHalf, cusp_count, driving_direction
-from wl_drake.scenario import load_scenario
+from wl_drake.analysis.report import figures as plotting
+from wl_drake.model import Rectangle, VehicleParams, signed_distance
+from wl_drake.planning import Plan, PlanHalf, cusp_count, driving_direction
+from wl_drake.sim import RunResult
+from wl_drake.site import load_scenario
 
 N, TS = 20, 0.5
 
@@ -244,5 +243,5 @@ def test_unknown_controller_gets_its_name_and_a_colour():
 
 
 def test_plotting_never_imports_pyplot():
-    code = "import sys, wl_drake.plotting; sys.exit('matplotlib.pyplot' in sys.modules)"
+    code = "import sys, wl_drake.analysis.report.figures; sys.exit('matplotlib.pyplot' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

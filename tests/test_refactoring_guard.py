@@ -9,7 +9,6 @@ counts (speed sign changes, solver failures) exactly. A change that moves them m
 import json
 
 import pytest
-
 from refactoring_guard import CASES, DATA, METRICS, compute
 
 TOLERANCE_M = 1e-4

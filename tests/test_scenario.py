@@ -15,9 +15,14 @@ import pytest
 import yaml
 
 from wl_drake.errors import UserError
-from wl_drake.geometry import Rectangle, signed_distance
-from wl_drake.model import VehicleParams, axle_points, wrap_angle
-from wl_drake.scenario import (
+from wl_drake.model import (
+    Rectangle,
+    VehicleParams,
+    axle_points,
+    signed_distance,
+    wrap_angle,
+)
+from wl_drake.site.scenario import (
     _VEHICLE_RULES,
     Obstacle,
     PlannerConfig,

@@ -10,8 +10,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from wl_drake.kinematic_plant import LongitudinalPointMass
-from wl_drake.speed_controller import SpeedController, SpeedControllerParams
+from wl_drake.control import SpeedController, SpeedControllerParams
+from wl_drake.plants import LongitudinalPointMass
 
 LOG_PERIOD = 0.005  # s; fine enough to resolve a 1 s settling time to 0.5 %
 

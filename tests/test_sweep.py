@@ -1,4 +1,4 @@
-"""Monte Carlo sweeps (:mod:`wl_drake.sweep`) and fault tolerance of the trackers.
+"""Monte Carlo sweeps (:mod:`wl_drake.analysis.sweep.sweep`) and fault tolerance of the trackers.
 
 The sweep's contract: the draws are a pure function of (seed, run index), the same for every
 controller and on resume; each (controller, run) pair is one row of sweep.csv, written as it
@@ -19,13 +19,14 @@ import time
 import numpy as np
 import pytest
 
-from wl_drake import cli, sweep
-from wl_drake.experiments import run_cycle
-from wl_drake.highfidelity_plant import HighFidelityParams
-from wl_drake.loading_cycle import CycleSettings
-from wl_drake.mpc_settings import CONTROLLERS
-from wl_drake.planner import plan_cycle
-from wl_drake.scenario import load_scenario
+from wl_drake.analysis import run_cycle
+from wl_drake.analysis.sweep import sweep as sweep
+from wl_drake.cli import commands as cli
+from wl_drake.control import CONTROLLERS
+from wl_drake.planning import plan_cycle
+from wl_drake.plants import HighFidelityParams
+from wl_drake.sim import CycleSettings
+from wl_drake.site import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +158,7 @@ def test_resume_after_a_kill_mid_row_redoes_that_row(tmp_path, plan_file):
 
 
 def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, plan, monkeypatch):
-    import wl_drake.experiments as ex
+    import wl_drake.analysis.jobs as ex
 
     real = ex.run_cycle
     bad_seed = sweep.draw_runs(2, 0)[1].seed

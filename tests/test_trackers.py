@@ -7,19 +7,33 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
-from wl_drake.lpv_mpc import LinearMpcQp, LpvMpc
-from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear, rear_to_front
-from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import augment, ErrorDynamics, FaultInjection, error_frame, make_tracker, use_front
-from wl_drake.trajectory_source import NominalWindow, nominal_window
+from wl_drake.control import (
+    ErrorDynamics,
+    FaultInjection,
+    LinearMpcQp,
+    LpvMpc,
+    MpcSettings,
+    NominalWindow,
+    augment,
+    error_frame,
+    make_tracker,
+    nominal_window,
+    use_front,
+)
+from wl_drake.model.kinematics import (
+    VehicleParams,
+    jacobians_front,
+    jacobians_rear,
+    rear_to_front,
+)
 
 CONTROLLERS = ("lpv", "lti", "nl")
 
 
 @pytest.fixture(scope="module")
 def scenario_plan():
-    from wl_drake.planner import plan_cycle
-    from wl_drake.scenario import load_scenario
+    from wl_drake.planning import plan_cycle
+    from wl_drake.site import load_scenario
 
     s = load_scenario()
     return s, plan_cycle(s)
@@ -504,7 +518,7 @@ def test_row_presolve_leaves_the_optimum_unchanged(formulation, scenario_plan):
     Articulation rows: the input (and rate) bounds keep gamma off its limit. Input-box rows
     (rate-limited formulation): the rate bounds keep u(i) inside the box.
     """
-    from wl_drake.lpv_mpc import LpvMpc
+    from wl_drake.control import LpvMpc
 
     s, plan = scenario_plan
     st = MpcSettings(formulation=formulation)
@@ -543,7 +557,7 @@ def test_row_presolve_leaves_the_optimum_unchanged(formulation, scenario_plan):
 
 def test_short_horizon_solves_the_program_without_slacks(scenario_plan):
     """At N = 3 gamma cannot reach its limit from mid-range: the slack-free program is solved."""
-    from wl_drake.lpv_mpc import LpvMpc
+    from wl_drake.control import LpvMpc
 
     s, plan = scenario_plan
     st = MpcSettings(horizon=3)
@@ -564,7 +578,7 @@ def test_short_horizon_solves_the_program_without_slacks(scenario_plan):
 def test_osqp_solves_the_same_qp_as_clarabel(scenario_plan):
     """The QP solver is a setting: OSQP (Drake's build, its own option names) gives the
     same applied input as Clarabel, to OSQP's tolerance."""
-    from wl_drake.lpv_mpc import LpvMpc
+    from wl_drake.control import LpvMpc
 
     s, plan = scenario_plan
     cores = [LpvMpc(MpcSettings(solver=name, osqp_eps=1e-6), s.vehicle, plan.Ts) for name in ("clarabel", "osqp")]
@@ -581,7 +595,7 @@ def test_osqp_solves_the_same_qp_as_clarabel(scenario_plan):
 def test_condensed_prediction_equals_the_rollout(N, n):
     """E [1; U] = [x_e(0); ...; x_e(N)] of x_e(i+1) = A_i x_e(i) + B_i u_e(i), also when the
     condenser's buffers are reused for a second horizon."""
-    from wl_drake.lpv_mpc import Condenser
+    from wl_drake.control import Condenser
 
     rng = np.random.default_rng(N)
     condenser = Condenser(N, n)

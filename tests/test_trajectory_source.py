@@ -2,8 +2,13 @@
 
 import numpy as np
 
-from wl_drake.plan import Plan, PlanHalf, driving_direction
-from wl_drake.trajectory_source import PlannedTrajectory, PlanPreview, nominal_window, reference_at
+from wl_drake.control import (
+    PlannedTrajectory,
+    PlanPreview,
+    nominal_window,
+    reference_at,
+)
+from wl_drake.planning import Plan, PlanHalf, driving_direction
 
 
 def _plan(N=10, Ts=0.2):
@@ -76,9 +81,8 @@ def test_plan_preview_windows_equal_nominal_windows():
 
 def test_error_frame_is_the_same_from_a_preview():
     """error_frame uses the preview's precomputed front states and commands when present."""
+    from wl_drake.control import MpcSettings, error_frame
     from wl_drake.model import VehicleParams
-    from wl_drake.mpc_settings import MpcSettings
-    from wl_drake.tracker import error_frame
 
     plan = _plan()
     p, st = VehicleParams(), MpcSettings()

@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from wl_drake.model import VehicleParams, circle_radius, rear_to_front
-from wl_drake.vehicle_plant import ArticulatedVehicle
+from wl_drake.plants import ArticulatedVehicle
 
 
 def _simulate(u, x0, t_final, p=VehicleParams()):

@@ -15,13 +15,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from wl_drake import visualizer as vis
-from wl_drake.geometry import vehicle_polygons
-from wl_drake.loading_cycle import RunResult
-from wl_drake.model import VehicleParams, axle_points
-from wl_drake.plan import Plan, PlanHalf, driving_direction
-from wl_drake.plotting import BUCKET_DEPTH, bucket_polygon
-from wl_drake.scenario import load_scenario
+from wl_drake.analysis import BUCKET_DEPTH, bucket_polygon
+from wl_drake.model import VehicleParams, axle_points, vehicle_polygons
+from wl_drake.planning import Plan, PlanHalf, driving_direction
+from wl_drake.sim import RunResult
+from wl_drake.site import load_scenario
+from wl_drake.viz import meshcat as vis
 
 STATES = [np.array([0.0, 0.0, 0.0, 0.0]), np.array([1.3, -2.0, 0.7, 0.35]), np.array([-4.0, 3.0, -2.5, -0.4])]
 
@@ -279,7 +278,7 @@ def test_record_cycle_needs_a_run(scenario, meshcat):
 
 @pytest.fixture(scope="module")
 def plan_file(tmp_path_factory, scenario):
-    from wl_drake.planner import plan_cycle
+    from wl_drake.planning import plan_cycle
 
     return plan_cycle(scenario).save(tmp_path_factory.mktemp("plan") / "plan.json")
 

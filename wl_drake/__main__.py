@@ -1,4 +1,4 @@
-"""``python -m wl_drake``: the command line (:mod:`wl_drake.cli`)."""
+"""``python -m wl_drake``: the command line (:mod:`wl_drake.cli.commands`)."""
 
 import sys
 

@@ -1,6 +1,6 @@
 """The planned loading cycle as data: two halves of knots, saved as ``plan.json``.
 
-A :class:`Plan` is what the NL-MPC planner (:mod:`wl_drake.planner`) produces and what
+A :class:`Plan` is what the NL-MPC planner (:mod:`wl_drake.planning.planner`) produces and what
 every tracker follows. It records the scenario it was made for (name and content
 hash), so that a saved plan is never silently reused on another site, and it can be
 re-verified against the scenario at any time (:func:`verify_half`): dynamics residuals
@@ -17,8 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake.errors import UserError
-from wl_drake.geometry import Rectangle, footprint_clearance, signed_distance
-from wl_drake.model import VehicleParams, axle_points, f_rear_batch
+from wl_drake.model import (
+    Rectangle,
+    VehicleParams,
+    axle_points,
+    f_rear_batch,
+    footprint_clearance,
+    signed_distance,
+)
 
 MOVING_SPEED = 0.05
 """|v| (m/s) above which a knot counts as moving when counting cusps and directions."""

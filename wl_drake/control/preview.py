@@ -1,4 +1,4 @@
-"""Serving the plan inside a diagram, and the nominal window every tracker previews.
+r"""The nominal window every tracker previews: the plan's knots over the horizon.
 
 Time base (one cycle): half 0 (pile -> truck) runs over ``[0, N Ts)``, half 1
 (truck -> pile) over ``[N Ts, 2 N Ts)``; after ``2 N Ts`` the machine rests at the
@@ -13,10 +13,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
-from wl_drake.plan import Plan
+from wl_drake.planning import Plan
 
 _EPS = 1e-9  # guards floor(t / Ts) against round-off at update instants t = k Ts
 
@@ -83,7 +81,9 @@ class PlanPreview:
     """
 
     def __init__(self, plan: Plan, horizon: int, vehicle=None, alpha: float = 0.0):
-        from wl_drake.model import rear_to_front  # the model does not depend on this module
+        from wl_drake.model.kinematics import (
+            rear_to_front,  # the model does not depend on this module
+        )
 
         self.plan, self.horizon = plan, horizon
         N, H = plan.N, horizon
@@ -117,25 +117,3 @@ def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
     if k >= plan.N:
         return h.x[plan.N], np.zeros(2)
     return h.x[k], h.u[k]
-
-
-class PlannedTrajectory(LeafSystem):
-    """Serves a :class:`~wl_drake.plan.Plan`: outputs ``x_ref``, ``u_ref`` and ``plan`` (abstract)."""
-
-    def __init__(self, plan: Plan):
-        super().__init__()
-        self.plan = plan
-        # The references depend on the clock alone; the plan on nothing that changes.
-        self.DeclareVectorOutputPort("x_ref", 4, self._calc_x, prerequisites_of_calc={self.time_ticket()})
-        self.DeclareVectorOutputPort("u_ref", 2, self._calc_u, prerequisites_of_calc={self.time_ticket()})
-        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(plan), self._calc_plan,
-                                       prerequisites_of_calc={self.nothing_ticket()})
-
-    def _calc_x(self, context, output):
-        output.SetFromVector(reference_at(self.plan, context.get_time())[0])
-
-    def _calc_u(self, context, output):
-        output.SetFromVector(reference_at(self.plan, context.get_time())[1])
-
-    def _calc_plan(self, context, output):
-        output.set_value(self.plan)

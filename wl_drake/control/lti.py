@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wl_drake.lpv_mpc import LinearMpc
-from wl_drake.tracker import ErrorFrame
+from wl_drake.control.error_frame import ErrorFrame
+from wl_drake.control.linear_qp import LinearMpc
 
 
 class LtiMpc(LinearMpc):

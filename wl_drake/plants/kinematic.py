@@ -17,7 +17,7 @@ lacks, because there ``v`` is an input. :class:`LongitudinalPointMass` supplies 
     m vdot = F - c_rr m g tanh(v / v_s)                                         (*)
 
 and a ``Multiplexer([1, 1])`` forms the kinematic input ``u = [v, gdot]`` of
-:class:`~wl_drake.vehicle_plant.ArticulatedVehicle` from the speed and the articulation
+:class:`ArticulatedVehicle` from the speed and the articulation
 rate command (the articulation actuator is taken as ideal, as in eq. 1).
 
 Rolling resistance is regularised with ``tanh`` instead of ``sign`` so that the
@@ -37,13 +37,41 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Multiplexer
 
-from wl_drake.model import VehicleParams
-from wl_drake.vehicle_plant import ArticulatedVehicle
+from wl_drake.model import VehicleParams, f_rear, rear_to_front
 
 PLANT_INPUT_PORTS = ("traction_cmd", "articulation_rate_cmd")
 """Input ports every closed-loop plant exports."""
 PLANT_OUTPUT_PORTS = ("state", "front_state", "speed", "true_state", "true_speed")
 """Output ports every closed-loop plant exports."""
+
+
+
+class ArticulatedVehicle(LeafSystem):
+    """Kinematic articulated vehicle (paper eq. 1), input ``u``, outputs ``state`` and ``front_state``."""
+
+    def __init__(self, *, params: VehicleParams | None = None, initial_state=(0.0, 0.0, 0.0, 0.0)):
+        super().__init__()
+        self.params = params or VehicleParams()
+        self._state_index = self.DeclareContinuousState(BasicVector(np.asarray(initial_state, float)))
+        self._u_port = self.DeclareVectorInputPort("u", 2)
+        self.DeclareVectorOutputPort("state", 4, self._calc_state, prerequisites_of_calc={self.xc_ticket()})
+        self.DeclareVectorOutputPort("front_state", 4, self._calc_front, prerequisites_of_calc={self.xc_ticket()})
+
+    def set_state(self, context, x) -> None:
+        """Set the rear-axle state of this system in its own ``context``."""
+        context.SetContinuousState(np.asarray(x, float))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        u = self._u_port.Eval(context)
+        derivatives.get_mutable_vector().SetFromVector(f_rear(x, u, self.params))
+
+    def _calc_state(self, context, output):
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
+
+    def _calc_front(self, context, output):
+        x = context.get_continuous_state_vector().CopyToVector()
+        output.SetFromVector(rear_to_front(x, self.params))
 
 
 @dataclass

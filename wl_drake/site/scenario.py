@@ -38,8 +38,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from wl_drake.errors import UserError
-from wl_drake.geometry import Rectangle, signed_distance
-from wl_drake.model import VehicleParams, axle_points
+from wl_drake.model import Rectangle, VehicleParams, axle_points, signed_distance
 
 # No ``from __future__ import annotations`` here: yaml_load_typed reads the field types
 # of the dataclasses below at run time and cannot resolve string annotations.
@@ -465,7 +464,7 @@ class _Validator:
 def _resolved_schema(cls: type) -> type:
     """A copy of dataclass ``cls`` whose field types are real types, not strings.
 
-    :mod:`wl_drake.model` uses ``from __future__ import annotations``, so the field
+    :mod:`wl_drake.model.kinematics` uses ``from __future__ import annotations``, so the field
     types of VehicleParams are strings that yaml_load_typed cannot interpret.
     """
     hints = typing.get_type_hints(cls)

@@ -50,10 +50,10 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake import __version__
+from wl_drake.control import CONTROLLERS
 from wl_drake.errors import UserError
-from wl_drake.loading_cycle import PLANTS, CycleSettings
-from wl_drake.mpc_settings import CONTROLLERS
-from wl_drake.plan import Plan, load_plan
+from wl_drake.planning import Plan, load_plan
+from wl_drake.sim import PLANTS, CycleSettings
 
 CSV_NAME = "sweep.csv"
 SUMMARY_NAME = "summary.json"
@@ -156,8 +156,8 @@ def _deep_merge(base: dict, extra: dict) -> dict:
 
 def nominal_params(base: CycleSettings):
     """The high-fidelity parameters the draws scale (defaults + ``base.highfidelity``)."""
-    from wl_drake.config import dataclass_from_mapping
-    from wl_drake.highfidelity_plant import HighFidelityParams
+    from wl_drake.plants import HighFidelityParams
+    from wl_drake.site import dataclass_from_mapping
 
     return dataclass_from_mapping(HighFidelityParams, base.highfidelity, "highfidelity")
 
@@ -220,7 +220,7 @@ def crashed_row(task: RunTask, error: str) -> dict:
 def run_task(task: RunTask, scenario, plan: Plan) -> dict:
     """Run one closed loop; returns its ``sweep.csv`` row. Never raises: an exception is a
     ``crashed`` row carrying the error text, so one bad run cannot abort the sweep."""
-    from wl_drake.experiments import run_cycle, run_ok
+    from wl_drake.analysis.jobs import run_cycle, run_ok
 
     try:
         _, m = run_cycle(scenario, plan, controller=task.controller, plant=task.plant,
@@ -379,13 +379,13 @@ def summarize(rows: list[dict], order=()) -> dict:
 def sweep_figure(rows: list[dict], *, order=(), fig=None):
     """Empirical CDFs of the per-run mean and max tracking errors, one line per controller.
 
-    Lives here rather than in :mod:`wl_drake.plotting` to keep the sweep in one module; it is
+    Lives here rather than in :mod:`wl_drake.analysis.report.figures` to keep the sweep in one module; it is
     pure all the same (matplotlib's Figure API, no pyplot, returns the figure).
     """
     from matplotlib.figure import Figure
 
-    from wl_drake.experiments import LABELS
-    from wl_drake.metrics import DIVERGENCE_M
+    from wl_drake.analysis.jobs import LABELS
+    from wl_drake.analysis.metrics import DIVERGENCE_M
 
     fig = fig or Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2)
@@ -647,7 +647,7 @@ def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_
 
 def summary_table(doc: dict) -> str:
     """The summary as a text table."""
-    from wl_drake.experiments import LABELS
+    from wl_drake.analysis.jobs import LABELS
 
     lines = [f"sweep of {doc['n']} runs per controller, {doc['plant']} plant, scenario '{doc['scenario']}', "
              f"seed {doc['seed']}",
@@ -667,7 +667,7 @@ def summary_table(doc: dict) -> str:
 
 def load_plan_for(scenario, plan_file, out: Path, resume: bool, *, quiet: bool = False) -> Plan:
     """The plan of a sweep: ``plan_file``; on resume the sweep's own ``plan.json``; else plan once."""
-    from wl_drake.experiments import get_plan
+    from wl_drake.analysis.jobs import get_plan
 
     if plan_file:
         return load_plan(plan_file, scenario)

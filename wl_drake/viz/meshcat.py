@@ -53,10 +53,17 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from wl_drake.geometry import vehicle_polygons
-from wl_drake.model import VehicleParams, axle_points
-from wl_drake.plotting import (BUCKET_DEPTH, BUCKET_EXTRA_WIDTH, CONTROLLER_ORDER, OBSTACLE_COLORS,
-                               OBSTACLE_DEFAULT_COLOR, bucket_polygon, controller_color, rounded_rectangle)
+from wl_drake.analysis.report.figures import (
+    BUCKET_DEPTH,
+    BUCKET_EXTRA_WIDTH,
+    CONTROLLER_ORDER,
+    OBSTACLE_COLORS,
+    OBSTACLE_DEFAULT_COLOR,
+    bucket_polygon,
+    controller_color,
+    rounded_rectangle,
+)
+from wl_drake.model import VehicleParams, axle_points, vehicle_polygons
 
 LOADER_COLOR = "#f2b705"
 """Paint of the single loader (wheel-loader yellow)."""

@@ -1,6 +1,6 @@
 r"""Nonlinear MPC tracker, the paper's other baseline (Sec. 4).
 
-The same cost and constraints as LPV-MPC (:mod:`wl_drake.lpv_mpc`) on the full nonlinear
+The same cost and constraints as LPV-MPC (:mod:`wl_drake.control.linear_qp`) on the full nonlinear
 Euler model of the chosen representation instead of its linearisation::
 
     min  sum_{i=1}^{N-1} ||Q (x_i - x*_i)||^2 + ||Q_f (x_N - x*_N)||^2 + sum_{i<N} ||R (u_i - u*_i)||^2
@@ -19,7 +19,7 @@ Hessian, IPOPT hit its iteration limit on 58 of 200 steps (median 110 ms per ste
 
 One program per representation is
 built once (front-axle while the plan drives forward, rear-axle while it reverses,
-as in :mod:`wl_drake.tracker`); per step only the linear cost term, the bounds on
+as in :mod:`wl_drake.control.tracker`); per step only the linear cost term, the bounds on
 x_0 and the first rate row change. Warm start: the previous solution shifted by one
 step, rolled out through the model from the measured state (dynamically consistent).
 The dynamics of all N steps are one vectorised constraint with analytic gradients.
@@ -27,16 +27,23 @@ The dynamics of all N steps are one vectorised constraint with analytic gradient
 
 from __future__ import annotations
 
-import numpy as np
 import time
 
+import numpy as np
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
-from wl_drake.model import VehicleParams, f_rear_batch, front_to_rear, jacobians_rear, rear_to_front
-from wl_drake.mpc_settings import MpcSettings
-from wl_drake.planner import _chain, _values
-from wl_drake.tracker import StepOutcome, TrackerCore, augment, error_frame, speed_lag_alpha
-from wl_drake.trajectory_source import NominalWindow
+from wl_drake.control.core import StepOutcome, TrackerCore
+from wl_drake.control.error_frame import augment, error_frame, speed_lag_alpha
+from wl_drake.control.preview import NominalWindow
+from wl_drake.control.settings import MpcSettings
+from wl_drake.model.kinematics import (
+    VehicleParams,
+    f_rear_batch,
+    front_to_rear,
+    jacobians_rear,
+    rear_to_front,
+)
+from wl_drake.planning.planner import _chain, _values
 
 
 def _offset_jacobian(x: np.ndarray, p: VehicleParams) -> np.ndarray:

@@ -13,7 +13,7 @@ Each half (pile -> truck, truck -> pile) is one nonlinear program in Drake's
                                 every obstacle rectangle m, i = 1..N-1
 
 with R = diag(1, 1), R_d = 8 diag(1, 3) and ``sd`` the exact signed distance to the
-rectangle (:mod:`wl_drake.geometry`): C1 outside the rectangle, where the constraint is
+rectangle (:mod:`wl_drake.model.geometry`): C1 outside the rectangle, where the constraint is
 active since D > 0. The paper writes ``||.||_2``; the squared norm is the usual
 smooth reading and the one the reference CasADi costs (99.75 / 100.72) correspond to.
 ``margin`` is :attr:`PlannerOptions.articulation_margin` (0, the paper's planner, by default):
@@ -32,7 +32,7 @@ What makes Drake's IPOPT converge fast (measured, see ``docs/planner.md``)
   ``bound_push = bound_frac = 1e-6``; ``tol = 1e-4`` still gives dynamics defects far
   below 1e-6, and the plan is re-verified on its own (:func:`wl_drake.plan.verify_half`).
 
-The turning point is not fixed: the initial guess (:mod:`wl_drake.initial_guess`)
+The turning point is not fixed: the initial guess (:mod:`wl_drake.planning.initial_guess`)
 reverses first and then drives forward, and the optimiser moves the cusp.
 """
 
@@ -50,10 +50,15 @@ from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoD
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from wl_drake.errors import PlanningError
-from wl_drake.geometry import Rectangle, signed_distance_and_gradient
-from wl_drake.initial_guess import GuessConfig, initial_guess
-from wl_drake.model import VehicleParams, f_rear_batch, jacobians_rear
-from wl_drake.plan import (
+from wl_drake.model import (
+    Rectangle,
+    VehicleParams,
+    f_rear_batch,
+    jacobians_rear,
+    signed_distance_and_gradient,
+)
+from wl_drake.planning.initial_guess import GuessConfig, initial_guess
+from wl_drake.planning.plan import (
     Plan,
     PlanHalf,
     driving_direction,

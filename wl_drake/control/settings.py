@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CONTROLLERS = ("lpv", "lti", "nl")
 SOLVERS = ("clarabel", "osqp")
 NL_SOLVERS = ("snopt", "ipopt")
 FORMULATIONS = ("physical", "paper")
@@ -56,7 +55,7 @@ class MpcSettings:
     'nominal' (the planned knot k)."""
     nl_solver: str = "snopt"
     """NL-MPC's NLP solver through MathematicalProgram: 'snopt' (default) or 'ipopt'
-    (see :mod:`wl_drake.nl_mpc` for the measured difference)."""
+    (see :mod:`wl_drake.control.nl` for the measured difference)."""
     nl_max_iterations: int = 200
     """IPOPT iteration limit per NL-MPC step."""
     nl_max_time_s: float = 1.0

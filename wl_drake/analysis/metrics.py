@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wl_drake.geometry import footprint_clearance
-from wl_drake.model import axle_points, wrap_angle
-from wl_drake.plan import MOVING_SPEED, Plan, point_clearances
+from wl_drake.model import axle_points, footprint_clearance, wrap_angle
+from wl_drake.planning import MOVING_SPEED, Plan, point_clearances
 
 DIVERGENCE_M = 2.0
 """A run whose tracking error exceeds this (m) counts as diverged."""

@@ -20,8 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wl_drake.geometry import Rectangle, signed_distance
-from wl_drake.model import VehicleParams, articulation_for_curvature, axle_points
+from wl_drake.model import Rectangle, signed_distance
+from wl_drake.model.kinematics import (
+    VehicleParams,
+    articulation_for_curvature,
+    axle_points,
+)
 
 
 @dataclass

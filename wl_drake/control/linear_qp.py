@@ -1,14 +1,8 @@
-r"""LPV-MPC tracking of the planned cycle (paper Sec. 3, eq. 5-10, Table 2).
+r"""The tracking QP that LPV-MPC and adaptive LTI-MPC share (paper eq. 10), condensed.
 
-Error dynamics along the plan (eq. 6-9): with ``x_e = x - x*`` and ``u_e = u - u*``::
-
-    x_e(i+1) = A_i x_e(i) + B_i u_e(i),   A_i = I + Ts df/dx(x*_i, u*_i),  B_i = Ts df/du(x*_i, u*_i)
-
-evaluated at the planned knots k..k+N-1 with the exact Jacobians of our model
-(:func:`wl_drake.model.jacobians_rear` / :func:`~wl_drake.model.jacobians_front`), not the
-paper's printed ones (which drop the theta-dependence of the front representation).
-
-The QP of eq. (10), condensed: ``x_e = Phi x_e(0) + Gamma U`` with ``U = [u_e(0); ...; u_e(N-1)]``::
+Given the error dynamics ``x_e(i+1) = A_i x_e(i) + B_i u_e(i)`` (LPV: along the plan, eq. 9;
+LTI: one pair held over the horizon), the states are eliminated:
+``x_e = Phi x_e(0) + Gamma U`` with ``U = [u_e(0); ...; u_e(N-1)]``::
 
     min_{U, s}  sum_{i=1}^{N-1} x_e(i)' Q'Q x_e(i) + x_e(N)' Q_f'Q_f x_e(N) + sum_i u_e(i)' R'R u_e(i)
                 + w2 ||s||^2 + w1 sum(s)
@@ -16,17 +10,13 @@ The QP of eq. (10), condensed: ``x_e = Phi x_e(0) + Gamma U`` with ``U = [u_e(0)
           |u(i) - u(i-1)| <= [a_max, gddot_max] Ts, u(-1) = last applied   ('physical' only, hard)
           |gamma*(i) + gamma_e(i)| <= gamma_max + s_i, s_i >= 0, i = 1..N  (soft)
 
-The cost reads ``||Q x||^2`` as ``x' Q' Q x`` (see :class:`~wl_drake.mpc_settings.MpcSettings`).
+The cost reads ``||Q x||^2`` as ``x' Q' Q x`` (see :class:`~wl_drake.control.settings.MpcSettings`).
 ``gamma_e(i) = gamma_e(0) + Ts sum_{j<i} gdot_e(j)`` in both representations, so the
 articulation and rate rows are constant matrices: per step only the cost (H, g) and
 the bounds change. The program is built once; each step calls ``UpdateCoefficients``
 on one quadratic cost and ``set_bounds`` on one linear constraint that holds every
-changing row.
-
-Condensed vs sparse: the condensed form has 3N variables instead of 9N + 4 and one
-cost binding instead of N dynamics bindings; it is the faster form here, also against
-a sparse form with one dynamics binding (Clarabel 205 us against 307 us at N = 10,
-``docs/performance.md``).
+changing row. The condensed form (3N variables, one cost binding) was measured faster
+than sparse forms (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -35,12 +25,23 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.solvers import (
+    ClarabelSolver,
+    MathematicalProgram,
+    OsqpSolver,
+    SolverOptions,
+)
 
+from wl_drake.control.core import StepOutcome, TrackerCore
+from wl_drake.control.error_frame import (
+    ErrorDynamics,
+    ErrorFrame,
+    error_frame,
+    speed_lag_alpha,
+)
+from wl_drake.control.preview import NominalWindow
+from wl_drake.control.settings import MpcSettings
 from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear
-from wl_drake.mpc_settings import MpcSettings
-from wl_drake.tracker import ErrorDynamics, ErrorFrame, StepOutcome, TrackerCore, error_frame, speed_lag_alpha
-from wl_drake.trajectory_source import NominalWindow
 
 
 @dataclass
@@ -116,7 +117,7 @@ class LinearMpcQp:
     """The tracking QP with a given sequence (A_i, B_i); built once, solved per step.
 
     LPV-MPC passes the Jacobians along the plan; adaptive LTI-MPC the same matrix at
-    every step of the horizon (:mod:`wl_drake.lti_mpc`).
+    every step of the horizon (:mod:`wl_drake.control.lti`).
 
     Two programs are built once: one with the soft articulation rows and their N slacks,
     one without. An exact presolve (:meth:`set_bounds`) drops the rows that the hard
@@ -365,12 +366,3 @@ class LinearMpc(TrackerCore):
             A, B = np.broadcast_to(A, (N,) + A.shape[1:]), np.broadcast_to(B, (N,) + B.shape[1:])
         sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last)
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)
-
-
-class LpvMpc(LinearMpc):
-    """LPV-MPC: (A_i, B_i) scheduled along the planned knots k..k+N-1 (eq. 9)."""
-
-    name = "lpv"
-
-    def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray):
-        return frame.x_nom[:-1], frame.u_lin

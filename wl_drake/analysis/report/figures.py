@@ -35,10 +35,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import FancyArrow, Patch, Polygon
 from matplotlib.ticker import FuncFormatter
 
-from wl_drake.geometry import Rectangle, vehicle_polygons
-from wl_drake.metrics import tracking_errors
-from wl_drake.model import axle_points
-from wl_drake.plan import MOVING_SPEED, Plan
+from wl_drake.analysis.metrics import tracking_errors
+from wl_drake.model import Rectangle, axle_points, vehicle_polygons
+from wl_drake.planning import MOVING_SPEED, Plan
 
 CONTROLLER_LABELS = {"nl": "NL-MPC", "lpv": "LPV-MPC", "lti": "LTI-MPC"}
 """Display names of the trackers, as in the paper."""
@@ -126,7 +125,7 @@ def rounded_rectangle(rect: Rectangle, margin: float, points_per_corner: int = 1
 
     That is the Minkowski sum of the rectangle and a disc: straight edges moved out by
     ``margin`` joined by quarter circles about the corners; the boundary is where the
-    signed distance of :mod:`wl_drake.geometry` equals ``margin``.
+    signed distance of :mod:`wl_drake.model.geometry` equals ``margin``.
     """
     hx, hy = rect.half_extents
     local = []

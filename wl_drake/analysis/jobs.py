@@ -1,7 +1,7 @@
 """The jobs behind the command line: plan, run, compare, export diagrams, redraw plots.
 
 Each function takes parsed values (scenario, plan, settings), writes its files and
-returns data; the CLI (:mod:`wl_drake.cli`) and ``scripts/`` only parse arguments.
+returns data; the CLI (:mod:`wl_drake.cli.commands`) and ``scripts/`` only parse arguments.
 """
 
 from __future__ import annotations
@@ -19,11 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake import __version__
+from wl_drake.analysis.metrics import compute_metrics
 from wl_drake.errors import UserError
-from wl_drake.loading_cycle import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
-from wl_drake.metrics import compute_metrics
-from wl_drake.plan import Plan, load_plan
-from wl_drake.planner import PlannerOptions, plan_cycle
+from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
+from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
 
 PAPER_TABLE3 = {"nl": 0.103, "lpv": 0.120, "lti": 0.246}
 """The paper's mean absolute tracking errors (m), Table 3."""
@@ -67,7 +66,7 @@ def get_plan(scenario, plan_file=None, *, options: PlannerOptions | None = None,
 
 def save_plan_outputs(scenario, plan: Plan, out: Path) -> None:
     plan.save(out / "plan.json")
-    from wl_drake.plotting import plan_figure
+    from wl_drake.analysis.report.figures import plan_figure
 
     plan_figure(scenario, plan).savefig(out / "plan.png", dpi=120)
 
@@ -151,7 +150,7 @@ def write_run(out: Path, scenario, plan: Plan, result: RunResult, metrics: dict,
 
 
 def draw_run(out: Path, scenario, plan: Plan, result: RunResult, controller: str) -> list[Path]:
-    from wl_drake.plotting import run_figures
+    from wl_drake.analysis.report.figures import run_figures
 
     paths = []
     for name, fig in run_figures(result, plan, scenario, controller).items():
@@ -241,7 +240,11 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
     }
     (out / "comparison.json").write_text(json.dumps(doc, indent=1))
     plan.save(out / "plan.json")
-    from wl_drake.plotting import angles_figure, commands_figure, tracking_figure
+    from wl_drake.analysis.report.figures import (
+        angles_figure,
+        commands_figure,
+        tracking_figure,
+    )
 
     tracking_figure(plan, first_runs, scenario).savefig(out / "fig5_tracking.png", dpi=110)
     angles_figure(plan, first_runs).savefig(out / "fig6_angles.png", dpi=110)
@@ -323,7 +326,7 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
         }
     doc["manifest"] = manifest(scenario, settings)
     (out / "burden.json").write_text(json.dumps(doc, indent=1))
-    from wl_drake.plotting import burden_figure
+    from wl_drake.analysis.report.figures import burden_figure
 
     burden_figure(doc).savefig(out / "burden.png", dpi=110)
     return doc

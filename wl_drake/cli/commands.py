@@ -26,7 +26,13 @@ import sys
 
 from wl_drake import __version__
 from wl_drake.errors import PlanningError, SimulationError, UserError
-from wl_drake.scenario import Scenario, describe_scenario, load_scenario, resolve_scenario, shipped_scenarios
+from wl_drake.site.scenario import (
+    Scenario,
+    describe_scenario,
+    load_scenario,
+    resolve_scenario,
+    shipped_scenarios,
+)
 
 PROG = "wl-drake"
 
@@ -111,8 +117,8 @@ def _add_plan_arg(parser) -> None:
 
 
 def _add_loop_args(parser, *, plant_default: str = "kinematic") -> None:
-    from wl_drake.loading_cycle import PLANTS
-    from wl_drake.mpc_settings import FORMULATIONS, SOLVERS
+    from wl_drake.control import FORMULATIONS, SOLVERS
+    from wl_drake.sim import PLANTS
 
     parser.add_argument("--plant", choices=PLANTS, default=plant_default, help=f"plant model (default: {plant_default})")
     parser.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N (default: 10)")
@@ -134,8 +140,8 @@ def settings_from_args(args):
     """CycleSettings from --settings, then the explicit flags on top."""
     from dataclasses import replace
 
-    from wl_drake.config import load_dataclass
-    from wl_drake.loading_cycle import CycleSettings
+    from wl_drake.sim import CycleSettings
+    from wl_drake.site import load_dataclass
 
     s = load_dataclass(CycleSettings, args.settings) if getattr(args, "settings", None) else CycleSettings()
     mpc = s.mpc
@@ -167,8 +173,8 @@ def settings_from_args(args):
 
 
 def _cmd_plan(args) -> int:
-    from wl_drake import experiments as ex
-    from wl_drake.planner import PlannerOptions
+    from wl_drake.analysis import jobs as ex
+    from wl_drake.planning import PlannerOptions
 
     scenario = scenario_from_args(args)
     out = ex.output_dir(args.out)
@@ -203,7 +209,7 @@ def _add_plan(subparsers) -> None:
 
 
 def _cmd_run(args) -> int:
-    from wl_drake import experiments as ex
+    from wl_drake.analysis import jobs as ex
 
     scenario = scenario_from_args(args)
     settings = settings_from_args(args)
@@ -226,7 +232,7 @@ def _cmd_run(args) -> int:
 
 
 def _add_run(subparsers) -> None:
-    from wl_drake.mpc_settings import CONTROLLERS
+    from wl_drake.control import CONTROLLERS
 
     parser = subparsers.add_parser("run", help="track the loading cycle with one controller",
                                    description="Plan (or load a plan) and run the closed-loop loading cycle.")
@@ -251,7 +257,7 @@ def _view(args, scenario, plan, results) -> None:
     """``--html`` and ``--meshcat`` of run and compare: replay the logged runs."""
     if not (args.html or args.meshcat):
         return
-    from wl_drake import visualizer
+    from wl_drake.viz import meshcat as visualizer
 
     if args.html:
         try:
@@ -264,7 +270,7 @@ def _view(args, scenario, plan, results) -> None:
 
 
 def _cmd_compare(args) -> int:
-    from wl_drake import experiments as ex
+    from wl_drake.analysis import jobs as ex
 
     scenario = scenario_from_args(args)
     settings = settings_from_args(args)
@@ -303,7 +309,7 @@ def _add_compare(subparsers) -> None:
 
 
 def _cmd_diagram(args) -> int:
-    from wl_drake import experiments as ex
+    from wl_drake.analysis import jobs as ex
 
     scenario = scenario_from_args(args)
     settings = settings_from_args(args)
@@ -315,7 +321,7 @@ def _cmd_diagram(args) -> int:
 
 
 def _add_diagram(subparsers) -> None:
-    from wl_drake.mpc_settings import CONTROLLERS
+    from wl_drake.control import CONTROLLERS
 
     parser = subparsers.add_parser("diagram", help="export the diagram as Graphviz",
                                    description="Write the loading-cycle diagram as .dot (and .svg with Graphviz).")
@@ -328,7 +334,7 @@ def _add_diagram(subparsers) -> None:
 
 
 def _cmd_plot(args) -> int:
-    from wl_drake import experiments as ex
+    from wl_drake.analysis import jobs as ex
 
     def scenario_for(metrics):
         if args.scenario is not None:
@@ -352,7 +358,7 @@ def _add_plot(subparsers) -> None:
 
 
 def _cmd_burden(args) -> int:
-    from wl_drake import experiments as ex
+    from wl_drake.analysis import jobs as ex
 
     scenario = scenario_from_args(args)
     settings = settings_from_args(args)
@@ -366,7 +372,7 @@ def _cmd_burden(args) -> int:
 
 
 def _add_burden(subparsers) -> None:
-    from wl_drake.mpc_settings import CONTROLLERS
+    from wl_drake.control import CONTROLLERS
 
     parser = subparsers.add_parser("burden", help="per-step cost of each tracker vs the horizon (Fig. 8)",
                                    description="Closed loop for each tracker and horizon on one plan; "
@@ -383,8 +389,8 @@ def _add_burden(subparsers) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from wl_drake import experiments as ex
-    from wl_drake import sweep
+    from wl_drake.analysis import jobs as ex
+    from wl_drake.analysis.sweep import sweep as sweep
 
     if args.scheduler and args.workers is not None:
         raise UserError("--workers sizes the local cluster; it cannot be combined with --scheduler")
@@ -401,8 +407,8 @@ def _cmd_sweep(args) -> int:
 
 
 def _add_sweep(subparsers) -> None:
-    from wl_drake.loading_cycle import PLANTS
-    from wl_drake.mpc_settings import CONTROLLERS, FORMULATIONS, SOLVERS
+    from wl_drake.control import CONTROLLERS, FORMULATIONS, SOLVERS
+    from wl_drake.sim import PLANTS
 
     parser = subparsers.add_parser(
         "sweep", help="Monte Carlo sweep over random offsets, payload, actuator lags and seeds",

@@ -2,7 +2,7 @@ r"""``HighFidelityWheelLoader``: a ~20 t articulated wheel loader in place of th
 
 The paper (Sec. 4.1) evaluates its trackers on an AGX Dynamics model with a drivetrain, tire/soil
 contact, slip and uneven ground. This module is the stand-in: one Drake ``LeafSystem`` that keeps the
-articulated kinematic structure of :mod:`wl_drake.model` (eq. 1) and adds the effects a tracker
+articulated kinematic structure of :mod:`wl_drake.model.kinematics` (eq. 1) and adds the effects a tracker
 designed on the kinematic model does not know about. ``docs/highfidelity_plant.md`` lists the
 parameter values with their sources, the step responses and the measured simulation speed.
 
@@ -27,7 +27,7 @@ outputs
 Continuous state (:data:`HighFidelityState`)
 -------------------------------------------
 ``[x_r, y_r, theta, gamma, speed, traction_level, brake_level, articulation_rate, slip_rear,
-slip_front, distance]``: pose as in :mod:`wl_drake.model`; ``speed`` = v; ``traction_level`` =
+slip_front, distance]``: pose as in :mod:`wl_drake.model.kinematics`; ``speed`` = v; ``traction_level`` =
 F_t / F_max in [-1, 1] (lagged drive force); ``brake_level`` = F_b / F_b,max in [0, 1] (lagged brake
 demand); ``articulation_rate`` = omega (lagged hydraulic rate);
 ``slip_rear``, ``slip_front`` = q_r, q_f (lateral slip ratios vy / |vx|); ``distance`` = s (travelled
@@ -907,7 +907,12 @@ def simulate_open_loop(
     period, as from a tracker running at 1 / period Hz (the integrator then steps on its updates).
     """
     from pydrake.systems.analysis import Simulator
-    from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, TrajectorySource, ZeroOrderHold
+    from pydrake.systems.primitives import (
+        Demultiplexer,
+        LogVectorOutput,
+        TrajectorySource,
+        ZeroOrderHold,
+    )
     from pydrake.trajectories import PiecewisePolynomial
 
     times = np.asarray(times, dtype=float)

@@ -1,0 +1,36 @@
+"""Figures of plans, runs, comparisons and the burden study (pure: they return figures)."""
+
+from wl_drake.analysis.report.figures import (
+    BUCKET_DEPTH,
+    BUCKET_EXTRA_WIDTH,
+    CONTROLLER_COLORS,
+    CONTROLLER_LABELS,
+    CONTROLLER_ORDER,
+    HALF_COLORS,
+    HALF_LABELS,
+    OBSTACLE_COLORS,
+    OBSTACLE_DEFAULT_COLOR,
+    OUTLINE_EVERY,
+    PLAN_COLOR,
+    Artists,
+    angles_figure,
+    articulation_rate,
+    bucket_polygon,
+    burden_figure,
+    commands_figure,
+    controller_color,
+    controller_label,
+    cusp_indices,
+    plan_figure,
+    plot_angles,
+    plot_inputs,
+    plot_plan,
+    plot_site,
+    plot_tracking,
+    plot_tracking_error,
+    rounded_rectangle,
+    run_figures,
+    tracking_figure,
+)
+
+__all__ = ["Artists", "BUCKET_DEPTH", "BUCKET_EXTRA_WIDTH", "CONTROLLER_COLORS", "CONTROLLER_LABELS", "CONTROLLER_ORDER", "HALF_COLORS", "HALF_LABELS", "OBSTACLE_COLORS", "OBSTACLE_DEFAULT_COLOR", "OUTLINE_EVERY", "PLAN_COLOR", "angles_figure", "articulation_rate", "bucket_polygon", "burden_figure", "commands_figure", "controller_color", "controller_label", "cusp_indices", "plan_figure", "plot_angles", "plot_inputs", "plot_plan", "plot_site", "plot_tracking", "plot_tracking_error", "rounded_rectangle", "run_figures", "tracking_figure"]

@@ -1,0 +1,42 @@
+"""The contract of a tracker core: a pure receding-horizon problem, no Context.
+
+:class:`~wl_drake.control.tracker.MpcTracker` feeds a core the plan's window, the measured
+state and speed and the input in force, and holds the first input of the sequence it returns.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from wl_drake.control.preview import NominalWindow
+from wl_drake.control.settings import MpcSettings
+from wl_drake.model import VehicleParams
+
+
+@dataclass
+class StepOutcome:
+    """What a tracker core returns for one update."""
+
+    u_seq: np.ndarray
+    """Absolute input sequence u*(i) + u_e(i), (N, 2), or NaN on failure."""
+    success: bool
+    status: str
+    front: bool
+
+
+class TrackerCore(ABC):
+    """A pure tracking problem: no Context, unit-testable alone."""
+
+    name = "tracker"
+
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
+        settings.validate()
+        self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
+
+    @abstractmethod
+    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
+             v_meas: float | None = None) -> StepOutcome:
+        """One receding-horizon step from the measured rear-axle state (and speed)."""

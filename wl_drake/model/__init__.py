@@ -1,0 +1,36 @@
+"""The vehicle model: kinematics (eq. 1-3), both state representations, analytic Jacobians, planar geometry.
+
+Imports nothing of the project."""
+
+from wl_drake.model.geometry import (
+    Rectangle,
+    footprint_clearance,
+    polygon_distance,
+    signed_distance,
+    signed_distance_and_gradient,
+    vehicle_polygons,
+)
+from wl_drake.model.kinematics import (
+    FRONT_STATE_NAMES,
+    INPUT_NAMES,
+    NU,
+    NX,
+    STATE_NAMES,
+    VehicleParams,
+    articulation_for_curvature,
+    axle_points,
+    circle_radius,
+    euler_step,
+    f_front,
+    f_rear,
+    f_rear_batch,
+    front_speed,
+    front_to_rear,
+    jacobians_front,
+    jacobians_rear,
+    rear_to_front,
+    rear_to_front_point,
+    wrap_angle,
+)
+
+__all__ = ["FRONT_STATE_NAMES", "INPUT_NAMES", "NU", "NX", "Rectangle", "STATE_NAMES", "VehicleParams", "articulation_for_curvature", "axle_points", "circle_radius", "euler_step", "f_front", "f_rear", "f_rear_batch", "footprint_clearance", "front_speed", "front_to_rear", "jacobians_front", "jacobians_rear", "polygon_distance", "rear_to_front", "rear_to_front_point", "signed_distance", "signed_distance_and_gradient", "vehicle_polygons", "wrap_angle"]

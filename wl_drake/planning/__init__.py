@@ -1,0 +1,25 @@
+"""The offline planner of the loading cycle (eq. 4), its initial guess, plans as data and their verification."""
+
+from wl_drake.planning.initial_guess import GuessConfig, initial_guess
+from wl_drake.planning.plan import (
+    MOVING_SPEED,
+    HalfCheck,
+    Plan,
+    PlanHalf,
+    cusp_count,
+    driving_direction,
+    load_plan,
+    min_footprint_clearance,
+    point_clearances,
+    verify_half,
+)
+from wl_drake.planning.planner import (
+    HALF_NAMES,
+    HalfProblem,
+    PlannerOptions,
+    build_half_program,
+    plan_cycle,
+    plan_half,
+)
+
+__all__ = ["GuessConfig", "HALF_NAMES", "HalfCheck", "HalfProblem", "MOVING_SPEED", "Plan", "PlanHalf", "PlannerOptions", "build_half_program", "cusp_count", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "point_clearances", "verify_half"]

@@ -1,0 +1,36 @@
+"""The plants of the closed loop (kinematic, high-fidelity) behind one interface, and sensor faults."""
+
+from wl_drake.plants.highfidelity import (
+    ARTICULATION_STEP,
+    GRAVITY,
+    NUM_STATES,
+    TRACTION_STEP,
+    DrivetrainParams,
+    GroundParams,
+    HighFidelityParams,
+    HighFidelityState,
+    HighFidelityWheelLoader,
+    MassParams,
+    NoiseParams,
+    OpenLoopRun,
+    SteeringParams,
+    TireParams,
+    axle_loads,
+    benchmark_commands,
+    effective_mass,
+    make_highfidelity_plant,
+    simulate_open_loop,
+    step_responses,
+)
+from wl_drake.plants.kinematic import (
+    PLANT_INPUT_PORTS,
+    PLANT_OUTPUT_PORTS,
+    ArticulatedVehicle,
+    LongitudinalParams,
+    LongitudinalPointMass,
+    make_kinematic_plant,
+    set_plant_initial_state,
+)
+from wl_drake.plants.sensors import SensorDropout
+
+__all__ = ["ARTICULATION_STEP", "ArticulatedVehicle", "DrivetrainParams", "GRAVITY", "GroundParams", "HighFidelityParams", "HighFidelityState", "HighFidelityWheelLoader", "LongitudinalParams", "LongitudinalPointMass", "MassParams", "NUM_STATES", "NoiseParams", "OpenLoopRun", "PLANT_INPUT_PORTS", "PLANT_OUTPUT_PORTS", "SensorDropout", "SteeringParams", "TRACTION_STEP", "TireParams", "axle_loads", "benchmark_commands", "effective_mass", "make_highfidelity_plant", "make_kinematic_plant", "set_plant_initial_state", "simulate_open_loop", "step_responses"]

@@ -1,0 +1,12 @@
+"""The closed loop as one Drake diagram and the simulation of a cycle."""
+
+from wl_drake.sim.builder import (
+    CycleSystems,
+    build_loading_cycle,
+    initial_state,
+    make_plant,
+)
+from wl_drake.sim.settings import PLANTS, CycleSettings
+from wl_drake.sim.simulate import RunResult, simulate_cycle
+
+__all__ = ["CycleSettings", "CycleSystems", "PLANTS", "RunResult", "build_loading_cycle", "initial_state", "make_plant", "simulate_cycle"]

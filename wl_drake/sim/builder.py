@@ -1,0 +1,136 @@
+r"""The closed-loop loading cycle as one Drake diagram (paper Fig. 3).
+
+::
+
+    PlannedTrajectory --plan--> tracker --v_ref--> SpeedController --traction_cmd--> plant
+          |                       ^   \--articulation_rate_cmd--------------------->  |
+          |                       |<---------------- state, speed -------------------|
+          x_ref --> logger                              true_state, true_speed --> loggers
+
+The tracker ('lpv', 'lti' or 'nl') and the plant ('kinematic' or 'highfidelity') are
+swapped by one argument each; all share the same port names. Every parameter lives
+in :class:`CycleSettings` (defaults = the paper's values), loadable from YAML.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
+
+from wl_drake.control import (
+    CONTROLLERS,
+    FaultInjection,
+    MpcTracker,
+    PlannedTrajectory,
+    SpeedController,
+    make_tracker,
+)
+from wl_drake.planning import Plan
+from wl_drake.plants import SensorDropout
+from wl_drake.plants.kinematic import (
+    make_kinematic_plant,
+)
+from wl_drake.sim.settings import PLANTS, CycleSettings
+
+
+@dataclass(frozen=True)
+class CycleSystems:
+    """Handles to the named subsystems and loggers of a loading-cycle diagram."""
+
+    source: PlannedTrajectory
+    tracker: MpcTracker
+    speed_controller: SpeedController
+    plant: Diagram
+    state_log: VectorLogSink
+    """True plant state [x_r, y_r, theta, gamma]."""
+    speed_log: VectorLogSink
+    """True plant speed."""
+    command_log: VectorLogSink
+    """Tracker command [v_ref, gdot_cmd]."""
+    reference_log: VectorLogSink
+    """Held plan reference x_ref."""
+    sensor_dropout: SensorDropout | None = None
+    """Present when ``sensor_dropout_rate > 0``."""
+
+
+def initial_state(scenario, settings: CycleSettings) -> np.ndarray:
+    """The loading pose moved ``lateral_offset`` to the left of the rear heading."""
+    x0 = np.asarray(scenario.loading_pose, float).copy()
+    th = x0[2]
+    x0[:2] += settings.lateral_offset * np.array([-np.sin(th), np.cos(th)])
+    x0[2] += settings.heading_offset
+    return x0
+
+
+def make_plant(plant: str, scenario, plan: Plan, settings: CycleSettings):
+    """The plant diagram/system named 'plant' with the shared port names."""
+    if plant == "kinematic":
+        return make_kinematic_plant(scenario.vehicle, settings.longitudinal)
+    if plant == "highfidelity":
+        from wl_drake.plants.highfidelity.plant import (
+            HighFidelityParams,
+            make_highfidelity_plant,
+        )
+        from wl_drake.site import dataclass_from_mapping
+
+        params = dataclass_from_mapping(HighFidelityParams, settings.highfidelity, "highfidelity")
+        return make_highfidelity_plant(scenario.vehicle, params, payload_until_s=plan.half_duration, seed=settings.seed)
+    raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
+
+
+def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant: str = "kinematic",
+                        settings: CycleSettings | None = None) -> tuple[Diagram, CycleSystems]:
+    """Build the closed loop; returns the diagram and handles to its subsystems."""
+    settings = settings or CycleSettings()
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller: must be one of {CONTROLLERS}, got {controller!r}")
+    builder = DiagramBuilder()
+    source = builder.AddNamedSystem("trajectory_source", PlannedTrajectory(plan))
+    tracker = builder.AddSystem(
+        make_tracker(controller, settings.mpc, scenario.vehicle, plan.Ts,
+                     faults=FaultInjection(settings.inject_solver_failure_rate, settings.seed))
+    )
+    speed = builder.AddNamedSystem("speed_controller", SpeedController(params=settings.speed_controller))
+    plant_sys = make_plant(plant, scenario, plan, settings)
+    plant_sys.set_name("plant")
+    builder.AddSystem(plant_sys)
+    c = builder.Connect
+    c(source.GetOutputPort("plan"), tracker.GetInputPort("plan"))
+    measured_state, measured_speed = plant_sys.GetOutputPort("state"), plant_sys.GetOutputPort("speed")
+    dropout = None
+    if settings.sensor_dropout_rate > 0.0:
+        dropout = builder.AddNamedSystem(
+            "sensor_dropout", SensorDropout(rate=settings.sensor_dropout_rate, period=plan.Ts, seed=settings.seed))
+        c(measured_state, dropout.GetInputPort("state_in"))
+        c(measured_speed, dropout.GetInputPort("speed_in"))
+        measured_state, measured_speed = dropout.GetOutputPort("state"), dropout.GetOutputPort("speed")
+    c(measured_state, tracker.GetInputPort("state"))
+    c(measured_speed, tracker.GetInputPort("speed"))
+    c(tracker.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
+    # The speed loop runs on the machine at a high rate: it sees the plant's speed directly.
+    c(plant_sys.GetOutputPort("speed"), speed.GetInputPort("speed"))
+    c(speed.GetOutputPort("traction_cmd"), plant_sys.GetInputPort("traction_cmd"))
+    c(tracker.GetOutputPort("articulation_rate_cmd"), plant_sys.GetInputPort("articulation_rate_cmd"))
+
+    def log(name, port, n):
+        sink = builder.AddNamedSystem(name, VectorLogSink(n, settings.log_period))
+        c(port, sink.get_input_port())
+        return sink
+
+    systems = CycleSystems(
+        source=source,
+        tracker=tracker,
+        speed_controller=speed,
+        plant=plant_sys,
+        state_log=log("state_logger", plant_sys.GetOutputPort("true_state"), 4),
+        speed_log=log("speed_logger", plant_sys.GetOutputPort("true_speed"), 1),
+        command_log=log("command_logger", tracker.GetOutputPort("u_cmd"), 2),
+        reference_log=log("reference_logger", source.GetOutputPort("x_ref"), 4),
+        sensor_dropout=dropout,
+    )
+    diagram = builder.Build()
+    diagram.set_name("loading_cycle")
+    return diagram, systems

@@ -1,0 +1,119 @@
+r"""The closed-loop loading cycle as one Drake diagram (paper Fig. 3).
+
+::
+
+    PlannedTrajectory --plan--> tracker --v_ref--> SpeedController --traction_cmd--> plant
+          |                       ^   \--articulation_rate_cmd--------------------->  |
+          |                       |<---------------- state, speed -------------------|
+          x_ref --> logger                              true_state, true_speed --> loggers
+
+The tracker ('lpv', 'lti' or 'nl') and the plant ('kinematic' or 'highfidelity') are
+swapped by one argument each; all share the same port names. Every parameter lives
+in :class:`CycleSettings` (defaults = the paper's values), loadable from YAML.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram
+
+from wl_drake.errors import SimulationError
+from wl_drake.planning import Plan
+from wl_drake.plants.kinematic import (
+    set_plant_initial_state,
+)
+from wl_drake.sim.builder import CycleSystems, initial_state
+from wl_drake.sim.settings import CycleSettings
+
+
+@dataclass
+class RunResult:
+    """Logged signals of one closed-loop run (uniform rate ``log_period``)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    """True state (K, 4)."""
+    speed: np.ndarray
+    """True speed (K,)."""
+    u_cmd: np.ndarray
+    """Tracker command [v_ref, gdot_cmd] (K, 2)."""
+    x_ref: np.ndarray
+    """Held plan reference (K, 4)."""
+    step_times: np.ndarray
+    """Tracker update times (s) of each step."""
+    step_success: np.ndarray
+    step_status: list
+    step_injected: np.ndarray
+    step_t: np.ndarray
+    step_u: np.ndarray
+    """Command applied at each tracker step (S, 2)."""
+    wall_time_s: float
+    sim_time_s: float
+    sensor_dropouts: int = 0
+    """Measurement samples lost and held (fault injection)."""
+
+
+def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan, settings: CycleSettings | None = None,
+                   *, t_final: float | None = None, progress=None) -> RunResult:
+    """Run the cycle from the offset loading pose, at rest; returns the logs."""
+    settings = settings or CycleSettings()
+    t_final = 2 * plan.half_duration if t_final is None else t_final
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    plant = systems.plant
+    pctx = plant.GetMyMutableContextFromRoot(root)
+    x0 = initial_state(scenario, settings)
+    if hasattr(plant, "set_initial_state"):
+        plant.set_initial_state(pctx, x0, 0.0)
+    else:
+        set_plant_initial_state(plant, pctx, x0, 0.0)
+    systems.tracker.reset_stats()
+    simulator.Initialize()
+    wall0 = time.perf_counter()
+    chunk = max(plan.half_duration / 4, 1.0)
+    t = 0.0
+    while t < t_final - 1e-12:
+        t = min(t + chunk, t_final)
+        try:
+            simulator.AdvanceTo(t)
+        except RuntimeError as e:
+            # Drake's integrator gives up when the plant's state runs away; say where, and how
+            # the tracker was doing, instead of a traceback from inside the Simulator.
+            recs = systems.tracker.stats.records
+            failed = sum(not r.success for r in recs)
+            first = str(e).split(". ")[0]
+            raise SimulationError(
+                f"the simulation stopped at t = {simulator.get_context().get_time():.2f} s of {t_final:.1f} s: "
+                f"{first}; the tracker had {failed} failed steps of {len(recs)}"
+            ) from e
+        if progress:
+            progress(t, t_final)
+    wall = time.perf_counter() - wall0
+    ctx = simulator.get_context()
+
+    def data(sink):
+        lg = sink.FindLog(ctx)
+        return lg.sample_times(), lg.data().T
+
+    t_log, x = data(systems.state_log)
+    _, v = data(systems.speed_log)
+    _, u = data(systems.command_log)
+    _, xr = data(systems.reference_log)
+    recs = systems.tracker.stats.records
+    return RunResult(
+        t=t_log, x=x, speed=v[:, 0], u_cmd=u, x_ref=xr,
+        step_times=np.array([r.solve_time_s for r in recs]),
+        step_success=np.array([r.success for r in recs], dtype=bool),
+        step_status=[r.status for r in recs],
+        step_injected=np.array([r.injected for r in recs], dtype=bool),
+        step_t=np.array([r.t for r in recs]),
+        step_u=np.array([r.u for r in recs]).reshape(-1, 2),
+        wall_time_s=wall,
+        sim_time_s=float(t_final),
+        sensor_dropouts=(systems.sensor_dropout.dropouts(systems.sensor_dropout.GetMyContextFromRoot(ctx))
+                         if systems.sensor_dropout is not None else 0),
+    )
