@@ -1,0 +1,1 @@
+"""What the planner and NL-MPC share: Euler-defect constraints with analytic gradients, tuned solver options."""
