@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from wl_drake.model import VehicleParams  # noqa: E402
-from wl_drake.plants.highfidelity.plant import (  # noqa: E402
+from wl_drake.plants import (  # noqa: E402
     ARTICULATION_STEP,
     TRACTION_STEP,
     HighFidelityParams,

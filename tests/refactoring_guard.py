@@ -16,7 +16,7 @@ from pathlib import Path
 from wl_drake.analysis import run_cycle
 from wl_drake.planning import plan_cycle
 from wl_drake.sim import CycleSettings
-from wl_drake.site import dataclass_from_mapping, load_scenario
+from wl_drake.site import load_scenario, load_typed
 
 DATA = Path(__file__).with_name("data") / "refactoring_guard.json"
 METRICS = ("mean_abs_tracking_error_m", "max_tracking_error_m", "mean_abs_tracking_error_front_m",
@@ -116,7 +116,7 @@ failure) and the lateral offset (per case)."""
 
 def pinned_settings(offset: float):
     """The pinned settings at one lateral offset (m)."""
-    return dataclass_from_mapping(CycleSettings, {**PINNED, "lateral_offset": offset}, "settings")
+    return load_typed(CycleSettings, {**PINNED, "lateral_offset": offset}, source="pinned settings")
 
 
 def compute() -> dict:

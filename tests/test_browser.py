@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from wl_drake import viz as vis
 from wl_drake.model import VehicleParams
 from wl_drake.planning import Plan, PlanHalf, driving_direction
 from wl_drake.sim import RunResult
 from wl_drake.site import load_scenario
-from wl_drake.viz import meshcat as vis
 
 WINDOW = (1024, 768)
 

@@ -1,8 +1,14 @@
 """The exported diagram graphs in diagrams/ are current artefacts of the builder."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
+
+from wl_drake.analysis import export_diagram
+from wl_drake.planning import plan_cycle
+from wl_drake.sim import CycleSettings
+from wl_drake.site import load_scenario
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 NAMES = ("trajectory_source", "tracker", "speed_controller", "plant", "state_logger", "command_logger")
@@ -17,13 +23,6 @@ def test_exported_default_diagram_names_subsystems_and_ports(controller):
 
 
 def test_cli_diagram_export_matches_the_builder(tmp_path):
-    from dataclasses import replace
-
-    from wl_drake.analysis import export_diagram
-    from wl_drake.planning import plan_cycle
-    from wl_drake.sim import CycleSettings
-    from wl_drake.site import load_scenario
-
     s = load_scenario()
     small = replace(s, obstacles=[], planner=replace(s.planner, N=50, Ts=0.4))  # a reduced, fast plan
     plan = plan_cycle(small)

@@ -1,10 +1,12 @@
-"""Physics and contracts of the high-fidelity plant (``wl_drake.plants.highfidelity.plant``)."""
+"""Physics and contracts of the high-fidelity plant (``wl_drake.plants.highfidelity``)."""
 
 import dataclasses
 import math
 
 import numpy as np
 import pytest
+
+from wl_drake.site import validate_tree
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -12,10 +14,11 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer, TrajectoryS
 from pydrake.trajectories import PiecewisePolynomial
 
 from wl_drake.model import VehicleParams
-from wl_drake.plants import ArticulatedVehicle
-from wl_drake.plants.highfidelity.plant import (
+from wl_drake.plants import (
     GRAVITY,
+    ArticulatedVehicle,
     HighFidelityParams,
+    HighFidelityState,
     HighFidelityWheelLoader,
     effective_mass,
     make_highfidelity_plant,
@@ -83,8 +86,33 @@ def test_params_load_from_yaml_and_validate_with_field_names():
     assert params.slip is False and params.seed == 3 and params.mass.payload_mass == 5000.0
     assert params.tire.friction_coefficient == HighFidelityParams().tire.friction_coefficient
     bad = dataclasses.replace(params, steering=dataclasses.replace(params.steering, time_constant=-1.0))
-    with pytest.raises(ValueError, match="steering.time_constant"):
-        HighFidelityWheelLoader(vehicle=VEHICLE, params=bad)
+    with pytest.raises(ValueError, match=r"^settings: steering\.time_constant: must be > 0"):
+        validate_tree(bad, source="settings")
+
+
+def test_force_signals_follow_the_context_they_are_evaluated_in():
+    # The signals come from one cache entry per context: it must be recomputed when the state
+    # changes, and, with the lags off (the demands act at once), when the command changes.
+    lagged = make_highfidelity_plant(VEHICLE, ideal(), payload_until_s=EMPTY)
+    context = lagged.CreateDefaultContext()
+    lagged.GetInputPort("traction_cmd").FixValue(context, [20_000.0])
+    lagged.GetInputPort("articulation_rate_cmd").FixValue(context, [0.0])
+    force = lagged.GetOutputPort("traction_force")
+    assert force.Eval(context)[0] == 0.0  # the drivetrain lag starts at rest
+    state = HighFidelityState(context.get_continuous_state_vector().CopyToVector())
+    state.traction_level = 0.05
+    context.SetContinuousState(np.asarray(state))
+    assert force.Eval(context)[0] == pytest.approx(0.05 * HighFidelityParams().drivetrain.max_traction_force)
+
+    direct = make_highfidelity_plant(VEHICLE, ideal(lags=False), payload_until_s=EMPTY)
+    context = direct.CreateDefaultContext()
+    command = direct.GetInputPort("traction_cmd")
+    direct.GetInputPort("articulation_rate_cmd").FixValue(context, [0.0])
+    force = direct.GetOutputPort("traction_force")
+    assert direct.HasDirectFeedthrough(command.get_index(), force.get_index())
+    for value in (20_000.0, 30_000.0):
+        command.FixValue(context, [value])
+        assert force.Eval(context)[0] == value  # below every limit at rest
 
 
 def _kinematic_pair(params, duration):

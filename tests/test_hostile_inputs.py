@@ -28,16 +28,9 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from wl_drake.errors import PlanningError  # noqa: E402
-from wl_drake.model import (
-    axle_points,  # noqa: E402
-    signed_distance,  # noqa: E402
-)
-from wl_drake.planning import (  # noqa: E402
-    PlannerOptions,
-    plan_cycle,
-    verify_half,  # noqa: E402
-)
-from wl_drake.site.scenario import (  # noqa: E402
+from wl_drake.model import axle_points, signed_distance  # noqa: E402
+from wl_drake.planning import PlannerOptions, plan_cycle, verify_half  # noqa: E402
+from wl_drake.site import (  # noqa: E402
     Scenario,
     ScenarioError,
     default_scenario_path,

@@ -1,4 +1,7 @@
-"""Kinematic plant of the closed loop: port contract, kinematics under a speed loop, initial state."""
+"""Kinematic plant of the closed loop: its structure, and its kinematics under a speed loop.
+
+The contract it shares with the high-fidelity plant is tested in ``tests/test_plant_interface.py``.
+"""
 
 from __future__ import annotations
 
@@ -9,14 +12,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from wl_drake.control import SpeedController
-from wl_drake.model import VehicleParams, circle_radius
-from wl_drake.plants.kinematic import (
+from wl_drake.model import LongitudinalParams, VehicleParams, circle_radius
+from wl_drake.plants import (
     PLANT_INPUT_PORTS,
     PLANT_OUTPUT_PORTS,
-    LongitudinalParams,
+    KinematicPlant,
     LongitudinalPointMass,
     make_kinematic_plant,
-    set_plant_initial_state,
 )
 
 V_REF = 1.5  # m/s
@@ -30,14 +32,13 @@ def port_names(system, kind: str) -> list[str]:
     return [getattr(system, f"get_{kind}_port")(i).get_name() for i in range(count)]
 
 
-def test_port_contract():
+def test_structure_and_port_order():
     plant = make_kinematic_plant(VehicleParams())
-    assert plant.get_name() == "plant"
+    assert isinstance(plant, KinematicPlant)
+    # Exactly the interface's ports, in its order: nothing extra to connect.
     assert port_names(plant, "input") == list(PLANT_INPUT_PORTS)
     assert port_names(plant, "output") == list(PLANT_OUTPUT_PORTS)
-    assert PLANT_INPUT_PORTS == ("traction_cmd", "articulation_rate_cmd")
-    assert set(PLANT_OUTPUT_PORTS) == {"state", "front_state", "speed", "true_state", "true_speed"}
-    for name in ("vehicle", "longitudinal"):
+    for name in ("vehicle", "longitudinal", "u_mux"):
         assert plant.HasSubsystemNamed(name)
 
 
@@ -79,7 +80,7 @@ def simulate_closed_loop(x0, v0: float = 0.0, gdot_cmd: float = GDOT):
     # kinematics, not the integrator's error.
     simulator.get_mutable_integrator().set_target_accuracy(1e-8)
     root_context = simulator.get_mutable_context()
-    set_plant_initial_state(plant, plant.GetMyMutableContextFromRoot(root_context), x0, v0)
+    plant.set_initial_state(plant.GetMyMutableContextFromRoot(root_context), x0, v0)
     simulator.AdvanceTo(DURATION)
     out = {name: log.FindLog(root_context) for name, log in logs.items()}
     t = out["state"].sample_times()
@@ -137,17 +138,3 @@ def test_constant_articulation_drives_the_model_circle():
     # 1e-6 m: integrator accuracy 1e-8 relative over a few metres of travel (measured 4e-11).
     np.testing.assert_allclose(centre, np.broadcast_to(centre[0], centre.shape), atol=1e-6)
     np.testing.assert_allclose(x[:, 3], gamma, atol=0.0)
-
-
-def test_set_plant_initial_state():
-    plant = make_kinematic_plant(VehicleParams())
-    context = plant.CreateDefaultContext()
-    x = np.array([3.0, 4.0, -0.5, 0.1])
-    set_plant_initial_state(plant, context, x, v=-1.2)
-    np.testing.assert_array_equal(plant.GetOutputPort("state").Eval(context), x)
-    np.testing.assert_array_equal(plant.GetOutputPort("true_state").Eval(context), x)
-    assert plant.GetOutputPort("speed").Eval(context)[0] == -1.2
-    assert plant.GetOutputPort("true_speed").Eval(context)[0] == -1.2
-    # Default speed is zero, i.e. the machine starts at rest.
-    set_plant_initial_state(plant, context, x)
-    assert plant.GetOutputPort("speed").Eval(context)[0] == 0.0

@@ -1,7 +1,7 @@
 """Plotting is pure: every figure function returns Figures built without pyplot, with the
 panels and curves the paper's Figs. 5-8 have, and they save as PNG. A small synthetic
 plan (straight reverse then forward, made with numpy) and synthetic runs stand in for
-the planner and the simulation, so the whole module runs in a few seconds."""
+the planner and the simulation."""
 
 import subprocess
 import sys
@@ -14,9 +14,17 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from wl_drake.analysis.report import figures as plotting
+from wl_drake import viz
+from wl_drake.analysis import report as plotting
+from wl_drake.control import controller_label
 from wl_drake.model import Rectangle, VehicleParams, signed_distance
-from wl_drake.planning import Plan, PlanHalf, cusp_count, driving_direction
+from wl_drake.planning import (
+    Plan,
+    PlanHalf,
+    cusp_count,
+    cusp_indices,
+    driving_direction,
+)
 from wl_drake.sim import RunResult
 from wl_drake.site import load_scenario
 
@@ -105,24 +113,26 @@ def test_synthetic_plan_has_one_cusp_per_half(plan):
 
 def test_cusp_indices_picks_the_slowest_knot_between_opposite_moving_knots():
     v = np.array([0.0, -0.5, -1.0, -0.3, 0.01, 0.4, 1.0, 0.0])
-    assert plotting.cusp_indices(v) == [4]
-    assert plotting.cusp_indices(np.array([0.0, 1.0, 1.0, 0.0])) == []
-    assert plotting.cusp_indices(np.array([0.0, -1.0, 0.0, 1.0, 0.0, -1.0])) == [2, 4]
+    assert cusp_indices(v) == [4]
+    assert cusp_indices(np.array([0.0, 1.0, 1.0, 0.0])) == []
+    assert cusp_indices(np.array([0.0, -1.0, 0.0, 1.0, 0.0, -1.0])) == [2, 4]
+    # cusp_count (the plan check, the speed_sign_changes metric) counts the same reversals.
+    assert [cusp_count(u) for u in (v, [0.0, 1.0, 1.0, 0.0], [0.0, -1.0, 0.0, 1.0, 0.0, -1.0])] == [1, 0, 2]
 
 
 def test_safety_margin_outline_is_at_the_safety_distance():
     # The dashed margin is the level set sd = D of the planner's clearance function.
     rect = Rectangle(center=(1.0, -2.0), size=(4.0, 2.0), yaw=0.7)
-    outline = plotting.rounded_rectangle(rect, 0.8)
+    outline = viz.rounded_rectangle(rect, 0.8)
     np.testing.assert_allclose(signed_distance(outline, rect), 0.8, atol=1e-9)
 
 
 def test_bucket_sits_ahead_of_the_front_body():
     p = VehicleParams()
-    bucket = plotting.bucket_polygon(np.array([0.0, 0.0, 0.0, 0.0]), p)
+    bucket = viz.bucket_polygon(np.array([0.0, 0.0, 0.0, 0.0]), p)
     nose = p.L_r + p.L_f + p.front_overhang
-    np.testing.assert_allclose(sorted(set(np.round(bucket[:, 0], 9))), [nose, nose + plotting.BUCKET_DEPTH])
-    np.testing.assert_allclose(np.ptp(bucket[:, 1]), p.width + plotting.BUCKET_EXTRA_WIDTH)
+    np.testing.assert_allclose(sorted(set(np.round(bucket[:, 0], 9))), [nose, nose + viz.BUCKET_DEPTH])
+    np.testing.assert_allclose(np.ptp(bucket[:, 1]), p.width + viz.BUCKET_EXTRA_WIDTH)
 
 
 def test_articulation_rate_of_a_ramp_is_its_slope():
@@ -182,7 +192,7 @@ def test_tracking_figure(scenario, plan, results, tmp_path):
     errors = _data_lines(fig.axes[2])
     assert len(errors) == 2
     # Legend order follows the paper (NL, LPV, LTI) and colours are the shared ones.
-    assert errors[0].get_label().startswith("LPV-MPC") and errors[0].get_color() == plotting.CONTROLLER_COLORS["lpv"]
+    assert errors[0].get_label().startswith("LPV-MPC") and errors[0].get_color() == viz.CONTROLLER_COLORS["lpv"]
     # The synthetic LTI run drives 0.3 m beside the straight plan: that is its error.
     lti = errors[1].get_ydata()
     np.testing.assert_allclose(np.median(lti), 0.3, atol=1e-6)
@@ -237,11 +247,11 @@ def test_burden_figure_skips_missing_horizons_and_takes_int_keys():
 
 
 def test_unknown_controller_gets_its_name_and_a_colour():
-    assert plotting.controller_label("mine") == "mine"
-    assert plotting.controller_color("mine") == plotting.controller_color("mine")
-    assert plotting.controller_label("nl") == "NL-MPC"
+    assert controller_label("mine") == "mine"
+    assert viz.controller_color("mine") == viz.controller_color("mine")
+    assert controller_label("nl") == "NL-MPC"
 
 
 def test_plotting_never_imports_pyplot():
-    code = "import sys, wl_drake.analysis.report.figures; sys.exit('matplotlib.pyplot' in sys.modules)"
+    code = "import sys, wl_drake.analysis.report, wl_drake.viz; sys.exit('matplotlib.pyplot' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

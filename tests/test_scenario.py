@@ -23,7 +23,6 @@ from wl_drake.model import (
     wrap_angle,
 )
 from wl_drake.site.scenario import (
-    _VEHICLE_RULES,
     Obstacle,
     PlannerConfig,
     Scenario,
@@ -222,8 +221,11 @@ def test_json_exponent_numbers_are_numbers(tmp_path, good):
     assert s.planner.Ts == 0.2 and s.safety_distance == 1.0
 
 
-def test_every_vehicle_param_has_a_validation_rule():
-    assert set(_VEHICLE_RULES) == {f.name for f in dataclasses.fields(VehicleParams)}
+@pytest.mark.parametrize("name", [f.name for f in dataclasses.fields(VehicleParams)])
+def test_every_vehicle_param_has_a_validation_rule(name):
+    """VehicleParams.validate() checks every field: a negative value is refused, naming it."""
+    with pytest.raises(ValueError, match=rf"^{name}: must be"):
+        dataclasses.replace(VehicleParams(), **{name: -1.0}).validate()
 
 
 def test_scenario_error_is_a_one_line_user_error():

@@ -11,6 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from wl_drake.control import SpeedController, SpeedControllerParams
+from wl_drake.model import LongitudinalParams
 from wl_drake.plants import LongitudinalPointMass
 
 LOG_PERIOD = 0.005  # s; fine enough to resolve a 1 s settling time to 0.5 %
@@ -144,5 +145,16 @@ def test_zero_reference_at_rest_gives_zero_force():
 
 
 def test_params_validation_names_the_field():
-    with pytest.raises(ValueError, match="force_max"):
-        SpeedControllerParams(force_max=-1.0)
+    with pytest.raises(ValueError, match="^force_max: must be > 0"):
+        SpeedControllerParams(force_max=-1.0).validate()
+
+
+def test_feed_forward_model_is_the_plant_model():
+    # One point-mass type for the feed-forward and the kinematic plant's truth, with the same
+    # defaults: by default the feed-forward cancels the plant's rolling resistance exactly.
+    controller, plant = SpeedControllerParams(), LongitudinalParams()
+    assert isinstance(controller, LongitudinalParams)
+    for name in ("mass", "rolling_resistance", "gravity", "smoothing_speed"):
+        assert getattr(controller, name) == getattr(plant, name), name
+    v = np.linspace(-3.0, 3.0, 13)
+    np.testing.assert_array_equal(controller.feed_forward(v), plant.rolling_resistance_force(v))

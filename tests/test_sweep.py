@@ -1,10 +1,10 @@
-"""Monte Carlo sweeps (:mod:`wl_drake.analysis.sweep.sweep`) and fault tolerance of the trackers.
+"""Monte Carlo sweeps (:mod:`wl_drake.analysis.sweep`) and fault tolerance of the trackers.
 
 The sweep's contract: the draws are a pure function of (seed, run index), the same for every
 controller and on resume; each (controller, run) pair is one row of sweep.csv, written as it
 finishes; a run that raises is a ``crashed`` row, never the end of the sweep; ``--resume``
 adds only the missing runs and refuses a sweep made otherwise. The tests use the kinematic
-plant and n <= 3 (a run takes ~0.8 s there); the fault tests use the high-fidelity plant.
+plant and n <= 3 (its runs are short); the fault tests use the high-fidelity plant.
 """
 
 import json
@@ -15,13 +15,14 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from wl_drake.analysis import run_cycle
-from wl_drake.analysis.sweep import sweep as sweep
-from wl_drake.cli import commands as cli
+from wl_drake import cli
+from wl_drake.analysis import run_cycle, sweep
+from wl_drake.analysis.sweep import rows as sweep_rows
 from wl_drake.control import CONTROLLERS
 from wl_drake.planning import plan_cycle
 from wl_drake.plants import HighFidelityParams
@@ -90,15 +91,16 @@ def test_draws_are_prefix_stable_and_inside_their_ranges():
 
 def test_draw_settings_reach_the_highfidelity_plant():
     d = sweep.draw_runs(1, 0)[0]
-    base = CycleSettings(highfidelity={"mass": {"rear_body_mass": 12_000.0}})
+    nominal = HighFidelityParams()
+    base = CycleSettings(highfidelity=replace(nominal, mass=replace(nominal.mass, rear_body_mass=12_000.0)))
     s = d.settings(base)
     assert (s.lateral_offset, s.heading_offset, s.seed) == (d.lateral_offset_m, d.heading_offset_rad, d.seed)
     params = sweep.nominal_params(s)
     assert params.mass.payload_mass == d.payload_mass_kg
-    assert params.mass.rear_body_mass == 12_000.0  # the base overrides survive the merge
+    assert params.mass.rear_body_mass == 12_000.0  # the rest of the base parameters kept
     assert params.drivetrain.traction_time_constant == d.traction_time_constant_s
     assert params.steering.time_constant == d.steering_time_constant_s
-    assert base.highfidelity == {"mass": {"rear_body_mass": 12_000.0}}  # not mutated
+    assert base.highfidelity.mass.payload_mass == nominal.mass.payload_mass  # not mutated
 
 
 # ---------------------------------------------------------------------------
@@ -158,9 +160,7 @@ def test_resume_after_a_kill_mid_row_redoes_that_row(tmp_path, plan_file):
 
 
 def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, plan, monkeypatch):
-    import wl_drake.analysis.jobs as ex
-
-    real = ex.run_cycle
+    real = sweep_rows.run_cycle
     bad_seed = sweep.draw_runs(2, 0)[1].seed
 
     def flaky(scenario, plan, *, settings, **kw):
@@ -168,7 +168,7 @@ def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, pl
             raise RuntimeError("solver exploded\nsecond line")
         return real(scenario, plan, settings=settings, **kw)
 
-    monkeypatch.setattr(ex, "run_cycle", flaky)
+    monkeypatch.setattr(sweep_rows, "run_cycle", flaky)  # where run_task looks it up
     doc = sweep.run_sweep(scenario, plan, out=tmp_path, n=3, controllers=["lpv"], plant="kinematic",
                           workers=0, quiet=True)
     rows = sweep.read_rows(tmp_path / "sweep.csv")
@@ -281,8 +281,8 @@ def test_every_tracker_completes_the_cycle_under_faults(scenario, plan, controll
     """20 % of the solves failed on purpose and 10 % of the measurements lost: each tracker
     holds its shifted previous solution / the last measurement and still finishes the cycle.
 
-    The bound of 1 m on the mean error is loose on purpose (the fault-free figures are
-    0.09-0.41 m, see docs/robustness.md): the test asserts the loop stays in control.
+    The bound of 1 m on the mean error is loose on purpose (the fault-free figures are in
+    docs/robustness.md): the test asserts the loop stays in control.
     """
     result, m = run_cycle(scenario, plan, controller=controller, plant="highfidelity", settings=FAULTS, quiet=True)
     print(f"{controller}: mean {m['mean_abs_tracking_error_m']:.3f} m, max {m['max_tracking_error_m']:.3f} m, "

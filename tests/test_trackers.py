@@ -14,12 +14,12 @@ from wl_drake.control import (
     LpvMpc,
     MpcSettings,
     NominalWindow,
-    augment,
     error_frame,
     make_tracker,
     nominal_window,
     use_front,
 )
+from wl_drake.optim import augment
 from wl_drake.model.kinematics import (
     VehicleParams,
     jacobians_front,
@@ -57,10 +57,16 @@ def _context(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
     return ctx
 
 
+def _step(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
+    """One periodic update; returns the new command [v_ref, gdot_cmd] and the step's record."""
+    ctx = _context(tracker, plan, t, x_meas, u_last, speed)
+    values = tracker.EvalUniquePeriodicDiscreteUpdate(ctx)
+    return values.get_vector(0).get_value()[:2].copy(), tracker.last_step(values)
+
+
 def _update(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
     """One periodic update; returns the new command [v_ref, gdot_cmd]."""
-    ctx = _context(tracker, plan, t, x_meas, u_last, speed)
-    return tracker.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).get_value()[:2].copy()
+    return _step(tracker, plan, t, x_meas, u_last, speed)[0]
 
 
 # ---------------------------------------------------------------------------
@@ -68,7 +74,7 @@ def _update(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
 # ---------------------------------------------------------------------------
 
 EXPECTED_INPUTS = [("state", 4, True), ("speed", 1, True), ("plan", None, False)]
-EXPECTED_OUTPUTS = [("u_cmd", 2), ("v_ref", 1), ("articulation_rate_cmd", 1)]
+EXPECTED_OUTPUTS = [("u_cmd", 2), ("v_ref", 1), ("articulation_rate_cmd", 1), ("step_info", 8)]
 
 
 def _ports(tracker):
@@ -104,11 +110,12 @@ def test_port_contract_and_period(controller, scenario_plan):
     sim = Simulator(tracker, ctx)
     sim.Initialize()
     sub = 4
-    times, cmds = [], []
+    times, cmds, step_t = [], [], []
     for j in range(1, 5 * sub + 1):
         sim.AdvanceTo(t0 + j * Ts / sub - 1e-9)  # just before each quarter step
         times.append(sim.get_context().get_time())
         cmds.append(tracker.GetOutputPort("u_cmd").Eval(sim.get_context()).copy())
+        step_t.append(tracker.last_step(sim.get_context()).t)
     cmds = np.array(cmds)
     # the held u_cmd equals v_ref / articulation_rate_cmd
     c = sim.get_context()
@@ -124,7 +131,7 @@ def test_port_contract_and_period(controller, scenario_plan):
     assert changes, "the command never changed"
     for j in changes:  # a change is only seen across an update instant
         assert j % sub == 0
-    rec_t = np.array([r.t for r in tracker.stats.records])
+    rec_t = np.unique(step_t)  # the step held in the Context: one per period
     np.testing.assert_allclose(rec_t, t0 + Ts * np.arange(len(rec_t)), atol=1e-9)
     assert len(rec_t) == 5
 
@@ -234,9 +241,9 @@ def test_zero_error_gives_nominal_input_linear(controller, kw, scenario_plan):
     tracker = make_tracker(controller, MpcSettings(**kw, speed_lag_s=0.0), s.vehicle, plan.Ts)
     for half, k in ZERO_ERROR_KNOTS:
         h = plan.halves[half]
-        u = _update(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
+        u, rec = _step(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
         np.testing.assert_allclose(u, h.u[k], rtol=0, atol=1e-6, err_msg=f"half {half} knot {k}")
-    assert not tracker.stats.failures()
+        assert rec.success, rec.status
 
 
 def test_zero_error_gives_nominal_input_nl_reversing(scenario_plan):
@@ -249,11 +256,11 @@ def test_zero_error_gives_nominal_input_nl_reversing(scenario_plan):
         if h.u[k, 0] >= 0:
             continue
         n += 1
-        u = _update(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
+        u, rec = _step(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
         np.testing.assert_allclose(u, h.u[k], rtol=0, atol=1e-4, err_msg=f"half {half} knot {k}")
-        assert not tracker.stats.records[-1].front
+        assert not rec.front
+        assert rec.success, rec.status
     assert n >= 3
-    assert not tracker.stats.failures()
 
 
 def test_zero_error_gives_nominal_input_nl_forward(scenario_plan):
@@ -271,9 +278,9 @@ def test_zero_error_gives_nominal_input_nl_forward(scenario_plan):
         h = plan.halves[half]
         if h.u[k, 0] <= 0:
             continue
-        u = _update(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
-        assert tracker.stats.records[-1].front
-        assert tracker.stats.records[-1].success
+        u, rec = _step(tracker, plan, _t(plan, half, k), h.x[k], u_last=h.u[k - 1])
+        assert rec.front
+        assert rec.success
         worst.append((float(np.abs(u - h.u[k]).max()), half, k))
     assert len(worst) >= 3
     err, half, k = max(worst)
@@ -385,13 +392,13 @@ def test_rate_bound_physical_vs_paper(controller, scenario_plan):
     x_meas = h.x[k] + np.array([0.0, 1.5, 0.3, -0.1])  # large initial error
     u_last = h.u[k - 1]
     phys = make_tracker(controller, MpcSettings(formulation="physical"), p, plan.Ts)
-    u_p = _update(phys, plan, _t(plan, half, k), x_meas, u_last)
-    assert phys.stats.records[-1].success, phys.stats.records[-1].status
+    u_p, rec = _step(phys, plan, _t(plan, half, k), x_meas, u_last)
+    assert rec.success, rec.status
     assert np.all(np.abs(u_p - u_last) <= step + 1e-6), (u_p - u_last, step)
     assert np.all(np.abs(u_p) <= p.input_max + 1e-6)
     paper = make_tracker(controller, MpcSettings(formulation="paper"), p, plan.Ts)
-    u_q = _update(paper, plan, _t(plan, half, k), x_meas, u_last)
-    assert paper.stats.records[-1].success, paper.stats.records[-1].status
+    u_q, rec = _step(paper, plan, _t(plan, half, k), x_meas, u_last)
+    assert rec.success, rec.status
     assert np.all(np.abs(u_q) <= p.input_max + 1e-6)
     assert np.any(np.abs(u_q - u_last) > 1.5 * step), (u_q - u_last, step)
 
@@ -413,16 +420,15 @@ def test_injected_failures_fall_back_within_bounds(formulation, scenario_plan):
     sim = Simulator(tracker, ctx)
     sim.Initialize()
     steps = 20
-    cmds = []
+    cmds, recs = [], []
     for j in range(1, steps + 1):
         sim.AdvanceTo(t0 + j * Ts - 1e-9)
         cmds.append(tracker.GetOutputPort("u_cmd").Eval(sim.get_context()).copy())
+        recs.append(tracker.last_step(sim.get_context()))
     cmds = np.array(cmds)
-    recs = tracker.stats.records
-    assert len(recs) == steps
-    assert len(tracker.stats.injected_failures()) == steps
+    np.testing.assert_allclose([r.t for r in recs], t0 + Ts * np.arange(steps), atol=1e-9)
+    # injected, so not counted as real failures
     assert all(r.injected and not r.success and r.status == "injected failure" for r in recs)
-    assert tracker.stats.failures() == []  # injected ones are not counted as real failures
     assert np.all(np.isfinite(cmds))
     assert np.all(np.abs(cmds) <= p.input_max + 1e-12)
     if formulation == "physical":
@@ -440,15 +446,12 @@ def test_non_finite_measurement_gives_finite_command(controller, scenario_plan):
     k = 50
     for bad in (np.array([np.nan, 0.0, 0.0, 0.0]), np.array([0.0, np.inf, 0.0, 0.0])):
         x_meas = h.x[k] + bad
-        u = _update(tracker, plan, _t(plan, 0, k), x_meas, u_last=h.u[k - 1])
+        u, r = _step(tracker, plan, _t(plan, 0, k), x_meas, u_last=h.u[k - 1])
         assert np.all(np.isfinite(u))
         assert np.all(np.abs(u) <= p.input_max + 1e-12)
         assert np.all(np.abs(u - h.u[k - 1]) <= p.input_rate_max * plan.Ts + 1e-12)
-        r = tracker.stats.records[-1]
         assert not r.success and not r.injected
         assert r.status == "non-finite measurement"
-    assert len(tracker.stats.failures()) == 2
-    assert tracker.stats.injected_failures() == []
 
 
 # ---------------------------------------------------------------------------

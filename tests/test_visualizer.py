@@ -1,8 +1,8 @@
 """The Meshcat views: the LeafSystem under a Simulator, the geometry of the drawn machine
 against the footprint, replays of logged runs, and the offline HTML recording.
 
-A synthetic plan and synthetic runs (numpy, no planner) keep the module fast; one CLI
-test plans the default site once (a few seconds). Meshcat listens on localhost only.
+A synthetic plan and synthetic runs (numpy, no planner) keep the module fast; the CLI
+tests plan the default site once. Meshcat listens on localhost only.
 """
 
 import base64
@@ -15,12 +15,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from wl_drake.analysis import BUCKET_DEPTH, bucket_polygon
+from wl_drake import viz as vis
+from wl_drake.cli import commands, main
 from wl_drake.model import VehicleParams, axle_points, vehicle_polygons
-from wl_drake.planning import Plan, PlanHalf, driving_direction
+from wl_drake.planning import Plan, PlanHalf, driving_direction, plan_cycle
 from wl_drake.sim import RunResult
 from wl_drake.site import load_scenario
-from wl_drake.viz import meshcat as vis
 
 STATES = [np.array([0.0, 0.0, 0.0, 0.0]), np.array([1.3, -2.0, 0.7, 0.35]), np.array([-4.0, 3.0, -2.5, -0.4])]
 
@@ -118,8 +118,8 @@ def test_drawn_bodies_are_the_footprint(x):
     np.testing.assert_allclose(X_front.translation()[:2], joint, atol=1e-12)
     np.testing.assert_allclose(X_front.multiply([p.L_f, 0, 0])[:2], front, atol=1e-12)
     # The bucket box spans the 2D figures' bucket polygon along the body.
-    lip = X_front.multiply([p.L_f + p.front_overhang + BUCKET_DEPTH, 0, 0])[:2]
-    np.testing.assert_allclose(lip, bucket_polygon(x, p)[1:3].mean(axis=0), atol=1e-12)
+    lip = X_front.multiply([p.L_f + p.front_overhang + vis.BUCKET_DEPTH, 0, 0])[:2]
+    np.testing.assert_allclose(lip, vis.bucket_polygon(x, p)[1:3].mean(axis=0), atol=1e-12)
 
 
 def test_wheels_stay_within_their_bodies_for_a_short_machine():
@@ -278,14 +278,10 @@ def test_record_cycle_needs_a_run(scenario, meshcat):
 
 @pytest.fixture(scope="module")
 def plan_file(tmp_path_factory, scenario):
-    from wl_drake.planning import plan_cycle
-
     return plan_cycle(scenario).save(tmp_path_factory.mktemp("plan") / "plan.json")
 
 
 def test_cli_run_html_writes_an_offline_recording(plan_file, tmp_path):
-    from wl_drake.cli import main
-
     html = tmp_path / "run.html"
     assert main(["run", "--plan", str(plan_file), "--out", str(tmp_path / "run"), "--html", str(html), "--quiet"]) == 0
     text = html.read_text()
@@ -294,8 +290,6 @@ def test_cli_run_html_writes_an_offline_recording(plan_file, tmp_path):
 
 
 def test_cli_compare_html_draws_the_three_trackers(plan_file, tmp_path):
-    from wl_drake.cli import main
-
     html = tmp_path / "compare.html"
     # N = 5 keeps NL-MPC quick; the recording does not depend on the horizon.
     code = main(["compare", "--plant", "kinematic", "--horizon", "5", "--plan", str(plan_file),
@@ -308,10 +302,8 @@ def test_cli_compare_html_draws_the_three_trackers(plan_file, tmp_path):
 
 def test_cli_run_meshcat_serves_the_replay(plan_file, tmp_path, monkeypatch):
     """--meshcat hands the logged run to serve_replay (stubbed: a real one plays 40 s)."""
-    from wl_drake.cli import main
-
     calls = []
-    monkeypatch.setattr(vis, "serve_replay", lambda scenario, plan, results, **kw: calls.append((plan, results)))
+    monkeypatch.setattr(commands, "serve_replay", lambda scenario, plan, results, **kw: calls.append((plan, results)))
     assert main(["run", "--plan", str(plan_file), "--out", str(tmp_path / "run"), "--meshcat", "--quiet"]) == 0
     ((plan, results),) = calls
     assert list(results) == ["lpv"] and results["lpv"].x.shape[1] == 4

@@ -1,3 +1,35 @@
-"""Planning and LPV-MPC tracking of an autonomous articulated wheel loader's loading cycle, on Drake."""
+"""wl_drake: planning and LPV-MPC tracking of an articulated wheel loader's loading cycle, on Drake.
+
+The user-level API (``import wl_drake as wl``)::
+
+    scenario = wl.load_scenario("default")                  # a shipped site, or a YAML/JSON file
+    plan = wl.plan_cycle(scenario)                          # the offline NL-MPC planner (eq. 4)
+    settings = wl.CycleSettings(lateral_offset=0.5)         # every parameter, typed
+    diagram, systems = wl.build_loading_cycle(scenario, plan, controller="lpv", plant="kinematic",
+                                              settings=settings)
+    result = wl.simulate_cycle(diagram, systems, scenario, plan, settings)
+    metrics = wl.compute_metrics(result, plan, scenario)    # Table 3's mean tracking error, ...
+
+or, in one call, ``result, metrics = wl.run_cycle(scenario, plan, controller=..., plant=..., settings=...)``.
+
+The subpackages are the architecture (docs/architecture.md), each importing only those below it:
+``model`` (kinematics, geometry) < ``site`` (scenarios, the strict loader) < ``optim`` <
+``planning`` < ``control`` | ``plants`` | ``viz`` < ``sim`` (the diagram) < ``analysis``
+(metrics, jobs, sweeps, figures) < ``cli``.
+"""
 
 __version__ = "0.1.0"
+
+from wl_drake.analysis import compare, compute_metrics, run_cycle, table3  # noqa: E402
+from wl_drake.control import CONTROLLERS, MpcSettings, SpeedControllerParams, make_tracker  # noqa: E402
+from wl_drake.errors import PlanningError, SimulationError, UserError  # noqa: E402
+from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle  # noqa: E402
+from wl_drake.plants import HighFidelityParams, make_highfidelity_plant, make_kinematic_plant  # noqa: E402
+from wl_drake.sim import PLANTS, CycleSettings, RunResult, build_loading_cycle, simulate_cycle  # noqa: E402
+from wl_drake.site import ConfigError, Scenario, load_file, load_scenario, shipped_scenarios  # noqa: E402
+
+__all__ = ["CONTROLLERS", "ConfigError", "CycleSettings", "HighFidelityParams", "MpcSettings", "PLANTS", "Plan",
+           "PlannerOptions", "PlanningError", "RunResult", "Scenario", "SimulationError", "SpeedControllerParams",
+           "UserError", "__version__", "build_loading_cycle", "compare", "compute_metrics", "load_file",
+           "load_plan", "load_scenario", "make_highfidelity_plant", "make_kinematic_plant", "make_tracker",
+           "plan_cycle", "run_cycle", "shipped_scenarios", "simulate_cycle", "table3"]

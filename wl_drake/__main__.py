@@ -1,4 +1,4 @@
-"""``python -m wl_drake``: the command line (:mod:`wl_drake.cli.commands`)."""
+"""``python -m wl_drake``: the command line (:mod:`wl_drake.cli`)."""
 
 import sys
 

@@ -28,30 +28,16 @@ from wl_drake.analysis.metrics import (
     DIVERGENCE_M,
     compute_metrics,
     polyline_distance,
-    sign_changes,
     tracking_errors,
 )
 from wl_drake.analysis.report import (
-    BUCKET_DEPTH,
-    BUCKET_EXTRA_WIDTH,
-    CONTROLLER_COLORS,
-    CONTROLLER_LABELS,
-    CONTROLLER_ORDER,
-    HALF_COLORS,
-    HALF_LABELS,
-    OBSTACLE_COLORS,
-    OBSTACLE_DEFAULT_COLOR,
     OUTLINE_EVERY,
     PLAN_COLOR,
     Artists,
     angles_figure,
     articulation_rate,
-    bucket_polygon,
     burden_figure,
     commands_figure,
-    controller_color,
-    controller_label,
-    cusp_indices,
     plan_figure,
     plot_angles,
     plot_inputs,
@@ -59,7 +45,6 @@ from wl_drake.analysis.report import (
     plot_site,
     plot_tracking,
     plot_tracking_error,
-    rounded_rectangle,
     run_figures,
     tracking_figure,
 )
@@ -92,4 +77,4 @@ from wl_drake.analysis.sweep import (
     write_summary,
 )
 
-__all__ = ["Artists", "BUCKET_DEPTH", "BUCKET_EXTRA_WIDTH", "COLUMNS", "CONFIG_NAME", "CONTROLLER_COLORS", "CONTROLLER_LABELS", "CONTROLLER_ORDER", "CSV_NAME", "CsvLog", "DIVERGENCE_M", "DRAW_COLUMNS", "Draw", "FIGURE_NAME", "HALF_COLORS", "HALF_LABELS", "LABELS", "LOG_COLUMNS", "METRIC_COLUMNS", "OBSTACLE_COLORS", "OBSTACLE_DEFAULT_COLOR", "OUTLINE_EVERY", "PAPER_TABLE3", "PLAN_COLOR", "PLAN_NAME", "RunTask", "STATUSES", "SUMMARY_NAME", "SweepConfig", "SweepRanges", "angles_figure", "articulation_rate", "bucket_polygon", "burden", "burden_figure", "burden_table", "commands_figure", "compare", "compute_metrics", "controller_color", "controller_label", "crashed_row", "cusp_indices", "drake_version", "draw_run", "draw_runs", "export_diagram", "get_plan", "load_plan_for", "load_result", "manifest", "nominal_params", "output_dir", "plan_digest", "plan_figure", "plot_angles", "plot_inputs", "plot_plan", "plot_site", "plot_tracking", "plot_tracking_error", "polyline_distance", "read_rows", "redraw", "rounded_rectangle", "run_cycle", "run_figures", "run_ok", "run_sweep", "run_task", "save_plan_outputs", "save_result", "say", "sign_changes", "summarize", "summary_table", "sweep_figure", "table3", "tracking_errors", "tracking_figure", "write_log_csv", "write_run", "write_summary"]
+__all__ = ["Artists", "COLUMNS", "CONFIG_NAME", "CSV_NAME", "CsvLog", "DIVERGENCE_M", "DRAW_COLUMNS", "Draw", "FIGURE_NAME", "LABELS", "LOG_COLUMNS", "METRIC_COLUMNS", "OUTLINE_EVERY", "PAPER_TABLE3", "PLAN_COLOR", "PLAN_NAME", "RunTask", "STATUSES", "SUMMARY_NAME", "SweepConfig", "SweepRanges", "angles_figure", "articulation_rate", "burden", "burden_figure", "burden_table", "commands_figure", "compare", "compute_metrics", "crashed_row", "drake_version", "draw_run", "draw_runs", "export_diagram", "get_plan", "load_plan_for", "load_result", "manifest", "nominal_params", "output_dir", "plan_digest", "plan_figure", "plot_angles", "plot_inputs", "plot_plan", "plot_site", "plot_tracking", "plot_tracking_error", "polyline_distance", "read_rows", "redraw", "run_cycle", "run_figures", "run_ok", "run_sweep", "run_task", "save_plan_outputs", "save_result", "say", "summarize", "summary_table", "sweep_figure", "table3", "tracking_errors", "tracking_figure", "write_log_csv", "write_run", "write_summary"]

@@ -1,12 +1,13 @@
 """The jobs behind the command line: plan, run, compare, export diagrams, redraw plots.
 
 Each function takes parsed values (scenario, plan, settings), writes its files and
-returns data; the CLI (:mod:`wl_drake.cli.commands`) and ``scripts/`` only parse arguments.
+returns data; the CLI (:mod:`wl_drake.cli`) and ``scripts/`` only parse arguments.
 """
 
 from __future__ import annotations
 
 import csv
+import importlib.metadata
 import json
 import platform
 import shutil
@@ -20,13 +21,24 @@ import numpy as np
 
 from wl_drake import __version__
 from wl_drake.analysis.metrics import compute_metrics
+from wl_drake.analysis.report import (
+    angles_figure,
+    burden_figure,
+    commands_figure,
+    plan_figure,
+    run_figures,
+    tracking_figure,
+)
+
+# LABELS is the registry's, kept here only for analysis/__init__.py and sweep.py, which still import it
+# from this module; drop it once they import wl_drake.control's.
+from wl_drake.control import LABELS, controller_label  # noqa: F401
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
 from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
 
 PAPER_TABLE3 = {"nl": 0.103, "lpv": 0.120, "lti": 0.246}
 """The paper's mean absolute tracking errors (m), Table 3."""
-LABELS = {"nl": "NL-MPC", "lpv": "LPV-MPC", "lti": "LTI-MPC"}
 LOG_COLUMNS = ("t", "x_r", "y_r", "theta", "gamma", "v_cmd", "gdot_cmd", "x_r_ref", "y_r_ref", "theta_ref", "gamma_ref")
 
 
@@ -50,9 +62,7 @@ def output_dir(path) -> Path:
 
 def drake_version() -> str:
     try:
-        from importlib.metadata import version
-
-        return version("drake")
+        return importlib.metadata.version("drake")
     except Exception:  # noqa: BLE001 - a version string is informative only
         return "unknown"
 
@@ -66,8 +76,6 @@ def get_plan(scenario, plan_file=None, *, options: PlannerOptions | None = None,
 
 def save_plan_outputs(scenario, plan: Plan, out: Path) -> None:
     plan.save(out / "plan.json")
-    from wl_drake.analysis.report.figures import plan_figure
-
     plan_figure(scenario, plan).savefig(out / "plan.png", dpi=120)
 
 
@@ -89,7 +97,7 @@ def run_cycle(scenario, plan: Plan, *, controller: str, plant: str, settings: Cy
               quiet: bool = False) -> tuple[RunResult, dict]:
     """Build and simulate one closed loop; returns the logs and the metrics."""
     diagram, systems = build_loading_cycle(scenario, plan, controller=controller, plant=plant, settings=settings)
-    label = f"{LABELS.get(controller, controller)} on the {plant} plant"
+    label = f"{controller_label(controller)} on the {plant} plant"
 
     def progress(t, t_final):
         if not quiet:
@@ -150,8 +158,6 @@ def write_run(out: Path, scenario, plan: Plan, result: RunResult, metrics: dict,
 
 
 def draw_run(out: Path, scenario, plan: Plan, result: RunResult, controller: str) -> list[Path]:
-    from wl_drake.analysis.report.figures import run_figures
-
     paths = []
     for name, fig in run_figures(result, plan, scenario, controller).items():
         p = out / f"{name}.png"
@@ -214,7 +220,7 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
         for k in range(seeds):
             s = replace(settings, seed=settings.seed + k)
             if not quiet:
-                say(f"{LABELS[c]} seed {s.seed} ({k + 1}/{seeds}) ...")
+                say(f"{controller_label(c)} seed {s.seed} ({k + 1}/{seeds}) ...")
             r, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
             per_seed.append(m)
             if k == 0:
@@ -240,12 +246,6 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
     }
     (out / "comparison.json").write_text(json.dumps(doc, indent=1))
     plan.save(out / "plan.json")
-    from wl_drake.analysis.report.figures import (
-        angles_figure,
-        commands_figure,
-        tracking_figure,
-    )
-
     tracking_figure(plan, first_runs, scenario).savefig(out / "fig5_tracking.png", dpi=110)
     angles_figure(plan, first_runs).savefig(out / "fig6_angles.png", dpi=110)
     if "lpv" in first_runs:
@@ -256,9 +256,9 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
 def table3(doc: dict) -> str:
     """The paper's Table 3 with our numbers beside it."""
     lines = [
-        f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
-        f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, "
-        f"{doc['seeds']} seed(s)",
+        (f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
+         f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, "
+         f"{doc['seeds']} seed(s)"),
         f"{'controller':<10} {'ours':>16} {'paper':>7} {'max (m)':>8} {'failures':>8} {'v sign chg':>10} {'median step':>12}",
     ]
     for c, m in doc["results"].items():
@@ -266,7 +266,7 @@ def table3(doc: dict) -> str:
         if "std_abs_tracking_error_m" in m:
             ours += f" +- {m['std_abs_tracking_error_m']:.3f}"
         lines.append(
-            f"{LABELS[c]:<10} {ours:>16} {doc['paper'][c]:>7.3f} {m['max_tracking_error_m']:>8.3f} "
+            f"{controller_label(c):<10} {ours:>16} {doc['paper'][c]:>7.3f} {m['max_tracking_error_m']:>8.3f} "
             f"{m['solver_failures']:>8} {m['speed_sign_changes']:>10} {m['solve_time_s']['median'] * 1e3:>9.2f} ms"
         )
     return "\n".join(lines)
@@ -306,7 +306,7 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
             for c in controllers:
                 s = replace(settings, mpc=replace(settings.mpc, horizon=int(N)))
                 if not quiet:
-                    say(f"{LABELS[c]}, N = {N}" + (f", repetition {r + 1}/{repeats}" if repeats > 1 else "") + " ...")
+                    say(f"{controller_label(c)}, N = {N}" + (f", repetition {r + 1}/{repeats}" if repeats > 1 else "") + " ...")
                 result, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
                 pooled[(c, int(N))][0].extend(result.step_times)
                 pooled[(c, int(N))][1].append(m)
@@ -320,14 +320,12 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
             "max_s": float(np.max(t)),
             "mean_s": float(np.mean(t)),
             "repeat_medians_s": repeat_medians,
-            "steps": int(len(t)),
+            "steps": len(t),
             "solver_failures": int(sum(m["solver_failures"] for m in ms)),
             "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
         }
     doc["manifest"] = manifest(scenario, settings)
     (out / "burden.json").write_text(json.dumps(doc, indent=1))
-    from wl_drake.analysis.report.figures import burden_figure
-
     burden_figure(doc).savefig(out / "burden.png", dpi=110)
     return doc
 
@@ -335,10 +333,10 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
 def burden_table(doc: dict) -> str:
     hs = doc["horizons"]
     lines = [f"per-step time of the tracker update, median [p5, p95] in ms ({doc['plant']} plant)",
-             f"{'N':>4} " + " ".join(f"{LABELS[c]:>22}" for c in doc["controllers"]) + "   LPV/LTI"]
+             f"{'N':>4} " + " ".join(f"{controller_label(c):>22}" for c in doc["controllers"]) + "   LPV/LTI"]
     for h in hs:
         cells = []
-        for c, d in doc["controllers"].items():
+        for d in doc["controllers"].values():
             e = d[str(h)]
             cells.append(f"{e['median_s'] * 1e3:7.2f} [{e['p5_s'] * 1e3:5.2f},{e['p95_s'] * 1e3:6.2f}]")
         ratio = ""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from wl_drake.model import axle_points, footprint_clearance, wrap_angle
-from wl_drake.planning import MOVING_SPEED, Plan, point_clearances
+from wl_drake.planning import Plan, cusp_count, point_clearances
 
 DIVERGENCE_M = 2.0
 """A run whose tracking error exceeds this (m) counts as diverged."""
@@ -58,12 +58,6 @@ def _pose_error(t, x, t_target, goal) -> dict:
     }
 
 
-def sign_changes(v: np.ndarray, threshold: float = MOVING_SPEED) -> int:
-    """Sign changes of v among samples with |v| >= threshold."""
-    s = np.sign(v[np.abs(v) >= threshold])
-    return int(np.count_nonzero(s[1:] != s[:-1]))
-
-
 def compute_metrics(result, plan: Plan, scenario) -> dict:
     """The metrics dict of ``metrics.json`` (without the manifest)."""
     p = plan.vehicle_params()
@@ -99,7 +93,7 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         "solver_failure_statuses": statuses,
         "injected_failures": int(np.count_nonzero(result.step_injected)),
         "sensor_dropouts": int(getattr(result, "sensor_dropouts", 0)),
-        "speed_sign_changes": sign_changes(result.step_u[:, 0]),
+        "speed_sign_changes": cusp_count(result.step_u[:, 0]),
         "min_clearance_m": float(clear.min()) if rects else float("inf"),
         "min_footprint_clearance_m": float(foot),
         "collisions": collisions,

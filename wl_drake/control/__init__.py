@@ -1,49 +1,68 @@
-"""The trackers (LPV-, LTI-, NL-MPC), what they share, the tracker LeafSystem, the speed controller."""
+"""The trackers (LPV-, LTI-, NL-MPC), what they share, the tracker LeafSystem, the speed controller.
+
+* :mod:`~wl_drake.control.settings`: :class:`MpcSettings` (paper Table 2).
+* :mod:`~wl_drake.control.preview`, :mod:`~wl_drake.control.reference`: the plan's windows and
+  the LeafSystem that serves the plan.
+* :mod:`~wl_drake.control.error_frame`: the representation switch and the error dynamics (eq. 6-9).
+* :mod:`~wl_drake.control.linear_qp`: the condensed QP (eq. 10) of :mod:`~wl_drake.control.lpv`
+  and :mod:`~wl_drake.control.lti`; :mod:`~wl_drake.control.nl`: NL-MPC.
+* :mod:`~wl_drake.control.core`, :mod:`~wl_drake.control.tracker`, :mod:`~wl_drake.control.fallback`:
+  the core contract, the tracker LeafSystem, the fallback after a failed step.
+* :mod:`~wl_drake.control.registry`: names -> cores; :mod:`~wl_drake.control.speed_controller`.
+"""
 
 from wl_drake.control.core import StepOutcome, TrackerCore
 from wl_drake.control.error_frame import (
-    ErrorDynamics,
-    ErrorFrame,
-    augment,
-    error_frame,
-    speed_lag_alpha,
-    use_front,
+                                       ErrorDynamics,
+                                       ErrorFrame,
+                                       error_frame,
+                                       speed_lag_alpha,
+                                       use_front,
 )
+from wl_drake.control.fallback import articulation_guard, fallback_sequence
 from wl_drake.control.linear_qp import Condenser, LinearMpc, LinearMpcQp, QpSolution
 from wl_drake.control.lpv import LpvMpc
 from wl_drake.control.lti import LtiMpc
 from wl_drake.control.nl import NlMpc
 from wl_drake.control.preview import (
-    NominalWindow,
-    PlanPreview,
-    locate,
-    nominal_window,
-    reference_at,
+                                       NominalWindow,
+                                       PlanPreview,
+                                       locate,
+                                       nominal_window,
+                                       reference_at,
 )
 from wl_drake.control.reference import PlannedTrajectory
 from wl_drake.control.registry import (
-    CONTROLLERS,
-    CORES,
-    LABELS,
-    PAPER_ORDER,
-    controller_label,
-    make_tracker,
-    ordered,
+                                       CONTROLLERS,
+                                       CORES,
+                                       LABELS,
+                                       PAPER_ORDER,
+                                       controller_label,
+                                       make_tracker,
+                                       ordered,
 )
 from wl_drake.control.settings import (
-    FORMULATIONS,
-    LINEARIZATION_POINTS,
-    NL_SOLVERS,
-    REPRESENTATIONS,
-    SOLVERS,
-    MpcSettings,
+                                       FORMULATIONS,
+                                       LINEARIZATION_POINTS,
+                                       NL_SOLVERS,
+                                       REPRESENTATIONS,
+                                       SOLVERS,
+                                       MpcSettings,
 )
 from wl_drake.control.speed_controller import SpeedController, SpeedControllerParams
 from wl_drake.control.tracker import (
-    FaultInjection,
-    MpcTracker,
-    StepRecord,
-    TrackerStats,
+                                       STEP_INFO_FIELDS,
+                                       STEP_STATUSES,
+                                       FaultInjection,
+                                       MpcTracker,
+                                       StepRecord,
+                                       step_records,
 )
 
-__all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings", "MpcTracker", "NL_SOLVERS", "NlMpc", "NominalWindow", "PAPER_ORDER", "PlanPreview", "PlannedTrajectory", "QpSolution", "REPRESENTATIONS", "SOLVERS", "SpeedController", "SpeedControllerParams", "StepOutcome", "StepRecord", "TrackerCore", "TrackerStats", "augment", "controller_label", "error_frame", "locate", "make_tracker", "nominal_window", "ordered", "reference_at", "speed_lag_alpha", "use_front"]
+__all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection",
+           "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
+           "MpcTracker", "NL_SOLVERS", "NlMpc", "NominalWindow", "PAPER_ORDER", "PlanPreview", "PlannedTrajectory",
+           "QpSolution", "REPRESENTATIONS", "SOLVERS", "STEP_INFO_FIELDS", "STEP_STATUSES", "SpeedController",
+           "SpeedControllerParams", "StepOutcome", "StepRecord", "TrackerCore", "articulation_guard",
+           "controller_label", "error_frame", "fallback_sequence", "locate", "make_tracker", "nominal_window",
+           "ordered", "reference_at", "speed_lag_alpha", "step_records", "use_front"]

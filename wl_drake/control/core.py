@@ -24,7 +24,9 @@ class StepOutcome:
     """Absolute input sequence u*(i) + u_e(i), (N, 2), or NaN on failure."""
     success: bool
     status: str
+    """A name of :data:`~wl_drake.control.tracker.STEP_STATUSES` (Drake's ``SolutionResult`` names)."""
     front: bool
+    """The front-axle representation was used."""
 
 
 class TrackerCore(ABC):
@@ -33,10 +35,13 @@ class TrackerCore(ABC):
     name = "tracker"
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
-        settings.validate()
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
 
     @abstractmethod
     def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
-             v_meas: float | None = None) -> StepOutcome:
-        """One receding-horizon step from the measured rear-axle state (and speed)."""
+             v_meas: float | None = None, *, warm_start: np.ndarray | None = None) -> StepOutcome:
+        """One receding-horizon step from the measured rear-axle state (and speed).
+
+        ``u_last``: the command in force; ``warm_start``: the input sequence (N, 2) of the
+        previous step when that step solved (cores that iterate start from it shifted).
+        """

@@ -58,27 +58,11 @@ def speed_lag_alpha(settings: MpcSettings, Ts: float) -> float:
     return 1.0 - math.exp(-Ts / settings.speed_lag_s) if settings.models_speed_lag else 0.0
 
 
-def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
-    """Error dynamics with the speed lag: state [x_e, v_e], input [v_ref_e, gdot_e].
-
-    ``x_e+ = A x_e + B[:, 0] v_e + B[:, 1] gdot_e`` and ``v_e+ = (1 - alpha) v_e + alpha v_ref_e``.
-    """
-    N = A.shape[0]
-    Aa = np.zeros((N, 5, 5))
-    Aa[:, :4, :4] = A
-    Aa[:, :4, 4] = B[:, :, 0]
-    Aa[:, 4, 4] = 1.0 - alpha
-    Ba = np.zeros((N, 5, 2))
-    Ba[:, :4, 1] = B[:, :, 1]
-    Ba[:, 4, 0] = alpha
-    return Aa, Ba
-
-
 class ErrorDynamics:
     """``A_i = I + Ts df/dx``, ``B_i = Ts df/du`` (eq. 9) over K knots, built in place.
 
     With the speed lag (``alpha > 0``) the state gains the speed and the input is the speed
-    command, as in :func:`augment`. ``A`` and ``B`` live side by side in one buffer
+    command, as in :func:`wl_drake.optim.augment`. ``A`` and ``B`` live side by side in one buffer
     ``[A | B]`` of shape (K, n, n + 2), so that the kinematic ``df/du`` is one view of it
     (its speed column is column n - 1 of ``A`` with the lag, its rate column is column 1
     of ``B``) and the model's Jacobians are written straight into it

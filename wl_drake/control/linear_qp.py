@@ -126,7 +126,6 @@ class LinearMpcQp:
     """
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
-        settings.validate()
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
         # Drop rows that cannot be active (exact; switched off only to test that).
         self.presolve = True
@@ -353,7 +352,8 @@ class LinearMpc(TrackerCore):
         raise NotImplementedError
 
     def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
-             v_meas: float | None = None) -> StepOutcome:
+             v_meas: float | None = None, *, warm_start: np.ndarray | None = None) -> StepOutcome:
+        # A convex QP needs no warm start: ``warm_start`` is ignored.
         frame = error_frame(window, x_meas, self.settings, self.vehicle, self.Ts, v_meas)
         x_lin, u_lin = self.linearisation_points(frame, np.asarray(u_last, float))
         key = (frame.front, len(x_lin))

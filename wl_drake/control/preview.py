@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wl_drake.model import rear_to_front
 from wl_drake.planning import Plan
 
 _EPS = 1e-9  # guards floor(t / Ts) against round-off at update instants t = k Ts
@@ -81,10 +82,6 @@ class PlanPreview:
     """
 
     def __init__(self, plan: Plan, horizon: int, vehicle=None, alpha: float = 0.0):
-        from wl_drake.model.kinematics import (
-            rear_to_front,  # the model does not depend on this module
-        )
-
         self.plan, self.horizon = plan, horizon
         N, H = plan.N, horizon
         self._halves = []

@@ -1,16 +1,19 @@
 """Typed settings of the three MPC trackers (paper Table 2 defaults)."""
 
-from __future__ import annotations
-
-from dataclasses import dataclass
+# No ``from __future__ import annotations``: the configuration loader reads the field types at run time.
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from wl_drake.model import checks
 
 SOLVERS = ("clarabel", "osqp")
 NL_SOLVERS = ("snopt", "ipopt")
 FORMULATIONS = ("physical", "paper")
 REPRESENTATIONS = ("switch", "rear", "front")
 LINEARIZATION_POINTS = ("operating", "nominal")
+MAX_HORIZON = 200
+"""Largest prediction horizon N (steps): 40 s at the paper's Ts; the condensed QP grows as N^2."""
 
 
 @dataclass
@@ -18,20 +21,19 @@ class MpcSettings:
     """Weights, horizon and constraint formulation shared by LPV-, LTI- and NL-MPC.
 
     Cost convention: the paper writes ``||Q x||_2``; we read it as ``||Q x||^2 = x' Q' Q x``
-    (with the paper's diagonal Q, ``x' diag(q_i^2) x``). Measured: ``x' Q x`` instead gave
-    about 4x the tracking error at N = 10.
+    (with the paper's diagonal Q, ``x' diag(q_i^2) x``); docs/results.md compares the readings.
     """
 
     horizon: int = 10
     """Prediction horizon N (steps of Ts)."""
-    Q: tuple[float, float, float, float] = (32.0, 32.0, 24.0, 16.0)
+    Q: list[float] = field(default_factory=lambda: [32.0, 32.0, 24.0, 16.0], metadata={"length": 4})
     """State-error weight diag, 8 diag(4, 4, 3, 2) (1/m, 1/m, 1/rad, 1/rad)."""
-    R: tuple[float, float] = (0.1, 0.5)
+    R: list[float] = field(default_factory=lambda: [0.1, 0.5], metadata={"length": 2})
     """Input-correction weight diag (s/m, s/rad)."""
     Qf_factor: float = 10.0
     """Terminal weight Q_f = Qf_factor Q."""
     solver: str = "clarabel"
-    """QP solver of LPV-/LTI-MPC: 'clarabel' (default, measured faster here) or 'osqp'."""
+    """QP solver of LPV-/LTI-MPC: 'clarabel' (default) or 'osqp' (docs/performance.md compares them)."""
     formulation: str = "physical"
     """'physical': hard input-rate bounds |u(i) - u(i-1)| <= [a_max, gddot_max] Ts;
     'paper': the tracker as printed, input bounds only."""
@@ -43,10 +45,11 @@ class MpcSettings:
     """Time constant (s) of a first-order lag from the speed command v_ref to the vehicle's
     speed, modelled in the prediction of all three trackers alike; 0 gives the paper's model
     (speed follows v_ref at once). The default is the design time constant 1/kp of the
-    default speed controller (kp = 2 1/s), not a value fitted to tracking results; without
-    it LPV-MPC fell into a speed limit cycle on the high-fidelity plant (docs/results.md). With a lag the state gains the speed, ``v(i+1) = v(i) +
-    alpha (v_ref(i) - v(i))`` with ``alpha = 1 - exp(-Ts / speed_lag_s)``, the measured speed
-    is its initial value, and the nominal command is ``v_ref* = v* + (v*(i+1) - v*(i)) / alpha``."""
+    default speed controller (kp = 2 1/s), not a value fitted to tracking results
+    (docs/results.md shows the loop without it). With a lag the state gains the speed,
+    ``v(i+1) = v(i) + alpha (v_ref(i) - v(i))`` with ``alpha = 1 - exp(-Ts / speed_lag_s)``,
+    the measured speed is its initial value, and the nominal command is
+    ``v_ref* = v* + (v*(i+1) - v*(i)) / alpha``."""
     representation: str = "switch"
     """'switch' (paper Sec. 3.2: front-axle state driving forward, rear-axle reversing),
     or 'rear' / 'front' only, for experiments."""
@@ -57,38 +60,30 @@ class MpcSettings:
     """NL-MPC's NLP solver through MathematicalProgram: 'snopt' (default) or 'ipopt'
     (see :mod:`wl_drake.control.nl` for the measured difference)."""
     nl_max_iterations: int = 200
-    """IPOPT iteration limit per NL-MPC step."""
+    """Iteration limit of one NL-MPC solve (SNOPT major iterations, IPOPT iterations)."""
     nl_max_time_s: float = 1.0
     """Wall-time limit of one NL-MPC solve (s); exceeding it counts as a failure."""
     clarabel_iterative_refinement: bool = False
-    """Clarabel's iterative refinement; off saves ~25 % per solve at no accuracy loss here."""
+    """Clarabel's iterative refinement (off by default: docs/performance.md measures the cost)."""
     osqp_eps: float = 1e-4
     """OSQP absolute/relative tolerance."""
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
-        if not (isinstance(self.horizon, int) and self.horizon >= 1):
-            raise ValueError(f"horizon: must be an integer >= 1, got {self.horizon!r}")
-        if self.solver not in SOLVERS:
-            raise ValueError(f"solver: must be one of {SOLVERS}, got {self.solver!r}")
-        if self.nl_solver not in NL_SOLVERS:
-            raise ValueError(f"nl_solver: must be one of {NL_SOLVERS}, got {self.nl_solver!r}")
-        if self.formulation not in FORMULATIONS:
-            raise ValueError(f"formulation: must be one of {FORMULATIONS}, got {self.formulation!r}")
-        if self.representation not in REPRESENTATIONS:
-            raise ValueError(f"representation: must be one of {REPRESENTATIONS}, got {self.representation!r}")
-        if self.lti_linearization not in LINEARIZATION_POINTS:
-            raise ValueError(f"lti_linearization: must be one of {LINEARIZATION_POINTS}, got {self.lti_linearization!r}")
-        for name in ("Q", "R"):
+        checks.integer_in(self, "horizon", 1, MAX_HORIZON)
+        checks.one_of(self, "solver", SOLVERS)
+        checks.one_of(self, "nl_solver", NL_SOLVERS)
+        checks.one_of(self, "formulation", FORMULATIONS)
+        checks.one_of(self, "representation", REPRESENTATIONS)
+        checks.one_of(self, "lti_linearization", LINEARIZATION_POINTS)
+        for name, n in (("Q", 4), ("R", 2)):
+            checks.length(self, name, n)
             w = np.asarray(getattr(self, name), float)
             if not np.all(np.isfinite(w)) or np.any(w < 0):
                 raise ValueError(f"{name}: weights must be finite and >= 0, got {getattr(self, name)!r}")
-        if not (np.isfinite(self.speed_lag_s) and self.speed_lag_s >= 0):
-            raise ValueError(f"speed_lag_s: must be finite and >= 0, got {self.speed_lag_s!r}")
-        for name in ("Qf_factor", "gamma_slack_quadratic", "gamma_slack_linear", "nl_max_time_s", "osqp_eps"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be finite and > 0, got {v!r}")
+        checks.nonnegative(self, "speed_lag_s")
+        checks.positive(self, "Qf_factor", "gamma_slack_quadratic", "gamma_slack_linear", "nl_max_time_s", "osqp_eps")
+        checks.integer_in(self, "nl_max_iterations", 1, 100_000)
 
     @property
     def models_speed_lag(self) -> bool:

@@ -27,61 +27,53 @@ overshoot the new reference. Back-calculation (T_t = 0.2 s) was tried first and
 rejected: with the proportional term alone beyond the limit (K_p |e| m_ff > F_max, as
 in the reversal) it drives z to the opposite sign to pull ``F_raw`` back to the limit,
 and that opposite integral then decays with the slow closed-loop pole (~ K_i / K_p), a
-tail of several seconds below the new reference (with K_p = 3, K_i = 0.4 still 0.14 m/s
-short 10 s after the reversal). The weight ``w`` fades from 1 to 0 over a band ``F_max
-.. F_max + windup_band`` rather than switching, so that ``zdot`` is continuous (it is
-also continuous where e changes sign, since there ``e = 0``) and the Simulator's error
-control is not forced into tiny steps at each saturation.
+tail of several seconds below the new reference. The weight ``w`` fades from 1 to 0
+over a band ``F_max .. F_max + windup_band`` rather than switching, so that ``zdot`` is
+continuous (it is also continuous where e changes sign, since there ``e = 0``) and the
+Simulator's error control is not forced into tiny steps at each saturation.
 
 At ``v_ref = 0`` and ``z = 0`` at rest the command is exactly zero: the feed-forward
 vanishes with ``tanh(0)``, so a parked machine is not pushed.
 """
 
-from __future__ import annotations
+# No ``from __future__ import annotations``: the configuration loader reads the field types at run time.
 
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from wl_drake.model import LongitudinalParams, checks
 
+
+# A subclass rather than a nested ``model`` field: the feed-forward model's fields keep their
+# settings paths (``speed_controller.mass``, ...), which settings files and the refactoring guard use.
 @dataclass
-class SpeedControllerParams:
-    """Gains, feed-forward model and limits of :class:`SpeedController`.
+class SpeedControllerParams(LongitudinalParams):
+    """Gains and limits of :class:`SpeedController`, and its feed-forward model.
 
-    The feed-forward model (mass, rolling resistance, gravity, smoothing speed) defaults
-    to the values of :class:`wl_drake.kinematic_plant.LongitudinalParams`.
+    The inherited fields (``mass`` = m_ff, ``rolling_resistance``, ``gravity``, ``smoothing_speed``)
+    are the point-mass model the controller assumes; it is the same type as the kinematic
+    plant's truth model and has the same defaults. ``mass`` also scales the gains to forces.
     """
 
     kp: float = 2.0
     """Proportional gain K_p on the speed error, as an acceleration per speed (1/s)."""
     ki: float = 0.2
     """Integral gain K_i on the integrated speed error (1/s^2)."""
-    mass: float = 20000.0
-    """Mass m_ff that scales the gains to force and sets the feed-forward (kg)."""
-    rolling_resistance: float = 0.04
-    """Rolling-resistance coefficient c_rr of the feed-forward (dimensionless)."""
-    gravity: float = 9.81
-    """Gravitational acceleration g of the feed-forward (m/s^2)."""
-    smoothing_speed: float = 0.05
-    """Speed v_s of the tanh that gives the feed-forward the sign of v_ref (m/s)."""
     force_max: float = 180e3
     """Largest |traction_cmd|, about the tractive force of a 20 t wheel loader (N)."""
     windup_band: float = 9000.0
     """Width of the force band above ``force_max`` over which integration fades out (N)."""
 
-    def __post_init__(self) -> None:
-        for field in ("kp", "ki", "mass", "gravity", "smoothing_speed", "force_max", "windup_band"):
-            if not getattr(self, field) > 0.0:
-                raise ValueError(f"SpeedControllerParams.{field} must be > 0, got {getattr(self, field)}")
-        if not self.rolling_resistance >= 0.0:
-            raise ValueError(
-                f"SpeedControllerParams.rolling_resistance must be >= 0, got {self.rolling_resistance}"
-            )
+    def validate(self) -> None:
+        """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
+        super().validate()
+        checks.positive(self, "kp", "ki", "force_max", "windup_band")
 
     def feed_forward(self, v_ref):
-        """Rolling-resistance feed-forward ``c_rr m_ff g tanh(v_ref / v_s)`` (N)."""
-        return self.rolling_resistance * self.mass * self.gravity * np.tanh(np.asarray(v_ref) / self.smoothing_speed)
+        """Rolling-resistance feed-forward ``F_ff = c_rr m_ff g tanh(v_ref / v_s)`` (N)."""
+        return self.rolling_resistance_force(v_ref)
 
 
 class SpeedController(LeafSystem):

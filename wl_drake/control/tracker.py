@@ -1,57 +1,82 @@
 r"""The tracker LeafSystem every core runs in: its ports, its state, run-time faults.
 
+Every tracker (LPV-, LTI-, NL-MPC) runs in one :class:`MpcTracker`: a periodic discrete update
+at the plan's Ts (paper Fig. 3) calls the core's pure ``step`` and holds the first input.
+
+Everything that evolves during a run lives in the Context (a Simulator re-initialised on the
+same context reproduces the run; two diagrams share nothing):
+
+* discrete state ``command``: ``[u_cmd (2), input sequence of the last step (2N),
+  has_sequence (1), last_step_solved (1)]``; the sequence is the fallback's shift source and,
+  when the last step solved, NL-MPC's warm start;
+* discrete state ``step``: the record of the latest step (:class:`StepRecord`), published on the
+  output port ``step_info`` so that a logger keeps the history (timing is data);
+* a cache entry: the plan's preview windows (:class:`~wl_drake.control.preview.PlanPreview`),
+  recomputed only when the plan on the input port changes.
+
 Run-time faults
 ---------------
-A solve that fails, is inaccurate or returns non-finite numbers is counted with its
-status; the tracker then applies the shifted previous solution, padded with the plan's
-inputs (the plan's inputs alone when there is none or after N failures in a row), with
-the articulation rate braked when holding it would carry |gamma| past gamma_max,
-clipped to the input and rate bounds (:mod:`wl_drake.control.fallback`). The command
-output is always finite.
+A solve that fails, is inaccurate or returns non-finite numbers is counted with its status; the
+tracker then applies :func:`~wl_drake.control.fallback.fallback_sequence`. Injected failures
+(fault injection) are drawn per step index from a seeded stream, so a run is repeatable. The
+command output is always finite.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.solvers import SolutionResult
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from wl_drake.control.core import StepOutcome, TrackerCore
 from wl_drake.control.error_frame import speed_lag_alpha
+from wl_drake.control.fallback import fallback_sequence
 from wl_drake.control.preview import PlanPreview
-from wl_drake.planning import Plan
+
+STEP_STATUSES = ("Success", "injected failure", "non-finite measurement", "non-finite solution", "solver error",
+                 "time limit exceeded") + tuple(r.name for r in SolutionResult.__members__.values())
+"""Every status a step may end with: the tracker's own, then Drake's ``SolutionResult`` names."""
+_STATUS_CODE = {name: float(i) for i, name in enumerate(STEP_STATUSES)}
+STEP_INFO_FIELDS = ("t", "solve_time_s", "success", "status", "front", "injected", "v_ref", "gdot_cmd")
+"""The entries of the ``step_info`` output (status as an index into :data:`STEP_STATUSES`)."""
 
 
 @dataclass
 class StepRecord:
+    """One tracker step, as the ``step_info`` port publishes it."""
+
     t: float
+    """Time of the step (s)."""
     solve_time_s: float
+    """Wall time of the whole update (s)."""
     success: bool
     status: str
+    """One of :data:`STEP_STATUSES`."""
     front: bool
+    """The front-axle representation was used."""
     injected: bool = False
+    """The failure was injected (fault injection), not the solver's."""
     u: tuple[float, float] = (0.0, 0.0)
     """The command applied from this step on, [v_ref, gdot_cmd]."""
 
+    @staticmethod
+    def from_vector(v) -> "StepRecord":
+        t, wall, ok, status, front, injected, v_ref, gdot = (float(x) for x in v)
+        return StepRecord(t, wall, ok > 0.5, STEP_STATUSES[int(status)], front > 0.5, injected > 0.5, (v_ref, gdot))
 
-@dataclass
-class TrackerStats:
-    """Per-step record of a tracker (read by metrics and benchmarks)."""
 
-    records: list[StepRecord] = field(default_factory=list)
+def step_records(log) -> list[StepRecord]:
+    """The steps of a run from a ``VectorLog`` of ``step_info`` logged at the tracker period.
 
-    def solve_times(self) -> np.ndarray:
-        return np.array([r.solve_time_s for r in self.records])
-
-    def failures(self) -> list[StepRecord]:
-        return [r for r in self.records if not r.success and not r.injected]
-
-    def injected_failures(self) -> list[StepRecord]:
-        return [r for r in self.records if r.injected]
+    A logger publishes before the update of its instant, so sample k holds step k - 1; sample 0
+    is the state before the first step and is dropped.
+    """
+    return [StepRecord.from_vector(col) for col in log.data().T[1:]]
 
 
 @dataclass
@@ -62,122 +87,97 @@ class FaultInjection:
     """Probability that a step's solve is treated as failed."""
     seed: int = 0
 
+    def __post_init__(self):
+        self._uniforms = np.empty(0)
+
+    def injected(self, step: int) -> bool:
+        """Whether step ``step`` (0, 1, ...) fails by injection.
+
+        The draws are ``default_rng(seed).random()`` in step order, a pure function of
+        (seed, step); the prefix drawn so far is memoised (grown by doubling), which is not
+        run state: any context, any order of steps gets the same answer.
+        """
+        if self.solver_failure_rate <= 0.0:
+            return False
+        if step >= len(self._uniforms):
+            self._uniforms = np.random.default_rng(self.seed).random(max(2 * step + 1, 256))
+        return bool(self._uniforms[step] < self.solver_failure_rate)
+
 
 class MpcTracker(LeafSystem):
     """Periodic MPC tracker with the ports every tracker shares.
 
     Inputs: ``state`` (measured [x_r, y_r, theta, gamma]), ``speed`` (measured, m/s),
-    ``plan`` (abstract :class:`~wl_drake.plan.Plan`). Outputs: ``u_cmd`` = [v_ref, gdot_cmd]
-    and the same split into ``v_ref`` and ``articulation_rate_cmd``, held between updates.
-    Discrete state: ``[u_cmd (2), previous input sequence (2N), has_previous (1)]``.
+    ``plan`` (abstract :class:`~wl_drake.planning.Plan`). Outputs: ``u_cmd`` = [v_ref, gdot_cmd]
+    and the same split into ``v_ref`` and ``articulation_rate_cmd``, held between updates, and
+    ``step_info`` (:data:`STEP_INFO_FIELDS` of the latest step).
     """
 
     def __init__(self, core: TrackerCore, *, faults: FaultInjection | None = None):
         super().__init__()
         self.core = core
-        self.stats = TrackerStats()
         self.faults = faults or FaultInjection()
-        self._rng = np.random.default_rng(self.faults.seed)
-        N = core.settings.horizon
-        self._N = N
+        N = self._N = core.settings.horizon
         self._state_port = self.DeclareVectorInputPort("state", 4)
         self._speed_port = self.DeclareVectorInputPort("speed", 1)
-        self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(Plan("", "", 0.2, 1, {})))
-        self._xd = self.DeclareDiscreteState(BasicVector(np.zeros(2 + 2 * N + 1)))
-        self._new_xd = np.ones(2 + 2 * N + 1)  # the update's output buffer; has_previous = 1
-        self._preview: PlanPreview | None = None  # the windows of the plan on the input port
+        # The port carries a Plan; the model value only fixes the Python value type.
+        self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(object()))
+        self._command = self.DeclareDiscreteState(BasicVector(np.zeros(2 + 2 * N + 2)))
+        self._step = self.DeclareDiscreteState(BasicVector(np.zeros(len(STEP_INFO_FIELDS))))
+        alpha = speed_lag_alpha(core.settings, core.Ts)
+        self._preview = self.DeclareCacheEntry(
+            "plan preview",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()),
+                          calc=lambda c, out: out.set_value(PlanPreview(self._plan_port.Eval(c), N, core.vehicle, alpha))),
+            {self.input_port_ticket(self._plan_port.get_index())})
         self.DeclarePeriodicDiscreteUpdateEvent(core.Ts, 0.0, self._update)
-        self.DeclareVectorOutputPort("u_cmd", 2, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
+        held = {self.discrete_state_ticket(self._command)}
+        self.DeclareVectorOutputPort("u_cmd", 2, lambda c, o: o.SetFromVector(self._held(c)),
+                                     prerequisites_of_calc=held)
         self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]),
-                                     prerequisites_of_calc={self.xd_ticket()})
+                                     prerequisites_of_calc=held)
         self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[1]),
-                                     prerequisites_of_calc={self.xd_ticket()})
-
-    def reset_stats(self) -> None:
-        self.stats = TrackerStats()
-        self._rng = np.random.default_rng(self.faults.seed)
+                                     prerequisites_of_calc=held)
+        self.DeclareStateOutputPort("step_info", self._step)
 
     def _held(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._xd).get_value()[:2]
+        return context.get_discrete_state(self._command).get_value()[:2]
 
-    def _calc_u(self, context, output):
-        output.SetFromVector(self._held(context))
-
-    def _fallback(self, u_last, prev_seq, has_prev, window, gamma_meas) -> np.ndarray:
-        """The command sequence after a failed step.
-
-        The previous solution shifted by one step, its free last slot filled with the
-        plan's input at that time (so that after N failures in a row the plan's inputs are
-        applied, feed-forward); the plan's inputs when there is no previous solution.
-        The articulation rate is braked (:meth:`_articulation_guard`), and the sequence is
-        clipped to the input (and rate) bounds.
-        """
-        if has_prev:
-            seq = np.vstack([prev_seq[1:], window.u[-1:]])
-        else:
-            seq = window.u.copy()
-        p, Ts = self.core.vehicle, self.core.Ts
-        rate_limited = self.core.settings.formulation == "physical"
-        if math.isfinite(gamma_meas):
-            seq[0, 1] = self._articulation_guard(seq[0, 1], gamma_meas, float(u_last[1]),
-                                                 p.gddot_max * Ts if rate_limited else math.inf)
-        seq = np.clip(seq, -p.input_max, p.input_max)
-        if rate_limited:
-            step = p.input_rate_max * Ts
-            prev = u_last
-            for i in range(len(seq)):
-                seq[i] = np.clip(seq[i], prev - step, prev + step)
-                prev = seq[i]
-        return seq
-
-    def _articulation_guard(self, gdot: float, gamma: float, gdot_last: float, step: float) -> float:
-        """The articulation-rate command of a fallback, braked (at the rate bound ``step`` per
-        period) when holding ``gdot`` for one period and then braking to rest would carry
-        |gamma| past gamma_max."""
-        gmax, Ts = self.core.vehicle.gamma_max, self.core.Ts
-        sign = 1.0 if gdot > 0 else -1.0
-        c = abs(gdot)
-        if c == 0.0:
-            return gdot
-        n = math.floor(c / step) if math.isfinite(step) else 0  # periods to brake to rest
-        travel = Ts * (c + n * c - step * n * (n + 1) / 2)
-        if sign * gamma + travel <= gmax:
-            return gdot
-        return sign * max(sign * gdot_last - step, 0.0) if math.isfinite(step) else 0.0
+    def last_step(self, state) -> StepRecord:
+        """The latest step's record, from a context or from the DiscreteValues of an update."""
+        values = state.get_discrete_state() if isinstance(state, Context) else state
+        return StepRecord.from_vector(values.get_vector(int(self._step)).get_value())
 
     def _update(self, context, discrete_state):
         t0 = time.perf_counter()
         t = context.get_time()
-        xd = context.get_discrete_state(self._xd).get_value()
-        N = self._N
+        N, core = self._N, self.core
+        xd = context.get_discrete_state(self._command).get_value()
         u_last = xd[:2]
-        prev_seq = xd[2:2 + 2 * N].reshape(N, 2)
-        has_prev = xd[-1] > 0.5
-        plan = self._plan_port.Eval(context)
+        prev_seq = xd[2:2 + 2 * N].reshape(N, 2) if xd[-2] > 0.5 else None
+        warm = prev_seq if xd[-1] > 0.5 else None
         x_meas = self._state_port.Eval(context)
-        if self._preview is None or self._preview.plan is not plan:
-            self._preview = PlanPreview(plan, N, self.core.vehicle, speed_lag_alpha(self.core.settings, self.core.Ts))
-        window = self._preview.window(t)
-        injected = self.faults.solver_failure_rate > 0 and self._rng.random() < self.faults.solver_failure_rate
+        window = self._preview.Eval(context).window(t)
+        injected = self.faults.injected(round(t / core.Ts))
+        failed = np.full((N, 2), np.nan)
         if not math.isfinite(x_meas.sum()):  # NaN and inf propagate into the sum
-            outcome = StepOutcome(np.full((N, 2), np.nan), False, "non-finite measurement", False)
+            outcome = StepOutcome(failed, False, "non-finite measurement", False)
         elif injected:
-            outcome = StepOutcome(np.full((N, 2), np.nan), False, "injected failure", False)
+            outcome = StepOutcome(failed, False, "injected failure", False)
         else:
             try:
                 v_meas = float(self._speed_port.Eval(context)[0]) if self._speed_port.HasValue(context) else None
-                outcome = self.core.step(window, x_meas, u_last, v_meas)
-            except (RuntimeError, ValueError, np.linalg.LinAlgError) as e:  # a solver wrapper error is a failed step
-                outcome = StepOutcome(np.full((N, 2), np.nan), False, f"error: {e}", False)
+                outcome = core.step(window, x_meas, u_last, v_meas, warm_start=warm)
+            except (RuntimeError, ValueError, np.linalg.LinAlgError):  # a solver wrapper error is a failed step
+                outcome = StepOutcome(failed, False, "solver error", False)
         seq = outcome.u_seq
         ok = outcome.success and math.isfinite(seq.sum())  # NaN and inf propagate into the sum
+        status = outcome.status if ok or not outcome.success else "non-finite solution"
         if not ok:
-            seq = self._fallback(u_last, prev_seq, has_prev, window, float(x_meas[3]))
-        new = self._new_xd
-        new[:2] = seq[0]
-        new[2:-1] = seq.reshape(-1)
-        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
-        self.stats.records.append(
-            StepRecord(t, time.perf_counter() - t0, bool(ok), outcome.status if not injected else "injected failure",
-                       outcome.front, injected, (float(seq[0, 0]), float(seq[0, 1])))
-        )
+            seq = fallback_sequence(u_last, prev_seq, window, float(x_meas[3]), core.vehicle, core.Ts,
+                                    rate_limited=core.settings.formulation == "physical")
+        new = discrete_state.get_mutable_vector(self._command)
+        new.SetFromVector(np.concatenate([seq[0], seq.reshape(-1), [1.0, 1.0 if ok else 0.0]]))
+        discrete_state.get_mutable_vector(self._step).SetFromVector([
+            t, time.perf_counter() - t0, float(ok), _STATUS_CODE.get(status, _STATUS_CODE["solver error"]),
+            float(outcome.front), float(injected), seq[0, 0], seq[0, 1]])

@@ -48,12 +48,14 @@ The scheduling functions of the LPV model are the analytic Jacobians
 vectorised over many knots at once and tested against Drake's autodiff.
 """
 
-from __future__ import annotations
-
+# No ``from __future__ import annotations``: the configuration loader reads VehicleParams'
+# field types at run time.
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from wl_drake.model import checks
 
 STATE_NAMES = ("x_r", "y_r", "theta", "gamma")
 FRONT_STATE_NAMES = ("x_f", "y_f", "theta", "gamma")
@@ -70,16 +72,16 @@ class VehicleParams:
     physical input-rate limits the paper leaves implicit.
     """
 
-    L_f: float = 1.6
+    L_f: float = field(default=1.6, metadata={"required": True})
     """Articulation joint to front axle (m)."""
-    L_r: float = 1.6
+    L_r: float = field(default=1.6, metadata={"required": True})
     """Rear axle to articulation joint (m)."""
-    v_max: float = 2.5
+    v_max: float = field(default=2.5, metadata={"required": True})
     """Largest |v| of the rear-axle centre (m/s)."""
-    gdot_max: float = 0.25
+    gdot_max: float = field(default=0.25, metadata={"required": True})
     """Largest articulation rate |gdot| (rad/s)."""
-    gamma_max: float = 0.40
-    """Largest articulation angle |gamma| (rad)."""
+    gamma_max: float = field(default=0.40, metadata={"required": True})
+    """Largest articulation angle |gamma| (rad), below pi/2 (eq. 1 folds the machine there)."""
     a_max: float = 1.0
     """Largest longitudinal acceleration |dv/dt| (m/s^2)."""
     gddot_max: float = 0.5
@@ -90,6 +92,12 @@ class VehicleParams:
     """Rear body extends this far behind the rear axle (m)."""
     front_overhang: float = 1.0
     """Front body (without the bucket) extends this far ahead of the front axle (m); the bucket reaches into the pile and over the truck, so it is not part of the footprint."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first field out of its range."""
+        checks.positive(self, "L_f", "L_r", "v_max", "gdot_max", "gamma_max", "a_max", "gddot_max", "width")
+        checks.nonnegative(self, "rear_overhang", "front_overhang")
+        checks.below(self, "gamma_max", math.pi / 2)
 
     @property
     def input_max(self) -> np.ndarray:

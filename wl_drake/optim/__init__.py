@@ -1,1 +1,14 @@
 """What the planner and NL-MPC share: Euler-defect constraints with analytic gradients, tuned solver options."""
+
+from wl_drake.optim.autodiff import chain, values
+from wl_drake.optim.defects import EulerDefects, augment, offset_jacobian
+from wl_drake.optim.solvers import (
+           TUNED_IPOPT,
+           ipopt_options,
+           snopt_options,
+           solver_options,
+           status_text,
+)
+
+__all__ = ["EulerDefects", "TUNED_IPOPT", "augment", "chain", "ipopt_options", "offset_jacobian", "snopt_options",
+           "solver_options", "status_text", "values"]

@@ -20,11 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wl_drake.model import Rectangle, signed_distance
-from wl_drake.model.kinematics import (
+from wl_drake.model import (
+    Rectangle,
     VehicleParams,
     articulation_for_curvature,
     axle_points,
+    signed_distance,
 )
 
 

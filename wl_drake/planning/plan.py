@@ -172,10 +172,21 @@ def driving_direction(v: np.ndarray, threshold: float = MOVING_SPEED) -> np.ndar
     return d
 
 
+def cusp_indices(v: np.ndarray, threshold: float = MOVING_SPEED) -> list[int]:
+    """Knots where the driving direction reverses.
+
+    A reversal is a sign change of v between consecutive moving knots (|v| >= threshold);
+    the cusp is the slowest knot between the two.
+    """
+    v = np.asarray(v, dtype=float)
+    moving = np.flatnonzero(np.abs(v) >= threshold)
+    return [int(a + np.argmin(np.abs(v[a : b + 1])))
+            for a, b in zip(moving[:-1], moving[1:]) if np.sign(v[a]) != np.sign(v[b])]
+
+
 def cusp_count(v: np.ndarray, threshold: float = MOVING_SPEED) -> int:
-    """Number of sign changes of v among knots with |v| >= threshold."""
-    s = np.sign(np.asarray(v)[np.abs(v) >= threshold])
-    return int(np.count_nonzero(s[1:] != s[:-1]))
+    """Number of reversals of v (:func:`cusp_indices`); of any speed signal, knots or samples."""
+    return len(cusp_indices(v, threshold))
 
 
 def point_clearances(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle]) -> np.ndarray:
@@ -243,7 +254,6 @@ def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[R
     )
     rate = (np.abs(np.diff(u, axis=0)) - p.input_rate_max * Ts).max()
     clear = float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf")
-    moving = u[np.abs(u[:, 0]) >= MOVING_SPEED, 0]
     return HalfCheck(
         dynamics_residual=float(np.abs(defects).max()),
         endpoint_error=float(end),
@@ -252,5 +262,5 @@ def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[R
         min_clearance=clear,
         safety_distance=safety_distance,
         cusps=cusp_count(u[:, 0]),
-        reverse_first=bool(len(moving) > 0 and moving[0] < 0),
+        reverse_first=bool(driving_direction(u[:, 0])[0] < 0),
     )

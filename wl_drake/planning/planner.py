@@ -19,18 +19,17 @@ smooth reading and the one the reference CasADi costs (99.75 / 100.72) correspon
 ``margin`` is :attr:`PlannerOptions.articulation_margin` (0, the paper's planner, by default):
 articulation the trackers keep for feedback, since they are bounded by gamma_max itself.
 
-What makes Drake's IPOPT converge fast (measured, see ``docs/planner.md``)
------------------------------------------------------------------------------
-* Drake passes IPOPT no Hessian, so IPOPT uses L-BFGS. The plain cost has a Hessian
-  with eigenvalues from 2 to ~4.6e3, which L-BFGS cannot follow (> 40 s, mostly not
-  converged). Lifting the rates into ``d_i`` with a sparse linear equality makes the
-  cost Hessian diagonal (2 I), and ``limited_memory_initialization = constant`` with
-  ``limited_memory_init_val = 2`` starts L-BFGS at that true curvature.
-* Dynamics and obstacle constraints are evaluated by vectorised numpy with analytic
-  gradients, several knots per binding, with their gradient sparsity declared.
-* SPRAL (Drake's IPOPT linear solver) with ``spral_scaling = none``, ``spral_nemin = 4``;
-  ``bound_push = bound_frac = 1e-6``; ``tol = 1e-4`` still gives dynamics defects far
-  below 1e-6, and the plan is re-verified on its own (:func:`wl_drake.plan.verify_half`).
+What makes Drake's IPOPT converge (docs/planner.md has the measurements)
+-------------------------------------------------------------------------
+* Drake passes IPOPT no Hessian, so IPOPT uses L-BFGS, which cannot follow the plain cost's
+  badly conditioned Hessian. Lifting the rates into ``d_i`` with a sparse linear equality
+  makes the cost Hessian diagonal (2 I), and L-BFGS starts at that true curvature
+  (:data:`wl_drake.optim.TUNED_IPOPT`).
+* Dynamics (:class:`wl_drake.optim.EulerDefects`) and obstacle constraints are evaluated by
+  vectorised numpy with analytic gradients, several knots per binding, with their gradient
+  sparsity declared.
+* The plan is re-verified on its own (:func:`wl_drake.planning.verify_half`), so a loose
+  ``tol`` costs nothing in the plan's accuracy.
 
 The turning point is not fixed: the initial guess (:mod:`wl_drake.planning.initial_guess`)
 reverses first and then drives forward, and the optimiser moves the cusp.
@@ -43,19 +42,24 @@ import os
 import re
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
-from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver
 
 from wl_drake.errors import PlanningError
 from wl_drake.model import (
     Rectangle,
     VehicleParams,
-    f_rear_batch,
-    jacobians_rear,
     signed_distance_and_gradient,
+)
+from wl_drake.optim import (
+    EulerDefects,
+    chain,
+    ipopt_options,
+    snopt_options,
+    status_text,
+    values,
 )
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 from wl_drake.planning.plan import (
@@ -119,57 +123,8 @@ class PlannerOptions:
 
 
 # ---------------------------------------------------------------------------
-# Vectorised constraints with analytic gradients
+# Obstacle constraints with analytic gradients (the dynamics: wl_drake.optim.EulerDefects)
 # ---------------------------------------------------------------------------
-
-
-def _chain(z, value: np.ndarray, jac: np.ndarray):
-    """Return value (float) or AutoDiff with derivatives jac @ dz (chain rule)."""
-    if z.dtype != object:
-        return value
-    dz = ExtractGradient(z)
-    return InitializeAutoDiff(value, jac @ dz)
-
-
-def _values(z) -> np.ndarray:
-    return ExtractValue(z).ravel() if z.dtype == object else np.asarray(z, dtype=float)
-
-
-class _DynamicsChunk:
-    """Defects x_{i+1} - x_i - Ts f(x_i, u_i) for k consecutive knots.
-
-    Variables: [x_0..x_k (4 (k+1)), u_0..u_{k-1} (2 k)], local to the chunk.
-    """
-
-    def __init__(self, k: int, Ts: float, p: VehicleParams):
-        self.k, self.Ts, self.p = k, Ts, p
-        nx = 4 * (k + 1)
-        self.nvar = nx + 2 * k
-        # Row 4i + r depends on x_{i+1}[r], all of x_i and u_i.
-        self.sparsity = [
-            (4 * i + r, c)
-            for i in range(k)
-            for r in range(4)
-            for c in [4 * i + j for j in range(4)] + [4 * (i + 1) + r, nx + 2 * i, nx + 2 * i + 1]
-        ]
-
-    def __call__(self, z):
-        zv = _values(z)
-        k, Ts = self.k, self.Ts
-        x = zv[: 4 * (k + 1)].reshape(k + 1, 4)
-        u = zv[4 * (k + 1):].reshape(k, 2)
-        value = (x[1:] - x[:-1] - Ts * f_rear_batch(x[:-1], u, self.p)).ravel()
-        if z.dtype != object:
-            return value
-        A, B = jacobians_rear(x[:-1], u, self.p)
-        J = np.zeros((4 * k, self.nvar))
-        nx = 4 * (k + 1)
-        eye = np.eye(4)
-        for i in range(k):
-            J[4 * i: 4 * i + 4, 4 * (i + 1): 4 * (i + 2)] = eye
-            J[4 * i: 4 * i + 4, 4 * i: 4 * i + 4] = -eye - Ts * A[i]
-            J[4 * i: 4 * i + 4, nx + 2 * i: nx + 2 * i + 2] = -Ts * B[i]
-        return _chain(z, value, J)
 
 
 class _ClearanceChunk:
@@ -189,7 +144,7 @@ class _ClearanceChunk:
         ]
 
     def __call__(self, z):
-        zv = _values(z)
+        zv = values(z)
         p, k, M = self.p, self.k, len(self.obstacles)
         x = zv.reshape(k, 4)
         th, ga = x[:, 2], x[:, 3]
@@ -217,7 +172,7 @@ class _ClearanceChunk:
         )  # (k, 3, M, 4)
         idx = np.arange(k)
         J[idx, :, :, idx, :] = blk
-        return _chain(z, value, J.reshape(3 * M * k, 4 * k))
+        return chain(z, value, J.reshape(3 * M * k, 4 * k))
 
 
 # ---------------------------------------------------------------------------
@@ -282,7 +237,7 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
     k = max(1, cfg.knots_per_binding)
     for i0 in range(0, N, k):
         kk = min(k, N - i0)
-        chunk = _DynamicsChunk(kk, Ts, p)
+        chunk = EulerDefects(kk, Ts, p)
         vars_ = np.concatenate([X[i0: i0 + kk + 1].ravel(), U[i0: i0 + kk].ravel()])
         b = prog.AddConstraint(chunk, np.zeros(4 * kk), np.zeros(4 * kk), vars_, description=f"dynamics[{i0}:{i0 + kk}]")
         if cfg.declare_sparsity:
@@ -298,27 +253,6 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
             if cfg.declare_sparsity:
                 b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
     return HalfProblem(prog, X, U, D)
-
-
-def _ipopt_options(cfg: PlannerOptions, output_file: str) -> SolverOptions:
-    opts = SolverOptions()
-    sid = IpoptSolver.id()
-    for name, value in {
-        "tol": cfg.tol,
-        "max_iter": int(cfg.max_iterations),
-        "limited_memory_initialization": "constant",
-        "limited_memory_init_val": 2.0,
-        "bound_push": 1e-6,
-        "bound_frac": 1e-6,
-        "spral_scaling": "none",
-        "spral_nemin": 4,
-        "print_level": 0,
-        "output_file": output_file,
-        "file_print_level": 3,
-        **cfg.ipopt_overrides,
-    }.items():
-        opts.SetOption(sid, name, value)
-    return opts
 
 
 _ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)")
@@ -352,11 +286,11 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
     with tempfile.TemporaryDirectory() as tmp:
         if cfg.solver == "ipopt":
             solver, out_file = IpoptSolver(), os.path.join(tmp, "ipopt.out")
-            options = _ipopt_options(cfg, out_file)
+            options = ipopt_options(tol=cfg.tol, max_iter=int(cfg.max_iterations), output_file=out_file,
+                                    file_print_level=3, **cfg.ipopt_overrides)
         elif cfg.solver == "snopt":
             solver, out_file = SnoptSolver(), None
-            options = SolverOptions()
-            options.SetOption(SnoptSolver.id(), "Major iterations limit", int(cfg.max_iterations))
+            options = snopt_options(**{"Major iterations limit": int(cfg.max_iterations)})
         else:
             raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'ipopt' or 'snopt')")
         t0 = time.perf_counter()
@@ -366,10 +300,7 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
 
     x = result.GetSolution(problem.X)
     u = result.GetSolution(problem.U)
-    if cfg.solver == "ipopt":
-        status = result.get_solver_details().ConvertStatusToString()
-    else:
-        status = f"info {result.get_solver_details().info}"
+    status = status_text(result)
     half = PlanHalf(
         name=name,
         t=np.arange(N + 1) * Ts,
@@ -386,9 +317,7 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
     )
     check = verify_half(half, start, goal, p, obstacles, safety_distance)
     problems = check.violations()
-    acceptable = status.startswith("Success") or status.startswith("Solve_Succeeded") or "cceptable" in status
-    if cfg.solver == "snopt":
-        acceptable = result.is_success()
+    acceptable = result.is_success()  # Drake's SolutionResult: IPOPT's acceptable point counts as found
     if not (acceptable and not problems):
         worst = problems[0] if problems else "none of the checked constraints (the solver still failed)"
         # A solver failure gets a hint at what to change; a solved plan that fails a check
@@ -444,8 +373,6 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None) ->
             progress(f"  {half.status}: {half.iterations} iterations, {half.solve_time_s:.2f} s, cost {half.cost:.2f}, "
                      f"min clearance {half.min_clearance_m:.3f} m")
         halves.append(half)
-    from dataclasses import asdict
-
     return Plan(
         scenario=scenario.name,
         scenario_sha256=scenario.sha256(),

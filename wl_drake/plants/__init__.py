@@ -21,16 +21,15 @@ from wl_drake.plants.highfidelity import (
     make_highfidelity_plant,
     simulate_open_loop,
     step_responses,
+    check_against_vehicle,
 )
+from wl_drake.plants.interface import PLANT_INPUT_PORTS, PLANT_OUTPUT_PORTS, Plant
 from wl_drake.plants.kinematic import (
-    PLANT_INPUT_PORTS,
-    PLANT_OUTPUT_PORTS,
     ArticulatedVehicle,
-    LongitudinalParams,
+    KinematicPlant,
     LongitudinalPointMass,
     make_kinematic_plant,
-    set_plant_initial_state,
 )
 from wl_drake.plants.sensors import SensorDropout
 
-__all__ = ["ARTICULATION_STEP", "ArticulatedVehicle", "DrivetrainParams", "GRAVITY", "GroundParams", "HighFidelityParams", "HighFidelityState", "HighFidelityWheelLoader", "LongitudinalParams", "LongitudinalPointMass", "MassParams", "NUM_STATES", "NoiseParams", "OpenLoopRun", "PLANT_INPUT_PORTS", "PLANT_OUTPUT_PORTS", "SensorDropout", "SteeringParams", "TRACTION_STEP", "TireParams", "axle_loads", "benchmark_commands", "effective_mass", "make_highfidelity_plant", "make_kinematic_plant", "set_plant_initial_state", "simulate_open_loop", "step_responses"]
+__all__ = ["ARTICULATION_STEP", "ArticulatedVehicle", "DrivetrainParams", "GRAVITY", "GroundParams", "HighFidelityParams", "HighFidelityState", "HighFidelityWheelLoader", "KinematicPlant", "LongitudinalPointMass", "MassParams", "NUM_STATES", "NoiseParams", "OpenLoopRun", "PLANT_INPUT_PORTS", "PLANT_OUTPUT_PORTS", "Plant", "SensorDropout", "SteeringParams", "TRACTION_STEP", "TireParams", "axle_loads", "benchmark_commands", "effective_mass", "make_highfidelity_plant", "make_kinematic_plant", "simulate_open_loop", "step_responses", "check_against_vehicle"]

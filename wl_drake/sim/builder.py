@@ -22,6 +22,7 @@ from pydrake.systems.primitives import VectorLogSink
 
 from wl_drake.control import (
     CONTROLLERS,
+    STEP_INFO_FIELDS,
     FaultInjection,
     MpcTracker,
     PlannedTrajectory,
@@ -29,11 +30,9 @@ from wl_drake.control import (
     make_tracker,
 )
 from wl_drake.planning import Plan
-from wl_drake.plants import SensorDropout
-from wl_drake.plants.kinematic import (
-    make_kinematic_plant,
-)
+from wl_drake.plants import Plant, SensorDropout, make_highfidelity_plant, make_kinematic_plant
 from wl_drake.sim.settings import PLANTS, CycleSettings
+from wl_drake.site import validate_tree
 
 
 @dataclass(frozen=True)
@@ -43,7 +42,7 @@ class CycleSystems:
     source: PlannedTrajectory
     tracker: MpcTracker
     speed_controller: SpeedController
-    plant: Diagram
+    plant: Plant
     state_log: VectorLogSink
     """True plant state [x_r, y_r, theta, gamma]."""
     speed_log: VectorLogSink
@@ -52,6 +51,8 @@ class CycleSystems:
     """Tracker command [v_ref, gdot_cmd]."""
     reference_log: VectorLogSink
     """Held plan reference x_ref."""
+    step_log: VectorLogSink
+    """The tracker's ``step_info`` at its period: the record of every step."""
     sensor_dropout: SensorDropout | None = None
     """Present when ``sensor_dropout_rate > 0``."""
 
@@ -70,23 +71,25 @@ def make_plant(plant: str, scenario, plan: Plan, settings: CycleSettings):
     if plant == "kinematic":
         return make_kinematic_plant(scenario.vehicle, settings.longitudinal)
     if plant == "highfidelity":
-        from wl_drake.plants.highfidelity.plant import (
-            HighFidelityParams,
-            make_highfidelity_plant,
-        )
-        from wl_drake.site import dataclass_from_mapping
-
-        params = dataclass_from_mapping(HighFidelityParams, settings.highfidelity, "highfidelity")
-        return make_highfidelity_plant(scenario.vehicle, params, payload_until_s=plan.half_duration, seed=settings.seed)
+        return make_highfidelity_plant(scenario.vehicle, settings.highfidelity, payload_until_s=plan.half_duration,
+                                       seed=settings.seed)
     raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
 
 
 def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant: str = "kinematic",
                         settings: CycleSettings | None = None) -> tuple[Diagram, CycleSystems]:
-    """Build the closed loop; returns the diagram and handles to its subsystems."""
+    """Build the closed loop; returns the diagram and handles to its subsystems.
+
+    ``settings`` are validated here (:func:`wl_drake.site.validate_tree`): this is where a
+    configuration made in Python enters; a bad one raises a :class:`~wl_drake.site.ConfigError`
+    naming the field.
+    """
     settings = settings or CycleSettings()
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: must be one of {CONTROLLERS}, got {controller!r}")
+    if plant not in PLANTS:
+        raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
+    validate_tree(settings, source="settings")
     builder = DiagramBuilder()
     source = builder.AddNamedSystem("trajectory_source", PlannedTrajectory(plan))
     tracker = builder.AddSystem(
@@ -115,8 +118,8 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     c(speed.GetOutputPort("traction_cmd"), plant_sys.GetInputPort("traction_cmd"))
     c(tracker.GetOutputPort("articulation_rate_cmd"), plant_sys.GetInputPort("articulation_rate_cmd"))
 
-    def log(name, port, n):
-        sink = builder.AddNamedSystem(name, VectorLogSink(n, settings.log_period))
+    def log(name, port, n, period=settings.log_period):
+        sink = builder.AddNamedSystem(name, VectorLogSink(n, period))
         c(port, sink.get_input_port())
         return sink
 
@@ -129,6 +132,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         speed_log=log("speed_logger", plant_sys.GetOutputPort("true_speed"), 1),
         command_log=log("command_logger", tracker.GetOutputPort("u_cmd"), 2),
         reference_log=log("reference_logger", source.GetOutputPort("x_ref"), 4),
+        step_log=log("step_logger", tracker.GetOutputPort("step_info"), len(STEP_INFO_FIELDS), plan.Ts),
         sensor_dropout=dropout,
     )
     diagram = builder.Build()

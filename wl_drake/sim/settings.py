@@ -1,27 +1,20 @@
-r"""The closed-loop loading cycle as one Drake diagram (paper Fig. 3).
+"""The settings of the closed loop: everything it needs besides the site and the plan.
 
-::
-
-    PlannedTrajectory --plan--> tracker --v_ref--> SpeedController --traction_cmd--> plant
-          |                       ^   \--articulation_rate_cmd--------------------->  |
-          |                       |<---------------- state, speed -------------------|
-          x_ref --> logger                              true_state, true_speed --> loggers
-
-The tracker ('lpv', 'lti' or 'nl') and the plant ('kinematic' or 'highfidelity') are
-swapped by one argument each; all share the same port names. Every parameter lives
-in :class:`CycleSettings` (defaults = the paper's values), loadable from YAML.
+One tree of typed dataclasses (trackers, speed controller, plants, initial offset, faults),
+loaded from a settings file through :func:`wl_drake.site.load_file` and validated once.
 """
 
-from __future__ import annotations
-
+# No ``from __future__ import annotations``: the configuration loader reads the field types at run time.
+import math
 from dataclasses import dataclass, field
 
 from wl_drake.control import MpcSettings, SpeedControllerParams
-from wl_drake.plants.kinematic import (
-    LongitudinalParams,
-)
+from wl_drake.model import LongitudinalParams, checks
+from wl_drake.plants import HighFidelityParams
 
 PLANTS = ("kinematic", "highfidelity")
+MAX_OFFSET_M = 10.0
+"""Largest initial lateral offset from the loading pose (m): beyond it the run starts off the site."""
 
 
 @dataclass
@@ -45,5 +38,14 @@ class CycleSettings:
     """Probability that a tracker step is treated as a failed solve (fault injection)."""
     sensor_dropout_rate: float = 0.0
     """Probability that a measurement sample is lost and the last one held (fault injection)."""
-    highfidelity: dict = field(default_factory=dict)
-    """Overrides of the high-fidelity plant's parameters (field -> value)."""
+    highfidelity: HighFidelityParams = field(default_factory=HighFidelityParams)
+    """Parameters of the high-fidelity plant (its ``seed`` is replaced by :attr:`seed`)."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field (the nested settings validate themselves)."""
+        checks.in_range(self, "lateral_offset", -MAX_OFFSET_M, MAX_OFFSET_M)
+        checks.in_range(self, "heading_offset", -math.pi, math.pi)
+        checks.in_range(self, "log_period", 1e-3, 1.0)
+        checks.integer_in(self, "seed", 0, 2**31 - 1)
+        checks.in_range(self, "inject_solver_failure_rate", 0.0, 1.0)
+        checks.in_range(self, "sensor_dropout_rate", 0.0, 1.0)

@@ -1,15 +1,8 @@
-r"""The closed-loop loading cycle as one Drake diagram (paper Fig. 3).
+"""Simulating one loading cycle with Drake's ``Simulator``: the initial state, the run, the logs.
 
-::
-
-    PlannedTrajectory --plan--> tracker --v_ref--> SpeedController --traction_cmd--> plant
-          |                       ^   \--articulation_rate_cmd--------------------->  |
-          |                       |<---------------- state, speed -------------------|
-          x_ref --> logger                              true_state, true_speed --> loggers
-
-The tracker ('lpv', 'lti' or 'nl') and the plant ('kinematic' or 'highfidelity') are
-swapped by one argument each; all share the same port names. Every parameter lives
-in :class:`CycleSettings` (defaults = the paper's values), loadable from YAML.
+The machine starts at rest at the loading pose moved by the settings' offsets; the logs of the
+diagram's loggers (true state and speed, commands, reference, the tracker's steps) come back
+as one :class:`RunResult`. An integrator failure becomes a one-line :class:`SimulationError`.
 """
 
 from __future__ import annotations
@@ -21,11 +14,9 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram
 
+from wl_drake.control import step_records
 from wl_drake.errors import SimulationError
 from wl_drake.planning import Plan
-from wl_drake.plants.kinematic import (
-    set_plant_initial_state,
-)
 from wl_drake.sim.builder import CycleSystems, initial_state
 from wl_drake.sim.settings import CycleSettings
 
@@ -67,11 +58,7 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     plant = systems.plant
     pctx = plant.GetMyMutableContextFromRoot(root)
     x0 = initial_state(scenario, settings)
-    if hasattr(plant, "set_initial_state"):
-        plant.set_initial_state(pctx, x0, 0.0)
-    else:
-        set_plant_initial_state(plant, pctx, x0, 0.0)
-    systems.tracker.reset_stats()
+    plant.set_initial_state(pctx, x0, 0.0)
     simulator.Initialize()
     wall0 = time.perf_counter()
     chunk = max(plan.half_duration / 4, 1.0)
@@ -83,7 +70,7 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
         except RuntimeError as e:
             # Drake's integrator gives up when the plant's state runs away; say where, and how
             # the tracker was doing, instead of a traceback from inside the Simulator.
-            recs = systems.tracker.stats.records
+            recs = step_records(systems.step_log.FindLog(simulator.get_context()))
             failed = sum(not r.success for r in recs)
             first = str(e).split(". ")[0]
             raise SimulationError(
@@ -103,7 +90,7 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     _, v = data(systems.speed_log)
     _, u = data(systems.command_log)
     _, xr = data(systems.reference_log)
-    recs = systems.tracker.stats.records
+    recs = step_records(systems.step_log.FindLog(ctx))
     return RunResult(
         t=t_log, x=x, speed=v[:, 0], u_cmd=u, x_ref=xr,
         step_times=np.array([r.solve_time_s for r in recs]),

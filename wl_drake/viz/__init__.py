@@ -1,34 +1,55 @@
-"""Drawing the site and the machine: Meshcat systems and recordings, shared drawing style."""
+"""Drawing the site and the machine: shared drawing style, Meshcat systems and recordings.
 
-from wl_drake.viz.meshcat import (
-    EXTERNAL_REFERENCES,
+Names trackers only as data (colours by name); the order in which several runs are drawn is
+the caller's (viz does not import :mod:`wl_drake.control`).
+"""
+
+from wl_drake.viz.loader_drawing import (
     GHOST_ALPHA,
     LOADER_COLOR,
+    LoaderDrawing,
+    LoaderShape,
+    LoaderVisualizer,
+    add_visualizer,
+    loader_frames,
+)
+from wl_drake.viz.recording import (
+    EXTERNAL_REFERENCES,
+    RECORDING_FPS,
+    TRACE_PIECE_S,
+    TRACE_WIDTH,
+    external_references,
+    make_meshcat,
+    record_cycle,
+    record_cycle_html,
+    serve_replay,
+)
+from wl_drake.viz.site_drawing import (
     OBSTACLE_DEFAULT_HEIGHT,
     OBSTACLE_HEIGHTS,
     PLAN_COLORS,
     PLAN_WIDTH,
     POSE_COLOR,
-    RECORDING_FPS,
     SITE_PATH,
-    TRACE_PIECE_S,
-    TRACE_WIDTH,
-    LoaderDrawing,
-    LoaderShape,
-    LoaderVisualizer,
-    add_visualizer,
     draw_site,
-    external_references,
     frame_site,
     light_site,
-    loader_frames,
-    make_meshcat,
-    record_cycle,
-    record_cycle_html,
-    rgba,
     ribbon_mesh,
-    serve_replay,
     site_points,
 )
+from wl_drake.viz.style import (
+    BUCKET_DEPTH,
+    BUCKET_EXTRA_WIDTH,
+    CONTROLLER_COLORS,
+    HALF_COLORS,
+    HALF_LABELS,
+    OBSTACLE_COLORS,
+    OBSTACLE_DEFAULT_COLOR,
+    bucket_polygon,
+    controller_color,
+    obstacle_color,
+    rgba,
+    rounded_rectangle,
+)
 
-__all__ = ["EXTERNAL_REFERENCES", "GHOST_ALPHA", "LOADER_COLOR", "LoaderDrawing", "LoaderShape", "LoaderVisualizer", "OBSTACLE_DEFAULT_HEIGHT", "OBSTACLE_HEIGHTS", "PLAN_COLORS", "PLAN_WIDTH", "POSE_COLOR", "RECORDING_FPS", "SITE_PATH", "TRACE_PIECE_S", "TRACE_WIDTH", "add_visualizer", "draw_site", "external_references", "frame_site", "light_site", "loader_frames", "make_meshcat", "record_cycle", "record_cycle_html", "rgba", "ribbon_mesh", "serve_replay", "site_points"]
+__all__ = ["BUCKET_DEPTH", "BUCKET_EXTRA_WIDTH", "CONTROLLER_COLORS", "EXTERNAL_REFERENCES", "GHOST_ALPHA", "HALF_COLORS", "HALF_LABELS", "LOADER_COLOR", "LoaderDrawing", "LoaderShape", "LoaderVisualizer", "OBSTACLE_COLORS", "OBSTACLE_DEFAULT_COLOR", "OBSTACLE_DEFAULT_HEIGHT", "OBSTACLE_HEIGHTS", "PLAN_COLORS", "PLAN_WIDTH", "POSE_COLOR", "RECORDING_FPS", "SITE_PATH", "TRACE_PIECE_S", "TRACE_WIDTH", "add_visualizer", "bucket_polygon", "controller_color", "draw_site", "external_references", "frame_site", "light_site", "loader_frames", "make_meshcat", "obstacle_color", "record_cycle", "record_cycle_html", "rgba", "ribbon_mesh", "rounded_rectangle", "serve_replay", "site_points"]

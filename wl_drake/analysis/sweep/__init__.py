@@ -1,31 +1,30 @@
-"""Monte Carlo sweeps of the closed loop on Dask."""
+"""Monte Carlo sweeps of the loading cycle: many closed loops under random conditions, on Dask."""
 
-from wl_drake.analysis.sweep.sweep import (
+from wl_drake.analysis.sweep.draws import Draw, SweepRanges, draw_runs, nominal_params
+from wl_drake.analysis.sweep.figure import sweep_figure
+from wl_drake.analysis.sweep.rows import (
     COLUMNS,
-    CONFIG_NAME,
-    CSV_NAME,
     DRAW_COLUMNS,
-    FIGURE_NAME,
     METRIC_COLUMNS,
-    PLAN_NAME,
     STATUSES,
-    SUMMARY_NAME,
     CsvLog,
-    Draw,
     RunTask,
-    SweepConfig,
-    SweepRanges,
     crashed_row,
-    draw_runs,
-    load_plan_for,
-    nominal_params,
-    plan_digest,
     read_rows,
-    run_sweep,
     run_task,
     summarize,
     summary_table,
-    sweep_figure,
+)
+from wl_drake.analysis.sweep.runner import (
+    CONFIG_NAME,
+    CSV_NAME,
+    FIGURE_NAME,
+    PLAN_NAME,
+    SUMMARY_NAME,
+    SweepConfig,
+    load_plan_for,
+    plan_digest,
+    run_sweep,
     write_summary,
 )
 

@@ -1,0 +1,257 @@
+"""One row of ``sweep.csv`` per (controller, run): running a task, the CSV log, the summary.
+
+``status`` is ``ok``, ``diverged``, ``collided`` or ``crashed``; a crashed run's ``error``
+holds the exception text. The summary gives per controller: runs, crashed, diverged,
+collided, summed solver failures and collision samples, and the mean, p95 and worst of the
+per-run tracking errors.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from wl_drake.analysis.jobs import run_cycle, run_ok
+from wl_drake.analysis.sweep.draws import Draw
+from wl_drake.control import controller_label
+from wl_drake.errors import UserError
+from wl_drake.planning import Plan
+from wl_drake.sim import CycleSettings
+
+DRAW_COLUMNS = (
+    "lateral_offset_m",
+    "heading_offset_rad",
+    "payload_mass_kg",
+    "traction_time_constant_s",
+    "steering_time_constant_s",
+    "seed",
+)
+METRIC_COLUMNS = (
+    "mean_abs_tracking_error_m",
+    "max_tracking_error_m",
+    "mean_abs_tracking_error_front_m",
+    "max_tracking_error_front_m",
+    "unloading_position_error_m",
+    "loading_position_error_m",
+    "solver_failures",
+    "injected_failures",
+    "sensor_dropouts",
+    "collisions",
+    "min_clearance_m",
+    "finite",
+    "diverged",
+    "median_step_time_s",
+    "p95_step_time_s",
+    "wall_time_s",
+)
+COLUMNS = ("controller", "run", *DRAW_COLUMNS, "status", *METRIC_COLUMNS, "error")
+"""Columns of ``sweep.csv`` in order."""
+
+_INT_COLUMNS = {"run", "seed", "solver_failures", "injected_failures", "sensor_dropouts", "collisions"}
+_BOOL_COLUMNS = {"finite", "diverged"}
+_STR_COLUMNS = {"controller", "status", "error"}
+
+STATUSES = ("ok", "diverged", "collided", "crashed")
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One closed loop of the sweep: a controller on run ``draw.run``'s conditions."""
+
+    controller: str
+    plant: str
+    draw: Draw
+    settings: CycleSettings
+    """Base settings; the draw is applied in the worker."""
+
+
+def _one_line(text: str, limit: int = 500) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _draw_fields(draw: Draw) -> dict:
+    d = asdict(draw)
+    d.pop("run")
+    return d
+
+
+def crashed_row(task: RunTask, error: str) -> dict:
+    """The row of a run that raised (in the worker, or lost with its worker)."""
+    row = {c: "" for c in COLUMNS}
+    row.update(controller=task.controller, run=task.draw.run, status="crashed", error=_one_line(error),
+               **_draw_fields(task.draw))
+    return row
+
+
+def run_task(task: RunTask, scenario, plan: Plan) -> dict:
+    """Run one closed loop; returns its ``sweep.csv`` row. Never raises: an exception is a
+    ``crashed`` row carrying the error text, so one bad run cannot abort the sweep.
+
+    A module-level function, so that it pickles for the Dask workers.
+    """
+    try:
+        _, m = run_cycle(scenario, plan, controller=task.controller, plant=task.plant,
+                         settings=task.draw.settings(task.settings), quiet=True)
+    except Exception as e:  # noqa: BLE001 - recorded in the row, by design
+        return crashed_row(task, f"{type(e).__name__}: {e}")
+    if run_ok(m):
+        status = "ok"
+    elif m["diverged"]:
+        status = "diverged"
+    else:
+        status = "collided"
+    row = {c: "" for c in COLUMNS}
+    row.update(controller=task.controller, run=task.draw.run, status=status, **_draw_fields(task.draw))
+    for c in METRIC_COLUMNS:
+        if c in m:
+            row[c] = m[c]
+    row["unloading_position_error_m"] = m["pose_error_at_unloading"]["position_m"]
+    row["loading_position_error_m"] = m["pose_error_at_loading"]["position_m"]
+    row["median_step_time_s"] = m["solve_time_s"]["median"]
+    row["p95_step_time_s"] = m["solve_time_s"]["p95"]
+    return row
+
+
+def _format(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)  # shortest round-trip text: the draws read back exactly
+    return str(value)
+
+
+def _parse(column: str, text: str):
+    if text == "":
+        return None
+    if column in _STR_COLUMNS:
+        return text
+    if column in _BOOL_COLUMNS:
+        if text not in ("true", "false"):
+            raise ValueError(f"{column}: expected true/false, got {text!r}")
+        return text == "true"
+    if column in _INT_COLUMNS:
+        return int(text)
+    return float(text)
+
+
+class CsvLog:
+    """``sweep.csv``, appended one flushed row at a time."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        new = not path.exists() or path.stat().st_size == 0
+        self._file = open(path, "a", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._file)
+        if new:
+            self._writer.writerow(COLUMNS)
+            self._file.flush()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow([_format(row.get(c, "")) for c in COLUMNS])
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def read_rows(path: Path, *, repair: bool = False) -> list[dict]:
+    """Rows of ``sweep.csv`` with typed values.
+
+    A sweep killed mid-write can leave a partial last line; ``repair=True`` cuts it off
+    (before appending to the file), otherwise it is ignored.
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
+    if raw and not raw.endswith(b"\n"):
+        raw = raw[: raw.rfind(b"\n") + 1]
+        if repair:
+            with open(path, "r+b") as f:
+                f.truncate(len(raw))
+    lines = raw.decode("utf-8", errors="replace").splitlines()
+    reader = csv.reader(lines)
+    header = next(reader, None)
+    if header is None:
+        return []
+    if tuple(header) != COLUMNS:
+        raise UserError(f"{path}: not a sweep.csv of this version (unexpected header)")
+    rows = []
+    for k, values in enumerate(reader, start=2):
+        if len(values) != len(COLUMNS):
+            raise UserError(f"{path}: line {k}: expected {len(COLUMNS)} values, got {len(values)}")
+        try:
+            rows.append({c: _parse(c, v) for c, v in zip(COLUMNS, values)})
+        except ValueError as e:
+            raise UserError(f"{path}: line {k}: {e}") from None
+    return rows
+
+
+def _stats(values: list[float]) -> dict:
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
+    if len(v) == 0:
+        return {"mean": None, "p95": None, "worst": None, "count": 0}
+    return {"mean": float(np.mean(v)), "p95": float(np.percentile(v, 95)), "worst": float(np.max(v)),
+            "count": int(len(v))}
+
+
+def _controllers(rows: list[dict], order=()) -> list[str]:
+    """``order`` first, then any other controller in the order it first appears in ``rows``."""
+    present = dict.fromkeys(r["controller"] for r in rows)
+    return [c for c in order if c in present] + [c for c in present if c not in order]
+
+
+def summarize(rows: list[dict], order=()) -> dict:
+    """Per-controller summary of the rows (controllers in ``order``, then as they appear)."""
+    out: dict[str, dict] = {}
+    for c in _controllers(rows, order):
+        rs = [r for r in rows if r["controller"] == c]
+        done = [r for r in rs if r["status"] != "crashed"]
+        out[c] = {
+            "runs": len(rs),
+            "finished": len(done),
+            "crashed": len(rs) - len(done),
+            "diverged": sum(r["status"] == "diverged" for r in rs),
+            "collided": sum(r["status"] == "collided" for r in rs),
+            "non_finite": sum(r["finite"] is False for r in done),
+            "solver_failures": int(sum(r["solver_failures"] or 0 for r in done)),
+            "runs_with_solver_failures": sum((r["solver_failures"] or 0) > 0 for r in done),
+            "injected_failures": int(sum(r["injected_failures"] or 0 for r in done)),
+            "collision_samples": int(sum(r["collisions"] or 0 for r in done)),
+            "mean_abs_tracking_error_m": _stats([r["mean_abs_tracking_error_m"] for r in done]),
+            "max_tracking_error_m": _stats([r["max_tracking_error_m"] for r in done]),
+            "wall_time_s": _stats([r["wall_time_s"] for r in done]),
+            "crash_errors": sorted({r["error"] for r in rs if r["status"] == "crashed"})[:10],
+        }
+    return out
+
+
+def summary_table(doc: dict) -> str:
+    """The summary as a text table."""
+    lines = [f"sweep of {doc['n']} runs per controller, {doc['plant']} plant, scenario '{doc['scenario']}', "
+             f"seed {doc['seed']}",
+             f"{'controller':<10} {'runs':>5} {'crashed':>7} {'diverged':>8} {'collided':>8} {'solver fail':>11} "
+             f"{'mean |e|':>9} {'p95 |e|':>8} {'worst |e|':>9} {'p95 max':>8} {'worst max':>9}"]
+
+    def f(x):
+        return f"{x:.3f}" if x is not None else "-"
+
+    for c, s in doc["controllers"].items():
+        e, m = s["mean_abs_tracking_error_m"], s["max_tracking_error_m"]
+        lines.append(f"{controller_label(c):<10} {s['runs']:>5} {s['crashed']:>7} {s['diverged']:>8} "
+                     f"{s['collided']:>8} {s['solver_failures']:>11} {f(e['mean']):>9} {f(e['p95']):>8} "
+                     f"{f(e['worst']):>9} {f(m['p95']):>8} {f(m['worst']):>9}")
+    return "\n".join(lines)

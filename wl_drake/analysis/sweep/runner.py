@@ -1,0 +1,285 @@
+"""Running a sweep: its directory, its config and resume, the serial and Dask runners.
+
+Output in the sweep directory:
+
+``sweep.csv``
+    one row per (controller, run): the draw and the run's metrics, appended and flushed as
+    runs finish (:mod:`wl_drake.analysis.sweep.rows`).
+``summary.json``
+    the per-controller summary (:func:`~wl_drake.analysis.sweep.rows.summarize`).
+``sweep.png``
+    empirical CDFs of the per-run mean and max tracking errors, one line per controller.
+``sweep_config.json``, ``plan.json``
+    what fixes the draws and the runs (seed, n, ranges, plant, settings, scenario and plan
+    hashes), checked by ``--resume``, and the plan every run tracked.
+
+Parallel through ``dask.distributed``: a local cluster of one single-threaded worker process
+per core, or an existing scheduler. The plan is made once in the client and scattered to
+the workers; each task (:func:`~wl_drake.analysis.sweep.rows.run_task`) builds its own
+diagram. ``workers=0`` runs serially in this process.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from wl_drake import __version__
+from wl_drake.analysis.jobs import get_plan
+from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
+from wl_drake.analysis.sweep.figure import sweep_figure
+from wl_drake.analysis.sweep.rows import (
+    DRAW_COLUMNS,
+    CsvLog,
+    RunTask,
+    _one_line,
+    crashed_row,
+    read_rows,
+    run_task,
+    summarize,
+)
+from wl_drake.control import CONTROLLERS
+from wl_drake.errors import UserError
+from wl_drake.planning import Plan, load_plan
+from wl_drake.sim import PLANTS, CycleSettings
+
+CSV_NAME = "sweep.csv"
+SUMMARY_NAME = "summary.json"
+CONFIG_NAME = "sweep_config.json"
+FIGURE_NAME = "sweep.png"
+PLAN_NAME = "plan.json"
+
+
+def plan_digest(plan: Plan) -> str:
+    """Content hash of a plan (its canonical JSON)."""
+    text = json.dumps(plan.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _json_normalize(obj):
+    return json.loads(json.dumps(obj, sort_keys=True))
+
+
+@dataclass
+class SweepConfig:
+    """What fixes a sweep's draws and runs; ``sweep_config.json``."""
+
+    seed: int
+    n: int
+    plant: str
+    controllers: list[str]
+    scenario: str
+    scenario_sha256: str
+    plan_sha256: str
+    ranges: dict = field(default_factory=lambda: asdict(SweepRanges()))
+    settings: dict = field(default_factory=dict)
+    wl_drake_version: str = __version__
+
+    def check_resume(self, old: dict, where: Path) -> None:
+        """Refuse to resume a sweep whose draws or runs would differ."""
+        for key in ("seed", "plant", "scenario_sha256", "plan_sha256", "ranges", "settings"):
+            if key not in old:
+                raise UserError(f"{where}: missing '{key}'; not a sweep_config.json of this version")
+            mine = _json_normalize(getattr(self, key))
+            if _json_normalize(old[key]) != mine:
+                what = {"seed": "--seed", "plant": "--plant", "scenario_sha256": "scenario",
+                        "plan_sha256": "plan", "ranges": "draw ranges", "settings": "settings"}[key]
+                shown = (f"{old[key]!r} there, {mine!r} now" if key in ("seed", "plant")
+                         else "they differ")
+                raise UserError(f"--resume: {what} differs from the sweep in {where.parent} ({shown}); "
+                                f"resume with the same {what}, or start a new sweep in another --out")
+
+
+def _validate(controllers, plant: str, n: int, seed: int, workers) -> list[str]:
+    if n <= 0:
+        raise UserError(f"--n: must be a positive integer, got {n}")
+    if seed < 0:
+        raise UserError(f"--seed: must be >= 0, got {seed}")
+    if plant not in PLANTS:
+        raise UserError(f"--plant: must be one of {', '.join(PLANTS)}, got {plant!r}")
+    controllers = list(dict.fromkeys(controllers))
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad or not controllers:
+        raise UserError(f"--controllers: must be among {', '.join(CONTROLLERS)}, got {', '.join(controllers) or 'none'}")
+    if workers is not None and workers < 0:
+        raise UserError(f"--workers: must be >= 0, got {workers}")
+    return controllers
+
+
+def _prepare(out: Path, config: SweepConfig, settings: CycleSettings, resume: bool) -> set[tuple[str, int]]:
+    """Check the directory against ``resume``; returns the (controller, run) pairs already done."""
+    csv_path, cfg_path = out / CSV_NAME, out / CONFIG_NAME
+    if not resume:
+        if csv_path.exists() or cfg_path.exists():
+            raise UserError(f"--out {out}: already holds a sweep ({CSV_NAME} or {CONFIG_NAME}); "
+                            f"pass --resume to continue it, or choose another --out")
+        return set()
+    if not cfg_path.exists():
+        raise UserError(f"--resume: {cfg_path} not found; nothing to resume (run without --resume to start)")
+    try:
+        old = json.loads(cfg_path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise UserError(f"--resume: {cfg_path}: unreadable ({e})") from None
+    if not isinstance(old, dict):
+        raise UserError(f"--resume: {cfg_path}: not a sweep_config.json")
+    config.check_resume(old, cfg_path)
+    if config.n < int(old.get("n", 0)):
+        raise UserError(f"--resume: --n {config.n} is smaller than the n = {old['n']} of the sweep in {out}; "
+                        f"pass --n {old['n']} or more")
+    config.controllers = list(dict.fromkeys(list(old.get("controllers", [])) + config.controllers))
+    rows = read_rows(csv_path, repair=True) if csv_path.exists() else []
+    draws = {d.run: d for d in draw_runs(max([r["run"] for r in rows], default=-1) + 1, config.seed,
+                                         ranges=SweepRanges(**config.ranges), base=settings)}
+    for r in rows:
+        d = draws[r["run"]]
+        for c in DRAW_COLUMNS:
+            if not np.isclose(r[c], getattr(d, c), rtol=1e-12, atol=0.0):
+                raise UserError(f"--resume: {csv_path}: run {r['run']}: {c} = {r[c]!r} is not the draw of seed "
+                                f"{config.seed} ({getattr(d, c)!r}); the file was changed or made otherwise")
+    return {(r["controller"], r["run"]) for r in rows}
+
+
+class _Progress:
+    """A tqdm bar on stderr (stdout stays for the summary table)."""
+
+    def __init__(self, total: int, quiet: bool):
+        self.crashed = 0
+        self._bar = None if quiet else tqdm(total=total, file=sys.stderr, desc="sweep", unit="run",
+                                            dynamic_ncols=True)
+
+    def update(self, row: dict) -> None:
+        self.crashed += row["status"] == "crashed"
+        if self._bar is not None:
+            self._bar.set_postfix_str(f"last {row['controller']} #{row['run']} {row['status']}, "
+                                      f"crashed {self.crashed}", refresh=False)
+            self._bar.update(1)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def _run_serial(tasks, scenario, plan, on_row) -> None:
+    for task in tasks:
+        on_row(run_task(task, scenario, plan))
+
+
+def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: str | None) -> None:
+    try:
+        # Deferred: distributed is slow to import, and serial sweeps and every other command don't need it.
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise UserError("parallel sweeps need dask.distributed (pip install 'dask[distributed]'), "
+                        "or pass --workers 0 to run serially") from None
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout="15s")
+            except (OSError, TimeoutError, ValueError) as e:
+                raise UserError(f"--scheduler {scheduler}: cannot connect ({_one_line(e, 200)})") from None
+        else:
+            # Loopback only; the scheduler's HTTP server (dashboard) on any free port, so that
+            # two sweeps on one machine don't clash on 8787.
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, host="127.0.0.1", dashboard_address=":0")
+            client = Client(cluster)
+        with client:
+            # One copy of the plan and the scenario per worker, not one per task.
+            plan_f = client.scatter(plan, broadcast=True)
+            scenario_f = client.scatter(scenario, broadcast=True)
+            futures = {client.submit(run_task, t, scenario_f, plan_f, pure=False): t for t in tasks}
+            try:
+                for fut in as_completed(futures):
+                    task = futures.pop(fut)
+                    try:
+                        row = fut.result()
+                    except Exception as e:  # noqa: BLE001 - a lost worker is a crashed run, not a lost sweep
+                        row = crashed_row(task, f"{type(e).__name__}: {e}")
+                    on_row(row)
+            finally:
+                # Interrupted: don't leave tasks running on a shared cluster.
+                if futures:
+                    client.cancel(list(futures))
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(scenario, plan: Plan, *, out: Path, n: int = 500, controllers=CONTROLLERS,
+              plant: str = "highfidelity", settings: CycleSettings | None = None, seed: int = 0,
+              ranges: SweepRanges = SweepRanges(), workers: int | None = None, scheduler: str | None = None,
+              resume: bool = False, quiet: bool = False) -> dict:
+    """Run (or resume) a sweep into ``out``; returns the ``summary.json`` document.
+
+    ``workers``: processes of the local Dask cluster (``None``: one per core; ``0``: serial,
+    in this process). ``scheduler``: address of an existing Dask scheduler instead.
+    """
+    settings = settings or CycleSettings()
+    controllers = _validate(controllers, plant, n, seed, workers)
+    out = Path(out)
+    config = SweepConfig(seed=seed, n=n, plant=plant, controllers=controllers, scenario=scenario.name,
+                         scenario_sha256=scenario.sha256(), plan_sha256=plan_digest(plan), ranges=asdict(ranges),
+                         settings=_json_normalize(asdict(settings)))
+    done = _prepare(out, config, settings, resume)
+    (out / CONFIG_NAME).write_text(json.dumps(asdict(config), indent=1))
+    plan.save(out / PLAN_NAME)
+
+    draws = draw_runs(n, seed, ranges=ranges, base=settings)
+    # Run by run, all controllers of a run together: a partial sweep compares like with like.
+    tasks = [RunTask(c, plant, d, settings) for d in draws for c in controllers if (c, d.run) not in done]
+    wall0 = time.perf_counter()
+    progress = _Progress(len(tasks), quiet)
+    with CsvLog(out / CSV_NAME) as log:
+        def on_row(row):
+            log.write(row)
+            progress.update(row)
+
+        try:
+            if not tasks:
+                pass
+            elif workers == 0 and not scheduler:
+                _run_serial(tasks, scenario, plan, on_row)
+            else:
+                _run_dask(tasks, scenario, plan, on_row, workers=workers, scheduler=scheduler)
+        finally:
+            progress.close()
+    return write_summary(out, config, time.perf_counter() - wall0, new_runs=len(tasks))
+
+
+def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_runs: int = 0) -> dict:
+    """Summarise ``sweep.csv`` (all rows, resumed ones too) into summary.json and sweep.png."""
+    rows = read_rows(out / CSV_NAME)
+    doc = {
+        "n": config.n,
+        "seed": config.seed,
+        "plant": config.plant,
+        "scenario": config.scenario,
+        "controllers": summarize(rows, config.controllers),
+        "rows": len(rows),
+        "new_runs": new_runs,
+        "invocation_wall_time_s": wall_time_s,  # the runs this invocation added, not a resumed sweep's total
+        "ranges": config.ranges,
+        "horizon": config.settings.get("mpc", {}).get("horizon"),
+        "wl_drake_version": __version__,
+    }
+    (out / SUMMARY_NAME).write_text(json.dumps(doc, indent=1, allow_nan=False))
+    sweep_figure(rows, order=config.controllers).savefig(out / FIGURE_NAME, dpi=110)
+    return doc
+
+
+def load_plan_for(scenario, plan_file, out: Path, resume: bool, *, quiet: bool = False) -> Plan:
+    """The plan of a sweep: ``plan_file``; on resume the sweep's own ``plan.json``; else plan once."""
+    if plan_file:
+        return load_plan(plan_file, scenario)
+    if resume and (out / PLAN_NAME).exists():
+        return load_plan(out / PLAN_NAME, scenario)
+    return get_plan(scenario, None, quiet=quiet)

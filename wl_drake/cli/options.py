@@ -1,0 +1,172 @@
+"""Argument types and the options that several commands share, each written once.
+
+A command's parser calls these helpers in the order its ``--help`` lists the options; the
+values they parse become library inputs through :func:`scenario_from_args` and
+:func:`settings_from_args`.
+"""
+
+import argparse
+import math
+
+from wl_drake.control import CONTROLLERS, FORMULATIONS, SOLVERS
+from wl_drake.sim import PLANTS, CycleSettings
+from wl_drake.site import (
+    Scenario,
+    load_scenario,
+    load_typed,
+    parse_document,
+    read_text,
+    resolve_scenario,
+    shipped_scenarios,
+)
+
+
+def positive_int(text: str) -> int:
+    """Argument type: an integer > 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {v}")
+    return v
+
+
+def nonneg_int(text: str) -> int:
+    """Argument type: an integer >= 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def finite_float(text: str) -> float:
+    """Argument type: a float that is neither nan nor infinite."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def probability(text: str) -> float:
+    """Argument type: a float in [0, 1]."""
+    v = finite_float(text)
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {v:g}")
+    return v
+
+
+def add_scenario_arg(parser: argparse.ArgumentParser) -> None:
+    """``--scenario FILE``: a path, or the name of a shipped scenario (default: the shipped default)."""
+    names = ", ".join(shipped_scenarios())
+    parser.add_argument(
+        "--scenario",
+        metavar="FILE",
+        default=None,
+        help=f"scenario file (YAML or JSON) or name of a shipped one ({names}); default: default",
+    )
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Load the scenario chosen by ``--scenario`` (see :func:`add_scenario_arg`)."""
+    return load_scenario(resolve_scenario(args.scenario))
+
+
+def add_plan_arg(parser: argparse.ArgumentParser) -> None:
+    """``--plan FILE``: a saved plan to track instead of planning again."""
+    parser.add_argument("--plan", metavar="FILE", default=None,
+                        help="reuse a saved plan.json (from `wl-drake plan`) instead of planning again")
+
+
+def add_out_arg(parser: argparse.ArgumentParser, *, help: str | None = "output directory") -> None:
+    """``--out DIR`` (required). ``help=None`` for the commands whose ``--help`` has never described it."""
+    parser.add_argument("--out", required=True, metavar="DIR", help=help)
+
+
+def add_quiet_arg(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress output on stderr."""
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def add_controller_arg(parser: argparse.ArgumentParser, *, help: str | None = None) -> None:
+    """``--controller``: the one tracker of a closed loop (default: lpv)."""
+    parser.add_argument("--controller", choices=CONTROLLERS, default="lpv", help=help)
+
+
+def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str | None = None) -> None:
+    """``--controllers``: the trackers of a study (default: all)."""
+    parser.add_argument("--controllers", choices=CONTROLLERS, nargs="+", default=list(CONTROLLERS), help=help)
+
+
+def add_plant_arg(parser: argparse.ArgumentParser, *, default: str) -> None:
+    """``--plant``: the plant model the trackers drive."""
+    parser.add_argument("--plant", choices=PLANTS, default=default, help=f"plant model (default: {default})")
+
+
+def add_mpc_args(parser: argparse.ArgumentParser) -> None:
+    """The tracker's settings: ``--horizon``, ``--solver``, ``--formulation``, and ``--settings FILE``."""
+    parser.add_argument("--horizon", type=positive_int, default=None, help="MPC horizon N (default: 10)")
+    parser.add_argument("--solver", choices=SOLVERS, default=None, help="QP solver of LPV-/LTI-MPC (default: clarabel)")
+    parser.add_argument("--formulation", choices=FORMULATIONS, default=None,
+                        help="'physical' keeps the input-rate bounds (default), 'paper' drops them")
+    parser.add_argument("--settings", metavar="FILE", default=None, help="YAML/JSON file of CycleSettings overrides")
+
+
+def add_fault_args(parser: argparse.ArgumentParser) -> None:
+    """Fault injection: ``--inject-solver-failure-rate`` and ``--sensor-dropout-rate``."""
+    parser.add_argument("--inject-solver-failure-rate", type=probability, default=None, metavar="P",
+                        help="treat each tracker solve as failed with probability P (fault injection)")
+    parser.add_argument("--sensor-dropout-rate", type=probability, default=None, metavar="P",
+                        help="lose each measurement sample with probability P, holding the last (fault injection)")
+
+
+def add_loop_args(parser: argparse.ArgumentParser, *, plant_default: str = "kinematic") -> None:
+    """The options of one closed loop (run, compare, diagram, burden), read by :func:`settings_from_args`.
+
+    The sweep draws the offset and the seed per run, so it adds the other parts itself.
+    """
+    add_plant_arg(parser, default=plant_default)
+    add_mpc_args(parser)
+    parser.add_argument("--lateral-offset", type=finite_float, default=None, metavar="M",
+                        help="initial lateral offset of the rear axle, + to the left (default: 0.5)")
+    parser.add_argument("--seed", type=nonneg_int, default=None, help="disturbance/noise/fault seed (default: 0)")
+    add_fault_args(parser)
+    add_quiet_arg(parser)
+
+
+def add_view_args(parser: argparse.ArgumentParser) -> None:
+    """``--meshcat`` and ``--html FILE``: replay the logged runs (see ``commands._view``)."""
+    parser.add_argument("--meshcat", action="store_true",
+                        help="replay the cycle live in Meshcat after the run (prints the URL on stderr; "
+                             "on a terminal, Enter starts the replay and Enter quits)")
+    parser.add_argument("--html", metavar="FILE", default=None,
+                        help="save the cycle as a self-contained Meshcat HTML recording that plays offline")
+
+
+_SETTING_FLAGS = {"horizon": ("mpc", "horizon"), "solver": ("mpc", "solver"), "formulation": ("mpc", "formulation"),
+                  "lateral_offset": ("lateral_offset",), "seed": ("seed",),
+                  "inject_solver_failure_rate": ("inject_solver_failure_rate",),
+                  "sensor_dropout_rate": ("sensor_dropout_rate",)}
+"""Command-line flags that set a field of CycleSettings (flag dest -> field path)."""
+
+
+def settings_from_args(args) -> CycleSettings:
+    """CycleSettings from ``--settings FILE`` with the explicit flags on top, loaded and validated once."""
+    file = getattr(args, "settings", None)
+    data = parse_document(read_text(file, "settings file"), str(file), empty={}) if file else {}
+    for dest, path in _SETTING_FLAGS.items():
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        node = data
+        for key in path[:-1]:
+            node = node.setdefault(key, {}) if isinstance(node, dict) else node
+        if isinstance(node, dict):
+            node[path[-1]] = value
+    return load_typed(CycleSettings, data, source=str(file) if file else "settings")

@@ -1,0 +1,123 @@
+r"""Euler defects of the kinematic model (eq. 3) as one vectorised constraint with analytic gradients.
+
+Over variables ``[x_0..x_K, u_0..u_{K-1}]`` the defects ``x_{i+1} - G(x_i, u_i)``, i < K, are zero
+on a trajectory of the model. The planner (eq. 4, rear representation, several bindings of K
+knots) and NL-MPC (one binding over the horizon, either representation, optionally with a speed
+lag) both use this one class.
+
+* Rear representation: ``G = x + Ts f_rear(x, u)`` (eq. 3).
+* Front representation: the same Euler step of the rear-axle model written in front-axle
+  coordinates, ``G(y, u) = F(F^-1(y) + Ts f_rear(F^-1(y), u))`` with ``F = rear_to_front``, so
+  that a plan (Euler-consistent in the rear representation) is an exact solution at zero error.
+  With ``F(x) = x + h(theta, gamma)``: ``dG/dy = (I + Dh(x+)) (I + Ts A_r(x)) (I - Dh(x))``,
+  ``dG/du = (I + Dh(x+)) Ts B_r(x)``.
+* Speed lag (``alpha > 0``): the state gains the speed v, the input is the speed command,
+  ``v+ = v + alpha (v_ref - v)`` with the kinematics driven by v (:func:`augment`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wl_drake.model import (
+    VehicleParams,
+    f_rear_batch,
+    front_to_rear,
+    jacobians_rear,
+    rear_to_front,
+)
+from wl_drake.optim.autodiff import chain, values
+
+
+def augment(A: np.ndarray, B: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """Error dynamics with the speed lag: state [x_e, v_e], input [v_ref_e, gdot_e].
+
+    ``x_e+ = A x_e + B[:, 0] v_e + B[:, 1] gdot_e`` and ``v_e+ = (1 - alpha) v_e + alpha v_ref_e``.
+    """
+    N = A.shape[0]
+    Aa = np.zeros((N, 5, 5))
+    Aa[:, :4, :4] = A
+    Aa[:, :4, 4] = B[:, :, 0]
+    Aa[:, 4, 4] = 1.0 - alpha
+    Ba = np.zeros((N, 5, 2))
+    Ba[:, :4, 1] = B[:, :, 1]
+    Ba[:, 4, 0] = alpha
+    return Aa, Ba
+
+
+def offset_jacobian(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Dh (K, 4, 4) of the front-axle offset h(theta, gamma) = rear_to_front(x) - x."""
+    th, ga = x[:, 2], x[:, 3]
+    D = np.zeros((len(x), 4, 4))
+    D[:, 0, 2] = -p.L_r * np.sin(th) - p.L_f * np.sin(th + ga)
+    D[:, 0, 3] = -p.L_f * np.sin(th + ga)
+    D[:, 1, 2] = p.L_r * np.cos(th) + p.L_f * np.cos(th + ga)
+    D[:, 1, 3] = p.L_f * np.cos(th + ga)
+    return D
+
+
+class EulerDefects:
+    """``x_{i+1} - G(x_i, u_i)`` for K consecutive knots; a Drake constraint evaluator.
+
+    Call it on the stacked variables ``[x_0..x_K (n (K+1)), u_0..u_{K-1} (2 K)]``, floats or
+    AutoDiffXd; :attr:`sparsity` is its gradient sparsity pattern (declare it to the solver).
+    """
+
+    def __init__(self, K: int, Ts: float, p: VehicleParams, *, front: bool = False, alpha: float = 0.0):
+        self.K, self.Ts, self.p, self.front, self.alpha = K, Ts, p, front, alpha
+        n = self.n = 5 if alpha > 0.0 else 4
+        nx = n * (K + 1)
+        self.nvar = nx + 2 * K
+        # Row n i + r depends on all of x_i, on x_{i+1}[r] and on u_i.
+        self.sparsity = [
+            (n * i + r, c)
+            for i in range(K)
+            for r in range(n)
+            for c in [n * i + j for j in range(n)] + [n * (i + 1) + r, nx + 2 * i, nx + 2 * i + 1]
+        ]
+        J = np.zeros((n * K, self.nvar))
+        for i in range(K):
+            J[n * i:n * i + n, n * (i + 1):n * (i + 2)] = np.eye(n)
+        self._J0 = J
+
+    def _kinematic_input(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """[v, gdot] that drives the kinematics: the speed state under the lag model."""
+        return np.column_stack([x[:, 4], u[:, 1]]) if self.n == 5 else u
+
+    def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """G(x, u) for K knots (K, n): one Euler step in the chosen representation."""
+        p = self.p
+        uk = self._kinematic_input(x, u)
+        xr = front_to_rear(x[:, :4].T, p).T if self.front else x[:, :4]
+        xr_next = xr + self.Ts * f_rear_batch(xr, uk, p)
+        nxt = rear_to_front(xr_next.T, p).T if self.front else xr_next
+        if self.n == 5:
+            nxt = np.column_stack([nxt, x[:, 4] + self.alpha * (u[:, 0] - x[:, 4])])
+        return nxt
+
+    def __call__(self, z):
+        zv = values(z)
+        K, Ts, p, n = self.K, self.Ts, self.p, self.n
+        x = zv[:n * (K + 1)].reshape(K + 1, n)
+        u = zv[n * (K + 1):].reshape(K, 2)
+        value = (x[1:] - self.step(x[:-1], u)).ravel()
+        if z.dtype != object:
+            return value
+        uk = self._kinematic_input(x[:-1], u)
+        xr = front_to_rear(x[:-1, :4].T, p).T if self.front else x[:-1, :4]
+        A, B = jacobians_rear(xr, uk, p)
+        Gx = np.eye(4) + Ts * A
+        Gu = Ts * B
+        if self.front:
+            xr_next = xr + Ts * f_rear_batch(xr, uk, p)
+            Dn = np.eye(4) + offset_jacobian(xr_next, p)
+            Gx = Dn @ Gx @ (np.eye(4) - offset_jacobian(xr, p))
+            Gu = Dn @ Gu
+        if n == 5:
+            Gx, Gu = augment(Gx, Gu, self.alpha)
+        J = self._J0.copy()
+        nx = n * (K + 1)
+        for i in range(K):
+            J[n * i:n * i + n, n * i:n * i + n] = -Gx[i]
+            J[n * i:n * i + n, nx + 2 * i:nx + 2 * i + 2] = -Gu[i]
+        return chain(z, value, J)

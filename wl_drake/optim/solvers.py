@@ -1,0 +1,60 @@
+"""Solver options tuned for this problem family, written once for the planner and NL-MPC.
+
+Drake passes IPOPT no Hessian, so IPOPT runs limited-memory BFGS; both programs scale their cost
+to a Hessian near 2 I (the planner by lifting its input rates, NL-MPC by variable scaling), and
+L-BFGS starts at that curvature. SPRAL is Drake's IPOPT linear solver. Why each option, with the
+measurements: ``../docs/planner.md`` and ``shared/notes/planner-ipopt.md``.
+"""
+
+from __future__ import annotations
+
+from pydrake.solvers import (
+    IpoptSolver,
+    MathematicalProgramResult,
+    SnoptSolver,
+    SolverOptions,
+)
+
+TUNED_IPOPT = {
+    "limited_memory_initialization": "constant",
+    "limited_memory_init_val": 2.0,  # the scaled cost's curvature: L-BFGS starts right
+    "bound_push": 1e-6,
+    "bound_frac": 1e-6,
+    "spral_scaling": "none",
+    "spral_nemin": 4,
+    "print_level": 0,
+}
+"""IPOPT options both programs use (name -> value)."""
+
+
+def ipopt_options(**options) -> SolverOptions:
+    """:data:`TUNED_IPOPT` with ``options`` added or replacing entries."""
+    return solver_options(IpoptSolver.id(), {**TUNED_IPOPT, **options})
+
+
+def snopt_options(**options) -> SolverOptions:
+    """SNOPT options (SNOPT's own option names, e.g. ``"Major iterations limit"``)."""
+    return solver_options(SnoptSolver.id(), options)
+
+
+def solver_options(solver_id, options: dict) -> SolverOptions:
+    """A :class:`SolverOptions` holding ``options`` for the solver ``solver_id``."""
+    out = SolverOptions()
+    for name, value in options.items():
+        out.SetOption(solver_id, name, value)
+    return out
+
+
+def status_text(result: MathematicalProgramResult) -> str:
+    """The solver's own status words (IPOPT's, SNOPT's info code), for messages only.
+
+    Success is read from ``result.is_success()`` (Drake's ``SolutionResult``: IPOPT's
+    "acceptable point" counts as found), never from this text.
+    """
+    name = result.get_solver_id().name()
+    details = result.get_solver_details()
+    if name == IpoptSolver.id().name():
+        return details.ConvertStatusToString()
+    if name == SnoptSolver.id().name():
+        return f"info {details.info}"
+    return result.get_solution_result().name

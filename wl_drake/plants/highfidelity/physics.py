@@ -1,0 +1,358 @@
+r"""The physics of the high-fidelity plant as pure functions of floats: no Drake Context.
+
+:class:`~wl_drake.plants.highfidelity.system.HighFidelityWheelLoader` feeds them its state and
+command; the seeded ground and noise are in :mod:`wl_drake.plants.highfidelity.disturbances`.
+The articulated kinematic structure is that of :mod:`wl_drake.model.kinematics` (eq. 1); the
+equations below add what a tracker designed on it does not know about.
+
+State (:data:`HighFidelityState`)
+---------------------------------
+``[x_r, y_r, theta, gamma, speed, traction_level, brake_level, articulation_rate, slip_rear,
+slip_front, distance]``: pose as in :mod:`wl_drake.model.kinematics`; ``speed`` = v;
+``traction_level`` = F_t / F_max in [-1, 1] (lagged drive force); ``brake_level`` = F_b / F_b,max
+in [0, 1] (lagged brake demand); ``articulation_rate`` = omega (lagged hydraulic rate);
+``slip_rear``, ``slip_front`` = q_r, q_f (lateral slip ratios vy / |vx|); ``distance`` = s
+(travelled distance, m, the coordinate of the ground field). The forces are stored as levels
+because Drake's error control bounds the absolute error of every state alike (1e-4 by default): in
+newtons that would mean 1e-4 N and tiny steps; as levels it is ~20 N, negligible on a 20 t machine.
+
+Equations (e(a) = [cos a, sin a], n(a) = [-sin a, cos a], sat(x, a) = min(max(x, -a), a))
+------------------------------------------------------------------------------------------
+(H1) Payload, carried until ``payload_until_s`` = t_u, then dumped linearly over T_d::
+
+    m_p(t) = m_pay * clip(1 - (t - t_u) / T_d, 0, 1)
+
+(H2) Static axle loads (flat ground, straight vehicle; CG positions along the axis, x forward from
+the rear axle, wheelbase L = L_r + L_f; :func:`~wl_drake.plants.highfidelity.params.axle_loads`)::
+
+    N_f = g (m_rb c_r + m_fb (L_r + c_f) + m_p (L_r + d_p)) / L,   N_r = g m - N_f,   N = N_r + N_f = g m
+
+(H3) Hydraulic articulation (flow limit, first-order lag, end-of-stroke cushioning over the last
+delta_stop before the stop, so |gamma| never passes gamma_stop and no stiff contact is needed)::
+
+    omega'  = (sat(gdot_cmd, omega_max) - omega) / tau_h
+    gdot    = omega * clip((gamma_stop - sign(omega) gamma) / delta_stop, 0, 1)
+
+(H4) Kinematics with lateral slip velocities vy_r (along n(theta)) and vy_f (along
+n(theta + gamma)); with vy = 0 these are exactly :func:`wl_drake.model.f_rear`, eq. (1)::
+
+    thetadot_k = (v sin gamma - L_f gdot) / (L_r cos gamma + L_f)                 (eq. 1, no slip)
+    v_f        = v cos gamma + L_r thetadot_k sin gamma                            (front-axle speed)
+    vy_r = |v| q_r,   vy_f = |v_f| q_f
+    x_r' = v cos theta - vy_r sin theta,   y_r' = v sin theta + vy_r cos theta
+    theta' = thetadot_k + (vy_f - vy_r cos gamma) / (L_r cos gamma + L_f),   gamma' = gdot
+
+(the last line is the front-axle constraint pdot_f . n(theta + gamma) = vy_f, solved for theta').
+
+(H5) Lateral tire slip, first-order relaxation (relaxation length sigma; regular at standstill
+because the slip *velocity* is |vx| q, which vanishes with the speed)::
+
+    a_y,r = v thetadot_k,   a_y,f = v_f (thetadot_k + gdot)                      (centripetal)
+    F_req,i = N_i (a_y,i / g + G_i)      G_i = grad h(p_i) . n_i                  (cross-slope)
+    C_i = c_alpha N_ref (N_i / N_ref)^e                                           (cornering stiffness)
+    q_ss,i = -(mu N_i / C_i) artanh(sat(F_req,i / (mu N_i), 0.95))                (F_y = -mu N tanh(C q / mu N))
+    q_i' = (q_ss,i - q_i) (|vx_i| + v_relax) / sigma
+
+(H6) Drivetrain, brake, traction limits; the command splits into a drive and a brake part by the
+smoothed direction of motion s_v = tanh(v / v_dir)::
+
+    B = max(0, -s_v F_cmd)                      (brake demand: the part opposing motion)
+    T = F_cmd - sign(F_cmd) B                   (drive demand; all of F_cmd at rest)
+    F_t' = (sat(T, F_max) - F_t) / tau_t,   F_b' = (min(B, F_b,max) - F_b) / tau_b
+    F_drive = sat(F_t, min(F_max, mu N, P / max(|v|, v_eps)))                      (torque, friction, power)
+    F_brake = -min(F_b, mu N) tanh(v / v_brake)
+    F_x = sat(F_drive + F_brake, mu N)
+
+(H7) Axles (4WD, no inter-axle differential: both axles turn at one wheel speed). The force splits
+with the axle loads; when v_f != v (only while articulating, for L_f = L_r) the locked driveline
+winds up, pushing one axle and dragging the other::
+
+    F_w = sat_[lo, hi](c_x (N_r N_f / N) (v_f - v) / max(|v|, v_slip))           (scrub / wind-up)
+    F_xr = F_x N_r / N + F_w,   F_xf = F_x N_f / N - F_w
+    [lo, hi] keeps |F_xr| <= mu N_r and |F_xf| <= mu N_f (the shaft torque F_xr + F_xf = F_x holds)
+
+(H8) Longitudinal dynamics in the rear-axle speed v as generalised speed (virtual power of the axle
+forces, lambda = dv_f/dv = (L_r + L_f cos gamma) / (L_r cos gamma + L_f), = 1 for L_f = L_r), with
+M the kinetic-energy mass of both bodies and the payload at gdot = 0 (kappa = sin gamma /
+(L_r cos gamma + L_f), body j's CG at c_j ahead of the joint)::
+
+    M(gamma, m_p) v' = F_xr + lambda F_xf - c_rr(s) N tanh(v / v_rr),   s' = |v|
+    M = m_rot + m_rb (1 + c_r^2 kappa^2) + I_rb kappa^2 + I_fb kappa^2
+        + sum_j m_j (1 + kappa^2 (L_r^2 + c_j^2 + 2 L_r c_j cos gamma) - 2 kappa c_j sin gamma)
+
+(H9) Ground (``disturbances``): c_rr(s) = c_rr0 (1 + delta(s)), delta a seeded, smooth, periodic
+random field along the travelled distance (white noise smoothed by a Gaussian kernel, precomputed
+on a grid and interpolated); h(p) a seeded terrain with a mean cross-fall plus a few sinusoidal
+undulations, whose gradient G_i gives the cross-slope drift. Measurement noise: seeded Gaussian
+samples held over ``noise.period`` (a deterministic function of time).
+
+Switches: ``slip`` off removes the cornering slip and the wind-up (the cross-slope drift stays with
+``disturbances``); ``lags`` off makes omega, F_t, F_b follow their (limited) demands at once;
+``disturbances`` off sets delta = 0 and G_i = 0. With ``slip`` and ``disturbances`` off the pose
+obeys eq. (1) exactly for the plant's own v and gdot.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from pydrake.common.containers import namedview
+
+from wl_drake.model import VehicleParams
+from wl_drake.plants.highfidelity.disturbances import GroundField
+from wl_drake.plants.highfidelity.params import (
+    GRAVITY,
+    DrivetrainParams,
+    HighFidelityParams,
+    MassParams,
+    SteeringParams,
+    TireParams,
+)
+
+HighFidelityState = namedview("HighFidelityState", [
+    "x_r", "y_r", "theta", "gamma", "speed", "traction_level", "brake_level", "articulation_rate", "slip_rear",
+    "slip_front", "distance",
+])
+"""Names of the plant's continuous state (see the module docstring)."""
+
+_FIELDS = HighFidelityState.get_fields()
+_FIELD_SET = frozenset(_FIELDS)
+NUM_STATES = len(_FIELDS)
+"""Size of the continuous state."""
+
+_SLIP_RATIO_CLIP = 0.95  # F_req / (mu N) beyond this is sliding; artanh(0.95) = 1.83 caps q_ss
+
+
+def _clip(x: float, limit: float) -> float:
+    return -limit if x < -limit else (limit if x > limit else x)
+
+
+def pose(x: HighFidelityState) -> list[float]:
+    """``[x_r, y_r, theta, gamma]`` of a state."""
+    return [x.x_r, x.y_r, x.theta, x.gamma]
+
+
+def state_of(**fields: float) -> HighFidelityState:
+    """The state (or state derivative) with the named ``fields``; those not named are zero."""
+    # One list built by name: setting the view's fields one by one costs more than the physics.
+    if not fields.keys() <= _FIELD_SET:
+        raise TypeError(f"not fields of HighFidelityState: {sorted(fields.keys() - _FIELD_SET)}")
+    return HighFidelityState([fields.get(name, 0.0) for name in _FIELDS])
+
+
+class Actuators(NamedTuple):
+    """What the drivetrain, the brakes and the steering deliver (or are asked for), eq. (H3), (H6)."""
+
+    traction_force: float
+    """F_t (N), before the traction limits."""
+    brake_force: float
+    """F_b >= 0 (N), before the friction limit."""
+    articulation_rate: float
+    """omega (rad/s), before the end-of-stroke cushioning."""
+
+
+def payload_fraction(t: float, payload_until_s: float, dump_duration_s: float) -> float:
+    """m_p(t) / m_pay of eq. (H1), in [0, 1]."""
+    late = t - payload_until_s
+    if late <= 0.0:
+        return 1.0
+    if dump_duration_s <= 0.0 or late >= dump_duration_s:
+        return 0.0
+    return 1.0 - late / dump_duration_s
+
+
+def effective_mass(gamma: float, payload_mass: float, mass: MassParams, vehicle: VehicleParams) -> float:
+    """Kinetic-energy mass M(gamma, m_p) of eq. (H8) (kg)."""
+    L_r, L_f = vehicle.L_r, vehicle.L_f
+    sg, cg = math.sin(gamma), math.cos(gamma)
+    kappa = sg / (L_r * cg + L_f)
+    k2 = kappa * kappa
+
+    def front_item(m, c):
+        return m * (1.0 + k2 * (L_r * L_r + c * c + 2.0 * L_r * c * cg) - 2.0 * kappa * c * sg)
+
+    return (
+        mass.rotating_mass
+        + mass.rear_body_mass * (1.0 + mass.rear_body_cg**2 * k2)
+        + (mass.rear_body_yaw_inertia + mass.front_body_yaw_inertia) * k2
+        + front_item(mass.front_body_mass, mass.front_body_cg)
+        + front_item(payload_mass, mass.payload_offset)
+    )
+
+
+def traction_limit(v: float, normal_load: float, drivetrain: DrivetrainParams, tire: TireParams) -> float:
+    """Largest drive force min(F_max, mu N, P / max(|v|, v_eps)) of eq. (H6) (N) at speed ``v``, load N."""
+    return min(
+        drivetrain.max_traction_force,
+        tire.friction_coefficient * normal_load,
+        drivetrain.wheel_power / max(abs(v), drivetrain.power_speed_floor),
+    )
+
+
+def demands(v: float, traction_cmd: float, rate_cmd: float, drivetrain: DrivetrainParams,
+            steering: SteeringParams) -> Actuators:
+    """Limited demands sat(T, F_max), min(B, F_b,max), sat(gdot_cmd, omega_max) of eq. (H3), (H6)."""
+    s_v = math.tanh(v / drivetrain.direction_speed)
+    brake = max(0.0, -s_v * traction_cmd)
+    drive = traction_cmd - math.copysign(brake, traction_cmd)
+    return Actuators(
+        _clip(drive, drivetrain.max_traction_force),
+        min(brake, drivetrain.max_brake_force),
+        _clip(rate_cmd, steering.max_rate),
+    )
+
+
+def lagged_actuators(x: HighFidelityState, drivetrain: DrivetrainParams) -> Actuators:
+    """The actuator states of ``x`` in physical units (levels times their maxima)."""
+    return Actuators(
+        x.traction_level * drivetrain.max_traction_force,
+        x.brake_level * drivetrain.max_brake_force,
+        x.articulation_rate,
+    )
+
+
+def lag_rates(actual: Actuators, demand: Actuators, drivetrain: DrivetrainParams,
+              steering: SteeringParams) -> tuple[float, float, float]:
+    """Time derivatives of ``traction_level``, ``brake_level`` (1/s) and omega (rad/s^2), eq. (H3), (H6)."""
+    return (
+        (demand.traction_force - actual.traction_force)
+        / (drivetrain.traction_time_constant * drivetrain.max_traction_force),
+        (demand.brake_force - actual.brake_force) / (drivetrain.brake_time_constant * drivetrain.max_brake_force),
+        (demand.articulation_rate - actual.articulation_rate) / steering.time_constant,
+    )
+
+
+def stroke_limited_rate(omega: float, gamma: float, steering: SteeringParams) -> float:
+    """Articulation rate gdot of eq. (H3): omega faded to zero over the last cushion angle before the stop."""
+    if omega > 0.0:
+        room = (steering.stop_angle - gamma) / steering.cushion_angle
+    else:
+        room = (steering.stop_angle + gamma) / steering.cushion_angle
+    return omega * (0.0 if room < 0.0 else (1.0 if room > 1.0 else room))
+
+
+def slip_rate(q: float, F_req: float, N_i: float, speed_abs: float, tire: TireParams) -> float:
+    """q_i' of eq. (H5) for one axle: slip ratio ``q``, lateral force demand ``F_req`` (N), load ``N_i``."""
+    capacity = tire.friction_coefficient * N_i
+    C = tire.cornering_coefficient * tire.cornering_reference_load * (
+        N_i / tire.cornering_reference_load
+    ) ** tire.cornering_load_exponent
+    ratio = _clip(F_req / capacity, _SLIP_RATIO_CLIP)
+    q_ss = -(capacity / C) * math.atanh(ratio)
+    return (q_ss - q) * (speed_abs + tire.relaxation_speed_floor) / tire.relaxation_length
+
+
+class Evaluation(NamedTuple):
+    """Everything one instant's state and actuators determine: rates and the plant's force signals."""
+
+    state: HighFidelityState
+    """The state evaluated."""
+    actuators: Actuators
+    """The actuators it was evaluated with."""
+    rates: dict[str, float]
+    """Time derivatives of the state fields but the three actuator states (whose rates need the
+    command, :func:`lag_rates`), eq. (H4), (H5), (H8); ``state_of(**rates)`` is the derivative."""
+    articulation_rate: float
+    """gdot (rad/s), eq. (H3)."""
+    traction_force: float
+    """F_drive (N), eq. (H6)."""
+    brake_force: float
+    """F_brake (N), eq. (H6)."""
+    axle_forces: tuple[float, float]
+    """(F_xr, F_xf) (N), eq. (H7)."""
+    slip_velocities: tuple[float, float]
+    """(vy_r, vy_f) (m/s), eq. (H4)."""
+
+
+def evaluate(x: HighFidelityState, actuators: Actuators, *, normal_loads: tuple[float, float], payload_mass: float,
+             params: HighFidelityParams, vehicle: VehicleParams, ground: GroundField) -> Evaluation:
+    """Rates and signals of eq. (H3)-(H9) at state ``x`` with ``actuators`` = the lagged states (lags
+    on) or the limited demands (lags off); ``normal_loads`` = (N_r, N_f) and ``payload_mass`` (kg) at
+    this instant (eq. H1, H2)."""
+    tire = params.tire
+    N_r, N_f = normal_loads
+    # Each field read once: a view's field access costs more than the arithmetic on it.
+    x_r, y_r, theta, gamma, v = x.x_r, x.y_r, x.theta, x.gamma, x.speed
+    gdot = stroke_limited_rate(actuators.articulation_rate, gamma, params.steering)
+
+    # (H4) Kinematics (eq. 1) plus the lateral slip velocities.
+    L_r, L_f = vehicle.L_r, vehicle.L_f
+    sg, cg = math.sin(gamma), math.cos(gamma)
+    den = L_r * cg + L_f
+    thetadot_k = (v * sg - L_f * gdot) / den
+    v_f = v * cg + L_r * thetadot_k * sg
+    v_abs, v_f_abs = abs(v), abs(v_f)
+    q_r, q_f = x.slip_rear, x.slip_front
+    vy_r = v_abs * q_r
+    vy_f = v_f_abs * q_f
+    st, ct = math.sin(theta), math.cos(theta)
+
+    F_drive, F_brake, F_xr, F_xf = _axle_forces(actuators, v, v_f, N_r, N_f, params)
+    # (H8) with the rolling resistance of the ground field (H9).
+    N = N_r + N_f
+    lam = (L_r + L_f * cg) / den
+    c_rr = tire.rolling_resistance
+    if params.disturbances:
+        c_rr = max(0.0, c_rr * (1.0 + ground.delta(x.distance)))
+    F_roll = -c_rr * N * math.tanh(v / tire.rolling_resistance_speed)
+    M = effective_mass(gamma, payload_mass, params.mass, vehicle)
+
+    F_req_r, F_req_f = _lateral_force_demands((x_r, y_r, theta, gamma), v, v_f, thetadot_k, gdot, N_r, N_f, params,
+                                              vehicle, ground)
+
+    rates = dict(
+        x_r=v * ct - vy_r * st,
+        y_r=v * st + vy_r * ct,
+        theta=thetadot_k + (vy_f - vy_r * cg) / den,
+        gamma=gdot,
+        speed=(F_xr + lam * F_xf + F_roll) / M,
+        slip_rear=slip_rate(q_r, F_req_r, N_r, v_abs, tire),
+        slip_front=slip_rate(q_f, F_req_f, N_f, v_f_abs, tire),
+        distance=v_abs,
+    )
+    return Evaluation(x, actuators, rates, gdot, F_drive, F_brake, (F_xr, F_xf), (vy_r, vy_f))
+
+
+def _axle_forces(actuators: Actuators, v: float, v_f: float, N_r: float, N_f: float,
+                 params: HighFidelityParams) -> tuple[float, float, float, float]:
+    """(F_drive, F_brake, F_xr, F_xf) of eq. (H6), (H7) (N)."""
+    tire, drive = params.tire, params.drivetrain
+    N = N_r + N_f
+    mu = tire.friction_coefficient
+    F_drive = _clip(actuators.traction_force, traction_limit(v, N, drive, tire))
+    F_brake = -min(actuators.brake_force, mu * N) * math.tanh(v / drive.brake_speed)
+    F_x = _clip(F_drive + F_brake, mu * N)
+    F_r0 = F_x * N_r / N
+    F_f0 = F_x * N_f / N
+    F_w = 0.0
+    if params.slip:
+        stiffness = tire.longitudinal_slip_stiffness * N_r * N_f / N / max(abs(v), tire.slip_speed_floor)
+        F_w = stiffness * (v_f - v)
+        lo = max(-mu * N_r - F_r0, F_f0 - mu * N_f)
+        hi = min(mu * N_r - F_r0, F_f0 + mu * N_f)
+        F_w = lo if F_w < lo else (hi if F_w > hi else F_w)
+    return F_drive, F_brake, F_r0 + F_w, F_f0 - F_w
+
+
+def _lateral_force_demands(rear_pose: tuple[float, float, float, float], v: float, v_f: float, thetadot_k: float,
+                           gdot: float, N_r: float, N_f: float, params: HighFidelityParams, vehicle: VehicleParams,
+                           ground: GroundField) -> tuple[float, float]:
+    """(F_req,r, F_req,f) of eq. (H5) (N) at ``rear_pose`` = (x_r, y_r, theta, gamma): centripetal
+    (``slip``) plus cross-slope (``disturbances``)."""
+    F_req_r = F_req_f = 0.0
+    if params.slip:
+        F_req_r += N_r / GRAVITY * v * thetadot_k
+        F_req_f += N_f / GRAVITY * v_f * (thetadot_k + gdot)
+    if params.disturbances:
+        x_r, y_r, theta, gamma = rear_pose
+        st, ct = math.sin(theta), math.cos(theta)
+        gx, gy = ground.gradient(x_r, y_r)
+        F_req_r += N_r * (-gx * st + gy * ct)
+        phi = theta + gamma
+        sp, cp = math.sin(phi), math.cos(phi)
+        x_f = x_r + vehicle.L_r * ct + vehicle.L_f * cp
+        y_f = y_r + vehicle.L_r * st + vehicle.L_f * sp
+        gx, gy = ground.gradient(x_f, y_f)
+        F_req_f += N_f * (-gx * sp + gy * cp)
+    return F_req_r, F_req_f

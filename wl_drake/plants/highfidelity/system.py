@@ -1,0 +1,241 @@
+r"""``HighFidelityWheelLoader``: a ~20 t articulated wheel loader in place of the paper's AGX Dynamics.
+
+The paper (Sec. 4.1) evaluates its trackers on an AGX Dynamics model with a drivetrain, tire/soil
+contact, slip and uneven ground. This LeafSystem is the stand-in: it integrates the state and the
+equations (H1)-(H9) of :mod:`wl_drake.plants.highfidelity.physics` with the parameters of
+:mod:`wl_drake.plants.highfidelity.params`. ``docs/highfidelity_plant.md`` lists the parameter
+values with their sources and the step responses.
+
+Ports (fixed; trackers and the speed controller rely on them)
+--------------------------------------------------------------
+inputs
+    ``traction_cmd`` (N): longitudinal force at the wheels. Positive drives forward; a command that
+    opposes the motion brakes; at rest or while reversing a negative command drives in reverse.
+    ``articulation_rate_cmd`` (rad/s).
+outputs
+    ``state`` [x_r, y_r, theta, gamma] and ``speed`` (signed speed of the rear-axle centre along
+    theta, m/s): MEASURED (with noise when ``measurement_noise`` is on); ``front_state`` [x_f, y_f,
+    theta, gamma] computed from the measured ``state``; ``true_state``, ``true_speed`` (no noise);
+    ``articulation_rate`` (actual gammadot, rad/s); ``traction_force`` (drive force at the wheels after
+    its limits, N); ``brake_force`` (signed service-brake force, N); ``axle_forces`` (longitudinal tire
+    force [rear, front], N); ``slip_velocities`` (lateral slip velocity [rear, front], m/s, positive
+    along the body's left normal); ``payload_mass`` (kg). Every output is a function of time and
+    state, so the plant has no direct feedthrough, except that with ``lags`` off
+    ``articulation_rate``, ``traction_force``, ``brake_force``, ``axle_forces`` and
+    ``slip_velocities`` follow the command at once (``state`` and ``speed`` never do).
+
+Not modelled: the mass-matrix coupling between v and gdot (and dM/dt), yaw-inertia lag of the
+lateral dynamics, load transfer from acceleration/articulation, combined-slip friction (friction
+ellipse), longitudinal grade, tire/soil deformation and sinkage, the steering's pressure limit
+(the articulation is a flow-limited rate source, so the wind-up does not slow it), gears, bucket and
+boom motion, roll/pitch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from wl_drake.model import VehicleParams, rear_to_front
+from wl_drake.plants.highfidelity.params import HighFidelityParams, axle_loads, check_against_vehicle
+from wl_drake.plants.highfidelity.disturbances import GroundField, noise_table
+from wl_drake.plants.highfidelity.physics import (
+    Evaluation,
+    HighFidelityState,
+    demands,
+    evaluate,
+    lag_rates,
+    lagged_actuators,
+    payload_fraction,
+    pose,
+    state_of,
+    traction_limit,
+)
+
+
+class HighFidelityWheelLoader(LeafSystem):
+    """High-fidelity articulated wheel loader (the paper's AGX Dynamics stand-in); see the module docstring.
+
+    A :class:`~wl_drake.plants.interface.Plant`: input ports ``traction_cmd`` (N) and
+    ``articulation_rate_cmd`` (rad/s); output ports ``state``, ``speed``, ``front_state`` (measured),
+    ``true_state``, ``true_speed``, ``articulation_rate``, ``traction_force``, ``brake_force``,
+    ``axle_forces``, ``slip_velocities``, ``payload_mass``. ``params`` are validated here, once.
+    """
+
+    def __init__(
+        self,
+        *,
+        vehicle: VehicleParams | None = None,
+        params: HighFidelityParams | None = None,
+        payload_until_s: float = 0.0,
+        initial_state=(0.0, 0.0, 0.0, 0.0),
+        initial_speed: float = 0.0,
+    ):
+        super().__init__()
+        self.vehicle = vehicle or VehicleParams()
+        self.params = params or HighFidelityParams()
+        check_against_vehicle(self.params, self.vehicle)
+        if not math.isfinite(payload_until_s):
+            raise ValueError(f"payload_until_s: must be finite, got {payload_until_s}")
+        self.payload_until_s = float(payload_until_s)
+        p = self.params
+
+        self._N_r0, self._N_f0 = axle_loads(p.mass, self.vehicle, payload_mass=0.0)
+        N_r1, N_f1 = axle_loads(p.mass, self.vehicle, payload_mass=p.mass.payload_mass)
+        self._dN_r, self._dN_f = N_r1 - self._N_r0, N_f1 - self._N_f0
+        self._ground = GroundField(p.ground, p.seed)
+        self._noise = noise_table(p.noise, p.seed) if p.measurement_noise else None
+
+        self.DeclareContinuousState(BasicVector(self._initial_state(initial_state, initial_speed, 0.0)[:]))
+
+        self._traction_cmd_port = self.DeclareVectorInputPort("traction_cmd", 1)
+        self._rate_cmd_port = self.DeclareVectorInputPort("articulation_rate_cmd", 1)
+
+        state_only = {self.time_ticket(), self.xc_ticket()}
+        commands = {self.input_port_ticket(port.get_index()) for port in (self._traction_cmd_port, self._rate_cmd_port)}
+        # The physics of one (t, x) feeds five output ports and the derivatives: evaluated once per
+        # context. With the lags off the demands replace the actuator states, so it reads the command.
+        self._evaluation = self.DeclareCacheEntry(
+            description="physics evaluation (rates and force signals)",
+            value_producer=ValueProducer(allocate=Value[object](None).Clone, calc=self._calc_evaluation),
+            prerequisites_of_calc=state_only if p.lags else state_only | commands,
+        )
+        evaluated = {self._evaluation.ticket()}
+
+        self.DeclareVectorOutputPort("state", 4, self._calc_state, prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("speed", 1, self._calc_speed, prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("front_state", 4, self._calc_front_state, prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("true_state", 4, self._calc_true_state, prerequisites_of_calc={self.xc_ticket()})
+        self.DeclareVectorOutputPort("true_speed", 1, self._calc_true_speed, prerequisites_of_calc={self.xc_ticket()})
+        for name, size in (("articulation_rate", 1), ("traction_force", 1), ("brake_force", 1), ("axle_forces", 2),
+                           ("slip_velocities", 2)):
+            self.DeclareVectorOutputPort(name, size, self._signal_calc(name), prerequisites_of_calc=evaluated)
+        self.DeclareVectorOutputPort("payload_mass", 1, self._calc_payload, prerequisites_of_calc={self.time_ticket()})
+
+    # -- public helpers -------------------------------------------------------
+
+    def set_initial_state(self, context, x, v: float = 0.0, gdot: float = 0.0) -> None:
+        """Set pose ``x`` = [x_r, y_r, theta, gamma], speed ``v`` and articulation rate in this plant's ``context``.
+
+        The lag states start at rest (no traction or brake force, articulation rate ``gdot``), the
+        slip ratios and the travelled distance at zero.
+        """
+        context.SetContinuousState(self._initial_state(x, v, gdot)[:])
+
+    @staticmethod
+    def _initial_state(x, v: float, gdot: float) -> HighFidelityState:
+        x_r, y_r, theta, gamma = (float(c) for c in x)
+        return state_of(x_r=x_r, y_r=y_r, theta=theta, gamma=gamma, speed=float(v), articulation_rate=float(gdot))
+
+    def payload_on_board(self, t: float) -> float:
+        """Payload mass m_p(t) of eq. (H1) (kg)."""
+        return self.params.mass.payload_mass * self._payload_fraction(t)
+
+    def normal_loads(self, t: float) -> tuple[float, float]:
+        """Axle loads ``(N_r, N_f)`` of eq. (H2) at time ``t`` (N)."""
+        frac = self._payload_fraction(t)
+        return self._N_r0 + frac * self._dN_r, self._N_f0 + frac * self._dN_f
+
+    def traction_limit(self, t: float, v: float) -> float:
+        """Largest drive force at time ``t`` and speed ``v`` (N): min(F_max, mu N, P / max(|v|, v_eps))."""
+        return traction_limit(v, sum(self.normal_loads(t)), self.params.drivetrain, self.params.tire)
+
+    # -- dynamics -------------------------------------------------------------
+
+    def _payload_fraction(self, t: float) -> float:
+        return payload_fraction(t, self.payload_until_s, self.params.mass.dump_duration_s)
+
+    def _state(self, context) -> HighFidelityState:
+        # Python floats, not numpy scalars: the physics is scalar math and runs at every step.
+        return HighFidelityState(context.get_continuous_state_vector().CopyToVector().tolist())
+
+    def _command(self, context) -> tuple[float, float]:
+        return (float(self._traction_cmd_port.Eval(context)[0]), float(self._rate_cmd_port.Eval(context)[0]))
+
+    def _calc_evaluation(self, context, value) -> None:
+        p = self.params
+        x = self._state(context)
+        t = context.get_time()
+        if p.lags:
+            actuators = lagged_actuators(x, p.drivetrain)
+        else:
+            actuators = demands(x.speed, *self._command(context), p.drivetrain, p.steering)
+        value.set_value(evaluate(
+            x, actuators, normal_loads=self.normal_loads(t), payload_mass=self.payload_on_board(t), params=p,
+            vehicle=self.vehicle, ground=self._ground,
+        ))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        evaluation: Evaluation = self._evaluation.Eval(context)
+        p = self.params
+        if p.lags:
+            demand = demands(evaluation.state.speed, *self._command(context), p.drivetrain, p.steering)
+            traction, brake, articulation = lag_rates(evaluation.actuators, demand, p.drivetrain, p.steering)
+            rates = state_of(**evaluation.rates, traction_level=traction, brake_level=brake,
+                             articulation_rate=articulation)
+        else:
+            rates = state_of(**evaluation.rates)  # the actuators follow their demands: no lag states move
+        derivatives.get_mutable_vector().SetFromVector(rates[:])
+
+    # -- outputs --------------------------------------------------------------
+
+    def _signal_calc(self, name: str):
+        def calc(context, output):
+            value = getattr(self._evaluation.Eval(context), name)
+            output.SetFromVector(value if isinstance(value, tuple) else (value,))
+
+        return calc
+
+    def _noise_sample(self, t: float) -> np.ndarray | None:
+        if self._noise is None:
+            return None
+        # floor(t / period) with a guard so that t = k * period (controller instants) maps to k.
+        k = int(math.floor(t / self.params.noise.period + 1e-9))
+        return self._noise[k % len(self._noise)]
+
+    def _measured(self, context) -> np.ndarray:
+        """Measured [x_r, y_r, theta, gamma, speed]."""
+        x = self._state(context)
+        measured = np.array([*pose(x), x.speed])
+        noise = self._noise_sample(context.get_time())
+        return measured if noise is None else measured + noise
+
+    def _calc_state(self, context, output):
+        output.SetFromVector(self._measured(context)[:4])
+
+    def _calc_speed(self, context, output):
+        output.SetFromVector(self._measured(context)[4:5])
+
+    def _calc_front_state(self, context, output):
+        output.SetFromVector(rear_to_front(self._measured(context)[:4], self.vehicle))
+
+    def _calc_true_state(self, context, output):
+        output.SetFromVector(pose(self._state(context)))
+
+    def _calc_true_speed(self, context, output):
+        output.SetFromVector([self._state(context).speed])
+
+    def _calc_payload(self, context, output):
+        output.SetFromVector([self.payload_on_board(context.get_time())])
+
+
+def make_highfidelity_plant(
+    vehicle: VehicleParams,
+    params: HighFidelityParams | None = None,
+    *,
+    payload_until_s: float,
+    seed: int = 0,
+) -> HighFidelityWheelLoader:
+    """The high-fidelity plant named "plant"; ``seed`` replaces ``params.seed``.
+
+    ``payload_until_s``: the payload is on board until this time (the cycle builder passes N Ts,
+    the end of the pile -> truck half), then dumped over ``params.mass.dump_duration_s`` (eq. H1).
+    """
+    params = dataclasses.replace(params or HighFidelityParams(), seed=seed)
+    plant = HighFidelityWheelLoader(vehicle=vehicle, params=params, payload_until_s=payload_until_s)
+    plant.set_name("plant")
+    return plant

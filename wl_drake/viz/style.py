@@ -1,0 +1,79 @@
+"""What the 2D figures and the Meshcat drawings share: colours and the drawn shapes.
+
+Colours are matplotlib colour specs (names, hex, grey levels); :func:`rgba` turns one into
+Drake's ``Rgba`` for Meshcat. The bucket and the safety margins are drawn in both views from
+the same polygons, so a figure and a recording of one run show the same machine and site.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.colors import to_rgb
+from pydrake.geometry import Rgba
+
+from wl_drake.model import Rectangle, VehicleParams
+
+CONTROLLER_COLORS = {"nl": "#2ca02c", "lpv": "#1f77b4", "lti": "#d62728"}
+"""One colour per tracker, the same in every figure and recording."""
+_OTHER_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+
+HALF_COLORS = ("#1f77b4", "#ff7f0e")
+"""Colours of the planned halves (pile -> truck, truck -> pile) in the plan figure."""
+HALF_LABELS = ("pile \u2192 truck", "truck \u2192 pile")
+
+OBSTACLE_COLORS = {"pile": "#b08d57", "truck": "#7f8c99", "rock": "#8c7b70"}
+"""Fill colours of obstacles by name; others take OBSTACLE_DEFAULT_COLOR."""
+OBSTACLE_DEFAULT_COLOR = "#9a9a9a"
+
+BUCKET_DEPTH = 1.2
+"""Drawn bucket depth beyond the front body (m). Drawing only: the bucket is not part of the
+footprint (see VehicleParams)."""
+BUCKET_EXTRA_WIDTH = 0.2
+"""Drawn bucket width beyond the body width (m)."""
+
+
+def controller_color(name: str) -> str:
+    """The tracker's colour; unknown names get a fixed colour from their name."""
+    if name in CONTROLLER_COLORS:
+        return CONTROLLER_COLORS[name]
+    return _OTHER_COLORS[sum(map(ord, name)) % len(_OTHER_COLORS)]
+
+
+def obstacle_color(name: str) -> str:
+    """The fill colour of an obstacle by its name."""
+    return OBSTACLE_COLORS.get(name, OBSTACLE_DEFAULT_COLOR)
+
+
+def rgba(color, alpha: float = 1.0) -> Rgba:
+    """A matplotlib colour (name, hex, tuple) as Drake's Rgba."""
+    r, g, b = to_rgb(color)
+    return Rgba(r, g, b, alpha)
+
+
+def rounded_rectangle(rect: Rectangle, margin: float, points_per_corner: int = 12) -> np.ndarray:
+    """Outline (M, 2) of ``rect`` grown by ``margin``: the set at distance <= margin.
+
+    That is the Minkowski sum of the rectangle and a disc: straight edges moved out by
+    ``margin`` joined by quarter circles about the corners; the boundary is where the
+    signed distance of :mod:`wl_drake.model.geometry` equals ``margin``.
+    """
+    hx, hy = rect.half_extents
+    local = []
+    for k, (cx, cy) in enumerate(((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))):
+        a = np.linspace(k * np.pi / 2, (k + 1) * np.pi / 2, points_per_corner)
+        local.append(np.stack([cx + margin * np.cos(a), cy + margin * np.sin(a)], axis=1))
+    local = np.concatenate(local)
+    return local @ rect.rotation.T + np.asarray(rect.center, dtype=float)
+
+
+def bucket_polygon(x, p: VehicleParams) -> np.ndarray:
+    """The bucket (4, 2) as a rectangle ahead of the front body of rear-axle state ``x``:
+    corners at the nose left, lip left, lip right, nose right."""
+    x_r, y_r, theta, gamma = np.asarray(x, dtype=float)
+    e_r = np.array([np.cos(theta), np.sin(theta)])
+    e_f = np.array([np.cos(theta + gamma), np.sin(theta + gamma)])
+    n_f = np.array([-e_f[1], e_f[0]])
+    nose = np.array([x_r, y_r]) + p.L_r * e_r + (p.L_f + p.front_overhang) * e_f
+    lip = nose + BUCKET_DEPTH * e_f
+    hw = 0.5 * (p.width + BUCKET_EXTRA_WIDTH)
+    return np.array([nose + hw * n_f, lip + hw * n_f, lip - hw * n_f, nose - hw * n_f])
