@@ -18,15 +18,35 @@ The subpackages are the architecture (docs/architecture.md), each importing only
 (metrics, jobs, sweeps, figures) < ``cli``.
 """
 
-__version__ = "0.1.0"
-
-from wl_drake.analysis import compare, compute_metrics, run_cycle, table3  # noqa: E402
-from wl_drake.control import CONTROLLERS, MpcSettings, SpeedControllerParams, make_tracker  # noqa: E402
-from wl_drake.errors import PlanningError, SimulationError, UserError  # noqa: E402
-from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle  # noqa: E402
-from wl_drake.plants import HighFidelityParams, make_highfidelity_plant, make_kinematic_plant  # noqa: E402
-from wl_drake.sim import PLANTS, CycleSettings, RunResult, build_loading_cycle, simulate_cycle  # noqa: E402
-from wl_drake.site import ConfigError, Scenario, load_file, load_scenario, shipped_scenarios  # noqa: E402
+from wl_drake.analysis import compare, compute_metrics, run_cycle, table3
+from wl_drake.control import (
+           CONTROLLERS,
+           MpcSettings,
+           SpeedControllerParams,
+           make_tracker,
+)
+from wl_drake.errors import PlanningError, SimulationError, UserError
+from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
+from wl_drake.plants import (
+           HighFidelityParams,
+           make_highfidelity_plant,
+           make_kinematic_plant,
+)
+from wl_drake.sim import (
+           PLANTS,
+           CycleSettings,
+           RunResult,
+           build_loading_cycle,
+           simulate_cycle,
+)
+from wl_drake.site import (
+           ConfigError,
+           Scenario,
+           load_file,
+           load_scenario,
+           shipped_scenarios,
+)
+from wl_drake.version import __version__
 
 __all__ = ["CONTROLLERS", "ConfigError", "CycleSettings", "HighFidelityParams", "MpcSettings", "PLANTS", "Plan",
            "PlannerOptions", "PlanningError", "RunResult", "Scenario", "SimulationError", "SpeedControllerParams",

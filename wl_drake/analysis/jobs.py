@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from wl_drake import __version__
 from wl_drake.analysis.metrics import compute_metrics
 from wl_drake.analysis.report import (
     angles_figure,
@@ -36,6 +35,7 @@ from wl_drake.control import LABELS, controller_label  # noqa: F401
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
 from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
+from wl_drake.version import __version__
 
 PAPER_TABLE3 = {"nl": 0.103, "lpv": 0.120, "lti": 0.246}
 """The paper's mean absolute tracking errors (m), Table 3."""

@@ -25,7 +25,6 @@ import argparse
 import os
 import sys
 
-from wl_drake import __version__
 from wl_drake.analysis import (
     burden,
     burden_table,
@@ -69,6 +68,7 @@ from wl_drake.site import (
     resolve_scenario,
     shipped_scenarios,
 )
+from wl_drake.version import __version__
 from wl_drake.viz import record_cycle_html, serve_replay
 
 PROG = "wl-drake"

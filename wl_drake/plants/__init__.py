@@ -17,11 +17,11 @@ from wl_drake.plants.highfidelity import (
     TireParams,
     axle_loads,
     benchmark_commands,
+    check_against_vehicle,
     effective_mass,
     make_highfidelity_plant,
     simulate_open_loop,
     step_responses,
-    check_against_vehicle,
 )
 from wl_drake.plants.interface import PLANT_INPUT_PORTS, PLANT_OUTPUT_PORTS, Plant
 from wl_drake.plants.kinematic import (

@@ -30,7 +30,12 @@ from wl_drake.control import (
     make_tracker,
 )
 from wl_drake.planning import Plan
-from wl_drake.plants import Plant, SensorDropout, make_highfidelity_plant, make_kinematic_plant
+from wl_drake.plants import (
+    Plant,
+    SensorDropout,
+    make_highfidelity_plant,
+    make_kinematic_plant,
+)
 from wl_drake.sim.settings import PLANTS, CycleSettings
 from wl_drake.site import validate_tree
 

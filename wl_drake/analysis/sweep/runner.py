@@ -32,7 +32,6 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from wl_drake import __version__
 from wl_drake.analysis.jobs import get_plan
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
 from wl_drake.analysis.sweep.figure import sweep_figure
@@ -50,6 +49,7 @@ from wl_drake.control import CONTROLLERS
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, load_plan
 from wl_drake.sim import PLANTS, CycleSettings
+from wl_drake.version import __version__
 
 CSV_NAME = "sweep.csv"
 SUMMARY_NAME = "summary.json"

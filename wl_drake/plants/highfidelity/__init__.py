@@ -20,7 +20,14 @@ from wl_drake.plants.highfidelity.params import (
     axle_loads,
     check_against_vehicle,
 )
-from wl_drake.plants.highfidelity.physics import NUM_STATES, HighFidelityState, effective_mass
-from wl_drake.plants.highfidelity.system import HighFidelityWheelLoader, make_highfidelity_plant
+from wl_drake.plants.highfidelity.physics import (
+    NUM_STATES,
+    HighFidelityState,
+    effective_mass,
+)
+from wl_drake.plants.highfidelity.system import (
+    HighFidelityWheelLoader,
+    make_highfidelity_plant,
+)
 
 __all__ = ["ARTICULATION_STEP", "DrivetrainParams", "GRAVITY", "GroundParams", "HighFidelityParams", "HighFidelityState", "HighFidelityWheelLoader", "MassParams", "NUM_STATES", "NoiseParams", "OpenLoopRun", "SteeringParams", "TRACTION_STEP", "TireParams", "axle_loads", "benchmark_commands", "effective_mass", "make_highfidelity_plant", "simulate_open_loop", "step_responses", "check_against_vehicle"]

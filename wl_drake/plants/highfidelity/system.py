@@ -41,8 +41,12 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from wl_drake.model import VehicleParams, rear_to_front
-from wl_drake.plants.highfidelity.params import HighFidelityParams, axle_loads, check_against_vehicle
 from wl_drake.plants.highfidelity.disturbances import GroundField, noise_table
+from wl_drake.plants.highfidelity.params import (
+    HighFidelityParams,
+    axle_loads,
+    check_against_vehicle,
+)
 from wl_drake.plants.highfidelity.physics import (
     Evaluation,
     HighFidelityState,
