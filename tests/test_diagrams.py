@@ -1,5 +1,6 @@
 """The exported diagram graphs in diagrams/ are current artefacts of the builder."""
 
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -30,3 +31,24 @@ def test_cli_diagram_export_matches_the_builder(tmp_path):
     text = paths[0].read_text()
     for name in NAMES:
         assert name in text
+
+
+_SYSTEM_ID = re.compile(r"(?<=digraph _)\d+|(?<=cluster)\d+|(?<=clusters)\d+|(?<=\bs)\d+")
+
+
+def _normalised(dot: str) -> list[str]:
+    """The graph's lines without what changes from run to run: system ids (a process-wide counter)
+    replaced by their rank, and the edge order."""
+    rank = {n: str(i) for i, n in enumerate(sorted({int(m) for m in _SYSTEM_ID.findall(dot)}))}
+    return sorted(_SYSTEM_ID.sub(lambda m: rank[int(m.group())], dot).splitlines())
+
+
+@pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.dot")), ids=lambda p: p.stem)
+def test_committed_diagrams_are_current(tmp_path, path, default_scenario, default_plan):
+    """Issue 15, item 18: `wl-drake diagram` rewrote the committed graphs with a 20-line diff."""
+    _, controller, plant = path.stem.rsplit("_", 2)
+    fresh = export_diagram(default_scenario, default_plan, controller=controller, plant=plant,
+                           settings=CycleSettings(), out=tmp_path)[0]
+    assert _normalised(fresh.read_text()) == _normalised(path.read_text()), (
+        f"{path.name} is stale: regenerate with `wl-drake diagram --controller {controller} --plant {plant} "
+        f"--out diagrams`")

@@ -8,12 +8,10 @@ measurements: ``../docs/planner.md`` and ``shared/notes/planner-ipopt.md``.
 
 from __future__ import annotations
 
-from pydrake.solvers import (
-    IpoptSolver,
-    MathematicalProgramResult,
-    SnoptSolver,
-    SolverOptions,
-)
+import contextlib
+import logging
+
+from pydrake.solvers import IpoptSolver, MathematicalProgramResult, SnoptSolver, SolverOptions
 
 TUNED_IPOPT = {
     "limited_memory_initialization": "constant",
@@ -58,3 +56,16 @@ def status_text(result: MathematicalProgramResult) -> str:
     if name == SnoptSolver.id().name():
         return f"info {details.info}"
     return result.get_solution_result().name
+
+
+@contextlib.contextmanager
+def drake_warnings_silenced():
+    """Drake's warnings (e.g. "IPOPT terminated after exceeding the maximum iteration limit") off
+    for the block: the caller reports the outcome itself, in one line."""
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)

@@ -10,6 +10,7 @@ from wl_drake.planning.plan import (
     cusp_indices,
     driving_direction,
     load_plan,
+    verify_plan,
     min_footprint_clearance,
     point_clearances,
     verify_half,
@@ -23,4 +24,4 @@ from wl_drake.planning.planner import (
     plan_half,
 )
 
-__all__ = ["GuessConfig", "HALF_NAMES", "HalfCheck", "HalfProblem", "MOVING_SPEED", "Plan", "PlanHalf", "PlannerOptions", "build_half_program", "cusp_count", "cusp_indices", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "point_clearances", "verify_half"]
+__all__ = ["GuessConfig", "HALF_NAMES", "HalfCheck", "HalfProblem", "MOVING_SPEED", "Plan", "PlanHalf", "PlannerOptions", "build_half_program", "cusp_count", "cusp_indices", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "point_clearances", "verify_half", "verify_plan"]

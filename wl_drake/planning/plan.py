@@ -10,6 +10,7 @@ of eq. (3), endpoints, bounds, input rates, clearances and cusps.
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake.errors import UserError
+from wl_drake.site import read_text
 from wl_drake.model import (
     Rectangle,
     VehicleParams,
@@ -129,26 +131,59 @@ class Plan:
 
 
 def load_plan(path: str | os.PathLike, scenario=None) -> Plan:
-    """Load ``plan.json``; with ``scenario`` given, refuse a plan made for another site."""
+    """Load ``plan.json``; with ``scenario`` given, refuse a plan made for another site and
+    re-verify it against the site (:func:`verify_plan`: the checks ``plan`` runs, without the solver)."""
     path = Path(path)
+    text = read_text(path, "plan file")
     try:
-        data = json.loads(path.read_text())
-    except OSError as e:
-        raise UserError(f"{path}: cannot read plan: {e.strerror or e}") from None
+        data = json.loads(text)
     except json.JSONDecodeError as e:
         raise UserError(f"{path}: not a plan file (invalid JSON: {e.msg}, line {e.lineno})") from None
     try:
         plan = Plan.from_dict(data)
-    except (KeyError, TypeError, ValueError) as e:
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise UserError(f"{path}: not a plan file ({type(e).__name__}: {e})") from None
-    if len(plan.halves) != 2 or any(h.x.shape != (plan.N + 1, 4) for h in plan.halves):
+    if len(plan.halves) != 2 or any(h.x.shape != (plan.N + 1, 4) or h.u.shape != (plan.N + 1, 2)
+                                    or h.t.shape != (plan.N + 1,) for h in plan.halves):
         raise UserError(f"{path}: not a plan file (expected two halves of N+1 = {plan.N + 1} knots)")
-    if scenario is not None and plan.scenario_sha256 != scenario.sha256():
-        raise UserError(
-            f"{path}: plan was made for scenario '{plan.scenario}' (sha256 {plan.scenario_sha256[:12]}...), "
-            f"not for '{scenario.name}' (sha256 {scenario.sha256()[:12]}...); plan again with `wl-drake plan`"
-        )
+    if scenario is not None:
+        if plan.scenario_sha256 != scenario.sha256():
+            raise UserError(
+                f"{path}: plan was made for scenario '{plan.scenario}' (sha256 {plan.scenario_sha256[:12]}...), "
+                f"not for '{scenario.name}' (sha256 {scenario.sha256()[:12]}...); plan again with `wl-drake plan`"
+            )
+        problems = verify_plan(plan, scenario)
+        if problems:
+            raise UserError(f"{path}: the plan fails its re-verification against site '{scenario.name}': "
+                            f"{problems[0]}; plan again with `wl-drake plan`")
     return plan
+
+
+def verify_plan(plan: Plan, scenario) -> list[str]:
+    """What is wrong with ``plan`` on ``scenario`` (empty when nothing): the sampling (Ts, N, knot
+    times), the vehicle, finite knots, and per half :func:`verify_half` (dynamics residual of
+    eq. 3, endpoints, input and articulation limits, input rates, clearance, one cusp)."""
+    out = []
+    if not (math.isfinite(plan.Ts) and plan.Ts == scenario.planner.Ts):
+        out.append(f"Ts = {plan.Ts!r} s, the site's planner.Ts is {scenario.planner.Ts:g} s")
+    if plan.N != scenario.planner.N:
+        out.append(f"N = {plan.N}, the site's planner.N is {scenario.planner.N}")
+    if plan.vehicle != asdict(scenario.vehicle):
+        out.append("its vehicle differs from the site's")
+    if out:
+        return out
+    ends = [(scenario.loading_pose, scenario.unloading_pose), (scenario.unloading_pose, scenario.loading_pose)]
+    for half, (start, goal) in zip(plan.halves, ends):
+        arrays = (half.t, half.x, half.u)
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            out.append(f"{half.name}: non-finite knots")
+            continue
+        if np.abs(np.diff(half.t) - plan.Ts).max() > 1e-9 * plan.Ts:
+            out.append(f"{half.name}: knot times are not spaced by Ts = {plan.Ts:g} s")
+            continue
+        check = verify_half(half, start, goal, scenario.vehicle, scenario.rectangles(), scenario.safety_distance)
+        out += [f"{half.name}: {v}" for v in check.violations()]
+    return out
 
 
 def driving_direction(v: np.ndarray, threshold: float = MOVING_SPEED) -> np.ndarray:

@@ -45,7 +45,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
 
 from wl_drake.errors import PlanningError
 from wl_drake.model import (
@@ -56,6 +56,7 @@ from wl_drake.model import (
 from wl_drake.optim import (
     EulerDefects,
     chain,
+    drake_warnings_silenced,
     ipopt_options,
     snopt_options,
     status_text,
@@ -294,7 +295,8 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
         else:
             raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'ipopt' or 'snopt')")
         t0 = time.perf_counter()
-        result = solver.Solve(prog, guess, options)
+        with drake_warnings_silenced():  # a failure is reported once, by the PlanningError below
+            result = solver.Solve(prog, guess, options)
         solve_time = time.perf_counter() - t0
         iterations = _iterations_from(out_file) if out_file else None
 
@@ -322,7 +324,13 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
         worst = problems[0] if problems else "none of the checked constraints (the solver still failed)"
         # A solver failure gets a hint at what to change; a solved plan that fails a check
         # (a second cusp, say) is described by that check alone.
-        hint = "" if acceptable else _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
+        if acceptable:
+            hint = ""
+        elif result.get_solution_result() == SolutionResult.kIterationLimit:
+            hint = (f"; the solver stopped at its iteration limit ({cfg.max_iterations}): raise it "
+                    f"(`wl-drake plan --max-iterations`, default {PlannerOptions().max_iterations})")
+        else:
+            hint = _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
         if cfg.articulation_margin > 0:
             hint += (f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
                      f"one may plan this site")

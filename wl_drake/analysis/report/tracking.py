@@ -201,7 +201,7 @@ def commands_figure(result, plan: Plan, *, controller: str = "lpv") -> Figure:
     response (finite difference of the logged gamma). Commands are held between
     tracker steps, so they are drawn as steps.
     """
-    fig = Figure(figsize=(10.0, 6.5), layout="constrained")
+    fig = Figure(figsize=(12.0, 6.5), layout="constrained")
     ax_v, ax_g = fig.subplots(2, 1, sharex=True)
     p = plan.vehicle_params()
     t_plan, u_plan = _cycle_inputs(plan)
@@ -221,7 +221,8 @@ def commands_figure(result, plan: Plan, *, controller: str = "lpv") -> Figure:
             ax.axhline(s * bound, color="0.5", ls=":", lw=1.0)
         _half_markers(ax, plan)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8.5, loc="upper right")
+        # Beside the axes, not on them: the commands fill the whole cycle.
+        ax.legend(fontsize=8.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax_v.set_ylabel("speed (m/s)")
     ax_g.set_ylabel("articulation rate (rad/s)")
     ax_g.set_xlabel("t (s)")

@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 from wl_drake.analysis.metrics import DIVERGENCE_M
 from wl_drake.analysis.sweep.rows import _controllers
 from wl_drake.control import controller_label
+from wl_drake.viz import controller_color
 
 
 def sweep_figure(rows: list[dict], *, order=(), fig: Figure | None = None) -> Figure:
@@ -27,12 +28,13 @@ def sweep_figure(rows: list[dict], *, order=(), fig: Figure | None = None) -> Fi
                          and r[col] is not None and math.isfinite(r[col])])
             if len(v) == 0:
                 continue
-            ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post",
+            ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", color=controller_color(c),
                     label=f"{controller_label(c)} (n = {len(v)}, p95 {np.percentile(v, 95):.3f} m)")
         if col == "max_tracking_error_m":
             ax.axvline(DIVERGENCE_M, color="0.4", linestyle="--", linewidth=1.0)
-            ax.annotate(f"diverged above {DIVERGENCE_M:g} m", (DIVERGENCE_M, 0.05), xytext=(4, 0),
-                        textcoords="offset points", fontsize=8, color="0.3")
+            # Upright beside the line, in the upper half: the legend sits in the lower right.
+            ax.annotate(f"diverged above {DIVERGENCE_M:g} m", (DIVERGENCE_M, 0.97), xytext=(-3, 0),
+                        textcoords="offset points", fontsize=8, color="0.3", rotation=90, ha="right", va="top")
         ax.set_xlabel(f"{title.split('per-run ')[1]} (m)")
         ax.set_ylabel("fraction of runs")
         ax.set_title(title)
