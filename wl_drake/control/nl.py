@@ -89,7 +89,7 @@ class _Program:
 
 
 class NlMpc(TrackerCore):
-    """NL-MPC: IPOPT on the nonlinear Euler model, warm-started from the shifted solution."""
+    """NL-MPC: the nonlinear Euler model through SNOPT (or IPOPT), warm-started from the shifted solution."""
 
     name = "nl"
 

@@ -25,7 +25,7 @@ class NominalWindow:
     """Planned states and inputs over a horizon, starting at the current knot.
 
     Its arrays are views of the plan: read them, do not write them. (Not a frozen
-    dataclass: one is made per tracker step, and a frozen one costs ~2x to make.)"""
+    dataclass: one is made per tracker step, and a frozen one is slower to make.)"""
 
     half: int
     """Index of the half being tracked (0 or 1)."""

@@ -159,8 +159,8 @@ def rear_to_front(x, p: VehicleParams) -> np.ndarray:
 
 
 def rear_to_front_point(x, p: VehicleParams) -> np.ndarray:
-    """:func:`rear_to_front` of one float state, in scalar math (numpy costs ~10x more on four
-    numbers; this runs at every tracker step)."""
+    """:func:`rear_to_front` of one float state, in scalar math: numpy's per-call overhead
+    dominates on four numbers, and this runs at every tracker step (docs/performance.md)."""
     x_r, y_r, theta, gamma = (float(c) for c in x)
     a = theta + gamma
     return np.array([x_r + p.L_r * math.cos(theta) + p.L_f * math.cos(a),
