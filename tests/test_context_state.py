@@ -1,0 +1,82 @@
+"""What evolves during a run lives in the Context (issue 11): a Simulator re-initialised on the same
+context reproduces the run exactly, and two diagrams side by side share nothing."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from wl_drake.control import step_records
+from wl_drake.sim import CycleSettings, build_loading_cycle, initial_state
+
+T_END = 12.0
+"""Seconds simulated: past the first cusp of the default plan, so both representations run."""
+
+
+def _settings(controller):
+    # Fault injection and sensor dropouts on: their draws must come from the step index, not from
+    # a generator on the system; NL-MPC's wall-time limit off so that timing cannot change a step.
+    s = CycleSettings(inject_solver_failure_rate=0.2, sensor_dropout_rate=0.1, seed=4)
+    s.mpc.nl_max_time_s = 1e6
+    return s
+
+
+def _logs(systems, context):
+    out = {}
+    for name in ("state_log", "command_log", "step_log"):
+        log = getattr(systems, name).FindLog(context)
+        out[name] = log.data().copy()
+    # the wall time of each step is data about the machine, not about the run
+    out["step_log"][1] = 0.0
+    return out
+
+
+def _start(diagram, systems, scenario, settings):
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    plant_context = systems.plant.GetMyMutableContextFromRoot(root)
+    systems.plant.set_initial_state(plant_context, initial_state(scenario, settings), 0.0)
+    return simulator
+
+
+@pytest.mark.parametrize("controller", ["lpv", "nl"])
+def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario, default_plan):
+    settings = _settings(controller)
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller=controller,
+                                           plant="highfidelity", settings=settings)
+    simulator = _start(diagram, systems, default_scenario, settings)
+    initial = simulator.get_context().Clone()
+    simulator.Initialize()
+    simulator.AdvanceTo(T_END)
+    first = _logs(systems, simulator.get_context())
+    # The same system objects, a copy of the same initial context, a new integrator: nothing that
+    # the first run changed may leak into the second (the integrator's step-size history is not ours).
+    again = Simulator(diagram, initial)
+    again.Initialize()
+    again.AdvanceTo(T_END)
+    second = _logs(systems, again.get_context())
+    assert any(not r.success for r in step_records(systems.step_log.FindLog(again.get_context())))
+    for name in first:
+        np.testing.assert_array_equal(first[name], second[name], err_msg=name)
+
+
+def test_two_diagrams_side_by_side_share_nothing(default_scenario, default_plan):
+    """Interleaving two loops of the same trackers gives each the run it has alone."""
+    settings = _settings("lpv")
+    pairs = [build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="highfidelity",
+                                 settings=settings) for _ in range(2)]
+    sims = [_start(d, s, default_scenario, settings) for d, s in pairs]
+    for sim in sims:
+        sim.Initialize()
+    for t in np.arange(1.0, T_END + 1e-9, 1.0):
+        for sim in sims:
+            sim.AdvanceTo(t)
+    alone_d, alone_s = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="highfidelity",
+                                           settings=settings)
+    alone = _start(alone_d, alone_s, default_scenario, settings)
+    alone.Initialize()
+    alone.AdvanceTo(T_END)
+    reference = _logs(alone_s, alone.get_context())
+    for (_, systems), sim in zip(pairs, sims):
+        logs = _logs(systems, sim.get_context())
+        for name in reference:
+            np.testing.assert_array_equal(logs[name], reference[name], err_msg=name)
