@@ -8,6 +8,7 @@
   and :mod:`~wl_drake.control.lti`; :mod:`~wl_drake.control.nl`: NL-MPC.
 * :mod:`~wl_drake.control.core`, :mod:`~wl_drake.control.tracker`, :mod:`~wl_drake.control.fallback`:
   the core contract, the tracker LeafSystem, the fallback after a failed step.
+* :mod:`~wl_drake.control.supervisor`: the safety supervisor between the tracker and the plant.
 * :mod:`~wl_drake.control.registry`: names -> cores; :mod:`~wl_drake.control.speed_controller`.
 """
 
@@ -50,6 +51,8 @@ from wl_drake.control.settings import (
                                        MpcSettings,
 )
 from wl_drake.control.speed_controller import SpeedController, SpeedControllerParams
+from wl_drake.control.supervisor import (STOP_FIELDS, STOP_REASONS, SafeStop, SafetySupervisor, SupervisorSettings,
+                                         predicted_clearance)
 from wl_drake.control.tracker import (
                                        STEP_INFO_FIELDS,
                                        STEP_STATUSES,
@@ -63,6 +66,7 @@ __all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "
            "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
            "MpcTracker", "NL_SOLVERS", "NlMpc", "NominalWindow", "PAPER_ORDER", "PlanPreview", "PlannedTrajectory",
            "QpSolution", "REPRESENTATIONS", "SOLVERS", "STEP_INFO_FIELDS", "STEP_STATUSES", "SpeedController",
-           "SpeedControllerParams", "StepOutcome", "StepRecord", "TrackerCore", "articulation_guard",
+           "SafeStop", "SafetySupervisor", "STOP_FIELDS", "STOP_REASONS", "SpeedControllerParams", "StepOutcome",
+           "SupervisorSettings", "predicted_clearance", "StepRecord", "TrackerCore", "articulation_guard",
            "controller_label", "error_frame", "fallback_sequence", "locate", "make_tracker", "nominal_window",
            "ordered", "reference_at", "speed_lag_alpha", "step_records", "use_front"]

@@ -26,6 +26,7 @@ from wl_drake.control import (
     FaultInjection,
     MpcTracker,
     PlannedTrajectory,
+    SafetySupervisor,
     SpeedController,
     make_tracker,
 )
@@ -53,11 +54,13 @@ class CycleSystems:
     speed_log: VectorLogSink
     """True plant speed."""
     command_log: VectorLogSink
-    """Tracker command [v_ref, gdot_cmd]."""
+    """Command sent to the machine [v_ref, gdot_cmd]: the tracker's, or the supervisor's when it is on."""
     reference_log: VectorLogSink
     """Held plan reference x_ref."""
     step_log: VectorLogSink
     """The tracker's ``step_info`` at its period: the record of every step."""
+    supervisor: SafetySupervisor | None = None
+    """Present when ``settings.supervisor.enabled``."""
     sensor_dropout: SensorDropout | None = None
     """Present when ``sensor_dropout_rate > 0``."""
 
@@ -117,11 +120,21 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         measured_state, measured_speed = dropout.GetOutputPort("state"), dropout.GetOutputPort("speed")
     c(measured_state, tracker.GetInputPort("state"))
     c(measured_speed, tracker.GetInputPort("speed"))
-    c(tracker.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
+    # The command the machine gets: the tracker's, or the supervisor's approval of it.
+    commands = tracker
+    supervisor = None
+    if settings.supervisor.enabled:
+        supervisor = builder.AddNamedSystem("supervisor", SafetySupervisor(
+            scenario.rectangles(), scenario.vehicle, plan.Ts, settings.supervisor))
+        c(measured_state, supervisor.GetInputPort("state"))
+        c(measured_speed, supervisor.GetInputPort("speed"))
+        c(tracker.GetOutputPort("u_cmd"), supervisor.GetInputPort("u_cmd"))
+        commands = supervisor
+    c(commands.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
     # The speed loop runs on the machine at a high rate: it sees the plant's speed directly.
     c(plant_sys.GetOutputPort("speed"), speed.GetInputPort("speed"))
     c(speed.GetOutputPort("traction_cmd"), plant_sys.GetInputPort("traction_cmd"))
-    c(tracker.GetOutputPort("articulation_rate_cmd"), plant_sys.GetInputPort("articulation_rate_cmd"))
+    c(commands.GetOutputPort("articulation_rate_cmd"), plant_sys.GetInputPort("articulation_rate_cmd"))
 
     def log(name, port, n, period=settings.log_period):
         sink = builder.AddNamedSystem(name, VectorLogSink(n, period))
@@ -135,10 +148,11 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         plant=plant_sys,
         state_log=log("state_logger", plant_sys.GetOutputPort("true_state"), 4),
         speed_log=log("speed_logger", plant_sys.GetOutputPort("true_speed"), 1),
-        command_log=log("command_logger", tracker.GetOutputPort("u_cmd"), 2),
+        command_log=log("command_logger", commands.GetOutputPort("u_cmd"), 2),
         reference_log=log("reference_logger", source.GetOutputPort("x_ref"), 4),
         step_log=log("step_logger", tracker.GetOutputPort("step_info"), len(STEP_INFO_FIELDS), plan.Ts),
         sensor_dropout=dropout,
+        supervisor=supervisor,
     )
     diagram = builder.Build()
     diagram.set_name("loading_cycle")

@@ -8,7 +8,7 @@ loaded from a settings file through :func:`wl_drake.site.load_file` and validate
 import math
 from dataclasses import dataclass, field
 
-from wl_drake.control import MpcSettings, SpeedControllerParams
+from wl_drake.control import MpcSettings, SpeedControllerParams, SupervisorSettings
 from wl_drake.model import LongitudinalParams, checks
 from wl_drake.plants import HighFidelityParams
 
@@ -38,6 +38,9 @@ class CycleSettings:
     """Probability that a tracker step is treated as a failed solve (fault injection)."""
     sensor_dropout_rate: float = 0.0
     """Probability that a measurement sample is lost and the last one held (fault injection)."""
+    supervisor: SupervisorSettings = field(default_factory=lambda: SupervisorSettings(enabled=False))
+    """The safety supervisor between tracker and plant (off by default until its sweeps are measured:
+    docs/safety.md)."""
     highfidelity: HighFidelityParams = field(default_factory=HighFidelityParams)
     """Parameters of the high-fidelity plant (its ``seed`` is replaced by :attr:`seed`)."""
 

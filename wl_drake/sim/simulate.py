@@ -7,8 +7,9 @@ as one :class:`RunResult`. An integrator failure becomes a one-line :class:`Simu
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -46,6 +47,18 @@ class RunResult:
     sim_time_s: float
     sensor_dropouts: int = 0
     """Measurement samples lost and held (fault injection)."""
+    safe_stop_t: float = math.nan
+    """Time of the supervisor's stop (s); NaN when it did not stop (or was off)."""
+    safe_stop_pose: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    """Measured [x_r, y_r, theta, gamma] at the stop."""
+    safe_stop_clearance_m: float = math.nan
+    """The predicted clearance that triggered the stop (m)."""
+    safe_stop_reason: str = ""
+    """Why the supervisor stopped; empty when it did not."""
+
+    @property
+    def safe_stopped(self) -> bool:
+        return bool(self.safe_stop_reason)
 
 
 def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan, settings: CycleSettings | None = None,
@@ -103,4 +116,13 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
         sim_time_s=float(t_final),
         sensor_dropouts=(systems.sensor_dropout.dropouts(systems.sensor_dropout.GetMyContextFromRoot(ctx))
                          if systems.sensor_dropout is not None else 0),
+        **_stop_fields(systems, ctx),
     )
+
+
+def _stop_fields(systems: CycleSystems, ctx) -> dict:
+    stop = systems.supervisor.safe_stop(systems.supervisor.GetMyContextFromRoot(ctx)) if systems.supervisor else None
+    if stop is None:
+        return {}
+    return {"safe_stop_t": stop.t, "safe_stop_pose": np.array(stop.pose),
+            "safe_stop_clearance_m": stop.predicted_clearance_m, "safe_stop_reason": stop.reason}

@@ -1,0 +1,86 @@
+"""The safety supervisor (issue 13): it stops the machine before an obstacle placed on the path,
+whatever the tracker does, and otherwise passes the tracker's command through untouched."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from wl_drake.control import SupervisorSettings, predicted_clearance
+from wl_drake.model import Rectangle, VehicleParams
+from wl_drake.planning import point_clearances
+from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
+from wl_drake.site import Obstacle
+
+
+def _on_the_path(plan, half: int, knot: int, size=(1.0, 1.0)) -> Obstacle:
+    """A block centred on the planned rear-axle path at one knot."""
+    x = plan.halves[half].x[knot]
+    return Obstacle(name="block", center=[float(x[0]), float(x[1])], size=list(size), yaw=0.0)
+
+
+def _settings(**kw):
+    s = CycleSettings(**kw)
+    s.supervisor = SupervisorSettings(enabled=True)
+    s.mpc.nl_max_time_s = 1e6
+    return s
+
+
+def test_predicted_clearance_sees_the_braking_distance():
+    p = VehicleParams()
+    wall = [Rectangle(center=(10.0, 0.0), size=(1.0, 10.0), yaw=0.0)]
+    s = SupervisorSettings()
+    x0 = np.array([0.0, 0.0, 0.0, 0.0])  # front axle at 3.2 m, wall face at 9.5 m
+    at_rest = predicted_clearance(x0, 0.0, [0.0, 0.0], wall, p, s)
+    assert at_rest == pytest.approx(9.5 - p.L_r - p.L_f, abs=1e-9)
+    moving = predicted_clearance(x0, 2.0, [2.0, 0.0], wall, p, s)
+    # at 2 m/s: 0.8 m during the reaction, then at least v tau = 2 m while braking
+    assert moving < at_rest - 2.5
+    backwards = predicted_clearance(x0, -2.0, [-2.0, 0.0], wall, p, s)
+    assert backwards == pytest.approx(at_rest, abs=1e-9)
+
+
+@pytest.mark.parametrize("controller", ["lpv", "lti", "nl"])
+def test_stops_before_an_obstacle_on_the_path(controller, default_scenario, default_plan):
+    """A block dropped onto the truck -> pile path: the machine stops short of it by at least the
+    stop margin, at rest (the axle points, as the planner measures clearance)."""
+    block = _on_the_path(default_plan, 1, 60)
+    scenario = replace(default_scenario, obstacles=[*default_scenario.obstacles, block])
+    settings = _settings()
+    diagram, systems = build_loading_cycle(scenario, default_plan, controller=controller, plant="highfidelity",
+                                           settings=settings)
+    result = simulate_cycle(diagram, systems, scenario, default_plan, settings)
+    assert result.safe_stopped, "the supervisor did not stop"
+    assert result.safe_stop_reason == "predicted clearance below the stop margin"
+    assert 0.0 < result.safe_stop_t < 2 * default_plan.half_duration
+    clearance = point_clearances(result.x, scenario.vehicle, [block.rectangle()]).min()
+    assert clearance >= settings.supervisor.stop_margin, clearance
+    assert abs(result.speed[-1]) < 0.01  # at rest at the end
+
+
+def test_guards_a_tracker_whose_every_solve_fails(default_scenario, default_plan):
+    block = _on_the_path(default_plan, 0, 40)
+    scenario = replace(default_scenario, obstacles=[*default_scenario.obstacles, block])
+    settings = _settings(inject_solver_failure_rate=1.0)
+    diagram, systems = build_loading_cycle(scenario, default_plan, controller="lpv", plant="highfidelity",
+                                           settings=settings)
+    result = simulate_cycle(diagram, systems, scenario, default_plan, settings)
+    assert not result.step_success.any()
+    assert result.safe_stopped
+    assert point_clearances(result.x, scenario.vehicle, [block.rectangle()]).min() >= settings.supervisor.stop_margin
+
+
+def test_passes_the_command_through_when_clear(default_scenario, default_plan):
+    """On the kinematic plant from the nominal pose nothing comes near: no stop, and the machine is
+    driven by the tracker's own commands, each applied ``check_delay_s`` after it was issued."""
+    on = _settings(lateral_offset=0.0)
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
+                                           settings=on)
+    with_supervisor = simulate_cycle(diagram, systems, default_scenario, default_plan, on)
+    assert not with_supervisor.safe_stopped
+    off = replace(on, supervisor=SupervisorSettings(enabled=False))
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
+                                           settings=off)
+    without = simulate_cycle(diagram, systems, default_scenario, default_plan, off)
+    # the same run but for the 1 ms check delay of every command
+    assert np.max(np.abs(with_supervisor.x[:, :2] - without.x[:, :2])) < 0.05
