@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 NUMBER = r"[0-9]+(?:\.[0-9]+)?"
 
@@ -24,6 +26,7 @@ def test_bench_planner_prints_time_iterations_cost_per_half():
         assert re.search(rf"{half}\s+{NUMBER}\s+{NUMBER}\s+\d+\s+{NUMBER}", line), line
 
 
+@pytest.mark.slow  # 4 s
 def test_bench_cycle_prints_real_time_factors():
     out = _run([str(SCRIPTS / "bench_cycle.py"), "--controllers", "lpv", "--plants", "kinematic", "--repeats", "1"])
     m = re.search(rf"lpv\s+kinematic\s+({NUMBER})\s+({NUMBER})x", out)
@@ -31,6 +34,7 @@ def test_bench_cycle_prints_real_time_factors():
     assert float(m.group(2)) > 0
 
 
+@pytest.mark.slow  # 4 s
 def test_bench_qp_prints_both_paths_and_the_ratio():
     out = _run([str(SCRIPTS / "bench_qp.py"), "--repeats", "1", "--horizon", "5"])
     assert re.search(rf"\(a\) tracker update.*median\s+{NUMBER} ms", out), out
@@ -44,6 +48,7 @@ def test_profile_step_prints_every_stage():
         assert stage in out
 
 
+@pytest.mark.slow  # 7 s
 def test_burden_command_writes_well_formed_json_and_figure(tmp_path):
     _run(["-m", "wl_drake", "burden", "--horizons", "3", "6", "--controllers", "lpv", "lti", "--out", str(tmp_path),
           "--quiet"])

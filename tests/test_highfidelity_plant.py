@@ -79,15 +79,48 @@ def test_ports_are_named_with_the_documented_sizes():
             ), (port, name)
 
 
-def test_params_load_from_yaml_and_validate_with_field_names():
+def test_params_load_from_yaml():
     params = yaml_load_typed(
         schema=HighFidelityParams, data="{slip: false, seed: 3, mass: {payload_mass: 5000.0}}"
     )
     assert params.slip is False and params.seed == 3 and params.mass.payload_mass == 5000.0
     assert params.tire.friction_coefficient == HighFidelityParams().tire.friction_coefficient
-    bad = dataclasses.replace(params, steering=dataclasses.replace(params.steering, time_constant=-1.0))
-    with pytest.raises(ValueError, match=r"^settings: steering\.time_constant: must be > 0"):
-        validate_tree(bad, source="settings")
+
+
+def _with(group: str, **changes) -> HighFidelityParams:
+    """Default parameters with ``changes`` in group ``group`` ("" for the top level)."""
+    params = HighFidelityParams()
+    if not group:
+        return dataclasses.replace(params, **changes)
+    return dataclasses.replace(params, **{group: dataclasses.replace(getattr(params, group), **changes)})
+
+
+# (case id, parameters, expected message regex): validate_tree names the whole field path.
+BAD_PARAMS = [
+    pytest.param(_with("steering", time_constant=-1.0), r"^settings: steering\.time_constant: must be > 0",
+                 id="steering-time-constant-negative"),
+    pytest.param(_with("mass", rear_body_mass=0.0), r"^settings: mass\.rear_body_mass: must be > 0, got 0\.0$",
+                 id="mass-rear-body-zero"),
+    pytest.param(_with("mass", payload_mass=-30000.0), r"^settings: mass\.payload_mass: must be >= 0, got -30000\.0$",
+                 id="mass-payload-negative"),
+    pytest.param(_with("tire", friction_coefficient=float("inf")),
+                 r"^settings: tire\.friction_coefficient: must be a finite number, got inf$", id="tire-friction-inf"),
+    pytest.param(_with("drivetrain", wheel_power=1e-9), r"^settings: drivetrain\.wheel_power: must be >= 1e-06",
+                 id="drivetrain-power-subnormal"),
+    pytest.param(_with("ground", slope_wavelength_max=5.0),
+                 r"^settings: ground\.slope_wavelength_max: must be >= slope_wavelength_min$",
+                 id="ground-wavelengths-crossed"),
+    pytest.param(_with("ground", slope_modes=-1), r"^settings: ground\.slope_modes: must be >= 0, got -1$",
+                 id="ground-slope-modes-negative"),
+    pytest.param(_with("noise", period=0.0), r"^settings: noise\.period: must be > 0, got 0\.0$", id="noise-period-zero"),
+    pytest.param(_with("", seed=-1), r"^settings: seed: must be >= 0, got -1$", id="seed-negative"),
+]
+
+
+@pytest.mark.parametrize("params, message", BAD_PARAMS)
+def test_bad_params_are_refused_with_the_field_path(params, message):
+    with pytest.raises(ValueError, match=message):
+        validate_tree(params, source="settings")
 
 
 def test_force_signals_follow_the_context_they_are_evaluated_in():

@@ -15,6 +15,7 @@ import copy
 import json
 import math
 import pathlib
+import re
 import subprocess
 import sys
 import tempfile
@@ -220,6 +221,7 @@ def scenario_texts(draw):
     return text
 
 
+@pytest.mark.slow  # 31 s: 200 examples, each a file
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario_texts())
 def test_scenario_files_load_or_fail_in_one_line(text):
@@ -229,11 +231,32 @@ def test_scenario_files_load_or_fail_in_one_line(text):
         _check_outcome(lambda: load_scenario(path))
 
 
-def test_duplicate_keys_name_both_lines(tmp_path):
-    path = tmp_path / "dup.yaml"
-    path.write_text(yaml.safe_dump(DEFAULT_DOC, sort_keys=False) + "safety_distance: 2.0\n")
-    with pytest.raises(ScenarioError, match=r"safety_distance: duplicate key \(line \d+ and line \d+\)"):
-        load_scenario(path)
+# (case id, input, expected message regex): a dict goes to scenario_from_dict, a str is written to a
+# file for load_scenario. The last two are defects the property tests found (fixed in scenario.py,
+# ea2a242): float(10**400) raises OverflowError, which the validator used to let out; PyYAML's reader
+# rejects NUL when the loader is created, which used to happen outside the try.
+BAD_SCENARIOS = [
+    pytest.param(yaml.safe_dump(DEFAULT_DOC, sort_keys=False) + "safety_distance: 2.0\n",
+                 r"safety_distance: duplicate key \(line \d+ and line \d+\)", id="duplicate-key-names-both-lines"),
+    pytest.param({**copy.deepcopy(DEFAULT_DOC), "safety_distance": 10**400},
+                 r"^<dict>: safety_distance: expected a finite number, got an integer of 401 digits$",
+                 id="int-beyond-the-float-range"),
+    pytest.param(yaml.safe_dump(DEFAULT_DOC, sort_keys=False).replace("name: default", "name: de\x00fault"),
+                 r"site\.yaml: not valid YAML or JSON", id="forbidden-nul-character"),
+]
+
+
+@pytest.mark.parametrize("document, message", BAD_SCENARIOS)
+def test_bad_scenario_is_a_one_line_scenario_error(tmp_path, document, message):
+    if isinstance(document, dict):
+        load = lambda: scenario_from_dict(document)  # noqa: E731
+    else:
+        path = tmp_path / "site.yaml"
+        path.write_text(document)
+        load = lambda: load_scenario(path)  # noqa: E731
+    with pytest.raises(ScenarioError, match=message) as info:
+        load()
+    assert "\n" not in str(info.value)
 
 
 def _run_cli(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
@@ -250,6 +273,7 @@ def _assert_clean_exit_2(r: subprocess.CompletedProcess, *, argparse_error: bool
         assert len(lines) == 1 and lines[0].startswith("wl-drake: error: "), r.stderr
 
 
+@pytest.mark.slow  # 11 s: 15 examples, each a CLI process
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario_texts())
 def test_cli_validate_exits_0_or_2_in_one_line(text):
@@ -270,22 +294,6 @@ def test_cli_validate_exits_0_or_2_in_one_line(text):
 # ---------------------------------------------------------------------------
 
 
-def test_int_beyond_the_float_range_is_a_scenario_error():
-    """float(10**400) raises OverflowError; the validator used to let it out."""
-    doc = copy.deepcopy(DEFAULT_DOC)
-    doc["safety_distance"] = 10**400
-    with pytest.raises(ScenarioError):
-        scenario_from_dict(doc)
-
-
-def test_forbidden_character_is_a_scenario_error(tmp_path):
-    """PyYAML's reader rejects NUL when the loader is created; that used to happen outside the try."""
-    path = tmp_path / "nul.yaml"
-    path.write_text(yaml.safe_dump(DEFAULT_DOC, sort_keys=False).replace("name: default", "name: de\x00fault"))
-    with pytest.raises(ScenarioError):
-        load_scenario(path)
-
-
 @pytest.mark.parametrize("defect", ["int_beyond_float", "nul_character"])
 def test_cli_found_defects_exit_2(tmp_path, defect):
     path = tmp_path / "site.yaml"
@@ -297,13 +305,33 @@ def test_cli_found_defects_exit_2(tmp_path, defect):
 
 
 # ---------------------------------------------------------------------------
-# Hostile but valid sites through the planner: a plan that verifies, or a PlanningError
+# Hostile but valid sites through the planner: each has a stated outcome
 # ---------------------------------------------------------------------------
 
 
 def _site(**changes) -> dict:
     doc = copy.deepcopy(DEFAULT_DOC)
     doc.update(changes)
+    return doc
+
+
+def _moved(doc: dict, *, shift=(0.0, 0.0), turn: float = 0.0, mirror: bool = False) -> dict:
+    """``doc`` with its poses and obstacles mirrored (y -> -y) if ``mirror``, turned by ``turn`` rad
+    about the origin, then shifted by ``shift`` (m): the same site in other coordinates."""
+    doc = copy.deepcopy(doc)
+    c, s = math.cos(turn), math.sin(turn)
+    sign = -1.0 if mirror else 1.0
+
+    def point(x, y):
+        y = sign * y
+        return [c * x - s * y + shift[0], s * x + c * y + shift[1]]
+
+    for key in ("loading_pose", "unloading_pose"):
+        x, y, theta, gamma = doc[key]
+        doc[key] = [*point(x, y), sign * theta + turn, sign * gamma]
+    for o in doc["obstacles"]:
+        o["center"] = point(*o["center"])
+        o["yaw"] = sign * o.get("yaw", 0.0) + turn
     return doc
 
 
@@ -318,19 +346,59 @@ HOSTILE_SITES = {
     # The truck 60 m up the road (the pose must keep its clearances: move the truck too).
     "far_truck": _site(unloading_pose=[3.7, 60.0, math.pi / 2, 0.0], obstacles=[
         DEFAULT_DOC["obstacles"][0], {"name": "truck", "center": [3.7, 65.7], "size": [9.0, 2.6], "yaw": math.pi}]),
+    # The default site mirrored: the cycle turns right instead of left.
+    "mirrored": _moved(DEFAULT_DOC, mirror=True),
+    # Turned by 2.5 rad: the unloading heading is 4.07 rad, beyond pi (written unwrapped).
+    "turned_past_pi": _moved(DEFAULT_DOC, turn=2.5),
+    # 70 km from the origin (within the format's +-1e6 m): positions lose ~1e-11 m of precision.
+    "far_from_origin": _moved(DEFAULT_DOC, shift=(5e4, -5e4)),
+    # A 1 mm safety distance: the clearance constraints are nearly the obstacles themselves.
+    "tight_safety": _site(safety_distance=1e-3),
 }
 
+PLANS = "plans"
+HOSTILE_SITE_OUTCOMES = {
+    # IPOPT finds no way round the wall (local infeasibility after ~125 iterations). A planner that
+    # finds the western way round changes this entry to PLANS.
+    "gap": r"^planning pile_to_truck failed: .*no room for a reverse-then-forward path",
+    "tiny_N": r"^planning pile_to_truck failed: .*N Ts = 0\.6 s is too short.*raise planner\.N or planner\.Ts",
+    # Infeasible (even the straight line needs 3.0 m/s > v_max = 2.5 m/s); the 200-iteration limit
+    # ends it first (with the default limit IPOPT reports local infeasibility after ~1500 iterations).
+    "far_truck": r"^planning pile_to_truck failed: .*iteration limit \(200\)",
+    "mirrored": PLANS,
+    "turned_past_pi": PLANS,
+    "far_from_origin": PLANS,
+    "tight_safety": PLANS,
+}
+"""Per hostile site: ``PLANS`` (a plan that verifies against the site) or the regex of its
+PlanningError. A site that stops planning fails the test; so does one that starts to (update the
+table then, saying why)."""
 
-@pytest.mark.parametrize("name", sorted(HOSTILE_SITES))
-def test_hostile_sites_plan_or_fail_cleanly(name):
+_SLOW_SITES = {"gap", "far_truck"}  # ~5 s each; the others 1-3 s
+
+
+def test_every_hostile_site_has_a_stated_outcome():
+    assert sorted(HOSTILE_SITE_OUTCOMES) == sorted(HOSTILE_SITES)
+    assert PLANS in HOSTILE_SITE_OUTCOMES.values()  # some must plan, not only fail
+
+
+@pytest.mark.parametrize("name, expected", [
+    pytest.param(name, expected, id=name, marks=[pytest.mark.slow] if name in _SLOW_SITES else [])
+    for name, expected in sorted(HOSTILE_SITE_OUTCOMES.items())
+])
+def test_hostile_site_has_its_stated_outcome(name, expected):
     """In process with a 200-iteration limit (the CLI has no flag for it), so each case is a
-    few seconds: the result verifies against the site or is a PlanningError with a message."""
+    few seconds: a site that must plan gives a plan that verifies against the site; one that must
+    fail gives a one-line PlanningError with the stated message."""
     scenario = scenario_from_dict(HOSTILE_SITES[name])  # hostile, but valid
     try:
         plan = plan_cycle(scenario, PlannerOptions(max_iterations=200))
     except PlanningError as e:
-        assert str(e).startswith("planning ") and "failed" in str(e)
+        assert expected != PLANS, f"{name} must plan but did not: {e}"
+        assert re.search(expected, str(e)), (name, str(e))
+        assert "\n" not in str(e)
         return
+    assert expected == PLANS, f"{name} planned, but HOSTILE_SITE_OUTCOMES expects {expected!r}: update the table"
     rects = scenario.rectangles()
     ends = [(scenario.loading_pose, scenario.unloading_pose), (scenario.unloading_pose, scenario.loading_pose)]
     for half, (a, b) in zip(plan.halves, ends):
@@ -341,25 +409,21 @@ def test_hostile_sites_plan_or_fail_cleanly(name):
 
 
 def test_cli_plan_on_a_tiny_horizon_exits_3(tmp_path):
-    """Through the CLI (default iteration limit): N = 3 is tiny, so this is fast."""
+    """Through the CLI (default iteration limit): N = 3 is tiny, so this is fast; the site must not
+    plan (HOSTILE_SITE_OUTCOMES), so the exit code is 3 with the stated message."""
     path = tmp_path / "tiny.json"
     path.write_text(json.dumps(HOSTILE_SITES["tiny_N"]))
     r = _run_cli("plan", "--scenario", str(path), "--out", str(tmp_path / "o"), "--quiet")
-    assert r.returncode in (0, 3), r.stderr
+    assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr
-    if r.returncode == 3:
-        lines = r.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("wl-drake: error: planning ")
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("wl-drake: error: planning "), r.stderr
+    assert re.search(HOSTILE_SITE_OUTCOMES["tiny_N"], lines[0].removeprefix("wl-drake: error: ")), lines[0]
 
 
 # ---------------------------------------------------------------------------
 # Hostile command-line arguments
 # ---------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def default_plan_file(tmp_path_factory):
-    return str(plan_cycle(load_scenario()).save(tmp_path_factory.mktemp("plan") / "plan.json"))
 
 
 ARGPARSE_CASES = {
@@ -382,30 +446,43 @@ def test_bad_arguments_are_argparse_errors(tmp_path, case):
     _assert_clean_exit_2(r, argparse_error=True)
 
 
-def test_unwritable_out_is_one_line(tmp_path):
+# Commands whose --out, --plan and --scenario are checked (with the arguments they need besides).
+OUT_COMMANDS = {"run": ["run"], "plan": ["plan"], "sweep": ["sweep", "--workers", "0", "--n", "1"]}
+
+
+@pytest.mark.parametrize("command", sorted(OUT_COMMANDS))
+def test_unwritable_out_is_one_line(tmp_path, command):
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    for cmd in (["run"], ["plan"], ["sweep", "--workers", "0", "--n", "1"]):
-        r = _run_cli(*cmd, "--out", str(blocker / "sub"))
-        _assert_clean_exit_2(r)
-        assert "cannot write there" in r.stderr
+    r = _run_cli(*OUT_COMMANDS[command], "--out", str(blocker / "sub"))
+    _assert_clean_exit_2(r)
+    assert "cannot write there" in r.stderr
 
 
-def test_plan_that_is_not_a_plan_is_one_line(tmp_path):
-    for content in (default_scenario_path().read_text(), "{not json", "[]", '{"halves": 3}'):
-        bad = tmp_path / "plan.json"
-        bad.write_text(content)
-        r = _run_cli("run", "--plan", str(bad), "--out", str(tmp_path / "o"), "--quiet")
-        _assert_clean_exit_2(r)
-        assert "not a plan file" in r.stderr or "cannot read plan" in r.stderr
+# (case id, plan.json content): files that are not plans.
+NOT_PLANS = [
+    pytest.param(default_scenario_path().read_text(), id="a-scenario"),
+    pytest.param("{not json", id="broken-json"),
+    pytest.param("[]", id="a-list"),
+    pytest.param('{"halves": 3}', id="halves-not-a-list"),
+]
 
 
-def test_plan_of_another_scenario_is_one_line(tmp_path, default_plan_file):
-    for cmd in (["run"], ["sweep", "--workers", "0", "--n", "1"]):
-        r = _run_cli(*cmd, "--scenario", "quarry", "--plan", default_plan_file, "--out", str(tmp_path / "o"),
-                     "--quiet")
-        _assert_clean_exit_2(r)
-        assert "plan was made for scenario 'default'" in r.stderr
+@pytest.mark.parametrize("content", NOT_PLANS)
+def test_plan_that_is_not_a_plan_is_one_line(tmp_path, content):
+    bad = tmp_path / "plan.json"
+    bad.write_text(content)
+    r = _run_cli("run", "--plan", str(bad), "--out", str(tmp_path / "o"), "--quiet")
+    _assert_clean_exit_2(r)
+    assert "not a plan file" in r.stderr or "cannot read plan" in r.stderr
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_plan_of_another_scenario_is_one_line(tmp_path, default_plan_file, command):
+    r = _run_cli(*OUT_COMMANDS[command], "--scenario", "quarry", "--plan", default_plan_file,
+                 "--out", str(tmp_path / "o"), "--quiet")
+    _assert_clean_exit_2(r)
+    assert "plan was made for scenario 'default'" in r.stderr
 
 
 def test_missing_plan_file_is_one_line(tmp_path):

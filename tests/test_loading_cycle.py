@@ -13,12 +13,9 @@ PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "spe
 
 
 @pytest.fixture(scope="module")
-def scenario_plan():
-    from wl_drake.planning import plan_cycle
-    from wl_drake.site import load_scenario
-
-    s = load_scenario()
-    return s, plan_cycle(s)
+def scenario_plan(default_scenario, default_plan):
+    """The default site and its plan (planned once per session, tests/conftest.py)."""
+    return default_scenario, default_plan
 
 
 @pytest.fixture(scope="module")

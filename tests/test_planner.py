@@ -23,6 +23,8 @@ from wl_drake.site import load_scenario, shipped_scenarios
 
 @pytest.fixture(scope="module", params=sorted(shipped_scenarios()))
 def planned(request):
+    if request.param == "default":  # planned once per session (tests/conftest.py)
+        return request.getfixturevalue("default_scenario"), request.getfixturevalue("default_plan")
     scenario = load_scenario(shipped_scenarios()[request.param])
     return scenario, plan_cycle(scenario)
 
@@ -69,25 +71,38 @@ def test_reduced_problem_without_obstacles_is_a_straight_reverse_and_forward():
         assert verify_half(half, a, b, small.vehicle, [], small.safety_distance).violations() == []
 
 
-def test_too_short_a_horizon_fails_with_a_clear_message():
-    scenario = load_scenario()
-    short = replace(scenario, planner=replace(scenario.planner, N=15))
-    with pytest.raises(PlanningError, match="raise planner.N or planner.Ts"):
-        plan_cycle(short, PlannerOptions(max_iterations=300))
+def _short_horizon(scenario):
+    """N Ts = 3 s: even the straight line between the poses needs 2.5 m/s."""
+    return replace(scenario, planner=replace(scenario.planner, N=15))
 
 
-def test_too_cramped_a_site_fails_naming_the_geometry():
-    """The unloading pose 3.5 m beside the loading pose (the truck moved with it): no room for
-    the cusp and a turn at the 7.9 m minimum radius. The message points at the geometry too,
-    not only at the time, although the initial guess loops wide."""
-    scenario = load_scenario()
+def _cramped(scenario):
+    """The unloading pose 3.5 m beside the loading pose (the truck moved with it): no room for the
+    cusp and a turn at the 7.9 m minimum radius. The message points at the geometry too, not only
+    at the time, although the initial guess loops wide."""
     truck = scenario.obstacles[1]
-    close = replace(scenario, unloading_pose=[3.7, 3.5, scenario.unloading_pose[2], 0.0],
-                    obstacles=[scenario.obstacles[0], replace(truck, center=[truck.center[0], 9.2])])
-    with pytest.raises(PlanningError, match="no room for a reverse-then-forward path at the minimum turning radius 7.89 m"):
-        plan_cycle(close, PlannerOptions(max_iterations=300))
+    return replace(scenario, unloading_pose=[3.7, 3.5, scenario.unloading_pose[2], 0.0],
+                   obstacles=[scenario.obstacles[0], replace(truck, center=[truck.center[0], 9.2])])
 
 
+# (case id, site change, planner options, expected message regex): sites that cannot be planned.
+# The short horizon runs with the default iteration limit: under a limit of 300 IPOPT stops at the
+# limit first and the message (rightly) says to raise --max-iterations instead.
+UNPLANNABLE = [
+    pytest.param(_short_horizon, PlannerOptions(), "raise planner.N or planner.Ts", id="horizon-too-short"),
+    pytest.param(_cramped, PlannerOptions(max_iterations=300),
+                 "no room for a reverse-then-forward path at the minimum turning radius 7.89 m",
+                 id="site-too-cramped", marks=pytest.mark.slow),  # 6 s
+]
+
+
+@pytest.mark.parametrize("change, options, message", UNPLANNABLE)
+def test_unplannable_site_fails_with_a_clear_message(default_scenario, change, options, message):
+    with pytest.raises(PlanningError, match=message):
+        plan_cycle(change(default_scenario), options)
+
+
+@pytest.mark.slow  # 4 s
 def test_cli_plan_exit_code_3_on_failure(tmp_path):
     doc = json.loads(open(shipped_scenarios()["default"]).read())
     doc["planner"]["N"] = 15
@@ -120,18 +135,25 @@ def test_articulation_margin_plans_inside_the_margin_and_records_it(tmp_path):
     assert load_plan(tmp_path / "old.json", small).articulation_margin == 0.0
 
 
-@pytest.mark.parametrize("margin, problem", [(0.4, "must be in [0, gamma_max = 0.4) rad"), (-0.01, "must be in"),
-                                             (float("nan"), "must be in")])
-def test_articulation_margin_out_of_range_is_a_clear_error(margin, problem):
-    with pytest.raises(ValueError, match=re.escape(problem)):
-        plan_cycle(load_scenario(), PlannerOptions(articulation_margin=margin))
+def _bent(scenario):
+    return replace(scenario, loading_pose=[0.0, 0.0, 0.0, 0.38])
 
 
-def test_articulation_margin_must_leave_the_poses_feasible():
-    scenario = load_scenario()
-    bent = replace(scenario, loading_pose=[0.0, 0.0, 0.0, 0.38])
-    with pytest.raises(ValueError, match="plans \\|gamma\\| <= 0.35 rad, but loading_pose has gamma = 0.38"):
-        plan_cycle(bent, PlannerOptions(articulation_margin=0.05))
+# (case id, site change, articulation margin (rad), expected message regex): refused before solving.
+BAD_MARGINS = [
+    pytest.param(None, 0.4, re.escape("must be in [0, gamma_max = 0.4) rad"), id="margin-at-gamma-max"),
+    pytest.param(None, -0.01, "must be in", id="margin-negative"),
+    pytest.param(None, float("nan"), "must be in", id="margin-nan"),
+    pytest.param(_bent, 0.05, re.escape("plans |gamma| <= 0.35 rad, but loading_pose has gamma = 0.38"),
+                 id="margin-leaves-the-loading-pose-infeasible"),
+]
+
+
+@pytest.mark.parametrize("change, margin, message", BAD_MARGINS)
+def test_bad_articulation_margin_is_a_clear_error(default_scenario, change, margin, message):
+    scenario = change(default_scenario) if change else default_scenario
+    with pytest.raises(ValueError, match=message):
+        plan_cycle(scenario, PlannerOptions(articulation_margin=margin))
 
 
 def test_cli_plan_rejects_a_bad_margin_with_exit_2(tmp_path):

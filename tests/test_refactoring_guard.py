@@ -27,6 +27,7 @@ def test_guard_covers_every_case():
         assert sorted(values) == sorted(METRICS)
 
 
+@pytest.mark.slow  # the cases share one 10 s computation (plan, 7 runs)
 @pytest.mark.parametrize("case", [f"{p}/{c}/{o:+g}" for p, c, o in CASES])
 def test_headline_metrics_unchanged(measured, case):
     committed = json.loads(DATA.read_text())[case]

@@ -420,16 +420,32 @@ def test_invalid_file_text(tmp_path, case_id, text, field_path, problem):
     assert "\n" not in message
 
 
-def test_unreadable_files(tmp_path):
-    missing = tmp_path / "nope.yaml"
-    with pytest.raises(ScenarioError, match=r"nope\.yaml: scenario file not found$"):
-        load_scenario(missing)
-    with pytest.raises(ScenarioError, match="is a directory"):
-        load_scenario(tmp_path)
-    binary = tmp_path / "site.yaml"
-    binary.write_bytes(b"\xff\xfe\x00name")
-    with pytest.raises(ScenarioError, match="not a text file"):
-        load_scenario(binary)
+def _missing(tmp_path):
+    return tmp_path / "nope.yaml"
+
+
+def _directory(tmp_path):
+    return tmp_path
+
+
+def _binary(tmp_path):
+    path = tmp_path / "site.yaml"
+    path.write_bytes(b"\xff\xfe\x00name")
+    return path
+
+
+# (case id, the file (made in tmp_path), expected message regex)
+UNREADABLE = [
+    pytest.param(_missing, r"nope\.yaml: scenario file not found$", id="missing"),
+    pytest.param(_directory, "is a directory", id="directory"),
+    pytest.param(_binary, "not a text file", id="binary"),
+]
+
+
+@pytest.mark.parametrize("make, message", UNREADABLE)
+def test_unreadable_files(tmp_path, make, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(make(tmp_path))
 
 
 # ---------------------------------------------------------------------------

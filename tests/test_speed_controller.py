@@ -144,9 +144,24 @@ def test_zero_reference_at_rest_gives_zero_force():
     assert np.all(r.speed == 0.0)
 
 
-def test_params_validation_names_the_field():
-    with pytest.raises(ValueError, match="^force_max: must be > 0"):
-        SpeedControllerParams(force_max=-1.0).validate()
+# (case id, bad field values, expected message regex): validate() names the first bad field.
+BAD_PARAMS = [
+    pytest.param({"force_max": -1.0}, r"^force_max: must be > 0", id="force_max-negative"),
+    pytest.param({"kp": 0.0}, r"^kp: must be > 0, got 0\.0$", id="kp-zero"),
+    pytest.param({"ki": -0.2}, r"^ki: must be > 0, got -0\.2$", id="ki-negative"),
+    pytest.param({"windup_band": 1e-9}, r"^windup_band: must be >= 1e-06, got 1e-09$", id="windup_band-subnormal"),
+    pytest.param({"kp": float("nan")}, r"^kp: must be a finite number, got nan$", id="kp-nan"),
+    # The inherited feed-forward model is checked too (LongitudinalParams.validate).
+    pytest.param({"mass": 0.0}, r"^mass: must be > 0, got 0\.0$", id="feed-forward-mass-zero"),
+    pytest.param({"rolling_resistance": -0.04}, r"^rolling_resistance: must be >= 0, got -0\.04$",
+                 id="feed-forward-rolling-resistance-negative"),
+]
+
+
+@pytest.mark.parametrize("changes, message", BAD_PARAMS)
+def test_params_validation_names_the_field(changes, message):
+    with pytest.raises(ValueError, match=message):
+        SpeedControllerParams(**changes).validate()
 
 
 def test_feed_forward_model_is_the_plant_model():

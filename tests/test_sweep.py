@@ -24,25 +24,23 @@ from wl_drake import cli
 from wl_drake.analysis import run_cycle, sweep
 from wl_drake.analysis.sweep import rows as sweep_rows
 from wl_drake.control import CONTROLLERS
-from wl_drake.planning import plan_cycle
 from wl_drake.plants import HighFidelityParams
 from wl_drake.sim import CycleSettings
-from wl_drake.site import load_scenario
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario()
+def scenario(default_scenario):
+    return default_scenario
 
 
 @pytest.fixture(scope="module")
-def plan(scenario):
-    return plan_cycle(scenario)
+def plan(default_plan):
+    return default_plan
 
 
 @pytest.fixture(scope="module")
-def plan_file(plan, tmp_path_factory):
-    return str(plan.save(tmp_path_factory.mktemp("plan") / "plan.json"))
+def plan_file(default_plan_file):
+    return default_plan_file
 
 
 def _sweep(out, plan_file, *extra, n=2, controllers=("lpv", "lti")):
@@ -123,6 +121,7 @@ def test_serial_sweep_writes_rows_summary_and_figure(tmp_path, plan_file):
     assert (cfg["seed"], cfg["n"], cfg["plant"]) == (0, 2, "kinematic")
 
 
+@pytest.mark.slow  # 7 s
 def test_resume_adds_only_missing_runs_and_refuses_another_sweep(tmp_path, plan_file, capsys):
     out = tmp_path / "s"
     assert _sweep(out, plan_file, "--workers", "0") == 0
@@ -194,6 +193,7 @@ def test_sweep_argument_conflicts_exit_2(tmp_path, plan_file, capsys, args, mess
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # 9 s: starts a local Dask cluster
 def test_local_cluster_sweep(tmp_path, plan_file):
     """The default path: a LocalCluster of worker processes (here 2, one per core on CI)."""
     pytest.importorskip("distributed")

@@ -18,16 +18,15 @@ from pydrake.systems.primitives import ConstantVectorSource
 from wl_drake import viz as vis
 from wl_drake.cli import commands, main
 from wl_drake.model import VehicleParams, axle_points, vehicle_polygons
-from wl_drake.planning import Plan, PlanHalf, driving_direction, plan_cycle
+from wl_drake.planning import Plan, PlanHalf, driving_direction
 from wl_drake.sim import RunResult
-from wl_drake.site import load_scenario
 
 STATES = [np.array([0.0, 0.0, 0.0, 0.0]), np.array([1.3, -2.0, 0.7, 0.35]), np.array([-4.0, 3.0, -2.5, -0.4])]
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario()
+def scenario(default_scenario):
+    return default_scenario
 
 
 @pytest.fixture(scope="module")
@@ -277,8 +276,8 @@ def test_record_cycle_needs_a_run(scenario, meshcat):
 
 
 @pytest.fixture(scope="module")
-def plan_file(tmp_path_factory, scenario):
-    return plan_cycle(scenario).save(tmp_path_factory.mktemp("plan") / "plan.json")
+def plan_file(default_plan_file):
+    return default_plan_file
 
 
 def test_cli_run_html_writes_an_offline_recording(plan_file, tmp_path):
@@ -289,6 +288,7 @@ def test_cli_run_html_writes_an_offline_recording(plan_file, tmp_path):
     assert any(b"/drake/loader/rear_body" in c for c in html_commands(text))
 
 
+@pytest.mark.slow  # 5 s: three closed loops and a recording
 def test_cli_compare_html_draws_the_three_trackers(plan_file, tmp_path):
     html = tmp_path / "compare.html"
     # N = 5 keeps NL-MPC quick; the recording does not depend on the horizon.

@@ -1,26 +1,26 @@
 """Metrics, the jobs behind the command line (run, compare, burden), sweeps and figures."""
 
+from wl_drake.analysis.computational_burden import MAX_REPEATS, burden, burden_inputs, burden_table
+from wl_drake.analysis.comparison import MAX_SEEDS, PAPER_TABLE3, compare, seed_settings, table3
 from wl_drake.analysis.jobs import (
     LABELS,
     LOG_COLUMNS,
-    PAPER_TABLE3,
-    burden,
-    burden_table,
-    compare,
-    drake_version,
+    RUN_FILES,
+    SavedRun,
+    check_run_site,
     draw_run,
     export_diagram,
     get_plan,
     load_result,
+    load_run,
     manifest,
-    output_dir,
-    redraw,
+    plan_summary,
     run_cycle,
     run_ok,
+    run_summary,
     save_plan_outputs,
     save_result,
     say,
-    table3,
     write_log_csv,
     write_run,
 )
@@ -29,6 +29,17 @@ from wl_drake.analysis.metrics import (
     compute_metrics,
     polyline_distance,
     tracking_errors,
+)
+from wl_drake.analysis.outputs import (
+    MANIFEST_NAME,
+    OutputDir,
+    check_file_target,
+    check_folder_target,
+    deferred_interrupts,
+    drake_version,
+    read_manifest,
+    staged_file,
+    write_text_atomic,
 )
 from wl_drake.analysis.report import (
     OUTLINE_EVERY,
@@ -57,15 +68,18 @@ from wl_drake.analysis.sweep import (
     METRIC_COLUMNS,
     PLAN_NAME,
     STATUSES,
+    MAX_RUNS,
     SUMMARY_NAME,
     CsvLog,
     Draw,
     RunTask,
     SweepConfig,
     SweepRanges,
+    check_sweep_folder,
     crashed_row,
     draw_runs,
     load_plan_for,
+    max_workers,
     nominal_params,
     plan_digest,
     read_rows,
@@ -77,4 +91,4 @@ from wl_drake.analysis.sweep import (
     write_summary,
 )
 
-__all__ = ["Artists", "COLUMNS", "CONFIG_NAME", "CSV_NAME", "CsvLog", "DIVERGENCE_M", "DRAW_COLUMNS", "Draw", "FIGURE_NAME", "LABELS", "LOG_COLUMNS", "METRIC_COLUMNS", "OUTLINE_EVERY", "PAPER_TABLE3", "PLAN_COLOR", "PLAN_NAME", "RunTask", "STATUSES", "SUMMARY_NAME", "SweepConfig", "SweepRanges", "angles_figure", "articulation_rate", "burden", "burden_figure", "burden_table", "commands_figure", "compare", "compute_metrics", "crashed_row", "drake_version", "draw_run", "draw_runs", "export_diagram", "get_plan", "load_plan_for", "load_result", "manifest", "nominal_params", "output_dir", "plan_digest", "plan_figure", "plot_angles", "plot_inputs", "plot_plan", "plot_site", "plot_tracking", "plot_tracking_error", "polyline_distance", "read_rows", "redraw", "run_cycle", "run_figures", "run_ok", "run_sweep", "run_task", "save_plan_outputs", "save_result", "say", "summarize", "summary_table", "sweep_figure", "table3", "tracking_errors", "tracking_figure", "write_log_csv", "write_run", "write_summary"]
+__all__ = ["Artists", "COLUMNS", "CONFIG_NAME", "CSV_NAME", "CsvLog", "DIVERGENCE_M", "DRAW_COLUMNS", "Draw", "FIGURE_NAME", "LABELS", "LOG_COLUMNS", "MANIFEST_NAME", "MAX_REPEATS", "MAX_RUNS", "MAX_SEEDS", "METRIC_COLUMNS", "OUTLINE_EVERY", "OutputDir", "PAPER_TABLE3", "PLAN_COLOR", "PLAN_NAME", "RUN_FILES", "RunTask", "STATUSES", "SUMMARY_NAME", "SavedRun", "SweepConfig", "SweepRanges", "angles_figure", "articulation_rate", "burden", "burden_figure", "burden_inputs", "burden_table", "check_file_target", "check_folder_target", "check_run_site", "check_sweep_folder", "commands_figure", "compare", "compute_metrics", "crashed_row", "deferred_interrupts", "drake_version", "draw_run", "draw_runs", "export_diagram", "get_plan", "load_plan_for", "load_result", "load_run", "manifest", "max_workers", "nominal_params", "plan_digest", "plan_figure", "plan_summary", "plot_angles", "plot_inputs", "plot_plan", "plot_site", "plot_tracking", "plot_tracking_error", "polyline_distance", "read_manifest", "read_rows", "run_cycle", "run_figures", "run_ok", "run_summary", "run_sweep", "run_task", "save_plan_outputs", "save_result", "say", "seed_settings", "staged_file", "summarize", "summary_table", "sweep_figure", "table3", "tracking_errors", "tracking_figure", "write_log_csv", "write_run", "write_summary", "write_text_atomic"]

@@ -1,45 +1,41 @@
-"""The jobs behind the command line: plan, run, compare, export diagrams, redraw plots.
+"""The jobs behind the command line: plan, run, export diagrams, read saved runs and redraw them.
 
-Each function takes parsed values (scenario, plan, settings), writes its files and
-returns data; the CLI (:mod:`wl_drake.cli`) and ``scripts/`` only parse arguments.
+Each function takes parsed values (scenario, plan, settings), writes its files into a folder
+it is given and returns data; the CLI (:mod:`wl_drake.cli`) and ``scripts/`` only parse
+arguments, and hand the jobs the staging folder of an :class:`~wl_drake.analysis.outputs.OutputDir`.
+``compare`` and ``burden`` have modules of their own (comparison, computational_burden).
 """
 
 from __future__ import annotations
 
 import csv
-import importlib.metadata
 import json
 import platform
 import shutil
 import subprocess
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from wl_drake.analysis.metrics import compute_metrics
-from wl_drake.analysis.report import (
-    angles_figure,
-    burden_figure,
-    commands_figure,
-    plan_figure,
-    run_figures,
-    tracking_figure,
-)
+from wl_drake.analysis.outputs import drake_version
+from wl_drake.analysis.report import plan_figure, run_figures
 
-# LABELS is the registry's, kept here only for analysis/__init__.py and sweep.py, which still import it
-# from this module; drop it once they import wl_drake.control's.
-from wl_drake.control import LABELS, controller_label  # noqa: F401
+# LABELS is the registry's, kept here only for analysis/__init__.py, which still imports it from
+# this module; drop it once it imports wl_drake.control's.
+from wl_drake.control import CONTROLLERS, LABELS, controller_label  # noqa: F401
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
 from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
+from wl_drake.site import read_text
 from wl_drake.version import __version__
 
-PAPER_TABLE3 = {"nl": 0.103, "lpv": 0.120, "lti": 0.246}
-"""The paper's mean absolute tracking errors (m), Table 3."""
 LOG_COLUMNS = ("t", "x_r", "y_r", "theta", "gamma", "v_cmd", "gdot_cmd", "x_r_ref", "y_r_ref", "theta_ref", "gamma_ref")
+RUN_FILES = ("metrics.json", "plan.json", "result.npz")
+"""The files of a run folder that ``wl-drake plot`` reads."""
 
 
 def say(msg: str) -> None:
@@ -47,31 +43,14 @@ def say(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def output_dir(path) -> Path:
-    """Create the output directory or fail with a clear message."""
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".wl_drake_write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as e:
-        raise UserError(f"--out {path}: cannot write there ({e.strerror or e})") from None
-    return out
+def get_plan(scenario, plan_file=None, *, options: PlannerOptions | None = None, quiet=False, progress=None) -> Plan:
+    """Load ``plan_file`` (refusing a plan of another scenario) or plan the cycle.
 
-
-def drake_version() -> str:
-    try:
-        return importlib.metadata.version("drake")
-    except Exception:  # noqa: BLE001 - a version string is informative only
-        return "unknown"
-
-
-def get_plan(scenario, plan_file=None, *, options: PlannerOptions | None = None, quiet=False) -> Plan:
-    """Load ``plan_file`` (refusing a plan of another scenario) or plan the cycle."""
+    ``progress``: the planner's progress callback (default: :func:`say`, none when ``quiet``).
+    """
     if plan_file:
         return load_plan(plan_file, scenario)
-    return plan_cycle(scenario, options, progress=None if quiet else say)
+    return plan_cycle(scenario, options, progress=None if quiet else (progress or say))
 
 
 def save_plan_outputs(scenario, plan: Plan, out: Path) -> None:
@@ -79,7 +58,19 @@ def save_plan_outputs(scenario, plan: Plan, out: Path) -> None:
     plan_figure(scenario, plan).savefig(out / "plan.png", dpi=120)
 
 
+def plan_summary(plan: Plan, scenario) -> str:
+    """One line per half (status, iterations, time, cost, clearances) and what the clearances mean."""
+    lines = [f"{h.name}: {h.status}, {h.iterations} iterations, {h.solve_time_s:.2f} s, cost {h.cost:.2f}, "
+             f"min clearance {h.min_clearance_m:.3f} m, footprint {h.min_footprint_clearance_m:.3f} m"
+             for h in plan.halves]
+    lines.append(f"(min clearance: of the axle points (rear axle, joint, front axle), which the planner keeps "
+                 f">= the safety distance {scenario.safety_distance:g} m; footprint: of the machine's outline, "
+                 f"bucket excluded, reported only: it may reach into the pile and over the truck by design)")
+    return "\n".join(lines)
+
+
 def manifest(scenario, settings: CycleSettings, **extra) -> dict:
+    """What made a result (versions, site, settings); embedded in metrics.json and comparison.json."""
     return {
         "wl_drake_version": __version__,
         "drake_version": drake_version(),
@@ -122,6 +113,21 @@ def run_cycle(scenario, plan: Plan, *, controller: str, plant: str, settings: Cy
     return result, metrics
 
 
+def run_summary(metrics: dict) -> str:
+    """The one summary line of ``wl-drake run``: errors, solver failures (real and injected), collisions."""
+    line = (f"{controller_label(metrics['controller'])} on the {metrics['plant']} plant: "
+            f"mean |e| = {metrics['mean_abs_tracking_error_m']:.3f} m, max {metrics['max_tracking_error_m']:.3f} m, "
+            f"solver failures {metrics['solver_failures']} real + {metrics.get('injected_failures', 0)} injected, ")
+    if metrics.get("sensor_dropouts"):
+        line += f"sensor dropouts {metrics['sensor_dropouts']} (injected), "
+    return line + f"collisions {metrics['collisions']}, wall time {metrics['wall_time_s']:.2f} s"
+
+
+def run_ok(metrics: dict) -> bool:
+    """A run that diverged, collided or produced non-finite values is not OK."""
+    return not metrics["diverged"] and metrics["collisions"] == 0 and metrics["finite"]
+
+
 def write_log_csv(result: RunResult, path: Path) -> None:
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
@@ -136,14 +142,57 @@ def save_result(result: RunResult, path: Path) -> None:
                                  for k, v in asdict(result).items()})
 
 
-def load_result(path: Path) -> RunResult:
-    d = np.load(path)
-    kw = {k: d[k] for k in d.files}
+_RESULT_SHAPES = {"t": ("K",), "x": ("K", 4), "speed": ("K",), "u_cmd": ("K", 2), "x_ref": ("K", 4),
+                  "step_times": ("S",), "step_success": ("S",), "step_status": ("S",), "step_injected": ("S",),
+                  "step_t": ("S",), "step_u": ("S", 2), "wall_time_s": (), "sim_time_s": ()}
+"""The arrays of result.npz and their shapes: K logged samples, S tracker steps."""
+
+
+def _checked_arrays(path: Path, arrays: dict) -> dict:
+    """``arrays`` after checking names, kinds and shapes against :data:`_RESULT_SHAPES`."""
+    def bad(why):
+        return UserError(f"{path}: not a result.npz of `wl-drake run` ({why})")
+
+    missing = [k for k in _RESULT_SHAPES if k not in arrays]
+    if missing:
+        raise bad(f"missing {', '.join(missing)}")
+    sizes: dict[str, int] = {}
+    for name, shape in _RESULT_SHAPES.items():
+        a = arrays[name]
+        kind = "U" if name == "step_status" else "biuf"
+        if a.dtype.kind not in kind:
+            raise bad(f"{name}: {a.dtype} values")
+        if a.ndim != len(shape):
+            raise bad(f"{name}: {a.ndim}-dimensional, expected {len(shape)}")
+        for n, want in zip(a.shape, shape):
+            expected = sizes.setdefault(want, n) if isinstance(want, str) else want
+            if n != expected:
+                raise bad(f"{name}: shape {a.shape} does not match the other arrays")
+    if sizes.get("K", 0) == 0:
+        raise bad("no logged samples")
+    return arrays
+
+
+def load_result(path) -> RunResult:
+    """Read a run's ``result.npz``; a file that is not one (corrupt, truncated, pickled, other
+    arrays) is a :class:`~wl_drake.errors.UserError` naming it."""
+    path = Path(path)
+    try:
+        data = np.load(path)  # allow_pickle=False: a pickled array is refused, never executed
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError("a single array, not an .npz archive")
+        with data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise UserError(f"{path}: not found") from None
+    except Exception as e:  # noqa: BLE001 - whatever fails to parse (zip, zlib, pickle, npy header) is a bad file
+        raise UserError(f"{path}: not a result.npz of `wl-drake run` ({type(e).__name__}: {e})") from None
+    kw = _checked_arrays(path, arrays)
+    known = {f.name for f in fields(RunResult)}
+    # Scalars (times, counts, the supervisor's stop) come back as 0-d arrays; fields this
+    # version lacks are dropped, and fields the file lacks keep their defaults.
+    kw = {k: (v.item() if v.ndim == 0 else v) for k, v in kw.items() if k in known}
     kw["step_status"] = [str(s) for s in kw["step_status"]]
-    kw["wall_time_s"] = float(kw["wall_time_s"])
-    kw["sim_time_s"] = float(kw["sim_time_s"])
-    if "sensor_dropouts" in kw:
-        kw["sensor_dropouts"] = int(kw["sensor_dropouts"])
     return RunResult(**kw)
 
 
@@ -166,110 +215,58 @@ def draw_run(out: Path, scenario, plan: Plan, result: RunResult, controller: str
     return paths
 
 
-def redraw(run_dir, scenario_loader) -> list[Path]:
-    """Redraw the figures of a saved run without simulating."""
-    run_dir = Path(run_dir)
-    for name in ("metrics.json", "plan.json", "result.npz"):
-        if not (run_dir / name).exists():
-            raise UserError(f"{run_dir}: not a run directory (missing {name}; written by `wl-drake run`)")
-    metrics = json.loads((run_dir / "metrics.json").read_text())
-    plan = load_plan(run_dir / "plan.json")
-    scenario = scenario_loader(metrics)
-    return draw_run(run_dir, scenario, plan, load_result(run_dir / "result.npz"), metrics["controller"])
+@dataclass(frozen=True)
+class SavedRun:
+    """A run folder written by ``wl-drake run``, read back (:func:`load_run`)."""
+
+    folder: Path
+    metrics: dict
+    plan: Plan
+    """The plan as saved; :func:`check_run_site` checks it against a site."""
+    result: RunResult
 
 
-def run_ok(metrics: dict) -> bool:
-    """A run that diverged, collided or produced non-finite values is not OK."""
-    return not metrics["diverged"] and metrics["collisions"] == 0 and metrics["finite"]
+def _read_metrics(path: Path) -> dict:
+    text = read_text(path, "metrics file")
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise UserError(f"{path}: not a metrics.json of `wl-drake run` "
+                        f"(invalid JSON: {e.msg}, line {e.lineno})") from None
+    if not isinstance(doc, dict):
+        raise UserError(f"{path}: not a metrics.json of `wl-drake run` (a JSON {type(doc).__name__}, not an object)")
+    if doc.get("controller") not in CONTROLLERS:
+        raise UserError(f"{path}: controller: must be one of {', '.join(CONTROLLERS)}, got {doc.get('controller')!r}")
+    if not isinstance(doc.get("scenario"), str):
+        raise UserError(f"{path}: scenario: expected the name of the run's site, got {doc.get('scenario')!r}")
+    return doc
 
 
-def _mean_metrics(per_seed: list[dict]) -> dict:
-    """Mean of the numeric metrics over seeds (nested dicts averaged field by field)."""
-    out = dict(per_seed[0])
-
-    def avg(key_path):
-        vals = []
-        for m in per_seed:
-            v = m
-            for k in key_path:
-                v = v[k]
-            vals.append(v)
-        return vals
-
-    for k, v in per_seed[0].items():
-        if isinstance(v, bool):
-            out[k] = any(m[k] for m in per_seed) if k in ("diverged",) else all(m[k] for m in per_seed)
-        elif isinstance(v, (int, float)) and k not in ("seed", "horizon"):
-            vals = np.array(avg([k]), float)
-            out[k] = float(np.mean(vals)) if isinstance(v, float) else int(np.sum(vals))
-        elif isinstance(v, dict) and all(isinstance(x, (int, float)) for x in v.values()):
-            out[k] = {kk: float(np.mean(avg([k, kk]))) for kk in v}
-    return out
+def load_run(run_dir) -> SavedRun:
+    """Read a run folder (metrics.json, plan.json, result.npz), checking each file; every
+    problem is a one-line :class:`~wl_drake.errors.UserError` naming the file."""
+    folder = Path(run_dir)
+    if not folder.is_dir():
+        raise UserError(f"{folder}: not a run directory (not a folder)")
+    for name in RUN_FILES:
+        if not (folder / name).is_file():
+            raise UserError(f"{folder}: not a run directory (missing {name}; written by `wl-drake run`)")
+    metrics = _read_metrics(folder / "metrics.json")
+    return SavedRun(folder, metrics, load_plan(folder / "plan.json"), load_result(folder / "result.npz"))
 
 
-def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds: int = 1,
-            controllers=("nl", "lpv", "lti"), out: Path, quiet: bool = False) -> tuple[dict, dict[str, RunResult]]:
-    """All trackers on one plan; writes comparison.json and the paper's figures.
-
-    Returns the comparison document and each tracker's run of the first seed.
-    """
-    results: dict[str, dict] = {}
-    first_runs: dict[str, RunResult] = {}
-    for c in controllers:
-        per_seed = []
-        for k in range(seeds):
-            s = replace(settings, seed=settings.seed + k)
-            if not quiet:
-                say(f"{controller_label(c)} seed {s.seed} ({k + 1}/{seeds}) ...")
-            r, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
-            per_seed.append(m)
-            if k == 0:
-                first_runs[c] = r
-        if seeds > 1:
-            agg = _mean_metrics(per_seed)
-            agg["per_seed"] = per_seed
-            agg["std_abs_tracking_error_m"] = float(np.std([m["mean_abs_tracking_error_m"] for m in per_seed]))
-            results[c] = agg
-        else:
-            results[c] = per_seed[0]
-    doc = {
-        "plant": plant,
-        "scenario": scenario.name,
-        "formulation": settings.mpc.formulation,
-        "horizon": settings.mpc.horizon,
-        "lateral_offset_m": settings.lateral_offset,
-        "seeds": seeds,
-        "plan_articulation_margin_rad": plan.articulation_margin,
-        "results": results,
-        "paper": dict(PAPER_TABLE3),
-        "manifest": manifest(scenario, settings),
-    }
-    (out / "comparison.json").write_text(json.dumps(doc, indent=1))
-    plan.save(out / "plan.json")
-    tracking_figure(plan, first_runs, scenario).savefig(out / "fig5_tracking.png", dpi=110)
-    angles_figure(plan, first_runs).savefig(out / "fig6_angles.png", dpi=110)
-    if "lpv" in first_runs:
-        commands_figure(first_runs["lpv"], plan).savefig(out / "fig7_lpv_commands.png", dpi=110)
-    return doc, first_runs
-
-
-def table3(doc: dict) -> str:
-    """The paper's Table 3 with our numbers beside it."""
-    lines = [
-        (f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
-         f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, "
-         f"{doc['seeds']} seed(s)"),
-        f"{'controller':<10} {'ours':>16} {'paper':>7} {'max (m)':>8} {'failures':>8} {'v sign chg':>10} {'median step':>12}",
-    ]
-    for c, m in doc["results"].items():
-        ours = f"{m['mean_abs_tracking_error_m']:.3f}"
-        if "std_abs_tracking_error_m" in m:
-            ours += f" +- {m['std_abs_tracking_error_m']:.3f}"
-        lines.append(
-            f"{controller_label(c):<10} {ours:>16} {doc['paper'][c]:>7.3f} {m['max_tracking_error_m']:>8.3f} "
-            f"{m['solver_failures']:>8} {m['speed_sign_changes']:>10} {m['solve_time_s']['median'] * 1e3:>9.2f} ms"
-        )
-    return "\n".join(lines)
+def check_run_site(run: SavedRun, scenario) -> None:
+    """Refuse a site other than the run's (by the content hash its plan and metrics carry,
+    as ``run --plan`` refuses a plan of another site), then re-verify the plan against it."""
+    planned, here = run.plan.scenario_sha256, scenario.sha256()
+    if planned != here:
+        raise UserError(f"{run.folder}: the run was made on site '{run.plan.scenario}' (sha256 {planned[:12]}...), "
+                        f"not on '{scenario.name}' (sha256 {here[:12]}...); pass the run's site with --scenario")
+    recorded = (run.metrics.get("manifest") or {}).get("scenario_sha256", planned)
+    if recorded != planned:
+        raise UserError(f"{run.folder}: metrics.json (site sha256 {str(recorded)[:12]}...) and plan.json "
+                        f"(sha256 {planned[:12]}...) are of different runs")
+    load_plan(run.folder / "plan.json", scenario)
 
 
 def export_diagram(scenario, plan: Plan, *, controller: str, plant: str, settings: CycleSettings, out: Path) -> list[Path]:
@@ -280,67 +277,15 @@ def export_diagram(scenario, plan: Plan, *, controller: str, plant: str, setting
     dot_path.write_text(diagram.GetGraphvizString(max_depth=2))
     paths = [dot_path]
     dot = shutil.which("dot")
-    if dot:
-        subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(stem.with_suffix(".svg"))], check=True)
-        paths.append(stem.with_suffix(".svg"))
-    else:
+    if not dot:
         say("note: Graphviz's `dot` is not installed, so only the .dot file was written "
             "(install graphviz, e.g. `apt-get install graphviz`, for .svg)")
+        return paths
+    r = subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(stem.with_suffix(".svg"))],
+                       capture_output=True, text=True)
+    if r.returncode == 0:
+        paths.append(stem.with_suffix(".svg"))
+    else:
+        stem.with_suffix(".svg").unlink(missing_ok=True)
+        say(f"note: Graphviz's `dot` failed ({' '.join(r.stderr.split())[:200]}); only the .dot file was written")
     return paths
-
-
-def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizons, controllers=("lpv", "lti", "nl"),
-           out: Path, quiet: bool = False, repeats: int = 1) -> dict:
-    """Per-step cost of each tracker's update vs the horizon (paper Fig. 8); one plan reused.
-
-    Controllers are interleaved within each horizon and repetition, so that a slow drift of
-    the machine's speed (large on shared VMs) biases no controller against another; the step
-    times of all repetitions are pooled. ``repeat_medians_s`` keeps each repetition's median,
-    to show how much the machine moved between them.
-    """
-    doc = {"plant": plant, "scenario": scenario.name, "horizons": [int(h) for h in horizons],
-           "repeats": int(repeats), "controllers": {c: {} for c in controllers}}
-    pooled = {(c, int(N)): ([], [], []) for c in controllers for N in horizons}
-    for N in horizons:
-        for r in range(repeats):
-            for c in controllers:
-                s = replace(settings, mpc=replace(settings.mpc, horizon=int(N)))
-                if not quiet:
-                    say(f"{controller_label(c)}, N = {N}" + (f", repetition {r + 1}/{repeats}" if repeats > 1 else "") + " ...")
-                result, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
-                pooled[(c, int(N))][0].extend(result.step_times)
-                pooled[(c, int(N))][1].append(m)
-                pooled[(c, int(N))][2].append(float(np.median(result.step_times)))
-    for (c, N), (t, ms, repeat_medians) in pooled.items():
-        t = np.asarray(t)
-        doc["controllers"][c][str(N)] = {
-            "median_s": float(np.median(t)),
-            "p5_s": float(np.percentile(t, 5)),
-            "p95_s": float(np.percentile(t, 95)),
-            "max_s": float(np.max(t)),
-            "mean_s": float(np.mean(t)),
-            "repeat_medians_s": repeat_medians,
-            "steps": len(t),
-            "solver_failures": int(sum(m["solver_failures"] for m in ms)),
-            "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
-        }
-    doc["manifest"] = manifest(scenario, settings)
-    (out / "burden.json").write_text(json.dumps(doc, indent=1))
-    burden_figure(doc).savefig(out / "burden.png", dpi=110)
-    return doc
-
-
-def burden_table(doc: dict) -> str:
-    hs = doc["horizons"]
-    lines = [f"per-step time of the tracker update, median [p5, p95] in ms ({doc['plant']} plant)",
-             f"{'N':>4} " + " ".join(f"{controller_label(c):>22}" for c in doc["controllers"]) + "   LPV/LTI"]
-    for h in hs:
-        cells = []
-        for d in doc["controllers"].values():
-            e = d[str(h)]
-            cells.append(f"{e['median_s'] * 1e3:7.2f} [{e['p5_s'] * 1e3:5.2f},{e['p95_s'] * 1e3:6.2f}]")
-        ratio = ""
-        if "lpv" in doc["controllers"] and "lti" in doc["controllers"]:
-            ratio = f"{doc['controllers']['lpv'][str(h)]['median_s'] / doc['controllers']['lti'][str(h)]['median_s']:8.2f}"
-        lines.append(f"{h:>4} " + " ".join(f"{x:>22}" for x in cells) + ratio)
-    return "\n".join(lines)

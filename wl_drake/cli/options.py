@@ -43,6 +43,20 @@ def nonneg_int(text: str) -> int:
     return v
 
 
+def int_in(low: int, high: int):
+    """Argument type: an integer in [low, high] (absurd values are refused with the range)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not low <= v <= high:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {v}")
+        return v
+
+    return parse
+
+
 def finite_float(text: str) -> float:
     """Argument type: a float that is neither nan nor infinite."""
     try:
@@ -84,9 +98,11 @@ def add_plan_arg(parser: argparse.ArgumentParser) -> None:
                         help="reuse a saved plan.json (from `wl-drake plan`) instead of planning again")
 
 
-def add_out_arg(parser: argparse.ArgumentParser, *, help: str | None = "output directory") -> None:
-    """``--out DIR`` (required). ``help=None`` for the commands whose ``--help`` has never described it."""
-    parser.add_argument("--out", required=True, metavar="DIR", help=help)
+def add_out_arg(parser: argparse.ArgumentParser, *, files: str) -> None:
+    """``--out DIR`` (required): the output folder, holding ``files`` and a manifest.json."""
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help=f"output folder (created if missing): {files} and manifest.json, moved into "
+                             f"place when complete")
 
 
 def add_quiet_arg(parser: argparse.ArgumentParser) -> None:
@@ -94,12 +110,12 @@ def add_quiet_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
-def add_controller_arg(parser: argparse.ArgumentParser, *, help: str | None = None) -> None:
+def add_controller_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
     """``--controller``: the one tracker of a closed loop (default: lpv)."""
     parser.add_argument("--controller", choices=CONTROLLERS, default="lpv", help=help)
 
 
-def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str | None = None) -> None:
+def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
     """``--controllers``: the trackers of a study (default: all)."""
     parser.add_argument("--controllers", choices=CONTROLLERS, nargs="+", default=list(CONTROLLERS), help=help)
 
@@ -109,9 +125,9 @@ def add_plant_arg(parser: argparse.ArgumentParser, *, default: str) -> None:
     parser.add_argument("--plant", choices=PLANTS, default=default, help=f"plant model (default: {default})")
 
 
-def add_mpc_args(parser: argparse.ArgumentParser) -> None:
+def add_mpc_args(parser: argparse.ArgumentParser, *, horizon_help: str = "MPC horizon N (default: 10)") -> None:
     """The tracker's settings: ``--horizon``, ``--solver``, ``--formulation``, and ``--settings FILE``."""
-    parser.add_argument("--horizon", type=positive_int, default=None, help="MPC horizon N (default: 10)")
+    parser.add_argument("--horizon", type=positive_int, default=None, help=horizon_help)
     parser.add_argument("--solver", choices=SOLVERS, default=None, help="QP solver of LPV-/LTI-MPC (default: clarabel)")
     parser.add_argument("--formulation", choices=FORMULATIONS, default=None,
                         help="'physical' keeps the input-rate bounds (default), 'paper' drops them")
@@ -126,13 +142,14 @@ def add_fault_args(parser: argparse.ArgumentParser) -> None:
                         help="lose each measurement sample with probability P, holding the last (fault injection)")
 
 
-def add_loop_args(parser: argparse.ArgumentParser, *, plant_default: str = "kinematic") -> None:
-    """The options of one closed loop (run, compare, diagram, burden), read by :func:`settings_from_args`.
+def add_loop_args(parser: argparse.ArgumentParser, *, plant_default: str = "kinematic", **mpc) -> None:
+    """The options of one closed loop (run, compare, diagram, burden), read by :func:`settings_from_args`;
+    ``mpc``: keywords of :func:`add_mpc_args`.
 
     The sweep draws the offset and the seed per run, so it adds the other parts itself.
     """
     add_plant_arg(parser, default=plant_default)
-    add_mpc_args(parser)
+    add_mpc_args(parser, **mpc)
     parser.add_argument("--lateral-offset", type=finite_float, default=None, metavar="M",
                         help="initial lateral offset of the rear axle, + to the left (default: 0.5)")
     parser.add_argument("--seed", type=nonneg_int, default=None, help="disturbance/noise/fault seed (default: 0)")

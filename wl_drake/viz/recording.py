@@ -13,6 +13,7 @@ pieces whose visibility is animated.
 
 from __future__ import annotations
 
+import logging
 import re
 import sys
 import time
@@ -36,9 +37,20 @@ RECORDING_FPS = 20.0
 
 def make_meshcat(port: int | None = None) -> Meshcat:
     """A Meshcat server on the loopback interface only (the first free port of 7000-7099
-    when ``port`` is None)."""
-    # No real-time-rate plot: replays do not report a simulation's rate.
-    return Meshcat(MeshcatParams(host="localhost", port=port, show_stats_plot=False))
+    when ``port`` is None).
+
+    Drake's INFO line "Meshcat listening for connections at URL" is silenced: the server of an
+    HTML recording is never visited, and :func:`serve_replay` prints the URL itself.
+    """
+    # pydrake's C++ log goes through the Python logger "drake", whose level it follows.
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(max(logging.WARNING, drake_log.getEffectiveLevel()))
+    try:
+        # No real-time-rate plot: replays do not report a simulation's rate.
+        return Meshcat(MeshcatParams(host="localhost", port=port, show_stats_plot=False))
+    finally:
+        drake_log.setLevel(level)
 
 
 def _add_trace_pieces(meshcat: Meshcat, root: str, result, color, z: float) -> list[tuple[float, str]]:

@@ -12,19 +12,31 @@ Output in the sweep directory:
 ``sweep_config.json``, ``plan.json``
     what fixes the draws and the runs (seed, n, ranges, plant, settings, scenario and plan
     hashes), checked by ``--resume``, and the plan every run tracked.
+``manifest.json``
+    the folder's manifest (:mod:`wl_drake.analysis.outputs`).
+
+sweep.csv, sweep_config.json and plan.json are what ``--resume`` continues from, so they are
+written in place at the start (:meth:`~wl_drake.analysis.outputs.OutputDir.live`) and the
+manifest marks them unfinished until the sweep ends; summary.json and sweep.png are staged and
+moved into place at the end, with the manifest written last.
 
 Parallel through ``dask.distributed``: a local cluster of one single-threaded worker process
 per core, or an existing scheduler. The plan is made once in the client and scattered to
 the workers; each task (:func:`~wl_drake.analysis.sweep.rows.run_task`) builds its own
-diagram. ``workers=0`` runs serially in this process.
+diagram. ``workers=0`` runs serially in this process. On a Ctrl-C the local workers end
+quietly (they ignore SIGINT, see :func:`_forkserver_ignoring_sigint`) and the cluster is closed.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
+import multiprocessing.forkserver
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -32,7 +44,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from wl_drake.analysis.jobs import get_plan
+from wl_drake.analysis.outputs import OutputDir, deferred_interrupts, write_text_atomic
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
 from wl_drake.analysis.sweep.figure import sweep_figure
 from wl_drake.analysis.sweep.rows import (
@@ -98,9 +110,18 @@ class SweepConfig:
                                 f"resume with the same {what}, or start a new sweep in another --out")
 
 
+MAX_RUNS = 100_000
+"""Largest ``--n`` (runs per controller): about 10 s each on the high-fidelity plant."""
+
+
+def max_workers() -> int:
+    """Largest ``--workers``: 4 per core (each is a process with its own Drake, ~0.3 GB)."""
+    return 4 * (os.cpu_count() or 1)
+
+
 def _validate(controllers, plant: str, n: int, seed: int, workers) -> list[str]:
-    if n <= 0:
-        raise UserError(f"--n: must be a positive integer, got {n}")
+    if not 1 <= n <= MAX_RUNS:
+        raise UserError(f"--n: must be an integer in [1, {MAX_RUNS}], got {n}")
     if seed < 0:
         raise UserError(f"--seed: must be >= 0, got {seed}")
     if plant not in PLANTS:
@@ -109,21 +130,28 @@ def _validate(controllers, plant: str, n: int, seed: int, workers) -> list[str]:
     bad = [c for c in controllers if c not in CONTROLLERS]
     if bad or not controllers:
         raise UserError(f"--controllers: must be among {', '.join(CONTROLLERS)}, got {', '.join(controllers) or 'none'}")
-    if workers is not None and workers < 0:
-        raise UserError(f"--workers: must be >= 0, got {workers}")
+    if workers is not None and not 0 <= workers <= max_workers():
+        raise UserError(f"--workers: must be an integer in [0, {max_workers()}] (4 per core), got {workers}")
     return controllers
+
+
+def check_sweep_folder(out, resume: bool) -> None:
+    """Refuse, before any work, a folder that holds a sweep when not resuming, or none when resuming."""
+    out = Path(out)
+    csv_path, cfg_path = out / CSV_NAME, out / CONFIG_NAME
+    if not resume and (csv_path.exists() or cfg_path.exists()):
+        raise UserError(f"--out {out}: already holds a sweep ({CSV_NAME} or {CONFIG_NAME}); "
+                        f"pass --resume to continue it, or choose another --out")
+    if resume and not cfg_path.is_file():
+        raise UserError(f"--resume: {cfg_path} not found; nothing to resume (run without --resume to start)")
 
 
 def _prepare(out: Path, config: SweepConfig, settings: CycleSettings, resume: bool) -> set[tuple[str, int]]:
     """Check the directory against ``resume``; returns the (controller, run) pairs already done."""
-    csv_path, cfg_path = out / CSV_NAME, out / CONFIG_NAME
+    check_sweep_folder(out, resume)
     if not resume:
-        if csv_path.exists() or cfg_path.exists():
-            raise UserError(f"--out {out}: already holds a sweep ({CSV_NAME} or {CONFIG_NAME}); "
-                            f"pass --resume to continue it, or choose another --out")
         return set()
-    if not cfg_path.exists():
-        raise UserError(f"--resume: {cfg_path} not found; nothing to resume (run without --resume to start)")
+    csv_path, cfg_path = out / CSV_NAME, out / CONFIG_NAME
     try:
         old = json.loads(cfg_path.read_text())
     except (OSError, json.JSONDecodeError) as e:
@@ -172,73 +200,127 @@ def _run_serial(tasks, scenario, plan, on_row) -> None:
         on_row(run_task(task, scenario, plan))
 
 
+def dask_setup(worker) -> None:
+    """Preload of the local cluster's workers (Dask calls it by this name): no warnings from
+    the worker's own machinery (a cancelled task on Ctrl-C, a slow event loop while a run holds
+    the GIL); a run that fails is a ``crashed`` row, with its error, not a log line."""
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+
+
+def _forkserver_ignoring_sigint() -> None:
+    """Start multiprocessing's fork server with SIGINT ignored (in this process only while it starts).
+
+    A Ctrl-C at a terminal goes to the whole process group, workers included, and a worker
+    that takes it prints its own KeyboardInterrupt traceback. A process started with SIGINT
+    ignored keeps it ignored (Python and asyncio install their handlers only over the
+    defaults), and the fork server hands its disposition on to every worker it forks, restarts
+    included; this process keeps its handler and closes the cluster. (A Ctrl-C in the few
+    milliseconds the fork server takes to start is lost.)
+    """
+    if threading.current_thread() is not threading.main_thread():
+        multiprocessing.forkserver.ensure_running()
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _start_local_cluster(LocalCluster, workers: int | None, started: list) -> None:
+    """Start a local cluster and append it to ``started`` (for the caller to close, also when
+    a Ctrl-C arrived meanwhile: it is raised once the cluster is up and in ``started``)."""
+    _forkserver_ignoring_sigint()
+    with deferred_interrupts():
+        # Loopback only; the scheduler's HTTP server (dashboard) on any free port, so that
+        # two sweeps on one machine don't clash on 8787.
+        started.append(LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                                    host="127.0.0.1", dashboard_address=":0", preload=[__name__]))
+
+
 def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: str | None) -> None:
     try:
         # Deferred: distributed is slow to import, and serial sweeps and every other command don't need it.
         from distributed import Client, LocalCluster, as_completed
+        import dask  # Deferred: as distributed (which brings it)
     except ImportError:
         raise UserError("parallel sweeps need dask.distributed (pip install 'dask[distributed]'), "
                         "or pass --workers 0 to run serially") from None
-    cluster = None
-    try:
-        if scheduler:
+    local = []  # the local cluster, once started
+    dask_log = logging.getLogger("distributed")
+    level = dask_log.level
+    # For the whole run, so that a worker the nanny restarts is forked by the same server.
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        try:
+            if scheduler:
+                try:
+                    client = Client(scheduler, timeout="15s")
+                except (OSError, TimeoutError, ValueError) as e:
+                    raise UserError(f"--scheduler {scheduler}: cannot connect ({_one_line(e, 200)})") from None
+            else:
+                _start_local_cluster(LocalCluster, workers, local)
+                client = Client(local[0])
+            with client:
+                # One copy of the plan and the scenario per worker, not one per task.
+                plan_f = client.scatter(plan, broadcast=True)
+                scenario_f = client.scatter(scenario, broadcast=True)
+                futures = {client.submit(run_task, t, scenario_f, plan_f, pure=False): t for t in tasks}
+                try:
+                    for fut in as_completed(futures):
+                        task = futures.pop(fut)
+                        try:
+                            row = fut.result()
+                        except Exception as e:  # noqa: BLE001 - a lost worker is a crashed run, not a lost sweep
+                            row = crashed_row(task, f"{type(e).__name__}: {e}")
+                        on_row(row)
+                except BaseException:
+                    # Interrupted: the scheduler's and nannies' notes about the lost tasks are noise.
+                    dask_log.setLevel(logging.CRITICAL)
+                    raise
+                finally:
+                    # Don't leave tasks running on a shared cluster (a local one is closed below).
+                    if futures and not local:
+                        client.cancel(list(futures))
+        finally:
             try:
-                client = Client(scheduler, timeout="15s")
-            except (OSError, TimeoutError, ValueError) as e:
-                raise UserError(f"--scheduler {scheduler}: cannot connect ({_one_line(e, 200)})") from None
-        else:
-            # Loopback only; the scheduler's HTTP server (dashboard) on any free port, so that
-            # two sweeps on one machine don't clash on 8787.
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                   processes=True, host="127.0.0.1", dashboard_address=":0")
-            client = Client(cluster)
-        with client:
-            # One copy of the plan and the scenario per worker, not one per task.
-            plan_f = client.scatter(plan, broadcast=True)
-            scenario_f = client.scatter(scenario, broadcast=True)
-            futures = {client.submit(run_task, t, scenario_f, plan_f, pure=False): t for t in tasks}
-            try:
-                for fut in as_completed(futures):
-                    task = futures.pop(fut)
-                    try:
-                        row = fut.result()
-                    except Exception as e:  # noqa: BLE001 - a lost worker is a crashed run, not a lost sweep
-                        row = crashed_row(task, f"{type(e).__name__}: {e}")
-                    on_row(row)
+                for cluster in local:
+                    with deferred_interrupts():  # a second Ctrl-C must not leave it half closed
+                        cluster.close()
             finally:
-                # Interrupted: don't leave tasks running on a shared cluster.
-                if futures:
-                    client.cancel(list(futures))
-    finally:
-        if cluster is not None:
-            cluster.close()
+                dask_log.setLevel(level)
 
 
-def run_sweep(scenario, plan: Plan, *, out: Path, n: int = 500, controllers=CONTROLLERS,
+def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, controllers=CONTROLLERS,
               plant: str = "highfidelity", settings: CycleSettings | None = None, seed: int = 0,
               ranges: SweepRanges = SweepRanges(), workers: int | None = None, scheduler: str | None = None,
               resume: bool = False, quiet: bool = False) -> dict:
     """Run (or resume) a sweep into ``out``; returns the ``summary.json`` document.
 
-    ``workers``: processes of the local Dask cluster (``None``: one per core; ``0``: serial,
-    in this process). ``scheduler``: address of an existing Dask scheduler instead.
+    ``out``: the sweep's folder, or the :class:`~wl_drake.analysis.outputs.OutputDir` of a
+    command that opened it. ``workers``: processes of the local Dask cluster (``None``: one per
+    core; ``0``: serial, in this process). ``scheduler``: address of an existing Dask scheduler
+    instead.
     """
+    if not isinstance(out, OutputDir):
+        with OutputDir(out, scenario=scenario) as folder:
+            return run_sweep(scenario, plan, out=folder, n=n, controllers=controllers, plant=plant, settings=settings,
+                             seed=seed, ranges=ranges, workers=workers, scheduler=scheduler, resume=resume, quiet=quiet)
     settings = settings or CycleSettings()
     controllers = _validate(controllers, plant, n, seed, workers)
-    out = Path(out)
     config = SweepConfig(seed=seed, n=n, plant=plant, controllers=controllers, scenario=scenario.name,
                          scenario_sha256=scenario.sha256(), plan_sha256=plan_digest(plan), ranges=asdict(ranges),
                          settings=_json_normalize(asdict(settings)))
-    done = _prepare(out, config, settings, resume)
-    (out / CONFIG_NAME).write_text(json.dumps(asdict(config), indent=1))
-    plan.save(out / PLAN_NAME)
+    done = _prepare(out.path, config, settings, resume)
+    # What --resume continues from, in place from the start (unfinished in the manifest until the end).
+    write_text_atomic(out.live(CONFIG_NAME), json.dumps(asdict(config), indent=1))
+    write_text_atomic(out.live(PLAN_NAME), json.dumps(plan.to_dict(), indent=1))
 
     draws = draw_runs(n, seed, ranges=ranges, base=settings)
     # Run by run, all controllers of a run together: a partial sweep compares like with like.
     tasks = [RunTask(c, plant, d, settings) for d in draws for c in controllers if (c, d.run) not in done]
     wall0 = time.perf_counter()
     progress = _Progress(len(tasks), quiet)
-    with CsvLog(out / CSV_NAME) as log:
+    with CsvLog(out.live(CSV_NAME)) as log:
         def on_row(row):
             log.write(row)
             progress.update(row)
@@ -252,12 +334,15 @@ def run_sweep(scenario, plan: Plan, *, out: Path, n: int = 500, controllers=CONT
                 _run_dask(tasks, scenario, plan, on_row, workers=workers, scheduler=scheduler)
         finally:
             progress.close()
-    return write_summary(out, config, time.perf_counter() - wall0, new_runs=len(tasks))
+    return write_summary(out.path, config, time.perf_counter() - wall0, new_runs=len(tasks), into=out.staging)
 
 
-def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_runs: int = 0) -> dict:
-    """Summarise ``sweep.csv`` (all rows, resumed ones too) into summary.json and sweep.png."""
-    rows = read_rows(out / CSV_NAME)
+def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_runs: int = 0, *,
+                  into: Path | None = None) -> dict:
+    """Summarise ``out``'s sweep.csv (all rows, resumed ones too) into summary.json and sweep.png,
+    written into ``into`` (default: ``out``)."""
+    into = Path(into or out)
+    rows = read_rows(Path(out) / CSV_NAME)
     doc = {
         "n": config.n,
         "seed": config.seed,
@@ -271,15 +356,16 @@ def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_
         "horizon": config.settings.get("mpc", {}).get("horizon"),
         "wl_drake_version": __version__,
     }
-    (out / SUMMARY_NAME).write_text(json.dumps(doc, indent=1, allow_nan=False))
-    sweep_figure(rows, order=config.controllers).savefig(out / FIGURE_NAME, dpi=110)
+    (into / SUMMARY_NAME).write_text(json.dumps(doc, indent=1, allow_nan=False))
+    sweep_figure(rows, order=config.controllers).savefig(into / FIGURE_NAME, dpi=110)
     return doc
 
 
-def load_plan_for(scenario, plan_file, out: Path, resume: bool, *, quiet: bool = False) -> Plan:
-    """The plan of a sweep: ``plan_file``; on resume the sweep's own ``plan.json``; else plan once."""
+def load_plan_for(scenario, plan_file, out: Path, resume: bool) -> Plan | None:
+    """The plan of a sweep, read before any work: ``plan_file``; on resume the sweep's own
+    ``plan.json``; None when there is none (the command plans once)."""
     if plan_file:
         return load_plan(plan_file, scenario)
-    if resume and (out / PLAN_NAME).exists():
-        return load_plan(out / PLAN_NAME, scenario)
-    return get_plan(scenario, None, quiet=quiet)
+    if resume and (Path(out) / PLAN_NAME).is_file():
+        return load_plan(Path(out) / PLAN_NAME, scenario)
+    return None

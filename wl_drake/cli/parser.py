@@ -1,0 +1,208 @@
+"""Command line of wl_drake: ``wl-drake <command> [options]`` (or ``python -m wl_drake``).
+
+Commands
+--------
+validate   load and check a scenario file and print a summary of the site
+plan       plan the loading cycle (NL-MPC + IPOPT): plan.json, plan.png
+run        plan (or load a plan) and track the cycle with one controller
+compare    all three trackers on one plan: Table 3 and the paper's Fig. 5-7
+diagram    export the loading-cycle diagram as Graphviz (.dot, .svg)
+plot       redraw the figures of a saved run
+burden     per-step cost of each tracker vs the horizon (the paper's Fig. 8)
+sweep      Monte Carlo sweep: random offsets, payload, lags, seeds; sweep.csv, summary.json
+
+Adding a command: write ``_add_<command>(subparsers)`` that creates its parser from the shared
+options of :mod:`wl_drake.cli.options` (``add_scenario_arg``, ``add_loop_args``, ...), every
+option with a help text, and sets ``handler=`` to a function ``cmd_<command>(args) -> int`` of
+:mod:`wl_drake.cli.commands`; then call it from :func:`build_parser`. Bad input raises
+:class:`~wl_drake.errors.UserError` (a :class:`~wl_drake.site.ScenarioError` is one); :func:`main`
+prints it as one line ``wl-drake: error: <message>`` on stderr and returns the error's exit code
+(2 for bad input, 3 when planning fails, 5 when the simulation cannot be carried to its end), no
+traceback; a Ctrl-C is one line ``wl-drake: error: interrupted`` and exit code 130.
+"""
+
+import argparse
+import os
+import sys
+
+from wl_drake.analysis import MAX_REPEATS, MAX_RUNS, MAX_SEEDS, max_workers
+from wl_drake.cli import commands
+from wl_drake.cli.commands import PROG, error
+from wl_drake.cli.options import (
+    add_controller_arg,
+    add_controllers_arg,
+    add_fault_args,
+    add_loop_args,
+    add_mpc_args,
+    add_out_arg,
+    add_plan_arg,
+    add_plant_arg,
+    add_quiet_arg,
+    add_scenario_arg,
+    add_view_args,
+    int_in,
+    nonneg_int,
+    positive_int,
+)
+from wl_drake.errors import PlanningError, SimulationError, UserError
+from wl_drake.version import __version__
+
+DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]
+"""The horizons ``burden`` times by default (the paper's Fig. 8 spans 5-40)."""
+
+
+def _add_validate(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "validate",
+        help="check a scenario file and print a summary of the site",
+        description="Load a scenario file, check every field and the poses' clearances, print a summary.",
+    )
+    add_scenario_arg(parser)
+    parser.set_defaults(handler=commands.cmd_validate)
+
+
+def _add_plan(subparsers) -> None:
+    parser = subparsers.add_parser("plan", help="plan the loading cycle", description=(
+        "Plan both halves of the loading cycle with the NL-MPC planner (IPOPT)."))
+    add_scenario_arg(parser)
+    add_out_arg(parser, files="plan.json, plan.png")
+    parser.add_argument("--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)")
+    parser.add_argument("--max-iterations", type=positive_int, default=3000,
+                        help="solver iteration limit per half; a plan not found within it exits 3 (default: 3000)")
+    parser.add_argument("--articulation-margin", type=float, default=0.0, metavar="RAD",
+                        help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "
+                             "(default: 0, the paper's planner; docs/results.md measures 0.03)")
+    add_quiet_arg(parser)
+    parser.set_defaults(handler=commands.cmd_plan)
+
+
+def _add_run(subparsers) -> None:
+    parser = subparsers.add_parser("run", help="track the loading cycle with one controller",
+                                   description="Plan (or load a plan) and run the closed-loop loading cycle.")
+    add_scenario_arg(parser)
+    add_plan_arg(parser)
+    add_controller_arg(parser, help="tracker (default: lpv)")
+    add_out_arg(parser, files="metrics.json, log.csv, result.npz, plan.json, the figures")
+    add_loop_args(parser)
+    add_view_args(parser)
+    parser.set_defaults(handler=commands.cmd_run)
+
+
+def _add_compare(subparsers) -> None:
+    parser = subparsers.add_parser("compare", help="compare NL-, LPV- and LTI-MPC on one plan (Table 3)",
+                                   description="Run all three trackers on one plan; print Table 3 beside the paper's.")
+    add_scenario_arg(parser)
+    add_plan_arg(parser)
+    add_out_arg(parser, files="comparison.json, fig5-7, plan.json")
+    parser.add_argument("--seeds", type=int_in(1, MAX_SEEDS), default=1,
+                        help="disturbance seeds per controller, seed .. seed + K - 1; the table shows means over "
+                             "them (default: 1)")
+    parser.add_argument("--strict", action="store_true",
+                        help="exit 4 when any tracker's run diverged or collided (default: a warning)")
+    add_loop_args(parser, plant_default="highfidelity")
+    add_view_args(parser)
+    parser.set_defaults(handler=commands.cmd_compare)
+
+
+def _add_diagram(subparsers) -> None:
+    parser = subparsers.add_parser("diagram", help="export the diagram as Graphviz",
+                                   description="Write the loading-cycle diagram as .dot (and .svg with Graphviz).")
+    add_scenario_arg(parser)
+    add_plan_arg(parser)
+    add_controller_arg(parser, help="tracker whose loop is drawn (default: lpv)")
+    add_out_arg(parser, files="loading_cycle_<controller>_<plant>.dot (and .svg), added to the folder's diagrams")
+    add_loop_args(parser)
+    parser.set_defaults(handler=commands.cmd_diagram)
+
+
+def _add_plot(subparsers) -> None:
+    parser = subparsers.add_parser("plot", help="redraw the figures of a saved run",
+                                   description="Redraw the figures of a run directory without simulating.")
+    parser.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by `wl-drake run`")
+    add_scenario_arg(parser)
+    parser.set_defaults(handler=commands.cmd_plot)
+
+
+def _add_burden(subparsers) -> None:
+    parser = subparsers.add_parser("burden", help="per-step cost of each tracker vs the horizon (Fig. 8)",
+                                   description="Closed loop for each tracker and horizon on one plan; "
+                                               "per-step time of the tracker update (median, p5, p95, max).")
+    add_scenario_arg(parser)
+    add_plan_arg(parser)
+    parser.add_argument("--horizons", type=positive_int, nargs="+", default=DEFAULT_HORIZONS, metavar="N",
+                        help="MPC horizons to time, one closed loop per tracker and horizon; each replaces "
+                             "--settings' mpc.horizon (default: 5 10 15 20 30 40)")
+    add_controllers_arg(parser, help="trackers to time (default: all; the LPV/LTI ratio needs lpv and lti)")
+    parser.add_argument("--repeats", type=int_in(1, MAX_REPEATS), default=1,
+                        help="cycles per tracker and horizon, interleaved, step times pooled (default: 1)")
+    add_out_arg(parser, files="burden.json, burden.png")
+    # --horizon stays an option so that it is refused (cmd_burden), not taken for an abbreviation of --horizons.
+    add_loop_args(parser, horizon_help="not for burden, which times each of --horizons (an error here)")
+    parser.set_defaults(handler=commands.cmd_burden)
+
+
+def _add_sweep(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "sweep", help="Monte Carlo sweep over random offsets, payload, actuator lags and seeds",
+        description="Run each controller on n random draws (lateral offset +-1 m, heading +-0.1 rad, payload "
+                    "+-30 %, actuator lags +-50 %, disturbance seed), in parallel with dask.distributed; "
+                    "writes sweep.csv (row by row), summary.json and sweep.png.")
+    add_scenario_arg(parser)
+    add_plan_arg(parser)
+    parser.add_argument("--n", type=int_in(1, MAX_RUNS), default=500, help="runs per controller (default: 500)")
+    add_controllers_arg(parser, help="trackers to sweep (default: all)")
+    add_plant_arg(parser, default="highfidelity")
+    # The draws' seed, not the closed loop's: each run's disturbance seed is one of the draws.
+    parser.add_argument("--seed", dest="sweep_seed", type=nonneg_int, default=0,
+                        help="seed of the random draws (default: 0)")
+    parser.add_argument("--workers", type=int_in(0, max_workers()), default=None,
+                        help="worker processes of the local Dask cluster (default: one per core; 0: serial)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                        help="use this existing Dask scheduler instead of a local cluster")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the sweep in --out, skipping the runs already in sweep.csv")
+    add_out_arg(parser, files="sweep.csv (written row by row, resumable), sweep_config.json, plan.json, "
+                              "summary.json, sweep.png")
+    add_mpc_args(parser)
+    add_fault_args(parser)
+    add_quiet_arg(parser)
+    parser.set_defaults(handler=commands.cmd_sweep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Plan and track the Y-shaped loading cycle of an articulated wheel loader (wl_drake).",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_validate(subparsers)
+    _add_plan(subparsers)
+    _add_run(subparsers)
+    _add_compare(subparsers)
+    _add_diagram(subparsers)
+    _add_plot(subparsers)
+    _add_burden(subparsers)
+    _add_sweep(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the process exit code."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(argv)
+    args.command_line = [PROG, *argv]  # for the outputs' manifest.json
+    try:
+        return int(args.handler(args))
+    except (UserError, PlanningError, SimulationError) as e:
+        error(str(e))
+        return int(getattr(e, "exit_code", 2))
+    except KeyboardInterrupt:
+        error("interrupted")
+        return 130
+    except BrokenPipeError:
+        # stdout closed early (`wl-drake ... | head`): not an error of ours; silence the
+        # interpreter's own report at exit by pointing stdout at devnull.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
