@@ -44,7 +44,7 @@ def _rows(rng):
     for c in ("lpv", "lti", "nl"):
         for i in range(30):
             mean = float(rng.uniform(0.05, 0.4))
-            rows.append({"controller": c, "run": i, "status": "ok", "mean_abs_tracking_error_m": mean,
+            rows.append({"controller": c, "run": i, "status": "completed", "mean_abs_tracking_error_m": mean,
                          "max_tracking_error_m": float(rng.uniform(0.2, 3.0))})
     return rows
 

@@ -1,6 +1,9 @@
 """The safety supervisor (issue 13): it stops the machine before an obstacle placed on the path,
 whatever the tracker does, and otherwise passes the tracker's command through untouched."""
 
+import json
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -84,3 +87,19 @@ def test_passes_the_command_through_when_clear(default_scenario, default_plan):
     without = simulate_cycle(diagram, systems, default_scenario, default_plan, off)
     # the same run but for the 1 ms check delay of every command
     assert np.max(np.abs(with_supervisor.x[:, :2] - without.x[:, :2])) < 0.05
+
+
+def test_run_with_the_supervisor_exits_6_and_says_why(tmp_path, default_plan_file):
+    """`run --supervisor on` with a stop margin above the offset start's clearance: the machine
+    is stopped before it moves, exit 6, the stop in metrics.json and in the summary."""
+    settings = tmp_path / "settings.yaml"
+    settings.write_text("supervisor: {stop_margin: 0.9}\n")  # the +0.5 m start is 0.85 m from the pile
+    r = subprocess.run([sys.executable, "-m", "wl_drake", "run", "--plan", default_plan_file, "--supervisor", "on",
+                        "--settings", str(settings), "--out", str(tmp_path / "run"), "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 6, r.stderr
+    assert "safe stop at t = 0.00 s" in r.stdout and "Traceback" not in r.stderr
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["status"] == "safe_stopped"
+    assert len(metrics["safe_stops"]) == 1 and metrics["collisions"] == 0
+    assert metrics["safe_stops"][0]["predicted_clearance_m"] < 0.9

@@ -115,7 +115,7 @@ def test_serial_sweep_writes_rows_summary_and_figure(tmp_path, plan_file):
     for r in rows:  # the same draw for every controller, read back exactly
         for c in sweep.DRAW_COLUMNS:
             assert r[c] == getattr(draws[r["run"]], c)
-        assert r["status"] == "ok" and r["finite"] and r["error"] is None
+        assert r["status"] == "completed" and r["finite"] and r["error"] is None
     _check_summary(out, ["lpv", "lti"], 2)
     cfg = json.loads((out / "sweep_config.json").read_text())
     assert (cfg["seed"], cfg["n"], cfg["plant"]) == (0, 2, "kinematic")
@@ -155,7 +155,7 @@ def test_resume_after_a_kill_mid_row_redoes_that_row(tmp_path, plan_file):
     assert [r["run"] for r in sweep.read_rows(out / "sweep.csv")] == [0]
     assert _sweep(out, plan_file, "--workers", "0", "--resume", controllers=("lpv",)) == 0
     rows = sweep.read_rows(out / "sweep.csv")
-    assert [r["run"] for r in rows] == [0, 1] and rows[1]["status"] == "ok"
+    assert [r["run"] for r in rows] == [0, 1] and rows[1]["status"] == "completed"
 
 
 def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, plan, monkeypatch):
@@ -171,7 +171,7 @@ def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, pl
     doc = sweep.run_sweep(scenario, plan, out=tmp_path, n=3, controllers=["lpv"], plant="kinematic",
                           workers=0, quiet=True)
     rows = sweep.read_rows(tmp_path / "sweep.csv")
-    assert [(r["run"], r["status"]) for r in rows] == [(0, "ok"), (1, "crashed"), (2, "ok")]
+    assert [(r["run"], r["status"]) for r in rows] == [(0, "completed"), (1, "crashed"), (2, "completed")]
     assert rows[1]["error"] == "RuntimeError: solver exploded second line"
     s = doc["controllers"]["lpv"]
     assert (s["runs"], s["finished"], s["crashed"]) == (3, 2, 1)

@@ -120,11 +120,17 @@ def run_summary(metrics: dict) -> str:
             f"solver failures {metrics['solver_failures']} real + {metrics.get('injected_failures', 0)} injected, ")
     if metrics.get("sensor_dropouts"):
         line += f"sensor dropouts {metrics['sensor_dropouts']} (injected), "
-    return line + f"collisions {metrics['collisions']}, wall time {metrics['wall_time_s']:.2f} s"
+    status = metrics.get("status", "completed")
+    line += f"collisions {metrics['collisions']}, wall time {metrics['wall_time_s']:.2f} s; {status}"
+    for stop in metrics.get("safe_stops", []):
+        x, y = stop["pose"][:2]
+        line += (f"\nsafe stop at t = {stop['t_s']:.2f} s, rear axle ({x:.2f}, {y:.2f}) m: {stop['reason']} "
+                 f"(predicted {stop['predicted_clearance_m']:.2f} m); the errors are taken up to the stop")
+    return line
 
 
 def run_ok(metrics: dict) -> bool:
-    """A run that diverged, collided or produced non-finite values is not OK."""
+    """A run that diverged, collided or produced non-finite values is not OK (a safe stop is)."""
     return not metrics["diverged"] and metrics["collisions"] == 0 and metrics["finite"]
 
 

@@ -4,7 +4,25 @@ Tracking error at each logged instant = distance from the (true) rear-axle posit
 the nearest point of the polyline through the planned rear-axle knots of the current
 half (by the clock, as in the paper's Fig. 5); the same for the front axle. Pose
 errors at the end of each half (t = N Ts, 2 N Ts): position distance to the target,
-heading and articulation errors.
+heading and articulation errors. After a safe stop the machine no longer tracks: the
+errors are taken up to the stop.
+
+Ride metrics (how a 20 t machine is driven; :func:`ride_metrics`):
+
+* speed-command variation: the total variation of the applied (held) speed command over the
+  cycle, its steps from and to zero at the ends included, over that of the plan's speeds v*;
+* sign changes of the applied speed command and direction changes of the true speed, each
+  ignoring values within the dead band :data:`~wl_drake.planning.MOVING_SPEED` (a change of
+  direction is a shuttle shift), beside the plan's own count (its cusps and the turn between
+  the halves);
+* the share of the cycle with the applied articulation-rate command at the bound
+  (|gdot| >= 0.99 gdot_max);
+* the RMS longitudinal jerk of the true speed (second difference at the log rate, no filter)
+  and the largest true speed above the plan's.
+
+A run has one status, in this precedence: ``collided`` (an axle point on or inside an obstacle
+at a logged sample), ``diverged`` (tracking error above :data:`DIVERGENCE_M`, or non-finite),
+``safe_stopped`` (the supervisor stopped it), ``completed``.
 """
 
 from __future__ import annotations
@@ -12,7 +30,8 @@ from __future__ import annotations
 import numpy as np
 
 from wl_drake.model import axle_points, footprint_clearance, wrap_angle
-from wl_drake.planning import Plan, cusp_count, point_clearances
+from wl_drake.control import locate
+from wl_drake.planning import MOVING_SPEED, Plan, cusp_count, point_clearances
 
 DIVERGENCE_M = 2.0
 """A run whose tracking error exceeds this (m) counts as diverged."""
@@ -58,10 +77,62 @@ def _pose_error(t, x, t_target, goal) -> dict:
     }
 
 
+RATE_LIMIT_FRACTION = 0.99
+"""An articulation-rate command counts as at its bound from this fraction of gdot_max on."""
+STATUSES = ("collided", "diverged", "safe_stopped", "completed")
+"""A run's status, in precedence order."""
+
+
+def plan_speeds(plan: Plan, t: np.ndarray) -> np.ndarray:
+    """The plan's held speed v* at each time ``t`` (0 past the end of each half)."""
+    out = np.zeros(len(t))
+    for i, ti in enumerate(t):
+        half, k = locate(plan, float(ti))
+        if k < plan.N:
+            out[i] = plan.halves[half].u[k, 0]
+    return out
+
+
+def ride_metrics(result, plan: Plan) -> dict:
+    """The ride metrics of the module docstring (how the machine was driven)."""
+    p = plan.vehicle_params()
+    v_plan = np.concatenate([h.u[:, 0] for h in plan.halves])
+    v_cmd = np.asarray(result.u_cmd[:, 0], float)
+    tv_plan = float(np.abs(np.diff(np.concatenate([[0.0], v_plan, [0.0]]))).sum())
+    tv_cmd = float(np.abs(np.diff(np.concatenate([[0.0], v_cmd, [0.0]]))).sum())
+    speed = np.asarray(result.speed, float)
+    dt = float(np.median(np.diff(result.t))) if len(result.t) > 1 else 1.0
+    jerk = np.diff(speed, 2) / dt**2 if len(speed) > 2 else np.zeros(1)
+    at_bound = np.abs(result.u_cmd[:, 1]) >= RATE_LIMIT_FRACTION * p.gdot_max
+    overspeed = np.abs(speed) - np.abs(plan_speeds(plan, result.t))
+    return {
+        "speed_command_variation": tv_cmd,
+        "speed_command_variation_ratio": tv_cmd / tv_plan if tv_plan > 0 else float("inf"),
+        "speed_sign_changes": cusp_count(v_cmd, MOVING_SPEED),
+        "direction_changes": cusp_count(speed, MOVING_SPEED),
+        "plan_direction_changes": cusp_count(v_plan, MOVING_SPEED),
+        "articulation_rate_limit_share": float(np.mean(at_bound)) if len(at_bound) else 0.0,
+        "rms_jerk_m_s3": float(np.sqrt(np.mean(jerk**2))),
+        "max_overspeed_m_s": float(max(overspeed.max(), 0.0)) if len(overspeed) else 0.0,
+    }
+
+
+def run_status(collisions: int, diverged: bool, safe_stopped: bool) -> str:
+    """The one status of a run, in the precedence of :data:`STATUSES`."""
+    if collisions:
+        return "collided"
+    if diverged:
+        return "diverged"
+    return "safe_stopped" if safe_stopped else "completed"
+
+
 def compute_metrics(result, plan: Plan, scenario) -> dict:
     """The metrics dict of ``metrics.json`` (without the manifest)."""
     p = plan.vehicle_params()
-    e_r, e_f = tracking_errors(result.t, result.x, plan)
+    stopped = bool(getattr(result, "safe_stop_reason", ""))
+    # The errors of the tracking, which ends at a safe stop.
+    tracked = result.t <= result.safe_stop_t + 1e-9 if stopped else np.ones(len(result.t), dtype=bool)
+    e_r, e_f = tracking_errors(result.t[tracked], result.x[tracked], plan)
     rects = scenario.rectangles()
     clear = point_clearances(result.x, p, rects)
     stride = max(1, len(result.x) // 400)  # the footprint check is polygon geometry: subsample
@@ -75,7 +146,12 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
     finite = bool(np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.u_cmd)))
     collisions = int(np.count_nonzero(np.any(clear <= 0.0, axis=1))) if rects else 0
     max_err = float(np.max(e_r)) if finite else float("inf")
+    diverged = bool(not finite or max_err > DIVERGENCE_M)
+    safe_stops = [] if not stopped else [{
+        "t_s": float(result.safe_stop_t), "pose": [float(a) for a in result.safe_stop_pose],
+        "predicted_clearance_m": float(result.safe_stop_clearance_m), "reason": result.safe_stop_reason}]
     return {
+        "status": run_status(collisions, diverged, stopped),
         "mean_abs_tracking_error_m": float(np.mean(e_r)) if finite else float("inf"),
         "max_tracking_error_m": max_err,
         "mean_abs_tracking_error_front_m": float(np.mean(e_f)) if finite else float("inf"),
@@ -93,12 +169,13 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         "solver_failure_statuses": statuses,
         "injected_failures": int(np.count_nonzero(result.step_injected)),
         "sensor_dropouts": int(getattr(result, "sensor_dropouts", 0)),
-        "speed_sign_changes": cusp_count(result.step_u[:, 0]),
+        **ride_metrics(result, plan),
         "min_clearance_m": float(clear.min()) if rects else float("inf"),
         "min_footprint_clearance_m": float(foot),
         "collisions": collisions,
         "finite": finite,
-        "diverged": bool(not finite or max_err > DIVERGENCE_M),
+        "diverged": diverged,
+        "safe_stops": safe_stops,
         "sim_time_s": float(result.sim_time_s),
         "wall_time_s": float(result.wall_time_s),
     }

@@ -32,10 +32,12 @@ from wl_drake.analysis import (
     draw_run,
     export_diagram,
     get_plan,
+    identification_table,
     load_plan_for,
     load_run,
     plan_summary,
     run_cycle,
+    run_identification,
     run_ok,
     run_summary,
     run_sweep,
@@ -45,6 +47,7 @@ from wl_drake.analysis import (
     staged_file,
     summary_table,
     table3,
+    write_identification,
     write_run,
 )
 from wl_drake.cli.options import scenario_from_args, settings_from_args
@@ -130,6 +133,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+SAFE_STOP_EXIT = 6
+"""Exit code of a run that the safety supervisor stopped (4: diverged or collided)."""
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     scenario, settings, plan = _inputs(args)
     out, html = _output(args, scenario), _html_target(args)
@@ -146,6 +153,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         error(f"the run {why} (max tracking error {metrics['max_tracking_error_m']:.2f} m, "
               f"{metrics['collisions']} samples in collision); its files are written")
         return 4
+    if metrics["status"] == "safe_stopped":
+        error("the safety supervisor stopped the machine (see 'safe_stops' in metrics.json); its files are written")
+        return SAFE_STOP_EXIT
     return 0
 
 
@@ -238,4 +248,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                         resume=args.resume, quiet=args.quiet)
     print(summary_table(doc))
     print(f"wrote {out.path}/sweep.csv, summary.json, sweep.png and manifest.json")
+    return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    scenario = scenario_from_args(args)  # the machine's geometry
+    settings = settings_from_args(args)  # the plant's and the speed controller's parameters
+    out = _output(args, scenario) if args.out else None
+    progress = None if args.quiet else say
+    if out is None:
+        identification = run_identification(args.plant, scenario.vehicle, seed=args.seed, settings=settings,
+                                            progress=progress)
+    else:
+        with out:
+            identification = run_identification(args.plant, scenario.vehicle, seed=args.seed, settings=settings,
+                                                progress=progress)
+            write_identification(out.staging, identification)
+    print(identification_table(identification.model))
+    if out is not None:
+        print(f"wrote {out.path}/model.json, identification.png and manifest.json")
     return 0

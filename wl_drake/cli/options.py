@@ -135,7 +135,11 @@ def add_mpc_args(parser: argparse.ArgumentParser, *, horizon_help: str = "MPC ho
 
 
 def add_fault_args(parser: argparse.ArgumentParser) -> None:
-    """Fault injection: ``--inject-solver-failure-rate`` and ``--sensor-dropout-rate``."""
+    """Fault injection (``--inject-solver-failure-rate``, ``--sensor-dropout-rate``) and the safety
+    supervisor that guards against its consequences (``--supervisor on|off``)."""
+    parser.add_argument("--supervisor", choices=("on", "off"), default=None,
+                        help="the safety supervisor between tracker and plant: stops the machine before an axle "
+                             "point comes within its stop margin of an obstacle (default: off)")
     parser.add_argument("--inject-solver-failure-rate", type=probability, default=None, metavar="P",
                         help="treat each tracker solve as failed with probability P (fault injection)")
     parser.add_argument("--sensor-dropout-rate", type=probability, default=None, metavar="P",
@@ -169,7 +173,7 @@ def add_view_args(parser: argparse.ArgumentParser) -> None:
 _SETTING_FLAGS = {"horizon": ("mpc", "horizon"), "solver": ("mpc", "solver"), "formulation": ("mpc", "formulation"),
                   "lateral_offset": ("lateral_offset",), "seed": ("seed",),
                   "inject_solver_failure_rate": ("inject_solver_failure_rate",),
-                  "sensor_dropout_rate": ("sensor_dropout_rate",)}
+                  "sensor_dropout_rate": ("sensor_dropout_rate",), "supervisor": ("supervisor", "enabled")}
 """Command-line flags that set a field of CycleSettings (flag dest -> field path)."""
 
 
@@ -181,6 +185,7 @@ def settings_from_args(args) -> CycleSettings:
         value = getattr(args, dest, None)
         if value is None:
             continue
+        value = {"on": True, "off": False}.get(value, value) if dest == "supervisor" else value
         node = data
         for key in path[:-1]:
             node = node.setdefault(key, {}) if isinstance(node, dict) else node

@@ -10,6 +10,7 @@ diagram    export the loading-cycle diagram as Graphviz (.dot, .svg)
 plot       redraw the figures of a saved run
 burden     per-step cost of each tracker vs the horizon (the paper's Fig. 8)
 sweep      Monte Carlo sweep: random offsets, payload, lags, seeds; sweep.csv, summary.json
+identify   system identification of the plant's speed loop and articulation servo: model.json
 
 Adding a command: write ``_add_<command>(subparsers)`` that creates its parser from the shared
 options of :mod:`wl_drake.cli.options` (``add_scenario_arg``, ``add_loop_args``, ...), every
@@ -169,6 +170,27 @@ def _add_sweep(subparsers) -> None:
     parser.set_defaults(handler=commands.cmd_sweep)
 
 
+def _add_identify(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "identify", help="identify the plant's speed loop and articulation servo, empty and loaded",
+        description="Step and chirp tests through the trackers' ports (v_ref through the speed controller, the "
+                    "articulation-rate command), empty and loaded; fits a second-order model with dead time to "
+                    "the speed loop and a first-order lag with rate limit to the articulation; prints the fit "
+                    "on a held-out signal and, with --out, writes model.json and identification.png.")
+    add_scenario_arg(parser)
+    add_plant_arg(parser, default="highfidelity")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output folder (created if missing): model.json, identification.png and "
+                             "manifest.json, moved into place when complete (default: print only)")
+    parser.add_argument("--seed", type=nonneg_int, default=0,
+                        help="the plant's seed (ground field and noise of the high-fidelity plant; default: 0)")
+    parser.add_argument("--settings", metavar="FILE", default=None,
+                        help="YAML/JSON file of CycleSettings overrides (the plant's and the speed controller's "
+                             "parameters are read)")
+    add_quiet_arg(parser)
+    parser.set_defaults(handler=commands.cmd_identify)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -185,6 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plot(subparsers)
     _add_burden(subparsers)
     _add_sweep(subparsers)
+    _add_identify(subparsers)
     return parser
 
 

@@ -1,6 +1,6 @@
 """One row of ``sweep.csv`` per (controller, run): running a task, the CSV log, the summary.
 
-``status`` is ``ok``, ``diverged``, ``collided`` or ``crashed``; a crashed run's ``error``
+``status`` is the run's (``completed``, ``safe_stopped``, ``diverged``, ``collided``) or ``crashed``; a crashed run's ``error``
 holds the exception text. The summary gives per controller: runs, crashed, diverged,
 collided, summed solver failures and collision samples, and the mean, p95 and worst of the
 per-run tracking errors.
@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from wl_drake.analysis.jobs import run_cycle, run_ok
+from wl_drake.analysis.jobs import run_cycle
+from wl_drake.analysis.metrics import STATUSES as RUN_STATUSES
 from wl_drake.analysis.sweep.draws import Draw
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
@@ -56,7 +57,7 @@ _INT_COLUMNS = {"run", "seed", "solver_failures", "injected_failures", "sensor_d
 _BOOL_COLUMNS = {"finite", "diverged"}
 _STR_COLUMNS = {"controller", "status", "error"}
 
-STATUSES = ("ok", "diverged", "collided", "crashed")
+STATUSES = (*RUN_STATUSES, "crashed")
 
 
 @dataclass(frozen=True)
@@ -100,12 +101,7 @@ def run_task(task: RunTask, scenario, plan: Plan) -> dict:
                          settings=task.draw.settings(task.settings), quiet=True)
     except Exception as e:  # noqa: BLE001 - recorded in the row, by design
         return crashed_row(task, f"{type(e).__name__}: {e}")
-    if run_ok(m):
-        status = "ok"
-    elif m["diverged"]:
-        status = "diverged"
-    else:
-        status = "collided"
+    status = m["status"]
     row = {c: "" for c in COLUMNS}
     row.update(controller=task.controller, run=task.draw.run, status=status, **_draw_fields(task.draw))
     for c in METRIC_COLUMNS:
@@ -224,6 +220,9 @@ def summarize(rows: list[dict], order=()) -> dict:
             "runs": len(rs),
             "finished": len(done),
             "crashed": len(rs) - len(done),
+            # sweeps before the run statuses wrote "ok" for a completed run
+            "completed": sum(r["status"] in ("completed", "ok") for r in rs),
+            "safe_stopped": sum(r["status"] == "safe_stopped" for r in rs),
             "diverged": sum(r["status"] == "diverged" for r in rs),
             "collided": sum(r["status"] == "collided" for r in rs),
             "non_finite": sum(r["finite"] is False for r in done),
@@ -243,7 +242,8 @@ def summary_table(doc: dict) -> str:
     """The summary as a text table."""
     lines = [f"sweep of {doc['n']} runs per controller, {doc['plant']} plant, scenario '{doc['scenario']}', "
              f"seed {doc['seed']}",
-             f"{'controller':<10} {'runs':>5} {'crashed':>7} {'diverged':>8} {'collided':>8} {'solver fail':>11} "
+             f"{'controller':<10} {'runs':>5} {'completed':>9} {'stopped':>7} {'crashed':>7} {'diverged':>8} "
+             f"{'collided':>8} {'solver fail':>11} "
              f"{'mean |e|':>9} {'p95 |e|':>8} {'worst |e|':>9} {'p95 max':>8} {'worst max':>9}"]
 
     def f(x):
@@ -251,7 +251,8 @@ def summary_table(doc: dict) -> str:
 
     for c, s in doc["controllers"].items():
         e, m = s["mean_abs_tracking_error_m"], s["max_tracking_error_m"]
-        lines.append(f"{controller_label(c):<10} {s['runs']:>5} {s['crashed']:>7} {s['diverged']:>8} "
+        lines.append(f"{controller_label(c):<10} {s['runs']:>5} {s.get('completed', 0):>9} "
+                     f"{s.get('safe_stopped', 0):>7} {s['crashed']:>7} {s['diverged']:>8} "
                      f"{s['collided']:>8} {s['solver_failures']:>11} {f(e['mean']):>9} {f(e['p95']):>8} "
                      f"{f(e['worst']):>9} {f(m['p95']):>8} {f(m['worst']):>9}")
     return "\n".join(lines)
