@@ -5,8 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
-from wl_drake.site import validate_tree
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -24,6 +22,7 @@ from wl_drake.plants import (
     make_highfidelity_plant,
     simulate_open_loop,
 )
+from wl_drake.site import validate_tree
 
 VEHICLE = VehicleParams()
 LOADED = 1e3  # payload_until_s far beyond every run: loaded throughout

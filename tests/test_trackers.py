@@ -19,13 +19,13 @@ from wl_drake.control import (
     nominal_window,
     use_front,
 )
-from wl_drake.optim import augment
 from wl_drake.model.kinematics import (
     VehicleParams,
     jacobians_front,
     jacobians_rear,
     rear_to_front,
 )
+from wl_drake.optim import augment
 
 CONTROLLERS = ("lpv", "lti", "nl")
 

@@ -1,7 +1,18 @@
 """Metrics, the jobs behind the command line (run, compare, burden), sweeps and figures."""
 
-from wl_drake.analysis.computational_burden import MAX_REPEATS, burden, burden_inputs, burden_table
-from wl_drake.analysis.comparison import MAX_SEEDS, PAPER_TABLE3, compare, seed_settings, table3
+from wl_drake.analysis.comparison import (
+    MAX_SEEDS,
+    PAPER_TABLE3,
+    compare,
+    seed_settings,
+    table3,
+)
+from wl_drake.analysis.computational_burden import (
+    MAX_REPEATS,
+    burden,
+    burden_inputs,
+    burden_table,
+)
 from wl_drake.analysis.identification import (
     SHIPPED_MODEL,
     ArticulationModel,
@@ -28,9 +39,9 @@ from wl_drake.analysis.identification_runs import (
     CommandSignal,
     ExperimentRun,
     fit_signal,
+    held_out_signal,
     identification_table,
     run_experiment,
-    held_out_signal,
 )
 from wl_drake.analysis.jobs import (
     LABELS,
@@ -95,10 +106,10 @@ from wl_drake.analysis.sweep import (
     CSV_NAME,
     DRAW_COLUMNS,
     FIGURE_NAME,
+    MAX_RUNS,
     METRIC_COLUMNS,
     PLAN_NAME,
     STATUSES,
-    MAX_RUNS,
     SUMMARY_NAME,
     CsvLog,
     Draw,

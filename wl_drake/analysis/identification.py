@@ -37,10 +37,10 @@ from wl_drake.analysis.identification_runs import (
     PAYLOAD_STATES,
     ExperimentRun,
     fit_signal,
+    held_out_signal,
     make_identification_plant,
     residual_figure,
     run_experiment,
-    held_out_signal,
 )
 from wl_drake.analysis.outputs import write_text_atomic
 from wl_drake.model import VehicleParams, checks

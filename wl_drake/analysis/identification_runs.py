@@ -69,7 +69,7 @@ class ExperimentRun:
 
 
 def _grid(duration: float) -> np.ndarray:
-    return np.arange(int(round(duration / SAMPLE_PERIOD)) + 1) * SAMPLE_PERIOD
+    return np.arange(round(duration / SAMPLE_PERIOD) + 1) * SAMPLE_PERIOD
 
 
 def _steps(t: np.ndarray, steps) -> np.ndarray:

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wl_drake.model import axle_points, footprint_clearance, wrap_angle
 from wl_drake.control import locate
+from wl_drake.model import axle_points, footprint_clearance, wrap_angle
 from wl_drake.planning import MOVING_SPEED, Plan, cusp_count, point_clearances
 
 DIVERGENCE_M = 2.0

@@ -54,7 +54,12 @@ from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan
-from wl_drake.site import describe_scenario, load_scenario, resolve_scenario, shipped_scenarios
+from wl_drake.site import (
+    describe_scenario,
+    load_scenario,
+    resolve_scenario,
+    shipped_scenarios,
+)
 from wl_drake.viz import record_cycle_html, serve_replay
 
 PROG = "wl-drake"

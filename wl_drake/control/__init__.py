@@ -51,8 +51,14 @@ from wl_drake.control.settings import (
                                        MpcSettings,
 )
 from wl_drake.control.speed_controller import SpeedController, SpeedControllerParams
-from wl_drake.control.supervisor import (STOP_FIELDS, STOP_REASONS, SafeStop, SafetySupervisor, SupervisorSettings,
-                                         predicted_clearance)
+from wl_drake.control.supervisor import (
+                                       STOP_FIELDS,
+                                       STOP_REASONS,
+                                       SafeStop,
+                                       SafetySupervisor,
+                                       SupervisorSettings,
+                                       predicted_clearance,
+)
 from wl_drake.control.tracker import (
                                        STEP_INFO_FIELDS,
                                        STEP_STATUSES,

@@ -2,8 +2,14 @@
 
 from wl_drake.optim.autodiff import chain, values
 from wl_drake.optim.defects import EulerDefects, augment, offset_jacobian
-from wl_drake.optim.solvers import (TUNED_IPOPT, drake_warnings_silenced, ipopt_options, snopt_options, solver_options,
-                                    status_text)
+from wl_drake.optim.solvers import (
+                                    TUNED_IPOPT,
+                                    drake_warnings_silenced,
+                                    ipopt_options,
+                                    snopt_options,
+                                    solver_options,
+                                    status_text,
+)
 
 __all__ = ["EulerDefects", "TUNED_IPOPT", "augment", "chain", "drake_warnings_silenced", "ipopt_options",
            "offset_jacobian", "snopt_options", "solver_options", "status_text", "values"]

@@ -11,7 +11,12 @@ from __future__ import annotations
 import contextlib
 import logging
 
-from pydrake.solvers import IpoptSolver, MathematicalProgramResult, SnoptSolver, SolverOptions
+from pydrake.solvers import (
+    IpoptSolver,
+    MathematicalProgramResult,
+    SnoptSolver,
+    SolverOptions,
+)
 
 TUNED_IPOPT = {
     "limited_memory_initialization": "constant",

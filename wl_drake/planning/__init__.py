@@ -10,10 +10,10 @@ from wl_drake.planning.plan import (
     cusp_indices,
     driving_direction,
     load_plan,
-    verify_plan,
     min_footprint_clearance,
     point_clearances,
     verify_half,
+    verify_plan,
 )
 from wl_drake.planning.planner import (
     HALF_NAMES,

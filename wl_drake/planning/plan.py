@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake.errors import UserError
-from wl_drake.site import read_text
 from wl_drake.model import (
     Rectangle,
     VehicleParams,
@@ -27,6 +26,7 @@ from wl_drake.model import (
     footprint_clearance,
     signed_distance,
 )
+from wl_drake.site import read_text
 
 MOVING_SPEED = 0.05
 """|v| (m/s) above which a knot counts as moving when counting cusps and directions."""

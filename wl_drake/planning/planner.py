@@ -45,7 +45,12 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
+from pydrake.solvers import (
+    IpoptSolver,
+    MathematicalProgram,
+    SnoptSolver,
+    SolutionResult,
+)
 
 from wl_drake.errors import PlanningError
 from wl_drake.model import (

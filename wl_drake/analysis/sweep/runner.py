@@ -241,8 +241,8 @@ def _start_local_cluster(LocalCluster, workers: int | None, started: list) -> No
 def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: str | None) -> None:
     try:
         # Deferred: distributed is slow to import, and serial sweeps and every other command don't need it.
-        from distributed import Client, LocalCluster, as_completed
         import dask  # Deferred: as distributed (which brings it)
+        from distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise UserError("parallel sweeps need dask.distributed (pip install 'dask[distributed]'), "
                         "or pass --workers 0 to run serially") from None
