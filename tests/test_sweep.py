@@ -294,3 +294,16 @@ def test_every_tracker_completes_the_cycle_under_faults(scenario, plan, controll
     assert math.isfinite(m["mean_abs_tracking_error_m"]) and m["mean_abs_tracking_error_m"] < 1.0
     # The injected share is near its rate: 200 Bernoulli(0.2) steps have a std of ~2.8 %.
     assert 0.1 < m["injected_failures"] / m["solve_time_s"]["count"] < 0.3
+
+
+def test_draw_ranges_from_the_command_line(tmp_path, plan_file):
+    """`--lateral-range` / `--heading-range` set the draws' half-widths (recorded with the sweep),
+    and the draws stay inside them; an absurd range is refused before any work."""
+    out = tmp_path / "s"
+    assert _sweep(out, plan_file, "--lateral-range", "1.5", "--heading-range", "0.2", n=3, controllers=("lpv",)) == 0
+    config = json.loads((out / "sweep_config.json").read_text())
+    assert config["ranges"]["lateral_offset_m"] == 1.5 and config["ranges"]["heading_offset_rad"] == 0.2
+    rows = sweep.read_rows(out / "sweep.csv")
+    assert all(abs(r["lateral_offset_m"]) <= 1.5 and abs(r["heading_offset_rad"]) <= 0.2 for r in rows)
+    assert _sweep(tmp_path / "bad", plan_file, "--lateral-range", "20") == 2
+    assert not (tmp_path / "bad").exists()

@@ -17,7 +17,9 @@ Handlers stay thin: they parse arguments and call library functions. Bad input r
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from wl_drake.analysis import (
@@ -53,7 +55,9 @@ from wl_drake.analysis import (
 from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
+from wl_drake.analysis.sweep import SweepRanges
 from wl_drake.planning import Plan, PlannerOptions, load_plan
+from wl_drake.sim import MAX_OFFSET_M
 from wl_drake.site import (
     describe_scenario,
     load_scenario,
@@ -238,19 +242,32 @@ def cmd_burden(args: argparse.Namespace) -> int:
     return 0
 
 
+def sweep_ranges(args: argparse.Namespace) -> SweepRanges:
+    """The draws' half-widths: the defaults, with ``--lateral-range`` / ``--heading-range`` on top."""
+    given = {name: value for name, value in (("lateral_offset_m", args.lateral_range),
+                                              ("heading_offset_rad", args.heading_range)) if value is not None}
+    for name, value in given.items():
+        limit = MAX_OFFSET_M if name == "lateral_offset_m" else math.pi
+        if not 0.0 <= value <= limit:
+            option = "--lateral-range" if name == "lateral_offset_m" else "--heading-range"
+            raise UserError(f"{option}: must be in [0, {limit:g}], got {value:g}")
+    return replace(SweepRanges(), **given)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.scheduler and args.workers is not None:
         raise UserError("--workers sizes the local cluster; it cannot be combined with --scheduler")
     scenario = scenario_from_args(args)
     settings = settings_from_args(args)
+    ranges = sweep_ranges(args)
     plan = load_plan_for(scenario, args.plan, args.out, args.resume)
     out = _output(args, scenario)
     check_sweep_folder(out.path, args.resume)
     with out:
         plan = _planned(args, scenario, plan)
         doc = run_sweep(scenario, plan, out=out, n=args.n, controllers=args.controllers, plant=args.plant,
-                        settings=settings, seed=args.sweep_seed, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, quiet=args.quiet)
+                        settings=settings, seed=args.sweep_seed, ranges=ranges, workers=args.workers,
+                        scheduler=args.scheduler, resume=args.resume, quiet=args.quiet)
     print(summary_table(doc))
     print(f"wrote {out.path}/sweep.csv, summary.json, sweep.png and manifest.json")
     return 0

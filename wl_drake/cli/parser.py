@@ -41,6 +41,7 @@ from wl_drake.cli.options import (
     add_quiet_arg,
     add_scenario_arg,
     add_view_args,
+    finite_float,
     int_in,
     nonneg_int,
     positive_int,
@@ -162,6 +163,10 @@ def _add_sweep(subparsers) -> None:
                         help="use this existing Dask scheduler instead of a local cluster")
     parser.add_argument("--resume", action="store_true",
                         help="continue the sweep in --out, skipping the runs already in sweep.csv")
+    parser.add_argument("--lateral-range", type=finite_float, default=None, metavar="M",
+                        help="half-width of the uniform initial lateral offset (default: 1.0 m)")
+    parser.add_argument("--heading-range", type=finite_float, default=None, metavar="RAD",
+                        help="half-width of the uniform initial heading offset (default: 0.1 rad)")
     add_out_arg(parser, files="sweep.csv (written row by row, resumable), sweep_config.json, plan.json, "
                               "summary.json, sweep.png")
     add_mpc_args(parser)
