@@ -100,7 +100,12 @@ class EulerDefects:
         K, Ts, p, n = self.K, self.Ts, self.p, self.n
         x = zv[:n * (K + 1)].reshape(K + 1, n)
         u = zv[n * (K + 1):].reshape(K, 2)
-        value = (x[1:] - self.step(x[:-1], u)).ravel()
+        if self.front or n == 5:
+            value = (x[1:] - self.step(x[:-1], u)).ravel()
+        else:
+            # eq. (3) as the planner has always evaluated it (the order of the float operations
+            # decides the last bits of the defects, and so of the plan IPOPT returns)
+            value = (x[1:] - x[:-1] - Ts * f_rear_batch(x[:-1], u, p)).ravel()
         if z.dtype != object:
             return value
         uk = self._kinematic_input(x[:-1], u)
