@@ -52,10 +52,10 @@ from wl_drake.analysis import (
     write_identification,
     write_run,
 )
+from wl_drake.analysis.sweep import SweepRanges
 from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
-from wl_drake.analysis.sweep import SweepRanges
 from wl_drake.planning import Plan, PlannerOptions, load_plan
 from wl_drake.sim import MAX_OFFSET_M
 from wl_drake.site import (

@@ -21,12 +21,16 @@ from wl_drake.site import (
 )
 
 
+def _integer(text: str, kind: str = "an integer") -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
+
+
 def positive_int(text: str) -> int:
     """Argument type: an integer > 0."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    v = _integer(text, "a positive integer")
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {v}")
     return v
@@ -34,10 +38,7 @@ def positive_int(text: str) -> int:
 
 def nonneg_int(text: str) -> int:
     """Argument type: an integer >= 0."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    v = _integer(text)
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
     return v
@@ -46,10 +47,7 @@ def nonneg_int(text: str) -> int:
 def int_in(low: int, high: int):
     """Argument type: an integer in [low, high] (absurd values are refused with the range)."""
     def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        v = _integer(text)
         if not low <= v <= high:
             raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}], got {v}")
         return v
