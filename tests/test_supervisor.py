@@ -103,3 +103,19 @@ def test_run_with_the_supervisor_exits_6_and_says_why(tmp_path, default_plan_fil
     assert metrics["status"] == "safe_stopped"
     assert len(metrics["safe_stops"]) == 1 and metrics["collisions"] == 0
     assert metrics["safe_stops"][0]["predicted_clearance_m"] < 0.9
+
+
+def test_compare_counts_and_announces_the_stops(tmp_path, default_plan_file, capsys):
+    """A stop is never silent: the compare table has a stops column and a warning names the trackers."""
+    from wl_drake import cli
+
+    settings = tmp_path / "settings.yaml"
+    settings.write_text("supervisor: {stop_margin: 0.9}\n")  # every tracker is stopped at the start
+    assert cli.main(["compare", "--plant", "kinematic", "--plan", default_plan_file, "--supervisor", "on",
+                     "--settings", str(settings), "--out", str(tmp_path / "c"), "--quiet"]) == 0
+    out, err = capsys.readouterr()
+    header = next(line for line in out.splitlines() if line.startswith("controller"))
+    assert " stops " in header
+    doc = json.loads((tmp_path / "c" / "comparison.json").read_text())
+    assert [m["safe_stop_count"] for m in doc["results"].values()] == [1, 1, 1]
+    assert "the safety supervisor stopped NL-MPC, LPV-MPC, LTI-MPC" in err

@@ -118,7 +118,7 @@ def table3(doc: dict) -> str:
         (f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
          f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, {title}"),
         (f"{'controller':<10} {'ours':>16} {'paper':>7} {'max (m)':>8} {'failures':>8} {'injected':>8} "
-         f"{'collisions':>10} {'v sign chg':>10} {'median step':>12}"),
+         f"{'collisions':>10} {'stops':>5} {'v sign chg':>10} {'median step':>12}"),
     ]
     for c, m in doc["results"].items():
         ours = f"{m['mean_abs_tracking_error_m']:.3f}"
@@ -129,6 +129,7 @@ def table3(doc: dict) -> str:
             f"{controller_label(c):<10} {ours:>16} {(f'{paper:.3f}' if paper is not None else '-'):>7} "
             f"{m['max_tracking_error_m']:>8.3f} {count(m['solver_failures']):>8} "
             f"{count(m.get('injected_failures', 0)):>8} {count(m['collisions']):>10} "
+            f"{count(m.get('safe_stop_count', 0)):>5} "
             f"{count(m['speed_sign_changes']):>10} {m['solve_time_s']['median'] * 1e3:>9.2f} ms"
         )
     return "\n".join(lines)

@@ -176,6 +176,7 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         "finite": finite,
         "diverged": diverged,
         "safe_stops": safe_stops,
+        "safe_stop_count": len(safe_stops),
         "sim_time_s": float(result.sim_time_s),
         "wall_time_s": float(result.wall_time_s),
     }

@@ -180,6 +180,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"wrote {out.path}/comparison.json, fig5_tracking.png, fig6_angles.png, fig7_lpv_commands.png, "
           f"plan.json and manifest.json")
     _view(args, html, scenario, plan, runs)  # the ghosts: each tracker's run of the first seed
+    stopped = [c for c, m in doc["results"].items() if m.get("safe_stop_count", 0)]
+    if stopped:
+        print(f"{PROG}: warning: the safety supervisor stopped {', '.join(controller_label(c) for c in stopped)} "
+              f"(see 'safe_stops' in comparison.json; errors are taken up to the stop)", file=sys.stderr)
     bad = [c for c, m in doc["results"].items() if not run_ok(m)]
     if bad:
         # A baseline that fails is a result of the comparison, not a failure of the command.
