@@ -23,10 +23,7 @@ import numpy as np
 from wl_drake.analysis.metrics import compute_metrics
 from wl_drake.analysis.outputs import drake_version
 from wl_drake.analysis.report import plan_figure, run_figures
-
-# LABELS is the registry's, kept here only for analysis/__init__.py, which still imports it from
-# this module; drop it once it imports wl_drake.control's.
-from wl_drake.control import CONTROLLERS, LABELS, controller_label  # noqa: F401
+from wl_drake.control import CONTROLLERS, controller_label
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
 from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
