@@ -4,7 +4,9 @@
 * :mod:`~wl_drake.control.preview`, :mod:`~wl_drake.control.reference`: the plan's windows and
   the LeafSystem that serves the plan.
 * :mod:`~wl_drake.control.error_frame`: the representation switch and the error dynamics (eq. 6-9).
-* :mod:`~wl_drake.control.linear_qp`: the condensed QP (eq. 10) of :mod:`~wl_drake.control.lpv`
+* :mod:`~wl_drake.control.linear_qp`, :mod:`~wl_drake.control.condenser`,
+  :mod:`~wl_drake.control.clearance_rows`: the condensed QP (eq. 10), with soft clearance rows, of
+  :mod:`~wl_drake.control.lpv`
   and :mod:`~wl_drake.control.lti`; :mod:`~wl_drake.control.nl`: NL-MPC.
 * :mod:`~wl_drake.control.core`, :mod:`~wl_drake.control.tracker`, :mod:`~wl_drake.control.fallback`:
   the core contract, the tracker LeafSystem, the fallback after a failed step.
@@ -12,6 +14,8 @@
 * :mod:`~wl_drake.control.registry`: names -> cores; :mod:`~wl_drake.control.speed_controller`.
 """
 
+from wl_drake.control.clearance_rows import clearance_rows, input_reach
+from wl_drake.control.condenser import Condenser
 from wl_drake.control.core import StepOutcome, TrackerCore
 from wl_drake.control.error_frame import (
                                        ErrorDynamics,
@@ -21,7 +25,7 @@ from wl_drake.control.error_frame import (
                                        use_front,
 )
 from wl_drake.control.fallback import articulation_guard, fallback_sequence
-from wl_drake.control.linear_qp import Condenser, LinearMpc, LinearMpcQp, QpSolution
+from wl_drake.control.linear_qp import LinearMpc, LinearMpcQp, QpSolution
 from wl_drake.control.lpv import LpvMpc
 from wl_drake.control.lti import LtiMpc
 from wl_drake.control.nl import NlMpc
@@ -68,7 +72,7 @@ from wl_drake.control.tracker import (
                                        step_records,
 )
 
-__all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection",
+__all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "clearance_rows", "input_reach",
            "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
            "MpcTracker", "NL_SOLVERS", "NlMpc", "NominalWindow", "PAPER_ORDER", "PlanPreview", "PlannedTrajectory",
            "QpSolution", "REPRESENTATIONS", "SOLVERS", "STEP_INFO_FIELDS", "STEP_STATUSES", "SpeedController",

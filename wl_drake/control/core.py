@@ -13,7 +13,7 @@ import numpy as np
 
 from wl_drake.control.preview import NominalWindow
 from wl_drake.control.settings import MpcSettings
-from wl_drake.model import VehicleParams
+from wl_drake.model import Rectangle, VehicleParams
 
 
 @dataclass
@@ -34,8 +34,11 @@ class TrackerCore(ABC):
 
     name = "tracker"
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
+                 obstacles: list[Rectangle] = ()):
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
+        self.obstacles = list(obstacles)
+        """The site's obstacle rectangles, for the clearance rows (``MpcSettings.obstacle_rows``)."""
 
     @abstractmethod
     def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,

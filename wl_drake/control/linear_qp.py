@@ -9,6 +9,11 @@ LTI: one pair held over the horizon), the states are eliminated:
     s.t.  u_min <= u*(i) + u_e(i) <= u_max                         (hard)
           |u(i) - u(i-1)| <= [a_max, gddot_max] Ts, u(-1) = last applied   ('physical' only, hard)
           |gamma*(i) + gamma_e(i)| <= gamma_max + s_i, s_i >= 0, i = 1..N  (soft)
+          sd_jm(x*_i) + grad sd_jm(x*_i) . x_e(i) >= margin - c_i, c_i >= 0    (soft; with obstacles)
+
+The clearance rows (with obstacles, issue 13; :mod:`wl_drake.control.clearance_rows`) change their
+matrix per step: they are one more linear constraint whose coefficients are replaced per step;
+with no row kept by their presolve, the program without them is solved (the same solution).
 
 The cost reads ``||Q x||^2`` as ``x' Q' Q x`` (see :class:`~wl_drake.control.settings.MpcSettings`).
 ``gamma_e(i) = gamma_e(0) + Ts sum_{j<i} gdot_e(j)`` in both representations, so the
@@ -32,6 +37,8 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
+from wl_drake.control.clearance_rows import clearance_rows, input_reach
+from wl_drake.control.condenser import Condenser
 from wl_drake.control.core import StepOutcome, TrackerCore
 from wl_drake.control.error_frame import (
     ErrorDynamics,
@@ -41,7 +48,7 @@ from wl_drake.control.error_frame import (
 )
 from wl_drake.control.preview import NominalWindow
 from wl_drake.control.settings import MpcSettings
-from wl_drake.model import VehicleParams, jacobians_front, jacobians_rear
+from wl_drake.model import Rectangle, VehicleParams, jacobians_front, jacobians_rear
 
 
 @dataclass
@@ -53,33 +60,9 @@ class QpSolution:
     success: bool
     status: str
     slack_max: float = 0.0
-
-
-class Condenser:
-    """The stacked predictions ``E = [Phi x_e(0) | Gamma]`` of one horizon, shape (N+1, n, 1 + N m).
-
-    Row block i holds ``x_e(i) = Phi_i x_e(0) + Gamma_i U`` with ``Phi_{i+1} = A_i Phi_i`` and
-    ``Gamma_{i+1} = A_i Gamma_i + [0 .. B_i .. 0]``. The free response rides along as
-    column 0, so each step of the recursion is one small matrix product on the first
-    1 + i m columns (the rest of row block i is zero: causality). The buffer and its views
-    are made once; per step only their values change.
-    """
-
-    def __init__(self, N: int, n: int, m: int = 2):
-        self.E = np.zeros((N + 1, n, 1 + N * m))
-        self._x0 = self.E[0, :, 0]
-        self._steps = [(self.E[i, :, :1 + i * m], self.E[i + 1, :, :1 + i * m]) for i in range(N)]
-        # B_i sits at row block i + 1, columns 1 + i m .. 1 + (i + 1) m: all placed in one
-        # assignment (the recursion never writes those columns of that row block).
-        self._b_rows = np.repeat(np.arange(1, N + 1), m).reshape(N, m)
-        self._b_cols = 1 + np.arange(N * m).reshape(N, m)
-
-    def __call__(self, A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
-        self._x0[:] = x0
-        self.E[self._b_rows, :, self._b_cols] = B.transpose(0, 2, 1)
-        for a, (src, dst) in zip(A, self._steps):
-            np.matmul(a, src, out=dst)
-        return self.E
+    """Largest articulation slack (rad)."""
+    clearance_slack_max: float = 0.0
+    """Largest clearance slack (m); 0 when no clearance row was kept."""
 
 
 @dataclass
@@ -103,6 +86,8 @@ class _Program:
     gamma_lo: slice | None
     H: np.ndarray
     g: np.ndarray
+    clearance: object = None
+    """The clearance rows ``C U + c >= lower`` (a linear constraint replaced per step), or None."""
     H_u: np.ndarray = field(init=False)
     """The input block ``H[:2N, :2N]`` (a view), written per step."""
     g_u: np.ndarray = field(init=False)
@@ -125,8 +110,10 @@ class LinearMpcQp:
     zero, and the smaller program (2N variables instead of 3N) is solved.
     """
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float,
+                 obstacles: list[Rectangle] = ()):
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
+        self.obstacles = list(obstacles) if settings.obstacle_rows else []
         # Drop rows that cannot be active (exact; switched off only to test that).
         self.presolve = True
         # Drake's MathematicalProgramResult of the latest solve (solver details for profiling).
@@ -146,6 +133,8 @@ class LinearMpcQp:
             self._Gg[i - 1, 1:2 * i:2] = Ts
         self.soft = self._build(slack=True)
         self.plain = self._build(slack=False)
+        # With obstacles: the soft program plus the clearance slacks and rows, used when a row is kept.
+        self.with_clearance = self._build(slack=True, clearance=True) if self.obstacles else None
         self.active = self.soft
         self._rate_step = np.tile(vehicle.input_rate_max * Ts, N)
         self._umax = np.tile(vehicle.input_max, N)
@@ -183,12 +172,13 @@ class LinearMpcQp:
     def cost(self):
         return self.active.cost
 
-    def _build(self, slack: bool) -> _Program:
+    def _build(self, slack: bool, clearance: bool = False) -> _Program:
         N, st = self.N, self.settings
         prog = MathematicalProgram()
         U = prog.NewContinuousVariables(2 * N, "u_e")
         ns = N if slack else 0
-        nz = 2 * N + ns
+        nc = N if clearance else 0
+        nz = 2 * N + ns + nc
         H, g = np.zeros((nz, nz)), np.zeros(nz)
         blocks = [np.eye(2 * N, nz)]
         box, rate, gamma_up, gamma_lo = slice(0, 2 * N), None, None, None
@@ -198,20 +188,30 @@ class LinearMpcQp:
         if slack:
             s = prog.NewContinuousVariables(N, "s")
             z = np.concatenate([U, s])
-            H[2 * N:, 2 * N:] = 2.0 * st.gamma_slack_quadratic * np.eye(N)
-            g[2 * N:] = st.gamma_slack_linear
+            H[2 * N:3 * N, 2 * N:3 * N] = 2.0 * st.gamma_slack_quadratic * np.eye(N)
+            g[2 * N:3 * N] = st.gamma_slack_linear
             prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), s)
             I = np.eye(N)
+            pad = np.zeros((N, nc))
             start = sum(len(b) for b in blocks)
-            blocks += [np.hstack([self._Gg, -I]), np.hstack([self._Gg, I])]
+            blocks += [np.hstack([self._Gg, -I, pad]), np.hstack([self._Gg, I, pad])]
             gamma_up, gamma_lo = slice(start, start + N), slice(start + N, start + 2 * N)
         else:
             z = U
+        rows_clearance = None
+        if clearance:
+            c = prog.NewContinuousVariables(N, "c")
+            z = np.concatenate([z, c])
+            H[3 * N:, 3 * N:] = 2.0 * st.obstacle_slack_quadratic * np.eye(N)
+            g[3 * N:] = st.obstacle_slack_linear
+            prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), c)
+            # A placeholder row; set_bounds replaces the coefficients (and the number of rows) per step.
+            rows_clearance = prog.AddLinearConstraint(np.zeros((1, nz)), [-np.inf], [np.inf], z)
         cost = prog.AddQuadraticCost(H, g, z, is_convex=True)
         A = np.vstack(blocks)
         lo, hi = np.full(len(A), -np.inf), np.full(len(A), np.inf)
         rows = prog.AddLinearConstraint(A, lo, hi, z)
-        return _Program(prog, cost, rows, lo, hi, box, rate, gamma_up, gamma_lo, H, g)
+        return _Program(prog, cost, rows, lo, hi, box, rate, gamma_up, gamma_lo, H, g, rows_clearance)
 
     def _articulation_rows_kept(self, gamma0: float, gdot_last: float) -> tuple[np.ndarray, np.ndarray]:
         """Which rows gamma(i) <= gamma_max (first) and gamma(i) >= -gamma_max (second) can be
@@ -230,16 +230,24 @@ class LinearMpcQp:
         return reach[0] > (gmax - gamma0) / Ts, reach[1] < (-gmax - gamma0) / Ts
 
     def solve(self, x_e0: np.ndarray, A: np.ndarray, B: np.ndarray, u_nom: np.ndarray,
-              gamma_nom: np.ndarray, u_last: np.ndarray) -> QpSolution:
+              gamma_nom: np.ndarray, u_last: np.ndarray, *, x_nom: np.ndarray | None = None,
+              front: bool = False) -> QpSolution:
         """Solve for the corrections.
 
         ``A`` (N,n,n), ``B`` (N,n,2): discrete error dynamics (n = 4, or 5 with the speed lag); ``u_nom`` (N,2): u*(k..k+N-1);
         ``gamma_nom`` (N+1,): gamma*(k..k+N); ``u_last``: the input applied over the last
-        step (zero at the start of a run: the machine is at rest).
+        step (zero at the start of a run: the machine is at rest); ``x_nom`` (N+1, 4): the nominal
+        states in the representation of ``x_e0`` (``front``), for the clearance rows (None: none).
         """
-        self.set_bounds(x_e0, u_nom, gamma_nom, u_last)
+        E = self._predictions(x_e0, A, B)
+        rows = None
+        if self.with_clearance is not None and x_nom is not None:
+            lo, hi = input_reach(u_nom, u_last, self._umax, self._rate_reach if self.rate_limited else None)
+            rows = clearance_rows(E, x_nom, front, self.obstacles, self.vehicle, self.settings.obstacle_margin,
+                                  lo, hi, presolve=self.presolve)
+        self.set_bounds(x_e0, u_nom, gamma_nom, u_last, clearance=rows)
         P = self.active
-        self.condensed_cost(x_e0, A, B, out=(P.H_u, P.g_u))  # straight into the program's buffers
+        self._cost_of(E, out=(P.H_u, P.g_u))  # straight into the program's buffers
         self._push_cost()
         return self.solve_current()
 
@@ -250,11 +258,19 @@ class LinearMpcQp:
         With ``E = [Phi x_e(0) | Gamma]`` and ``M = E' W E``: ``H = 2 (M[1:, 1:] + R)``,
         ``g = 2 M[1:, 0]`` (one product gives both). ``out``: arrays to write H and g into.
         """
+        return self._cost_of(self._predictions(x_e0, A, B), out)
+
+    def _predictions(self, x_e0, A, B) -> np.ndarray:
+        """``E = [Phi x_e(0) | Gamma]`` (N+1, n, 1 + 2N) of :class:`~wl_drake.control.condenser.Condenser`."""
         n = A.shape[1]
         condenser = self._condensers.get(n)
         if condenser is None:
             condenser = self._condensers[n] = Condenser(self.N, n)
-        E = condenser(A, B, x_e0).reshape(-1, 1 + 2 * self.N)
+        return condenser(A, B, x_e0)
+
+    def _cost_of(self, E: np.ndarray, out=None) -> tuple[np.ndarray, np.ndarray]:
+        """H and g of :meth:`condensed_cost` from the predictions ``E``."""
+        E = E.reshape(-1, 1 + 2 * self.N)
         M = E.T @ (self._w_state[:, None] * E)
         if out is None:
             return 2.0 * (M[1:, 1:] + self._Rbar), 2.0 * M[1:, 0]
@@ -276,8 +292,11 @@ class LinearMpcQp:
         P = self.active
         P.cost.evaluator().UpdateCoefficients(P.H, P.g, 0.0, is_convex=True)
 
-    def set_bounds(self, x_e0, u_nom, gamma_nom, u_last) -> None:
+    def set_bounds(self, x_e0, u_nom, gamma_nom, u_last, clearance=None) -> None:
         """Input box, articulation rows and rate rows, with the exact presolve; chooses the program.
+
+        ``clearance``: the kept clearance rows of :func:`~wl_drake.control.clearance_rows.clearance_rows` (None: none kept); with
+        rows, the clearance program is chosen and its rows replaced.
 
         Presolve: a row that the hard bounds keep from ever being reached cannot be active,
         so its bound is dropped (Drake leaves rows with infinite bounds out of the solver's
@@ -297,6 +316,10 @@ class LinearMpcQp:
             keep_up, keep_lo = self._articulation_rows_kept(gamma_nom[0] + g0, u_last[1])
             if not (keep_up.any() or keep_lo.any()):
                 P = self.plain
+        if clearance is not None:
+            P = self.with_clearance
+            C, lower = clearance
+            P.clearance.evaluator().UpdateCoefficients(C, lower, np.full(len(lower), np.inf))
         self.active = P
         lo, hi = P.lo, P.hi
         box_lo, box_hi = lo[P.box], hi[P.box]
@@ -333,16 +356,18 @@ class LinearMpcQp:
         sol = result.get_x_val()
         if not math.isfinite(sol.sum()):  # NaN and inf propagate into the sum
             return QpSolution(np.full((N, 2), np.nan), False, "non-finite solution")
-        slack = sol[2 * N:]
-        return QpSolution(sol[:2 * N].reshape(N, 2), True, "Success", float(slack.max()) if len(slack) else 0.0)
+        slack, clear = sol[2 * N:3 * N], sol[3 * N:]
+        return QpSolution(sol[:2 * N].reshape(N, 2), True, "Success", float(slack.max()) if len(slack) else 0.0,
+                          float(clear.max()) if len(clear) else 0.0)
 
 
 class LinearMpc(TrackerCore):
     """A tracker that solves :class:`LinearMpcQp`; subclasses choose where to linearise."""
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
-        super().__init__(settings, vehicle, Ts)
-        self.qp = LinearMpcQp(settings, vehicle, Ts)
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
+                 obstacles: list[Rectangle] = ()):
+        super().__init__(settings, vehicle, Ts, obstacles=obstacles)
+        self.qp = LinearMpcQp(settings, vehicle, Ts, self.obstacles)
         self._alpha = speed_lag_alpha(settings, Ts)
         self._dynamics = {}  # (front, K) -> ErrorDynamics
 
@@ -364,5 +389,6 @@ class LinearMpc(TrackerCore):
         N = self.settings.horizon
         if len(A) != N:  # one point held over the horizon
             A, B = np.broadcast_to(A, (N,) + A.shape[1:]), np.broadcast_to(B, (N,) + B.shape[1:])
-        sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last)
+        sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last,
+                            x_nom=frame.x_nom, front=frame.front)
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)

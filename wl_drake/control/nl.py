@@ -34,6 +34,7 @@ from wl_drake.control.error_frame import error_frame, speed_lag_alpha
 from wl_drake.control.preview import NominalWindow
 from wl_drake.control.settings import MpcSettings
 from wl_drake.model import (
+    Rectangle,
     VehicleParams,
 )
 from wl_drake.optim import EulerDefects, ipopt_options, snopt_options
@@ -93,8 +94,11 @@ class NlMpc(TrackerCore):
 
     name = "nl"
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float):
-        super().__init__(settings, vehicle, Ts)
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
+                 obstacles: list[Rectangle] = ()):
+        # The clearance rows of LPV-/LTI-MPC (issue 13) are not in NL-MPC's program yet: the
+        # obstacles are accepted for the common constructor and not used.
+        super().__init__(settings, vehicle, Ts, obstacles=obstacles)
         self.programs = {front: _Program(settings, vehicle, Ts, front) for front in (False, True)}
         self.solver = SnoptSolver() if settings.nl_solver == "snopt" else IpoptSolver()
 

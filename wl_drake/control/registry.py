@@ -12,7 +12,7 @@ from wl_drake.control.lti import LtiMpc
 from wl_drake.control.nl import NlMpc
 from wl_drake.control.settings import MpcSettings
 from wl_drake.control.tracker import FaultInjection, MpcTracker
-from wl_drake.model import VehicleParams
+from wl_drake.model import Rectangle, VehicleParams
 
 CORES: dict[str, type[TrackerCore]] = {"lpv": LpvMpc, "lti": LtiMpc, "nl": NlMpc}
 """Tracker cores by controller name (the order of the command line's choices)."""
@@ -35,11 +35,14 @@ def ordered(names) -> list[str]:
 
 
 def make_tracker(controller: str, settings: MpcSettings, vehicle: VehicleParams, Ts: float,
-                 *, faults: FaultInjection | None = None) -> MpcTracker:
-    """The one dispatch point: 'lpv', 'lti' or 'nl' -> an :class:`MpcTracker` named 'tracker'."""
+                 *, faults: FaultInjection | None = None, obstacles: list[Rectangle] = ()) -> MpcTracker:
+    """The one dispatch point: 'lpv', 'lti' or 'nl' -> an :class:`MpcTracker` named 'tracker'.
+
+    ``obstacles``: the site's rectangles, for the trackers' clearance rows (``MpcSettings.obstacle_rows``).
+    """
     core = CORES.get(controller)
     if core is None:
         raise ValueError(f"controller: must be one of {CONTROLLERS}, got {controller!r}")
-    tracker = MpcTracker(core(settings, vehicle, Ts), faults=faults)
+    tracker = MpcTracker(core(settings, vehicle, Ts, obstacles=obstacles), faults=faults)
     tracker.set_name("tracker")
     return tracker

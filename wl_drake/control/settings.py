@@ -50,6 +50,19 @@ class MpcSettings:
     ``v(i+1) = v(i) + alpha (v_ref(i) - v(i))`` with ``alpha = 1 - exp(-Ts / speed_lag_s)``,
     the measured speed is its initial value, and the nominal command is
     ``v_ref* = v* + (v*(i+1) - v*(i)) / alpha``."""
+    obstacle_rows: bool = False
+    """Soft clearance rows in LPV-/LTI-MPC (:mod:`wl_drake.control.linear_qp`): the signed distance of
+    rear axle, joint and front axle to each obstacle, linearised about the plan, kept above
+    ``obstacle_margin`` (rows that cannot come within the margin over the horizon are dropped).
+    Off by default until their cost per step is brought down and their sweeps are measured
+    (docs/safety.md); NL-MPC has no rows yet."""
+    obstacle_margin: float = 0.6
+    """Clearance (m) the rows keep; below the planner's safety distance (1.0 m on the shipped
+    sites), so that on the plan the rows are inactive."""
+    obstacle_slack_quadratic: float = 1e5
+    """Quadratic penalty on the clearance slack (1/m^2)."""
+    obstacle_slack_linear: float = 1e4
+    """Linear penalty on the clearance slack (1/m): exact penalty for small violations."""
     representation: str = "switch"
     """'switch' (paper Sec. 3.2: front-axle state driving forward, rear-axle reversing),
     or 'rear' / 'front' only, for experiments."""
@@ -81,8 +94,9 @@ class MpcSettings:
             w = np.asarray(getattr(self, name), float)
             if not np.all(np.isfinite(w)) or np.any(w < 0):
                 raise ValueError(f"{name}: weights must be finite and >= 0, got {getattr(self, name)!r}")
-        checks.nonnegative(self, "speed_lag_s")
-        checks.positive(self, "Qf_factor", "gamma_slack_quadratic", "gamma_slack_linear", "nl_max_time_s", "osqp_eps")
+        checks.nonnegative(self, "speed_lag_s", "obstacle_margin")
+        checks.positive(self, "Qf_factor", "gamma_slack_quadratic", "gamma_slack_linear",
+                        "obstacle_slack_quadratic", "obstacle_slack_linear", "nl_max_time_s", "osqp_eps")
         checks.integer_in(self, "nl_max_iterations", 1, 100_000)
 
     @property

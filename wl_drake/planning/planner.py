@@ -56,7 +56,6 @@ from wl_drake.errors import PlanningError
 from wl_drake.model import (
     Rectangle,
     VehicleParams,
-    signed_distance_and_gradient,
 )
 from wl_drake.optim import (
     EulerDefects,
@@ -67,6 +66,7 @@ from wl_drake.optim import (
     status_text,
     values,
 )
+from wl_drake.optim.clearance import axle_clearances
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 from wl_drake.planning.plan import (
     Plan,
@@ -150,34 +150,14 @@ class _ClearanceChunk:
         ]
 
     def __call__(self, z):
-        zv = values(z)
-        p, k, M = self.p, self.k, len(self.obstacles)
-        x = zv.reshape(k, 4)
-        th, ga = x[:, 2], x[:, 3]
-        e_r = np.stack([np.cos(th), np.sin(th)], axis=1)
-        n_r = np.stack([-np.sin(th), np.cos(th)], axis=1)
-        e_f = np.stack([np.cos(th + ga), np.sin(th + ga)], axis=1)
-        n_f = np.stack([-np.sin(th + ga), np.cos(th + ga)], axis=1)
-        rear = x[:, :2]
-        joint = rear + p.L_r * e_r
-        front = joint + p.L_f * e_f
-        pts = np.stack([rear, joint, front], axis=1)  # (k, 3, 2)
-        # dp/dtheta and dp/dgamma per point (k, 3, 2); dp/d(x, y) = I.
-        dth = np.stack([np.zeros_like(e_r), p.L_r * n_r, p.L_r * n_r + p.L_f * n_f], axis=1)
-        dga = np.stack([np.zeros_like(e_r), np.zeros_like(e_r), p.L_f * n_f], axis=1)
-        sds, grads = zip(*(signed_distance_and_gradient(pts, r) for r in self.obstacles))
-        sd = np.stack(sds, axis=-1)  # (k, 3, M)
+        k, M = self.k, len(self.obstacles)
+        sd, g = axle_clearances(values(z).reshape(k, 4), self.p, self.obstacles, gradient=z.dtype == object)
         value = sd.ravel()
         if z.dtype != object:
             return value
-        g = np.stack(grads, axis=-2)  # (k, 3, M, 2)
         J = np.zeros((k, 3, M, k, 4))
-        blk = np.concatenate(
-            [g, np.sum(g * dth[:, :, None, :], axis=-1, keepdims=True), np.sum(g * dga[:, :, None, :], axis=-1, keepdims=True)],
-            axis=-1,
-        )  # (k, 3, M, 4)
         idx = np.arange(k)
-        J[idx, :, :, idx, :] = blk
+        J[idx, :, :, idx, :] = g  # (k, 3, M, 4): each knot's rows depend on its own state only
         return chain(z, value, J.reshape(3 * M * k, 4 * k))
 
 

@@ -102,7 +102,8 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     source = builder.AddNamedSystem("trajectory_source", PlannedTrajectory(plan))
     tracker = builder.AddSystem(
         make_tracker(controller, settings.mpc, scenario.vehicle, plan.Ts,
-                     faults=FaultInjection(settings.inject_solver_failure_rate, settings.seed))
+                     faults=FaultInjection(settings.inject_solver_failure_rate, settings.seed),
+                     obstacles=scenario.rectangles())
     )
     speed = builder.AddNamedSystem("speed_controller", SpeedController(params=settings.speed_controller))
     plant_sys = make_plant(plant, scenario, plan, settings)

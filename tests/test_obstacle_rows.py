@@ -1,0 +1,149 @@
+"""The clearance rows of LPV-/LTI-MPC (issue 13): the shared clearance function, the rows in the QP,
+their presolve, and the closed loop."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from wl_drake.analysis import run_cycle
+from wl_drake.control import MpcSettings
+from wl_drake.control.error_frame import ErrorDynamics
+from wl_drake.control.linear_qp import LinearMpcQp
+from wl_drake.model import (
+    Rectangle,
+    VehicleParams,
+    euler_step,
+    jacobians_rear,
+    rear_to_front,
+)
+from wl_drake.optim.clearance import axle_clearances
+from wl_drake.sim import CycleSettings
+
+TS = 0.2
+
+
+def test_clearance_gradient_in_both_representations():
+    """Front- and rear-axle states of one pose give the same distances; gradients match central
+    differences (step 1e-6: truncation ~1e-12, round-off ~1e-10; 1e-7 leaves room)."""
+    p = VehicleParams()
+    rng = np.random.default_rng(1)
+    x = np.column_stack([rng.uniform(-5, 5, (6, 2)), rng.uniform(-3, 3, 6), rng.uniform(-0.6, 0.6, 6)])
+    obstacles = [Rectangle((1.0, 2.0), (3.0, 1.0), 0.3), Rectangle((-2.0, -1.0), (2.0, 4.0), -0.7)]
+    xf = rear_to_front(x.T, p).T
+    sd_r, _ = axle_clearances(x, p, obstacles)
+    np.testing.assert_allclose(axle_clearances(xf, p, obstacles, front=True)[0], sd_r, atol=1e-12)
+    h = 1e-6
+    for front, xs in ((False, x), (True, xf)):
+        _, grad = axle_clearances(xs, p, obstacles, front=front)
+        for c in range(4):
+            dx = h * np.eye(4)[c]
+            fd = (axle_clearances(xs + dx, p, obstacles, front=front)[0]
+                  - axle_clearances(xs - dx, p, obstacles, front=front)[0]) / (2 * h)
+            np.testing.assert_allclose(grad[..., c], fd, atol=1e-7)
+
+
+def _straight_problem(N: int, settings: MpcSettings, obstacles):
+    """A straight nominal along +x at 1 m/s (rear axle), its (A_i, B_i), and a QP with ``obstacles``."""
+    p = VehicleParams()
+    x_nom = np.zeros((N + 1, 4))
+    x_nom[:, 0] = TS * np.arange(N + 1)
+    u_nom = np.tile([1.0, 0.0], (N, 1))
+    A, B = ErrorDynamics(N, TS, 0.0)(jacobians_rear, x_nom[:-1], u_nom, p)
+    qp = LinearMpcQp(settings, p, TS, obstacles)
+    return p, x_nom, u_nom, A.copy(), B.copy(), qp
+
+
+def _linearised_clearance(p, x_nom, A, B, x_e0, u_e, obstacles):
+    """sd(x*_i) + grad sd(x*_i) . x_e(i), i = 1..N, from an independent roll-out of the error dynamics."""
+    x_e = [x_e0]
+    for i in range(len(A)):
+        x_e.append(A[i] @ x_e[-1] + B[i] @ u_e[i])
+    sd, grad = axle_clearances(x_nom[1:], p, obstacles)
+    return sd + np.einsum("ijmk,ik->ijm", grad, np.array(x_e[1:]))
+
+
+def _true_clearance(p, x_nom, x_e0, u_nom, u_e, obstacles):
+    """Clearance of the nonlinear Euler roll-out (eq. 3) of u* + u_e from x*_0 + x_e0."""
+    x = [x_nom[0] + x_e0]
+    for u in u_nom + u_e:
+        x.append(euler_step(x[-1], u, TS, p))
+    return axle_clearances(np.array(x[1:]), p, obstacles, gradient=False)[0]
+
+
+def test_rows_move_the_solution_away_from_an_obstacle_beside_the_path():
+    """A wall 1.0 m left of the straight nominal (the plan's clearance), the machine 0.7 m left of
+    it (0.3 m from the wall): the unconstrained QP returns slowly and predicts clearances below the
+    0.6 m margin; with the rows the prediction keeps the margin up to the slack (step 1 cannot be
+    changed: y(1) depends on theta(0) only), its clearance is larger at every step, and the
+    nonlinear roll-out of its inputs keeps a larger clearance too."""
+    N = 10
+    wall = [Rectangle((2.0, 2.0), (40.0, 2.0))]  # lower face at y = 1.0
+    st = MpcSettings(horizon=N, speed_lag_s=0.0, obstacle_rows=True)
+    p, x_nom, u_nom, A, B, qp = _straight_problem(N, st, wall)
+    _, _, _, _, _, free = _straight_problem(N, replace(st, obstacle_rows=False), wall)
+    x_e0 = np.array([0.0, 0.7, 0.0, 0.0])
+    u_last = u_nom[0]
+    args = (x_e0, A, B, u_nom, x_nom[:, 3], u_last)
+    with_rows = qp.solve(*args, x_nom=x_nom)
+    without = free.solve(*args, x_nom=x_nom)
+    assert with_rows.success and without.success
+    assert qp.active is qp.with_clearance  # the premise: rows kept
+    d_free = _linearised_clearance(p, x_nom, A, B, x_e0, without.u_e, wall).min(axis=(1, 2))
+    d_rows = _linearised_clearance(p, x_nom, A, B, x_e0, with_rows.u_e, wall).min(axis=(1, 2))
+    margin = st.obstacle_margin
+    assert d_free[2:].min() < margin - 0.1  # the premise: without rows the margin is lost
+    # The rows hold up to their slack (1e-6: Clarabel's tolerance on the row residual).
+    assert np.all(d_rows >= margin - with_rows.clearance_slack_max - 1e-6)
+    assert np.all(d_rows >= d_free - 1e-9)
+    assert d_rows[2:].min() > d_free[2:].min() + 0.1
+    true_rows = _true_clearance(p, x_nom, x_e0, u_nom, with_rows.u_e, wall).min()
+    true_free = _true_clearance(p, x_nom, x_e0, u_nom, without.u_e, wall).min()
+    assert true_rows > true_free
+
+
+@pytest.mark.parametrize("formulation", ["physical", "paper"])
+def test_far_from_obstacles_the_solution_is_unchanged(formulation):
+    """An obstacle 50 m away: the presolve drops every row, the program without obstacles is solved
+    and the solution is bit-identical to that of the QP without obstacles."""
+    N = 10
+    far = [Rectangle((2.0, 50.0), (4.0, 4.0))]
+    st = MpcSettings(horizon=N, speed_lag_s=0.0, formulation=formulation, obstacle_rows=True)
+    _, x_nom, u_nom, A, B, qp = _straight_problem(N, st, far)
+    _, _, _, _, _, plain = _straight_problem(N, st, [])
+    x_e0 = np.array([0.1, 0.3, -0.05, 0.02])
+    args = (x_e0, A, B, u_nom, x_nom[:, 3], u_nom[0])
+    a, b = qp.solve(*args, x_nom=x_nom), plain.solve(*args, x_nom=x_nom)
+    assert qp.active is not qp.with_clearance
+    assert np.array_equal(a.u_e, b.u_e)
+
+
+def test_clearance_presolve_is_exact():
+    """Near the wall, the QP with the presolve and with every row gives the same solution
+    (1e-6: Clarabel's tolerance; the presolve drops only rows that cannot be active)."""
+    N = 10
+    wall = [Rectangle((2.0, 2.0), (40.0, 2.0)), Rectangle((2.0, -30.0), (4.0, 4.0))]
+    st = MpcSettings(horizon=N, speed_lag_s=0.0, obstacle_rows=True)
+    _, x_nom, u_nom, A, B, qp = _straight_problem(N, st, wall)
+    _, _, _, _, _, full = _straight_problem(N, st, wall)
+    full.presolve = False
+    args = (np.array([0.0, 0.7, 0.0, 0.0]), A, B, u_nom, x_nom[:, 3], u_nom[0])
+    a, b = qp.solve(*args, x_nom=x_nom), full.solve(*args, x_nom=x_nom)
+    assert len(qp.active.clearance.evaluator().lower_bound()) < len(full.active.clearance.evaluator().lower_bound())
+    np.testing.assert_allclose(a.u_e, b.u_e, atol=1e-6)
+
+
+@pytest.mark.parametrize("controller", ["lpv", "lti"])
+def test_rows_raise_the_closed_loop_clearance(controller, default_scenario, default_plan):
+    """Kinematic plant, default site, +1.0 m lateral offset. Measured (min clearance of the axle points):
+    LPV 0.566 m without rows, 0.593 m with (about the 0.6 m margin); LTI -0.805 m without, -0.544 m
+    with. Asserted: an improvement of at least 0.01 m (LPV's is 0.027 m)."""
+    clearance = {}
+    for rows in (False, True):
+        st = CycleSettings()
+        st = replace(st, lateral_offset=1.0, mpc=replace(st.mpc, obstacle_rows=rows))
+        _, metrics = run_cycle(default_scenario, default_plan, controller=controller, plant="kinematic",
+                               settings=st, quiet=True)
+        assert metrics["solver_failures"] == 0
+        clearance[rows] = metrics["min_clearance_m"]
+    assert clearance[True] > clearance[False] + 0.01, clearance
