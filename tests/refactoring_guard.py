@@ -103,6 +103,8 @@ PINNED = {'heading_offset': 0.0,
                    'lag_time_constant_s': 0.5,
                    'weights': 'paper'},
            'estimator': {'kind': 'none'},
+           'supervisor': {'enabled': False},
+           'replan': {'policy': 'never'},
            'seed': 0,
            'sensor_dropout_rate': 0.0,
            'speed_controller': {'force_max': 180000.0,
@@ -114,7 +116,8 @@ PINNED = {'heading_offset': 0.0,
                                 'smoothing_speed': 0.05,
                                 'windup_band': 9000.0}}
 """Every field of CycleSettings and of the high-fidelity plant's parameters as they were when the guard
-was made, except NL-MPC's wall-time limit (off: a slow machine must not turn a slow solve into a
+was made (the supervisor, on by default since issue 13, pinned off: the guard is the paper's loop, which
+has none), except NL-MPC's wall-time limit (off: a slow machine must not turn a slow solve into a
 failure) and the lateral offset (per case)."""
 
 

@@ -75,7 +75,8 @@ def test_guards_a_tracker_whose_every_solve_fails(default_scenario, default_plan
 
 def test_passes_the_command_through_when_clear(default_scenario, default_plan):
     """On the kinematic plant from the nominal pose nothing comes near: no stop, and the machine is
-    driven by the tracker's own commands, each applied ``check_delay_s`` after it was issued."""
+    driven by the tracker's own commands: the supervisor passes them straight through, so the run is the
+    run without it (to the integrator's tolerance: its check events split the integration steps)."""
     on = _settings(lateral_offset=0.0)
     diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
                                            settings=on)
@@ -85,8 +86,9 @@ def test_passes_the_command_through_when_clear(default_scenario, default_plan):
     diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
                                            settings=off)
     without = simulate_cycle(diagram, systems, default_scenario, default_plan, off)
-    # the same run but for the 1 ms check delay of every command
-    assert np.max(np.abs(with_supervisor.x[:, :2] - without.x[:, :2])) < 0.05
+    # equal but for the integrator's steps, split by the supervisor's check events
+    np.testing.assert_allclose(with_supervisor.x, without.x, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(with_supervisor.u_cmd, without.u_cmd, rtol=0, atol=1e-4)
 
 
 def test_run_with_the_supervisor_exits_6_and_says_why(tmp_path, default_plan_file):

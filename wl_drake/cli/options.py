@@ -146,7 +146,7 @@ def add_fault_args(parser: argparse.ArgumentParser) -> None:
     supervisor that guards against its consequences (``--supervisor on|off``)."""
     parser.add_argument("--supervisor", choices=("on", "off"), default=None,
                         help="the safety supervisor between tracker and plant: stops the machine before an axle "
-                             "point comes within its stop margin of an obstacle (default: off)")
+                             "point comes within its stop margin of an obstacle (default: on)")
     parser.add_argument("--replan", choices=REPLAN_POLICIES, default=None,
                         help="replanning from the measured state: never (default: the one offline plan), start (the "
                              "first half from the measured pose), deviation (when the tracking error exceeds 0.3 m, "

@@ -33,7 +33,13 @@ class MpcSettings:
     R: list[float] = field(default_factory=lambda: [0.1, 0.5], metadata={"length": 2})
     """Input-correction weight diag (s/m, s/rad)."""
     Qf_factor: float = 10.0
-    """Terminal weight Q_f = Qf_factor Q."""
+    """Terminal weight Q_f = Qf_factor Q (Table 2: 10), with the paper's weights."""
+    Qf_smooth: float = 12.0
+    """Terminal weight factor of the 'smooth' preset: Q_f = Qf_smooth Q. The rate and correction weights
+    hold each correction back over the horizon; a heavier terminal weight restores the pull towards the
+    path at its end. Chosen on the issue-12 grid (docs/results.md: 10, 12, 13, 15, 20 on both sites,
+    +-0.5 m, 5 seeds), the smallest value that keeps LPV-MPC's mean error below the paper's 0.12 m in
+    every condition with NL-MPC's speed-command variation below 2x the plan's."""
     solver: str = "clarabel"
     """QP solver of LPV-/LTI-MPC: 'clarabel' (default) or 'osqp' (docs/performance.md compares them)."""
     formulation: str = "physical"
@@ -114,7 +120,7 @@ class MpcSettings:
             raise ValueError(f"prediction_model: must be one of {', '.join(PREDICTION_MODELS)} or a path to a "
                              f"model.json, got {self.prediction_model!r}")
         checks.nonnegative(self, "lag_time_constant_s", "obstacle_margin")
-        checks.positive(self, "Qf_factor", "gamma_slack_quadratic", "gamma_slack_linear",
+        checks.positive(self, "Qf_factor", "Qf_smooth", "gamma_slack_quadratic", "gamma_slack_linear",
                         "obstacle_slack_quadratic", "obstacle_slack_linear", "nl_max_time_s", "osqp_eps")
         checks.integer_in(self, "nl_max_iterations", 1, 100_000)
 
@@ -123,8 +129,9 @@ class MpcSettings:
         return np.append(np.asarray(self.Q, float) ** 2, np.zeros(m))
 
     def terminal_weight(self, m: int = 0) -> np.ndarray:
-        """diag of Q_f' Q_f."""
-        return self.Qf_factor**2 * self.state_weight(m)
+        """diag of Q_f' Q_f (Q_f = Qf_smooth Q with the smooth weights, Qf_factor Q with the paper's)."""
+        factor = self.Qf_smooth if self.weights == "smooth" else self.Qf_factor
+        return factor**2 * self.state_weight(m)
 
     @property
     def input_weight(self) -> np.ndarray:

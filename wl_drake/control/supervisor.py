@@ -15,9 +15,10 @@ clearance ``min_t min_j sd_m(p_j(x(t)))`` falls below ``stop_margin`` and below 
 finite, the supervisor overrides: speed command 0 and articulation rate 0, latched to the end
 of the run, or until a replan puts a new plan in force. Otherwise it passes the tracker's command through.
 
-The supervisor holds the command it approved in its discrete state (no direct feedthrough); its
-decision runs ``check_delay_s`` after each tracker update so that it judges the command just
-issued. The stop (time, pose, predicted clearance, reason) is kept in its state and published on
+Until it stops, the supervisor passes the tracker's command straight through (direct feedthrough,
+so a loop with it on is the loop without it, bit for bit); its decision runs ``check_delay_s``
+after each tracker update so that it judges the command just issued (the unchecked command acts
+for that 1 ms: 2 mm at 2 m/s). Once stopped, its outputs are zero from its latched state. The stop (time, pose, predicted clearance, reason) is kept in its state and published on
 ``stop`` (the loop logs it): a stop is never silent. With replanning (optional input ``revision``,
 :class:`~wl_drake.control.replanner.PlanSource`), a new plan put in force releases the latch. It does not depend on the tracker's solver, so it also guards a tracker whose
 every solve fails.
@@ -163,20 +164,19 @@ class SafetySupervisor(LeafSystem):
         self._cmd_port = self.DeclareVectorInputPort("u_cmd", 2)
         # Optional: the plan source's revision; a new plan in force releases a latched stop.
         self._revision_port = self.DeclareVectorInputPort("revision", 1)
-        self._approved = self.DeclareDiscreteState(BasicVector(np.zeros(2)))
         self._stop = self.DeclareDiscreteState(BasicVector(np.zeros(len(STOP_FIELDS))))
         self._latch_revision = self.DeclareDiscreteState(BasicVector([0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, s.check_delay_s, self._check)
-        held = {self.discrete_state_ticket(self._approved)}
-        self.DeclareVectorOutputPort("u_cmd", 2, lambda c, o: o.SetFromVector(self._held(c)), prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]),
-                                     prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[1]),
-                                     prerequisites_of_calc=held)
+        self.DeclareVectorOutputPort("u_cmd", 2, lambda c, o: o.SetFromVector(self._passed(c)))
+        self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._passed(c)[0]))
+        self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._passed(c)[1]))
         self.DeclareStateOutputPort("stop", self._stop)
 
-    def _held(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._approved).get_value()
+    def _passed(self, context) -> np.ndarray:
+        """The command let through: the tracker's, or zero while a stop is latched."""
+        if context.get_discrete_state(self._stop).get_value()[0] > 0.5:
+            return np.zeros(2)
+        return self._cmd_port.Eval(context)
 
     def safe_stop(self, context) -> SafeStop | None:
         """The stop recorded in this system's ``context``, or None."""
@@ -202,9 +202,6 @@ class SafetySupervisor(LeafSystem):
             clearance = float(course.min())
             reason = 1 if must_stop(course, self.settings) else 0
         if reason:
-            discrete_state.get_mutable_vector(self._approved).SetFromVector([0.0, 0.0])
             discrete_state.get_mutable_vector(self._stop).SetFromVector(
                 [1.0, context.get_time(), *x, clearance, float(reason)])
             discrete_state.get_mutable_vector(self._latch_revision).SetFromVector([revision])
-        else:
-            discrete_state.get_mutable_vector(self._approved).SetFromVector(u)

@@ -81,16 +81,24 @@ def initial_state(scenario, settings: CycleSettings) -> np.ndarray:
     return x0
 
 
+def _site_slope(scenario) -> tuple[float, float]:
+    """The site's ground gradient; flat for a stand-in without a ``ground`` (the cross-check passes a
+    namespace with the vehicle only)."""
+    ground = getattr(scenario, "ground", None)
+    return (0.0, 0.0) if ground is None else ground.gradient()
+
+
 def make_plant(plant: str, scenario, plan: Plan, settings: CycleSettings):
-    """The plant diagram/system named 'plant' with the shared port names."""
+    """The plant diagram/system named 'plant' with the shared port names; the high-fidelity and the
+    multibody plants get the site's ground slope (``scenario.ground``), the kinematic one ignores it."""
     if plant == "kinematic":
         return make_kinematic_plant(scenario.vehicle, settings.longitudinal, settings.disturbance)
     if plant == "highfidelity":
         return make_highfidelity_plant(scenario.vehicle, settings.highfidelity, payload_until_s=plan.half_duration,
-                                       seed=settings.seed)
+                                       seed=settings.seed, site_slope=_site_slope(scenario))
     if plant == "multibody":
         return make_multibody_plant(scenario.vehicle, settings.multibody, payload_until_s=plan.half_duration,
-                                    seed=settings.seed)
+                                    seed=settings.seed, site_slope=_site_slope(scenario))
     raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
 
 

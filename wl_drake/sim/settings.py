@@ -42,9 +42,9 @@ class CycleSettings:
     """Probability that a tracker step is treated as a failed solve (fault injection)."""
     sensor_dropout_rate: float = 0.0
     """Probability that a measurement sample is lost and the last one held (fault injection)."""
-    supervisor: SupervisorSettings = field(default_factory=lambda: SupervisorSettings(enabled=False))
-    """The safety supervisor between tracker and plant (off by default until its sweeps are measured:
-    docs/safety.md)."""
+    supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
+    """The safety supervisor between tracker and plant (on by default; ``--supervisor off`` or
+    ``supervisor: {enabled: false}`` takes it out: docs/safety.md)."""
     replan: ReplanSettings = field(default_factory=ReplanSettings)
     """Replanning from the measured state (``--replan``; 'never' by default: the paper's one offline plan)."""
     highfidelity: HighFidelityParams = field(default_factory=HighFidelityParams)

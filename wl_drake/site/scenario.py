@@ -10,10 +10,12 @@ A scenario file is YAML (JSON is valid YAML, so both load)::
       - {name: pile, center: [6.3, 0.0], size: [4.0, 8.0], yaw: 0.0}
     safety_distance: 1.0
     planner: {N: 100, Ts: 0.2}
+    ground: {slope_x: 0.05, slope_y: -0.02}     # optional; flat when left out
 
 Optional fields: the vehicle's ``a_max``, ``gddot_max``, ``width``, ``rear_overhang``,
-``front_overhang`` (defaults from :class:`~wl_drake.model.VehicleParams`) and an
-obstacle's ``yaw`` (0). Every other field is required.
+``front_overhang`` (defaults from :class:`~wl_drake.model.VehicleParams`), an
+obstacle's ``yaw`` (0) and the ``ground`` section (:class:`Ground`, flat). Every other
+field is required.
 
 A site loads through the project's one strict loader (:mod:`wl_drake.site.loader`): the
 document is checked against these dataclasses' types, built with Drake's ``yaml_load_typed``
@@ -63,6 +65,8 @@ MAX_MAGNITUDE = 1e6
 MAX_STEPS = 100_000
 """Largest planner.N: steps per half (the planner's problem grows linearly with it)."""
 MIN_POSITIVE = checks.MIN_POSITIVE
+MAX_SLOPE = 0.3
+"""Largest |ground.slope_x|, |ground.slope_y| (-): a loader site is not steeper than ~17 deg."""
 
 
 def _required(**kw):
@@ -111,6 +115,33 @@ class PlannerConfig:
 
 
 @dataclass
+class Ground:
+    """The site's ground: a plane of constant gradient, flat by default.
+
+    Height h(x, y) = slope_x x + slope_y y (m) over the site's world frame (the x, y of the site
+    file). The high-fidelity and the multibody plants read it (their docs give the equations);
+    the planner and the trackers do not: for them the site stays a map of obstacles.
+    """
+
+    slope_x: float = 0.0
+    """dh/dx, rise over run along the site's x axis (-): 0.05 is a 5 % grade rising towards +x."""
+    slope_y: float = 0.0
+    """dh/dy, rise over run along the site's y axis (-)."""
+
+    def validate(self) -> None:
+        for name in ("slope_x", "slope_y"):
+            checks.in_range(self, name, -MAX_SLOPE, MAX_SLOPE)
+
+    def gradient(self) -> tuple[float, float]:
+        """(slope_x, slope_y) as floats: the ``site_slope`` argument of the plant factories."""
+        return float(self.slope_x), float(self.slope_y)
+
+    def is_flat(self) -> bool:
+        """Both slopes zero."""
+        return self.slope_x == 0.0 and self.slope_y == 0.0
+
+
+@dataclass
 class Scenario:
     """A loading site. The defaults exist only so that ``yaml_load_typed`` can construct
     the dataclass; files must spell out every required field (see the module docstring).
@@ -130,6 +161,8 @@ class Scenario:
     """Smallest allowed signed distance of the axle points to any obstacle (m)."""
     planner: PlannerConfig = _required(default_factory=PlannerConfig)
     """Discretisation of each half."""
+    ground: Ground = field(default_factory=Ground)
+    """Constant terrain gradient; optional, flat when the file has no ``ground`` section."""
 
     def validate(self) -> None:
         """Cross-field checks (the fields' own ranges are their classes' ``validate()``)."""
@@ -174,9 +207,14 @@ class Scenario:
 
         The canonical form is the sorted-key compact JSON of :meth:`to_dict`. Values there
         have their field's type (``1`` in a float field is ``1.0``) and Python writes floats
-        as their shortest round-trip repr, so equal content always gives equal text.
+        as their shortest round-trip repr, so equal content always gives equal text. A flat
+        ``ground`` is left out, so that sites (and the plans made for them) keep the hash they
+        had before the section existed.
         """
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        content = self.to_dict()
+        if content["ground"] == _plain(Ground()):
+            del content["ground"]
+        text = json.dumps(content, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -265,7 +303,7 @@ def resolve_scenario(name_or_path: str | os.PathLike | None) -> pathlib.Path:
 
 
 def describe_scenario(scenario: Scenario) -> str:
-    """A short multi-line summary: name, hash, vehicle, poses, obstacles, planner."""
+    """A short multi-line summary: name, hash, vehicle, poses, obstacles, planner, ground (if not flat)."""
     p = scenario.vehicle
 
     def pose(x) -> str:
@@ -293,4 +331,9 @@ def describe_scenario(scenario: Scenario) -> str:
     lines.append(f"safety distance: {scenario.safety_distance:g} m")
     N, Ts = scenario.planner.N, scenario.planner.Ts
     lines.append(f"planner:         N {N}, Ts {Ts:g} s ({N * Ts:g} s per half)")
+    g = scenario.ground
+    if not g.is_flat():
+        steepest = math.hypot(g.slope_x, g.slope_y)
+        lines.append(f"ground:          slope_x {100 * g.slope_x:g} %, slope_y {100 * g.slope_y:g} % "
+                     f"(steepest {100 * steepest:.3g} %, {math.degrees(math.atan(steepest)):.2f} deg)")
     return "\n".join(lines)

@@ -2,7 +2,9 @@
 
 The ground of eq. (H9) in :mod:`wl_drake.plants.highfidelity.physics` (a rolling-resistance field
 along the travelled distance and a terrain gradient) and the table of measurement-noise samples. Each
-draws from its own stream of ``numpy.random.default_rng([seed, k])``, so one seed fixes a run.
+draws from its own stream of ``numpy.random.default_rng([seed, k])``, so one seed fixes a run. The
+terrain gradient is the site's constant slope (the site file's ``ground`` section, not seeded) plus
+the seeded mean cross-fall and undulations.
 """
 
 import math
@@ -10,12 +12,34 @@ import math
 import numpy as np
 
 from wl_drake.plants.highfidelity.params import GroundParams, NoiseParams
+from wl_drake.site.scenario import Ground
+
+
+def checked_site_slope(site_slope) -> tuple[float, float]:
+    """``site_slope`` = (s_x, s_y) as floats, checked as the site file's ``ground`` section is
+    (finite, |s| <= ``MAX_SLOPE``); ``ValueError("site_slope.slope_x: ...")`` otherwise."""
+    sx, sy = site_slope
+    ground = Ground(slope_x=float(sx), slope_y=float(sy))
+    try:
+        ground.validate()
+    except ValueError as e:
+        raise ValueError(f"site_slope.{e}") from None
+    return ground.gradient()
 
 
 class GroundField:
-    """The seeded ground of eq. (H9): rolling-resistance field delta(s) and terrain gradient grad h."""
+    """The ground of eq. (H9): rolling-resistance field delta(s) and terrain gradient grad h.
 
-    def __init__(self, ground: GroundParams, seed: int):
+    ``site_slope`` = (s_x, s_y): the site's constant gradient (-), :class:`wl_drake.site.scenario.Ground`;
+    the rest is drawn from ``seed``.
+    """
+
+    def __init__(self, ground: GroundParams, seed: int, site_slope: tuple[float, float] = (0.0, 0.0)):
+        sx, sy = checked_site_slope(site_slope)
+        self.site_slope = (sx, sy)
+        """The site's constant gradient (s_x, s_y) (-)."""
+        self.sloped = sx != 0.0 or sy != 0.0
+        """Whether the site is not flat."""
         rng = np.random.default_rng([seed, 1])
         n = max(int(round(ground.field_length / ground.field_spacing)), 8)
         white = rng.standard_normal(n)
@@ -37,6 +61,9 @@ class GroundField:
             ground.mean_cross_slope * math.cos(direction),
             ground.mean_cross_slope * math.sin(direction),
         )
+        """The seeded mean cross-fall (-), a per-seed disturbance, not a site property."""
+        # Site slope plus seeded mean, summed once; + 0.0 leaves a flat site's numbers bit for bit.
+        self._base_gradient = (self.mean_gradient[0] + sx, self.mean_gradient[1] + sy)
         modes = []
         if ground.slope_modes > 0:
             amplitude = ground.slope_variation * math.sqrt(2.0 / ground.slope_modes)  # gradient RMS = variation
@@ -59,9 +86,12 @@ class GroundField:
         i %= self.n
         return (1.0 - w) * self.values[i] + w * self.values[(i + 1) % self.n]
 
-    def gradient(self, x: float, y: float) -> tuple[float, float]:
-        """Terrain gradient grad h at the world point (x, y) (-)."""
-        gx, gy = self.mean_gradient
+    def gradient(self, x: float, y: float, *, seeded: bool = True) -> tuple[float, float]:
+        """Terrain gradient grad h at the world point (x, y) (-): the site slope, plus (``seeded``) the
+        seeded mean cross-fall and undulations."""
+        if not seeded:
+            return self.site_slope
+        gx, gy = self._base_gradient
         for kx, ky, phase, ax, ay in self.modes:
             c = math.cos(kx * x + ky * y + phase)
             gx += ax * c

@@ -169,7 +169,13 @@ class SteeringParams:
 
 @dataclass
 class GroundParams:
-    """Seeded, repeatable ground disturbances (used when ``disturbances`` is on)."""
+    """Seeded, repeatable ground disturbances (used when ``disturbances`` is on).
+
+    The site's own constant slope is not here: it is the site file's ``ground`` section
+    (:class:`wl_drake.site.scenario.Ground`), which the plant applies with or without
+    disturbances. ``mean_cross_slope`` is a per-seed random drift added on top of it, part of the
+    plant's disturbances (its direction changes with the seed), not a property of the site.
+    """
 
     rolling_resistance_variation: float = 0.2
     """Standard deviation of delta in c_rr = c_rr0 (1 + delta) (-): uneven, patchy ground."""

@@ -76,20 +76,28 @@ forces, lambda = dv_f/dv = (L_r + L_f cos gamma) / (L_r cos gamma + L_f), = 1 fo
 M the kinetic-energy mass of both bodies and the payload at gdot = 0 (kappa = sin gamma /
 (L_r cos gamma + L_f), body j's CG at c_j ahead of the joint)::
 
-    M(gamma, m_p) v' = F_xr + lambda F_xf - c_rr(s) N tanh(v / v_rr),   s' = |v|
+    M(gamma, m_p) v' = F_xr + lambda F_xf - c_rr(s) N tanh(v / v_rr) + F_g,   s' = |v|
+    F_g = -(N_r S . e(theta) + lambda N_f S . e(theta + gamma))          (grade, site slope S = (s_x, s_y))
     M = m_rot + m_rb (1 + c_r^2 kappa^2) + I_rb kappa^2 + I_fb kappa^2
         + sum_j m_j (1 + kappa^2 (L_r^2 + c_j^2 + 2 L_r c_j cos gamma) - 2 kappa c_j sin gamma)
 
-(H9) Ground (``disturbances``): c_rr(s) = c_rr0 (1 + delta(s)), delta a seeded, smooth, periodic
-random field along the travelled distance (white noise smoothed by a Gaussian kernel, precomputed
-on a grid and interpolated); h(p) a seeded terrain with a mean cross-fall plus a few sinusoidal
-undulations, whose gradient G_i gives the cross-slope drift. Measurement noise: seeded Gaussian
-samples held over ``noise.period`` (a deterministic function of time).
+F_g is the virtual power of the weight, lumped at the axles as in (H2), on the plane h = S . p: for
+the straight machine -m g S . e(theta) = -m g tan(alpha), alpha the grade along the heading (the
+horizontal coordinates are exact; M leaves out the vertical motion's kinetic energy, a factor
+1 + tan^2 alpha, and N the factor cos alpha: 0.1 % at 5 %). The seeded terrain of (H9) has no F_g.
+
+(H9) Ground: c_rr(s) = c_rr0 (1 + delta(s)), delta a seeded, smooth, periodic random field along the
+travelled distance (white noise smoothed by a Gaussian kernel, precomputed on a grid and
+interpolated); h(p) = S . p plus a seeded terrain (a mean cross-fall and a few sinusoidal
+undulations), whose gradient G_i gives the cross-slope drift. S, the site file's ``ground`` section,
+acts with or without ``disturbances``, laterally (G_i) and along the heading (F_g); delta and the
+seeded terrain only with ``disturbances``. Measurement noise: seeded Gaussian samples held over
+``noise.period`` (a deterministic function of time).
 
 Switches: ``slip`` off removes the cornering slip and the wind-up (the cross-slope drift stays with
 ``disturbances``); ``lags`` off makes omega, F_t, F_b follow their (limited) demands at once;
-``disturbances`` off sets delta = 0 and G_i = 0. With ``slip`` and ``disturbances`` off the pose
-obeys eq. (1) exactly for the plant's own v and gdot.
+``disturbances`` off sets delta = 0 and G_i = S . n_i (0 on a flat site). With ``slip`` and
+``disturbances`` off the pose obeys eq. (1) exactly for the plant's own v and gdot (on a flat site).
 """
 
 from __future__ import annotations
@@ -296,6 +304,7 @@ def evaluate(x: HighFidelityState, actuators: Actuators, *, normal_loads: tuple[
     if params.disturbances:
         c_rr = max(0.0, c_rr * (1.0 + ground.delta(x.distance)))
     F_roll = -c_rr * N * math.tanh(v / tire.rolling_resistance_speed)
+    F_g = _grade_force(ground, theta, gamma, lam, N_r, N_f) if ground.sloped else 0.0
     M = effective_mass(gamma, payload_mass, params.mass, vehicle)
 
     F_req_r, F_req_f = _lateral_force_demands((x_r, y_r, theta, gamma), v, v_f, thetadot_k, gdot, N_r, N_f, params,
@@ -306,7 +315,7 @@ def evaluate(x: HighFidelityState, actuators: Actuators, *, normal_loads: tuple[
         y_r=v * st + vy_r * ct,
         theta=thetadot_k + (vy_f - vy_r * cg) / den,
         gamma=gdot,
-        speed=(F_xr + lam * F_xf + F_roll) / M,
+        speed=(F_xr + lam * F_xf + F_roll + F_g) / M,
         slip_rear=slip_rate(q_r, F_req_r, N_r, v_abs, tire),
         slip_front=slip_rate(q_f, F_req_f, N_f, v_f_abs, tire),
         distance=v_abs,
@@ -335,24 +344,34 @@ def _axle_forces(actuators: Actuators, v: float, v_f: float, N_r: float, N_f: fl
     return F_drive, F_brake, F_r0 + F_w, F_f0 - F_w
 
 
+def _grade_force(ground: GroundField, theta: float, gamma: float, lam: float, N_r: float, N_f: float) -> float:
+    """F_g of eq. (H8) (N): the site slope's grade resistance along the machine."""
+    s_x, s_y = ground.site_slope
+    phi = theta + gamma
+    rear = s_x * math.cos(theta) + s_y * math.sin(theta)
+    front = s_x * math.cos(phi) + s_y * math.sin(phi)
+    return -(N_r * rear + lam * N_f * front)
+
+
 def _lateral_force_demands(rear_pose: tuple[float, float, float, float], v: float, v_f: float, thetadot_k: float,
                            gdot: float, N_r: float, N_f: float, params: HighFidelityParams, vehicle: VehicleParams,
                            ground: GroundField) -> tuple[float, float]:
     """(F_req,r, F_req,f) of eq. (H5) (N) at ``rear_pose`` = (x_r, y_r, theta, gamma): centripetal
-    (``slip``) plus cross-slope (``disturbances``)."""
+    (``slip``) plus cross-slope (the site slope, and the seeded terrain with ``disturbances``)."""
     F_req_r = F_req_f = 0.0
     if params.slip:
         F_req_r += N_r / GRAVITY * v * thetadot_k
         F_req_f += N_f / GRAVITY * v_f * (thetadot_k + gdot)
-    if params.disturbances:
+    seeded = params.disturbances
+    if seeded or ground.sloped:
         x_r, y_r, theta, gamma = rear_pose
         st, ct = math.sin(theta), math.cos(theta)
-        gx, gy = ground.gradient(x_r, y_r)
+        gx, gy = ground.gradient(x_r, y_r, seeded=seeded)
         F_req_r += N_r * (-gx * st + gy * ct)
         phi = theta + gamma
         sp, cp = math.sin(phi), math.cos(phi)
         x_f = x_r + vehicle.L_r * ct + vehicle.L_f * cp
         y_f = y_r + vehicle.L_r * st + vehicle.L_f * sp
-        gx, gy = ground.gradient(x_f, y_f)
+        gx, gy = ground.gradient(x_f, y_f, seeded=seeded)
         F_req_f += N_f * (-gx * sp + gy * cp)
     return F_req_r, F_req_f

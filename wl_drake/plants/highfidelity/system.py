@@ -26,7 +26,8 @@ outputs
 
 Not modelled: the mass-matrix coupling between v and gdot (and dM/dt), yaw-inertia lag of the
 lateral dynamics, load transfer from acceleration/articulation, combined-slip friction (friction
-ellipse), longitudinal grade, tire/soil deformation and sinkage, the steering's pressure limit
+ellipse), the seeded terrain's longitudinal grade (the site slope's is modelled, eq. H8), tire/soil
+deformation and sinkage, the steering's pressure limit
 (the articulation is a flow-limited rate source, so the wind-up does not slow it), gears, bucket and
 boom motion, roll/pitch.
 """
@@ -68,6 +69,7 @@ class HighFidelityWheelLoader(LeafSystem):
     ``articulation_rate_cmd`` (rad/s); output ports ``state``, ``speed``, ``front_state`` (measured),
     ``true_state``, ``true_speed``, ``articulation_rate``, ``traction_force``, ``brake_force``,
     ``axle_forces``, ``slip_velocities``, ``payload_mass``. ``params`` are validated here, once.
+    ``site_slope``: the site's constant gradient (dh/dx, dh/dy) (-), eq. (H8), (H9).
     """
 
     def __init__(
@@ -78,6 +80,7 @@ class HighFidelityWheelLoader(LeafSystem):
         payload_until_s: float = 0.0,
         initial_state=(0.0, 0.0, 0.0, 0.0),
         initial_speed: float = 0.0,
+        site_slope: tuple[float, float] = (0.0, 0.0),
     ):
         super().__init__()
         self.vehicle = vehicle or VehicleParams()
@@ -91,7 +94,7 @@ class HighFidelityWheelLoader(LeafSystem):
         self._N_r0, self._N_f0 = axle_loads(p.mass, self.vehicle, payload_mass=0.0)
         N_r1, N_f1 = axle_loads(p.mass, self.vehicle, payload_mass=p.mass.payload_mass)
         self._dN_r, self._dN_f = N_r1 - self._N_r0, N_f1 - self._N_f0
-        self._ground = GroundField(p.ground, p.seed)
+        self._ground = GroundField(p.ground, p.seed, site_slope)
         self._noise = noise_table(p.noise, p.seed) if p.measurement_noise else None
 
         self.DeclareContinuousState(BasicVector(self._initial_state(initial_state, initial_speed, 0.0)[:]))
@@ -233,13 +236,16 @@ def make_highfidelity_plant(
     *,
     payload_until_s: float,
     seed: int = 0,
+    site_slope: tuple[float, float] = (0.0, 0.0),
 ) -> HighFidelityWheelLoader:
     """The high-fidelity plant named "plant"; ``seed`` replaces ``params.seed``.
 
     ``payload_until_s``: the payload is on board until this time (the cycle builder passes N Ts,
     the end of the pile -> truck half), then dumped over ``params.mass.dump_duration_s`` (eq. H1).
+    ``site_slope``: (dh/dx, dh/dy) (-) of the site's ground (``Scenario.ground.gradient()``).
     """
     params = dataclasses.replace(params or HighFidelityParams(), seed=seed)
-    plant = HighFidelityWheelLoader(vehicle=vehicle, params=params, payload_until_s=payload_until_s)
+    plant = HighFidelityWheelLoader(vehicle=vehicle, params=params, payload_until_s=payload_until_s,
+                                    site_slope=site_slope)
     plant.set_name("plant")
     return plant

@@ -20,6 +20,16 @@ Contact: only the tyres collide, with a half space at z = 0. ``point``: Hunt-Cro
 ``hydroelastic``: compliant tyres (modulus E) against a rigid ground. In the ``tyre`` mode the tyres'
 contact friction is ``tyre.contact_friction`` (0): point contact carries the vertical load and
 :mod:`wl_drake.plants.multibody.tyres` the horizontal forces.
+
+Ground slope (the site file's ``ground`` section, gradient S = (s_x, s_y)): the plant's world frame
+is the sloped plane's own frame P and gravity is tilted in it (:func:`gravity_on_slope`), which is
+exact for a plane. P's axes in the site's level frame::
+
+    e_1 = (1, 0, s_x) / |.|   (the plane's tangent over the site's x axis),   e_3 = n = (-s_x, -s_y, 1) / |.|,
+    e_2 = n x e_1,            g_P = -g (e_1 . k, e_2 . k, e_3 . k),   k = (0, 0, 1)
+
+The plant's x, y are therefore along-the-ground coordinates where the site file's are horizontal:
+their difference is below 1 - cos(alpha) ~ |S|^2 / 2 (0.1 % of the distance at a 5 % slope).
 """
 
 from __future__ import annotations
@@ -162,13 +172,26 @@ def effective_point_stiffness(params: MultibodyParams) -> float:
     return k * _GROUND_STIFFNESS_FACTOR / (1.0 + _GROUND_STIFFNESS_FACTOR)
 
 
-def add_wheel_loader(builder, params: MultibodyParams, vehicle: VehicleParams) -> MachineModel:
-    """Add the finalised MultibodyPlant (``multibody_plant``) and SceneGraph to ``builder``."""
+def gravity_on_slope(site_slope: tuple[float, float], g: float = GRAVITY) -> np.ndarray:
+    """Gravity (m/s^2) in the frame P of the plane of gradient ``site_slope`` = (s_x, s_y) (module docstring).
+
+    ``g (s_x / a, s_y / (a b), 1 / b)`` negated, a = sqrt(1 + s_x^2), b = sqrt(1 + s_x^2 + s_y^2): of
+    magnitude g; [0, 0, -g] exactly on a flat site.
+    """
+    s_x, s_y = (float(c) for c in site_slope)
+    a, b = math.sqrt(1.0 + s_x * s_x), math.sqrt(1.0 + s_x * s_x + s_y * s_y)
+    return -g * np.array([s_x / a, s_y / (a * b), 1.0 / b]) + 0.0  # + 0.0: no -0.0 on a flat site
+
+
+def add_wheel_loader(builder, params: MultibodyParams, vehicle: VehicleParams,
+                     site_slope: tuple[float, float] = (0.0, 0.0)) -> MachineModel:
+    """Add the finalised MultibodyPlant (``multibody_plant``) and SceneGraph to ``builder``; ``site_slope``
+    (dh/dx, dh/dy) (-) tilts gravity (:func:`gravity_on_slope`)."""
     config = MultibodyPlantConfig(time_step=params.time_step, contact_model=params.contact_model,
                                   discrete_contact_approximation=params.discrete_contact_approximation)
     plant, scene_graph = AddMultibodyPlant(config, builder)
     plant.set_name("multibody_plant")
-    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -GRAVITY])
+    plant.mutable_gravity_field().set_gravity_vector(gravity_on_slope(site_slope))
     chassis = plant.AddModelInstance("chassis")
     wheel_instance = plant.AddModelInstance("wheels")
     b, w = params.bodies, params.wheels

@@ -37,6 +37,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from wl_drake.model import VehicleParams
+from wl_drake.plants.highfidelity.disturbances import checked_site_slope
 from wl_drake.plants.multibody.actuators import ArticulationServo, Drivetrain
 from wl_drake.plants.multibody.measurement import Measurement
 from wl_drake.plants.multibody.model import (
@@ -60,22 +61,25 @@ class MultibodyWheelLoader(Diagram):
     """The multibody wheel loader, a :class:`~wl_drake.plants.interface.Plant` named ``plant``.
 
     ``params`` are validated here (every group's ``validate()``); ``payload_until_s`` as for the
-    high-fidelity plant: the payload is on board until then.
+    high-fidelity plant: the payload is on board until then. ``site_slope``: the site's constant
+    gradient (dh/dx, dh/dy) (-), applied as tilted gravity (:func:`~wl_drake.plants.multibody.model.gravity_on_slope`).
     """
 
     def __init__(self, vehicle: VehicleParams | None = None, params: MultibodyParams | None = None, *,
-                 payload_until_s: float = 0.0):
+                 payload_until_s: float = 0.0, site_slope: tuple[float, float] = (0.0, 0.0)):
         super().__init__()
         self.vehicle = vehicle or VehicleParams()
         self.params = params or MultibodyParams()
         validate_tree(self.params, source="multibody")
+        self.site_slope = checked_site_slope(site_slope)
+        """(dh/dx, dh/dy) of the site's ground (-)."""
         if not math.isfinite(payload_until_s):
             raise ValueError(f"payload_until_s: must be finite, got {payload_until_s}")
         self.payload_until_s = float(payload_until_s)
         p = self.params
 
         builder = DiagramBuilder()
-        self.model = model = add_wheel_loader(builder, p, self.vehicle)
+        self.model = model = add_wheel_loader(builder, p, self.vehicle, self.site_slope)
         mbp = model.plant
         size = mbp.num_multibody_states()
         point = p.contact_model == "point"
@@ -194,7 +198,10 @@ class MultibodyWheelLoader(Diagram):
                     float(payload_mass)))
         if key not in _SETTLED_SINKS:
             point = effective_point_stiffness(p)
-            _SETTLED_SINKS[key] = settle_sinks(self, payload_mass, (point, point))
+            # Settled on flat ground whatever the site slope, so that one machine has one entry: the
+            # sinks are an initial condition, and a slope changes the loads by a few per cent only.
+            flat = self if self.site_slope == (0.0, 0.0) else MultibodyWheelLoader(self.vehicle, p)
+            _SETTLED_SINKS[key] = settle_sinks(flat, payload_mass, (point, point))
         return _SETTLED_SINKS[key]
 
     def axle_stiffness(self, payload_mass: float) -> tuple[float, float]:
@@ -250,6 +257,8 @@ class MultibodyWheelLoader(Diagram):
         p, vehicle, model = self.params, self.vehicle, self.model
         mbp = model.plant
         mbp_context = self.GetMutableSubsystemContext(mbp, context)
+        # The rest pose of flat ground, on a sloped site too (in the plane's frame): the slope's shift of
+        # the loads between the axles (~2 % at 5 %) settles in the first few steps.
         rest = rest_pose(p, vehicle, model.payload.get_mass(mbp_context), gamma, axle_stiffness)
         radius = p.wheels.radius
         mbp.SetFreeBodyPose(mbp_context, model.rear, RigidTransform(
@@ -293,12 +302,13 @@ class MultibodyWheelLoader(Diagram):
 
 
 def make_multibody_plant(vehicle: VehicleParams, params: MultibodyParams | None = None, *, payload_until_s: float,
-                         seed: int = 0) -> MultibodyWheelLoader:
+                         seed: int = 0, site_slope: tuple[float, float] = (0.0, 0.0)) -> MultibodyWheelLoader:
     """The multibody plant named "plant"; ``seed`` replaces ``params.seed`` (the call shape of
     :func:`~wl_drake.plants.highfidelity.system.make_highfidelity_plant`).
 
     ``payload_until_s``: the payload is on board until this time (the cycle builder passes N Ts, the
     end of the pile -> truck half), then dumped; step with :meth:`MultibodyWheelLoader.advance_to`.
+    ``site_slope``: (dh/dx, dh/dy) (-) of the site's ground (``Scenario.ground.gradient()``).
     """
     params = dataclasses.replace(params or MultibodyParams(), seed=seed)
-    return MultibodyWheelLoader(vehicle, params, payload_until_s=payload_until_s)
+    return MultibodyWheelLoader(vehicle, params, payload_until_s=payload_until_s, site_slope=site_slope)
