@@ -124,7 +124,8 @@ def test_compare_counts_and_announces_the_stops(tmp_path, default_plan_file, cap
 
 
 def test_vectorised_rollout_is_the_euler_loop():
-    """euler_rollout (running sums) equals the step-by-step explicit Euler of eq. (1) with gamma clipped."""
+    """euler_rollout (running sums) equals the step-by-step explicit Euler of eq. (1) with gamma clipped
+    and the joint blocked at its limit (the step's rate is the clipped one, in theta's rate too)."""
     from wl_drake.model import euler_rollout
     from wl_drake.model import VehicleParams, f_rear
 
@@ -139,11 +140,18 @@ def test_vectorised_rollout_is_the_euler_loop():
     x = x0.copy()
     ref = [x.copy()]
     for vk, gk in zip(v, gdot):
-        x = x + 0.05 * np.asarray(f_rear(x, [vk, gk], p), float)
-        x[3] = np.clip(x[3], -p.gamma_max, p.gamma_max)
+        blocked = (np.clip(x[3] + 0.05 * gk, -p.gamma_max, p.gamma_max) - x[3]) / 0.05
+        x = x + 0.05 * np.asarray(f_rear(x, [vk, blocked], p), float)
         ref.append(x.copy())
     np.testing.assert_allclose(ours, np.array(ref), rtol=0, atol=1e-12)
     assert np.abs(ours[:, 3]).max() == pytest.approx(p.gamma_max)
+    # At the stop the commanded rate no longer turns the machine: the heading follows v alone.
+    at_stop = euler_rollout(np.array([0.0, 0.0, 0.0, p.gamma_max]), np.ones(10), np.full(10, 0.3), 0.05, p)
+    free = euler_rollout(np.array([0.0, 0.0, 0.0, p.gamma_max]), np.ones(10), np.zeros(10), 0.05, p)
+    np.testing.assert_allclose(at_stop, free, rtol=0, atol=1e-12)
+    # A start past gamma_max (a plant's end stop lies beyond it) is not pulled back to gamma_max.
+    past = euler_rollout(np.array([0.0, 0.0, 0.0, 0.45]), np.ones(5), np.zeros(5), 0.05, p)
+    assert np.all(past[:, 3] == 0.45)
 
 
 @pytest.mark.parametrize("v0,v_cmd,gdot", [(1.2, 1.5, 0.1), (-1.0, -1.4, -0.2), (0.0, 0.8, 0.0), (2.4, 2.5, 0.05),
@@ -169,3 +177,30 @@ def test_stopping_profile_is_the_step_rule(v0, v_cmd, gdot):
     assert len(speeds) == len(ref_v)
     np.testing.assert_allclose(speeds, ref_v, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(rates, ref_g)
+
+
+def test_the_broad_phase_changes_no_decision():
+    """``decide`` skips the rollout only where the reach bound proves no stop: on random states near and
+    far from the site's obstacles its decision is the full rule's, and a skipped course's true smallest
+    clearance is at or above the bound it returned."""
+    from wl_drake.control.supervisor import _clearance_now, clearance_course, decide, must_stop
+    from wl_drake.site import load_scenario
+
+    scenario = load_scenario()
+    p, obstacles, s = scenario.vehicle, scenario.rectangles(), SupervisorSettings()
+    rng = np.random.default_rng(5)
+    skipped = checked = 0
+    for _ in range(400):
+        x0 = np.array([rng.uniform(-4.0, 9.0), rng.uniform(-5.0, 14.0), rng.uniform(-np.pi, np.pi),
+                       rng.uniform(-0.45, 0.45)])
+        v0, u = rng.uniform(-2.0, 2.0), np.array([rng.uniform(-2.0, 2.0), rng.uniform(-0.3, 0.3)])
+        course = clearance_course(x0, v0, u, obstacles, p, s)
+        assert _clearance_now(x0, p, obstacles) == pytest.approx(course[0].min(), abs=1e-12)
+        stop, clearance = decide(x0, v0, u, obstacles, p, s)
+        assert stop == must_stop(course, s)
+        assert course.min() >= clearance - 1e-12
+        if clearance == pytest.approx(course.min(), abs=1e-12):
+            checked += 1
+        else:
+            skipped += 1
+    assert skipped > 50 and checked > 50  # both branches exercised

@@ -139,6 +139,61 @@ def stopping_profile(v0: float, v_cmd: float, gdot_cmd: float, p: VehicleParams,
     return v, rates
 
 
+def reach_bound(gamma0: float, speeds: np.ndarray, rates: np.ndarray, p: VehicleParams, dt: float) -> float:
+    """A bound (m) on how far any axle point moves over the manoeuvre (speeds, rates at step ``dt``).
+
+    The rear axle's path is ``D = dt sum |v|``; eq. (1) bounds the heading's turn by
+    ``Theta = (D sin(g_lim) + L_f G) / (L_r cos(g_lim) + L_f)``, ``G = dt sum |gdot|``, g_lim =
+    max(gamma_max, |gamma0|) (the rollout's limit); the joint moves at most ``D + L_r Theta`` and the
+    front axle ``D + L_r Theta + L_f (Theta + G)``. The signed distance is 1-Lipschitz, so no clearance
+    falls by more than this bound.
+    """
+    limit = max(p.gamma_max, abs(gamma0))
+    D = dt * float(np.abs(speeds).sum())
+    G = dt * float(np.abs(rates).sum())
+    turn = (D * math.sin(limit) + p.L_f * G) / (p.L_r * math.cos(limit) + p.L_f)
+    return D + (p.L_r + p.L_f) * turn + p.L_f * G
+
+
+def _clearance_now(x, p: VehicleParams, obstacles: list[Rectangle]) -> float:
+    """Smallest signed distance (m) of the rear axle, joint and front axle of the rear-axle state ``x``
+    to ``obstacles``: :func:`~wl_drake.planning.point_clearances` of one state, in scalar arithmetic
+    (this runs at every check; numpy's per-call overhead would be most of its cost)."""
+    x_r, y_r, theta, gamma = (float(a) for a in x[:4])
+    x_j, y_j = x_r + p.L_r * math.cos(theta), y_r + p.L_r * math.sin(theta)
+    points = ((x_r, y_r), (x_j, y_j), (x_j + p.L_f * math.cos(theta + gamma), y_j + p.L_f * math.sin(theta + gamma)))
+    lowest = math.inf
+    for r in obstacles:
+        c, s = math.cos(r.yaw), math.sin(r.yaw)
+        cx, cy = r.center
+        hx, hy = 0.5 * r.size[0], 0.5 * r.size[1]
+        for px, py in points:
+            dx, dy = px - cx, py - cy
+            qx, qy = abs(dx * c + dy * s) - hx, abs(dy * c - dx * s) - hy
+            sd = math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
+            lowest = min(lowest, sd)
+    return lowest
+
+
+def decide(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s: SupervisorSettings
+           ) -> tuple[bool, float]:
+    """The supervisor's decision at one check: (stop, predicted clearance (m)) by :func:`must_stop`.
+
+    A broad phase first: when every axle point's clearance now, less :func:`reach_bound`, is at or above
+    ``stop_margin``, no point of the manoeuvre can come below it, the rule cannot fire, and the rollout
+    is skipped (the clearance returned is then that lower bound). It is exact: it changes no decision.
+    """
+    if not obstacles:
+        return False, math.inf
+    speeds, rates = stopping_profile(float(v0), float(u_cmd[0]), float(u_cmd[1]), p, s)
+    x0 = np.asarray(x0, float)
+    lower = _clearance_now(x0, p, obstacles) - reach_bound(x0[3], speeds, rates, p, s.prediction_step_s)
+    if lower >= s.stop_margin:
+        return False, lower
+    course = point_clearances(euler_rollout(x0, speeds, rates, s.prediction_step_s, p), p, obstacles)
+    return must_stop(course, s), float(course.min())
+
+
 def must_stop(course: np.ndarray, s: SupervisorSettings) -> bool:
     """The rule: some axle point is predicted below the stop margin and closer than it is now.
 
@@ -198,9 +253,8 @@ class SafetySupervisor(LeafSystem):
         if not math.isfinite(x.sum() + v):
             clearance, reason = math.nan, 2
         else:
-            course = clearance_course(x, v, u, self.obstacles, self.vehicle, self.settings)
-            clearance = float(course.min())
-            reason = 1 if must_stop(course, self.settings) else 0
+            stop_now, clearance = decide(x, v, u, self.obstacles, self.vehicle, self.settings)
+            reason = 1 if stop_now else 0
         if reason:
             discrete_state.get_mutable_vector(self._stop).SetFromVector(
                 [1.0, context.get_time(), *x, clearance, float(reason)])

@@ -44,9 +44,16 @@ class Rectangle:
 
 
 def signed_distance(points: np.ndarray, rect: Rectangle) -> np.ndarray:
-    """Signed distance (m) of points (..., 2) to ``rect``; negative inside."""
-    sd, _ = signed_distance_and_gradient(points, rect)
-    return sd
+    """Signed distance (m) of points (..., 2) to ``rect``; negative inside (the value of
+    :func:`signed_distance_and_gradient` without its gradient: the supervisor's check at every tracker
+    step is mostly this)."""
+    c, s = np.cos(rect.yaw), np.sin(rect.yaw)
+    rel = np.asarray(points, dtype=float) - np.asarray(rect.center, dtype=float)
+    h = rect.half_extents
+    x, y = rel[..., 0], rel[..., 1]
+    dx = np.abs(x * c + y * s) - h[0]  # |R^T (p - c)| - h
+    dy = np.abs(y * c - x * s) - h[1]
+    return np.hypot(np.maximum(dx, 0.0), np.maximum(dy, 0.0)) + np.minimum(np.maximum(dx, dy), 0.0)
 
 
 def signed_distance_and_gradient(points: np.ndarray, rect: Rectangle) -> tuple[np.ndarray, np.ndarray]:

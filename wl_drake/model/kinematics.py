@@ -329,23 +329,30 @@ def wrap_angle(a):
 
 def euler_rollout(x0: np.ndarray, v: np.ndarray, gdot: np.ndarray, dt: float, p: VehicleParams) -> np.ndarray:
     """States (K + 1, 4) of the explicit Euler steps of eq. (1) under inputs v, gdot (K,) from x0, with
-    gamma held within +-gamma_max.
+    gamma held within +-max(gamma_max, |gamma(0)|).
 
+    At the limit the joint is blocked: the step's articulation rate is the clipped one,
+    ``(gamma(k+1) - gamma(k)) / dt``, in theta's rate too (eq. 1's L_f gdot term), not the command. A
+    start beyond gamma_max (a plant's end stop lies past the planner's limit) is not pulled back.
     Eq. (1)'s rates depend on (gamma, v, gdot) for theta and on theta for x, y, so the Euler
     recursion is solved component by component with running sums: gamma first, then theta, then x, y.
     """
     K = len(v)
     x = np.empty((K + 1, 4))
     x[0] = x0
-    # gamma: clipped running sum (the clip makes it sequential only where the limit is reached).
-    gamma = np.empty(K + 1)
-    gamma[0] = x0[3]
-    g = x0[3]
-    for k in range(K):
-        g = min(max(g + dt * gdot[k], -p.gamma_max), p.gamma_max) if gdot[k] else g
-        gamma[k + 1] = g
+    limit = max(p.gamma_max, abs(float(x0[3])))
+    # gamma: the running sum (add.accumulate is sequential, so it is the loop's own sum), clipped step
+    # by step only when it reaches the limit.
+    gamma = np.add.accumulate(np.concatenate([[float(x0[3])], dt * np.asarray(gdot, float)]))
+    clipped = bool(np.any(np.abs(gamma) > limit))
+    if clipped:
+        g = x0[3]
+        for k in range(K):
+            if gdot[k]:
+                g = min(max(g + dt * gdot[k], -limit), limit)
+            gamma[k + 1] = g
     x[:, 3] = gamma
-    u = np.column_stack([v, gdot])
+    u = np.column_stack([v, np.diff(gamma) / dt if clipped else gdot])
     rates = f_rear_batch(np.column_stack([np.zeros((K, 2)), np.zeros(K), gamma[:-1]]), u, p)
     x[:, 2] = x0[2] + np.concatenate([[0.0], np.cumsum(dt * rates[:, 2])])
     theta = x[:-1, 2]
