@@ -11,11 +11,12 @@ A scenario file is YAML (JSON is valid YAML, so both load)::
     safety_distance: 1.0
     planner: {N: 100, Ts: 0.2}
     ground: {slope_x: 0.05, slope_y: -0.02}     # optional; flat when left out
+    truck_placement: {region: [1.5, 5.5, 11.0, 13.5], yaw_range: 0.5}   # optional: for operate
 
 Optional fields: the vehicle's ``a_max``, ``gddot_max``, ``width``, ``rear_overhang``,
 ``front_overhang`` (defaults from :class:`~wl_drake.model.VehicleParams`), an
-obstacle's ``yaw`` (0) and the ``ground`` section (:class:`Ground`, flat). Every other
-field is required.
+obstacle's ``yaw`` (0), the ``ground`` section (:class:`Ground`, flat) and the
+``truck_placement`` section (:class:`TruckPlacement`, absent). Every other field is required.
 
 A site loads through the project's one strict loader (:mod:`wl_drake.site.loader`): the
 document is checked against these dataclasses' types, built with Drake's ``yaml_load_typed``
@@ -142,6 +143,30 @@ class Ground:
 
 
 @dataclass
+class TruckPlacement:
+    """Where a working shift (``wl-drake operate``) may place the truck, the obstacle named ``truck``:
+    optional, absent (empty region) by default. :mod:`wl_drake.site.truck` draws the poses."""
+
+    region: list[float] = field(default_factory=list)
+    """[x0, x1, y0, y1] (m): the box the truck's centre is drawn in (uniformly); empty: not given."""
+    yaw_range: float = 0.0
+    """Half-width of the uniform draw of the truck's yaw about its yaw in the site file (rad)."""
+
+    def validate(self) -> None:
+        if self.region:
+            if len(self.region) != 4:
+                raise ValueError(f"region: expected 4 numbers [x0, x1, y0, y1], got {len(self.region)}")
+            x0, x1, y0, y1 = self.region
+            if not (x0 < x1 and y0 < y1):
+                raise ValueError(f"region: must be [x0, x1, y0, y1] with x0 < x1 and y0 < y1, got {list(self.region)}")
+        checks.in_range(self, "yaw_range", 0.0, math.pi)
+
+    def given(self) -> bool:
+        """Whether the site file gives a region."""
+        return bool(self.region)
+
+
+@dataclass
 class Scenario:
     """A loading site. The defaults exist only so that ``yaml_load_typed`` can construct
     the dataclass; files must spell out every required field (see the module docstring).
@@ -163,6 +188,8 @@ class Scenario:
     """Discretisation of each half."""
     ground: Ground = field(default_factory=Ground)
     """Constant terrain gradient; optional, flat when the file has no ``ground`` section."""
+    truck_placement: TruckPlacement = field(default_factory=TruckPlacement)
+    """Where ``operate`` may place the truck; optional (:class:`TruckPlacement`)."""
 
     def validate(self) -> None:
         """Cross-field checks (the fields' own ranges are their classes' ``validate()``)."""
@@ -174,6 +201,8 @@ class Scenario:
                                  f"(also obstacles[{first_index[obstacle.name]}])")
             first_index[obstacle.name] = i
         checks.positive(self, "safety_distance")
+        if self.truck_placement.given() and "truck" not in first_index:
+            raise ValueError("truck_placement: the site has no obstacle named 'truck' to place")
         self._check_poses()
 
     def _check_poses(self) -> None:
@@ -208,12 +237,13 @@ class Scenario:
         The canonical form is the sorted-key compact JSON of :meth:`to_dict`. Values there
         have their field's type (``1`` in a float field is ``1.0``) and Python writes floats
         as their shortest round-trip repr, so equal content always gives equal text. A flat
-        ``ground`` is left out, so that sites (and the plans made for them) keep the hash they
-        had before the section existed.
+        ``ground`` and an absent ``truck_placement`` are left out, so that sites (and the plans made
+        for them) keep the hash they had before the sections existed.
         """
         content = self.to_dict()
-        if content["ground"] == _plain(Ground()):
-            del content["ground"]
+        for name, absent in (("ground", Ground()), ("truck_placement", TruckPlacement())):
+            if content[name] == _plain(absent):
+                del content[name]
         text = json.dumps(content, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
