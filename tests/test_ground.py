@@ -98,9 +98,10 @@ def test_bad_ground_values_are_refused_naming_the_field(tmp_path, ground, where,
 
 
 def _hash_without_ground(scenario) -> str:
-    """The hash as computed before the ground section existed: the same canonical JSON, no ``ground``."""
+    """The hash as computed before the ground section existed: the same canonical JSON, no ``ground``
+    (nor ``truck_placement``, which came later and is left out in the same way when absent)."""
     content = scenario.to_dict()
-    del content["ground"]
+    del content["ground"], content["truck_placement"]
     return hashlib.sha256(json.dumps(content, sort_keys=True, separators=(",", ":")).encode("utf-8")).hexdigest()
 
 
