@@ -55,7 +55,7 @@ def print_invariants(plan, modes) -> None:
         def plant(until, p=params):
             return make_multibody_plant(vehicle, p, payload_until_s=until)
 
-        gap = kinematic_gap(plant(plan.half_duration), plan, SpeedController())
+        gap = kinematic_gap(plant(plan.half_end(0)), plan, SpeedController())
         print(f"(a) kinematic replay over the planned cycle: max gap {100 * gap.max_gap_m:.2f} cm "
               f"over {gap.travelled_m:.1f} m")
         for label, until in (("loaded", LOADED), ("empty", EMPTY)):
@@ -117,7 +117,7 @@ def main(argv=None) -> int:
         if args.steps:
             print_steps(vehicle)
         return 0
-    duration = 2 * plan.half_duration
+    duration = plan.end_time
     sequences = {
         "planned cycle (v, gdot) + speed loop": (*plan_inputs(plan), True),
         "traction benchmark (F, gdot)": (*benchmark_commands(duration), False),
@@ -132,7 +132,7 @@ def main(argv=None) -> int:
                 params = dataclasses.replace(default, **MODES[mode], time_step=step)
                 walls = []
                 for _ in range(args.repeats):
-                    plant = make_multibody_plant(vehicle, params, payload_until_s=plan.half_duration)
+                    plant = make_multibody_plant(vehicle, params, payload_until_s=plan.half_end(0))
                     log = run_open_loop(plant, times=times, commands=commands, duration=duration,
                                         initial_state=plan.halves[0].x[0],
                                         speed_controller=SpeedController() if speed_loop else None)

@@ -33,7 +33,7 @@ PAPER = {"mpc": {"prediction_model": "lag", "weights": "paper"}, "estimator": {"
 def _estimator_times(scenario, plan, settings: CycleSettings, result) -> np.ndarray:
     """Wall time (s) of the estimator's filter step at each tracker step of ``result``."""
     models = actuator_models(settings.mpc, plan.Ts, "highfidelity")
-    est = DisturbanceEstimator(models, scenario.vehicle, plan.Ts, plan.half_duration, settings.estimator)
+    est = DisturbanceEstimator(models, scenario.vehicle, plan.Ts, plan.half_end(0), settings.estimator)
     ctx = est.CreateDefaultContext()
     times = []
     for k, t in enumerate(result.step_t):

@@ -114,7 +114,7 @@ def cycle_figure(check, scenario) -> Figure:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7.5, loc="best")
     fig.suptitle(f"The planned cycle's inputs (v*, gdot*) on the three plants, open loop, "
-                 f"payload dumped at {check.plan.half_duration:g} s")
+                 f"payload dumped at {check.plan.half_end(0):g} s")
     return fig
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from wl_drake.control import DisturbanceEstimator, EstimatorSettings, MpcSettings
+from wl_drake.control import DisturbanceEstimator, EstimatorSettings, MpcSettings, SupervisorSettings
 from wl_drake.model import ActuatorModel, VehicleParams
 from wl_drake.planning import Plan, PlanHalf, driving_direction
 from wl_drake.plants import KinematicDisturbance
@@ -37,8 +37,9 @@ def _run(estimator: str, disturbance: KinematicDisturbance, t_final: float = 18.
     """Track the straight half; returns (times, lateral positions of the front axle, estimates, systems)."""
     scenario = load_scenario("default")
     plan = _straight_plan()
+    # The straight test path runs through the default site's pile: no supervisor (it would stop there).
     settings = CycleSettings(disturbance=disturbance, estimator=EstimatorSettings(kind=estimator),
-                             mpc=MpcSettings(obstacle_rows=False))
+                             mpc=MpcSettings(obstacle_rows=False), supervisor=SupervisorSettings(enabled=False))
     diagram, systems = build_loading_cycle(scenario, plan, controller="lpv", plant="kinematic", settings=settings)
     sim = Simulator(diagram)
     root = sim.get_mutable_context()

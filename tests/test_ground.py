@@ -98,9 +98,10 @@ def test_bad_ground_values_are_refused_naming_the_field(tmp_path, ground, where,
 
 
 def _hash_without_ground(scenario) -> str:
-    """The hash as computed before the ground section existed: the same canonical JSON, no ``ground``."""
+    """The hash as computed before the ground section existed: the same canonical JSON, no ``ground``
+    (nor ``truck_placement``, which came later and is left out in the same way when absent)."""
     content = scenario.to_dict()
-    del content["ground"]
+    del content["ground"], content["truck_placement"]
     return hashlib.sha256(json.dumps(content, sort_keys=True, separators=(",", ":")).encode("utf-8")).hexdigest()
 
 
@@ -291,7 +292,7 @@ def test_hydroelastic_sinks_are_settled_on_flat_ground_whatever_the_slope(monkey
 def test_the_builder_passes_the_site_ground_to_both_plants():
     data = copy.deepcopy(load_scenario().to_dict())
     scenario = scenario_from_dict({**data, "ground": {"slope_x": 0.04, "slope_y": -0.01}})
-    plan = SimpleNamespace(half_duration=20.0)
+    plan = SimpleNamespace(half_end=lambda half: 20.0)
     hf = make_plant("highfidelity", scenario, plan, CycleSettings())
     assert hf._ground.site_slope == (0.04, -0.01)
     mb = make_plant("multibody", scenario, plan, CycleSettings())

@@ -54,16 +54,20 @@ def test_diagram_structure(controller, scenario_plan):
         assert f"name={name}\n" in g, name
     for port in PORTS:
         assert f">{port}</TD>" in g, port
-    # the wiring of Fig. 3
-    tr, sc, pl, src = systems.tracker, systems.speed_controller, systems.plant, systems.source
+    # the wiring of Fig. 3, with the safety supervisor (on by default) between the tracker and the machine
+    tr, sc, pl, src, sv = (systems.tracker, systems.speed_controller, systems.plant, systems.source,
+                           systems.supervisor)
+    assert sv is not None and diagram.GetSubsystemByName("supervisor") is sv
     connections = {
         (tr.GetInputPort("plan"), src.GetOutputPort("plan")),
         (tr.GetInputPort("state"), pl.GetOutputPort("state")),
         (tr.GetInputPort("speed"), pl.GetOutputPort("speed")),
-        (sc.GetInputPort("v_ref"), tr.GetOutputPort("v_ref")),
+        (sv.GetInputPort("u_cmd"), tr.GetOutputPort("u_cmd")),
+        (sv.GetInputPort("state"), pl.GetOutputPort("state")),
+        (sc.GetInputPort("v_ref"), sv.GetOutputPort("v_ref")),
         (sc.GetInputPort("speed"), pl.GetOutputPort("speed")),
         (pl.GetInputPort("traction_cmd"), sc.GetOutputPort("traction_cmd")),
-        (pl.GetInputPort("articulation_rate_cmd"), tr.GetOutputPort("articulation_rate_cmd")),
+        (pl.GetInputPort("articulation_rate_cmd"), sv.GetOutputPort("articulation_rate_cmd")),
     }
     wired = diagram.connection_map()
     for (sys_in, sys_out) in connections:

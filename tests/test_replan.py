@@ -102,13 +102,17 @@ def test_a_replan_that_needs_more_time_lengthens_the_half(default_scenario, defa
     assert r.knots > old.N - k and r.half.N == r.knots
     assert "reachable" in r.reason or r.reason == ""
     _check(r.half, x_start, _goal(default_scenario, 0), default_scenario, default_scenario.safety_distance)
-    # The lengthened half goes into the cycle on its own time base (a Plan holds halves of N only).
+    # The lengthened half goes into the cycle on its own time base, and the next half starts later.
     spliced = splice_half(default_plan, 0, k, r.half)
     assert spliced.N == k + r.knots
     assert np.array_equal(spliced.x[:k], old.x[:k]) and np.array_equal(spliced.x[k:], r.half.x)
     assert spliced.t[k] == pytest.approx(k * default_plan.Ts)
-    with pytest.raises(ValueError, match="new_half"):
-        splice(default_plan, 0, k, r.half)
+    longer = splice(default_plan, 0, k, r.half)
+    assert longer.halves[0].N == spliced.N and longer.halves[1] is default_plan.halves[1]
+    assert longer.half_end(0) == pytest.approx(spliced.N * default_plan.Ts)
+    assert longer.end_time == pytest.approx((spliced.N + default_plan.N) * default_plan.Ts)
+    with pytest.raises(ValueError, match="half_duration: the halves have"):
+        longer.half_duration  # noqa: B018 (the property is the check)
 
 
 def test_splice_keeps_the_time_base_when_the_length_is_unchanged(default_scenario, default_plan):

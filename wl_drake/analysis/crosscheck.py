@@ -103,7 +103,7 @@ def articulation_step_inputs() -> Inputs:
 def cycle_inputs(plan: Plan) -> Inputs:
     """The planned cycle's inputs [v*, gdot*] from its loading pose, for its whole duration."""
     times, commands = plan_inputs(plan)
-    return Inputs(times, commands, 2 * plan.half_duration, tuple(plan.halves[0].x[0]))
+    return Inputs(times, commands, plan.end_time, tuple(plan.halves[0].x[0]))
 
 
 def crosscheck_settings(settings: CycleSettings | None = None) -> CycleSettings:
@@ -115,7 +115,7 @@ def crosscheck_settings(settings: CycleSettings | None = None) -> CycleSettings:
 def _plant(name: str, vehicle: VehicleParams, settings: CycleSettings, payload_until_s: float):
     # make_plant reads the vehicle off a scenario and the payload instant off a plan (its half
     # duration): stand-ins carry just those, so that the cross-check builds the plants the cycle does.
-    return make_plant(name, SimpleNamespace(vehicle=vehicle), SimpleNamespace(half_duration=payload_until_s), settings)
+    return make_plant(name, SimpleNamespace(vehicle=vehicle), SimpleNamespace(half_end=lambda half: payload_until_s), settings)
 
 
 def simulate(name: str, inputs: Inputs, *, vehicle: VehicleParams, settings: CycleSettings,
@@ -187,7 +187,7 @@ def run_crosscheck(plan: Plan, *, settings: CycleSettings | None = None, plants=
             for payload, run in _runs(name, inputs, steps, **kw).items():
                 responses[case][payload][name] = run
         # The cycle's payload is on board for the first half (the cycle builder's payload_until_s).
-        responses["cycle"]["cycle"][name] = simulate(name, cycle_inputs(plan), payload_until_s=plan.half_duration,
+        responses["cycle"]["cycle"][name] = simulate(name, cycle_inputs(plan), payload_until_s=plan.half_end(0),
                                                      **kw)
     return CrossCheck(responses, plan, step_rows(responses), pair_rows(responses, plan))
 
@@ -242,7 +242,7 @@ def step_rows(responses: dict) -> list[dict]:
 
 def plan_response(plan: Plan, time: np.ndarray) -> Response:
     """The plan's own states (linear between knots) and held v* at ``time``, as a :class:`Response`."""
-    t = np.concatenate([h.t + k * plan.half_duration for k, h in enumerate(plan.halves)])
+    t = np.concatenate([h.t + plan.half_start(k) for k, h in enumerate(plan.halves)])
     x = np.vstack([h.x for h in plan.halves])
     keep = np.concatenate([[True], np.diff(t) > 1e-9])  # the halves share their end knot
     times, inputs = plan_inputs(plan)

@@ -55,7 +55,7 @@ def tracking_errors(t: np.ndarray, x: np.ndarray, plan: Plan, revisions=None) ->
     rear, _, front = axle_points(x, p)
     e_r = np.empty(len(t))
     e_f = np.empty(len(t))
-    half_of = np.where(t < plan.half_duration - 1e-9, 0, 1)
+    half_of = np.where(t < plan.half_end(0) - 1e-9, 0, 1)
     revisions = revisions or [(-np.inf, plan)]
     starts = [r[0] for r in revisions] + [np.inf]
     for (t0, in_force), t1 in zip(revisions, starts[1:]):
@@ -92,7 +92,7 @@ def plan_speeds(plan: Plan, t: np.ndarray) -> np.ndarray:
     out = np.zeros(len(t))
     for i, ti in enumerate(t):
         half, k = locate(plan, float(ti))
-        if k < plan.N:
+        if k < plan.halves[half].N:
             out[i] = plan.halves[half].u[k, 0]
     return out
 
@@ -164,8 +164,8 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         "max_tracking_error_m": max_err,
         "mean_abs_tracking_error_front_m": float(np.mean(e_f)) if finite else float("inf"),
         "max_tracking_error_front_m": float(np.max(e_f)) if finite else float("inf"),
-        "pose_error_at_unloading": _pose_error(result.t, result.x, plan.half_duration, scenario.unloading_pose),
-        "pose_error_at_loading": _pose_error(result.t, result.x, 2 * plan.half_duration, scenario.loading_pose),
+        "pose_error_at_unloading": _pose_error(result.t, result.x, plan.half_end(0), scenario.unloading_pose),
+        "pose_error_at_loading": _pose_error(result.t, result.x, plan.end_time, scenario.loading_pose),
         "solve_time_s": {
             "median": float(np.median(times)) if len(times) else 0.0,
             "p5": float(np.percentile(times, 5)) if len(times) else 0.0,

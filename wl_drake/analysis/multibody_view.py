@@ -13,7 +13,7 @@ its SceneGraph geometry published through a ``MeshcatVisualizer`` into a Meshcat
   (inner and outer wheels apart);
 - the payload (``/drake/multibody/chassis/payload``) shown while any of it is on board, hidden
   from the instant the dump has emptied the bucket (the plant's own schedule,
-  ``payload_until_s`` = the plan's half duration, as the cycle builder sets it).
+  ``payload_until_s`` = the end of the plan's first half, as the cycle builder sets it).
 
 The site (obstacles, margins, poses, planned path) is :func:`wl_drake.viz.draw_site`'s, beside
 it; the plant's own 400 m ground is removed in favour of the site's. Scene tree::
@@ -152,7 +152,7 @@ def record_multibody(meshcat: Meshcat, scenario, plan, result, *, settings: Cycl
     draw_site(meshcat, scenario, plan, extra_points=[x[keep, :2]])
     frame_site(meshcat, scenario, plan, extra_points=[x[keep, :2]])
     light_site(meshcat)
-    replay = MultibodyReplay(meshcat, scenario.vehicle, settings, plan.half_duration)
+    replay = MultibodyReplay(meshcat, scenario.vehicle, settings, plan.half_end(0))
     angles = replay.wheel_angles(x[keep])
     replay.pose(t[keep[0]], x[keep[0]], angles[0])
     replay.publish()  # the first publish sends the geometry

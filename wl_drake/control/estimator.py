@@ -83,7 +83,7 @@ class DisturbanceEstimator(LeafSystem):
     Inputs ``state`` (measured [x_r, y_r, theta, gamma]), ``speed`` (measured), ``u_cmd`` (the command
     applied to the machine); output ``estimate`` = [z (m), d_lat, d_theta, d_v].
     ``actuators``: the prediction model of each half; ``half_duration``: the time (s) at which the
-    second half (empty machine) starts.
+    second half (empty machine) starts, the plan's ``half_end(0)``.
     """
 
     def __init__(self, actuators: tuple[ActuatorModel, ActuatorModel], vehicle: VehicleParams, Ts: float,

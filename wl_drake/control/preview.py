@@ -1,8 +1,9 @@
 r"""The nominal window every tracker previews: the plan's knots over the horizon.
 
-Time base (one cycle): half 0 (pile -> truck) runs over ``[0, N Ts)``, half 1
-(truck -> pile) over ``[N Ts, 2 N Ts)``; after ``2 N Ts`` the machine rests at the
-loading pose. Knot values are held over each ``Ts``. While tracking a half the
+Time base (one cycle, :class:`~wl_drake.planning.Plan`): half 0 (pile -> truck) runs over
+``[t0, t0 + N_0 Ts)``, half 1 (truck -> pile) over the next ``N_1 Ts`` (``N_h`` the half's own
+knot count; ``t0 = 0`` and ``N_0 = N_1 = N`` for the offline plan); after that the machine rests
+at the loading pose. Knot values are held over each ``Ts``. While tracking a half the
 horizon never looks into the next one: past a half's last knot the nominal is that
 half's final pose with zero input (the machine comes to rest at the unloading pose).
 """
@@ -52,10 +53,12 @@ class NominalWindow:
 
 
 def locate(plan: Plan, t: float) -> tuple[int, int]:
-    """(half, knot) of time ``t``; knot may exceed N past the end of the cycle."""
-    T_half = plan.N * plan.Ts
-    half = 0 if t < T_half - _EPS else 1
-    local = t - half * T_half
+    """(half, knot) of time ``t``; knot may exceed the half's N past the end of the cycle."""
+    local = t - plan.t0
+    T_first = plan.halves[0].N * plan.Ts
+    half = 0 if local < T_first - _EPS else 1
+    if half:
+        local -= T_first
     return half, max(0, math.floor(local / plan.Ts + _EPS))  # never before the half, within the guard
 
 
@@ -63,7 +66,7 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
     """The nominal window of ``horizon`` steps starting at the knot of time ``t``."""
     half, k = locate(plan, t)
     h = plan.halves[half]
-    N = plan.N
+    N = h.N
     if k + horizon < N:  # the common case, inside the half: views of the plan
         return NominalWindow(half=half, knot=k, x=h.x[k:k + horizon + 1], u=h.u[k:k + horizon],
                              direction=h.direction[k:k + horizon], u_end=h.u[k + horizon])
@@ -89,9 +92,10 @@ class PlanPreview:
 
     def __init__(self, plan: Plan, horizon: int, vehicle=None, actuators: tuple | None = None):
         self.plan, self.horizon = plan, horizon
-        N, H = plan.N, horizon
+        H = horizon
         self._halves = []
         for h in plan.halves:
+            N = h.N
             x = np.vstack([h.x, np.repeat(h.x[N:N + 1], H, axis=0)])
             u = np.vstack([h.u[:N], np.zeros((H + 1, 2))])
             d = np.concatenate([h.direction, np.repeat(h.direction[N:N + 1], H)])
@@ -108,7 +112,7 @@ class PlanPreview:
     def window(self, t: float) -> NominalWindow:
         """The window at time ``t`` (equal to ``nominal_window(plan, t, horizon)``)."""
         half, k = locate(self.plan, t)
-        k = min(k, self.plan.N)
+        k = min(k, self.plan.halves[half].N)
         x, u, d, xf, ur, z, offset = self._halves[half]
         H = self.horizon
         return NominalWindow(half=half, knot=k, x=x[k:k + H + 1], u=u[k:k + H], direction=d[k:k + H],
@@ -122,6 +126,6 @@ def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Held knot state and input at time ``t`` (the final pose at rest past each half)."""
     half, k = locate(plan, t)
     h = plan.halves[half]
-    if k >= plan.N:
-        return h.x[plan.N], np.zeros(2)
+    if k >= h.N:
+        return h.x[h.N], np.zeros(2)
     return h.x[k], h.u[k]

@@ -187,9 +187,9 @@ class PlanSource(LeafSystem):
         if src.pending is None and np.all(np.isfinite(x)) and math.isfinite(v):
             reason = self._trigger(context, src, t, x)
             if reason:
-                t_swap = plan.Ts * math.ceil((t + s.latency_s) / plan.Ts - 1e-9)
+                t_swap = plan.t0 + plan.Ts * math.ceil((t - plan.t0 + s.latency_s) / plan.Ts - 1e-9)
                 half, k = locate(plan, t_swap)
-                if half == locate(plan, t)[0] and k <= plan.N - s.min_knots_left:
+                if half == locate(plan, t)[0] and k <= plan.halves[half].N - s.min_knots_left:
                     x_swap = carried_forward(x, v, u, t_swap - t, self.scenario.vehicle)
                     u_swap = np.zeros(2) if reason == "safe stop" else u
                     self._replan(src, t, half, k, x_swap, u_swap, reason, t_swap=t_swap)
@@ -217,7 +217,7 @@ class PlanSource(LeafSystem):
         if t - src.last_deviation_t < s.min_interval_s:
             return ""
         h = plan.halves[half]
-        lo, hi = max(0, k - 10), min(plan.N, k + 10)
+        lo, hi = max(0, k - 10), min(h.N, k + 10)
         error = float(np.min(np.hypot(h.x[lo:hi + 1, 0] - x[0], h.x[lo:hi + 1, 1] - x[1])))
         if error > s.deviation_m:
             src.last_deviation_t = t

@@ -81,20 +81,50 @@ class PlanHalf:
 
 @dataclass
 class Plan:
-    """The whole cycle: ``halves[0]`` pile -> truck, ``halves[1]`` truck -> pile."""
+    """The whole cycle: ``halves[0]`` pile -> truck, ``halves[1]`` truck -> pile.
+
+    Timeline: half 0 runs over ``[t0, t0 + N_0 Ts)``, half 1 over the next ``N_1 Ts``, ``N_h`` the
+    half's own knot count (``halves[h].N``). A plan of the offline planner has ``t0 = 0`` and both
+    halves of the site's ``N``; a replan may lengthen a half, and a working shift starts each
+    cycle's plan at the time the cycle starts, with halves as long as each needs.
+    """
 
     scenario: str
     scenario_sha256: str
     Ts: float
     N: int
+    """The site's knot count per half (``planner.N``), what the plan was made with; a half's own is
+    ``halves[h].N``."""
     vehicle: dict
     halves: list[PlanHalf] = field(default_factory=list)
     articulation_margin: float = 0.0
     """The planner's margin below gamma_max (rad): the plan keeps |gamma| <= gamma_max - margin."""
+    t0: float = 0.0
+    """Start of the plan's timeline (s): the time of half 0's first knot."""
+
+    def half_start(self, half: int) -> float:
+        """Time of half ``half``'s first knot (s); ``half_start(len(halves))`` is :attr:`end_time`."""
+        return self.t0 + self.Ts * sum(h.N for h in self.halves[:half])
+
+    def half_end(self, half: int) -> float:
+        """Time of half ``half``'s last knot (s): where the machine stops (unloading, loading pose)."""
+        return self.half_start(half + 1)
+
+    @property
+    def end_time(self) -> float:
+        """Time of the last knot of the cycle (s)."""
+        return self.half_start(len(self.halves))
 
     @property
     def half_duration(self) -> float:
-        """Duration of one half, ``N Ts`` (s)."""
+        """Duration ``N Ts`` of each half (s) of a plan whose halves both have ``N`` knots.
+
+        Raises ``ValueError`` when they do not (a lengthened half, a shift's cycle): use
+        :meth:`half_start` / :meth:`half_end`, which hold for every plan.
+        """
+        if any(h.N != self.N for h in self.halves):
+            raise ValueError(f"half_duration: the halves have {[h.N for h in self.halves]} knots, not N = {self.N} "
+                             f"each: use half_start/half_end")
         return self.N * self.Ts
 
     def vehicle_params(self) -> VehicleParams:
@@ -109,6 +139,7 @@ class Plan:
             "vehicle": dict(self.vehicle),
             "articulation_margin": self.articulation_margin,
             "halves": [h.to_dict() for h in self.halves],
+            **({"t0": self.t0} if self.t0 else {}),  # plans on the offline timeline keep their files
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -127,6 +158,7 @@ class Plan:
             vehicle=dict(d["vehicle"]),
             halves=[PlanHalf.from_dict(h) for h in d["halves"]],
             articulation_margin=float(d.get("articulation_margin", 0.0)),  # plans before the option: 0
+            t0=float(d.get("t0", 0.0)),
         )
 
 

@@ -356,19 +356,17 @@ def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float
 
 
 def splice(plan: Plan, half: int, k: int, new_half: PlanHalf) -> Plan:
-    """``plan`` with half ``half`` made of its knots 0..k-1 followed by ``new_half`` (the swap at t = k Ts).
+    """``plan`` with half ``half`` made of its knots 0..k-1 followed by ``new_half`` (the swap at
+    ``half_start(half) + k Ts``).
 
-    A :class:`Plan` has one knot count N for both halves (``Plan.half_duration = N Ts``; ``load_plan``,
-    the trajectory preview, the estimator and the metrics rely on it), so this takes a ``new_half``
-    of ``N - k`` intervals only; a lengthened rest goes into the cycle through :func:`splice_half`.
+    A ``new_half`` of other than ``N_h - k`` intervals changes the half's length: a lengthened half
+    ends later, and the halves after it start that much later (the :class:`Plan`'s timeline follows
+    its halves' own knot counts).
 
     Raises:
-        ValueError: naming ``new_half`` when it would change the half's length, or ``half``/``k``.
+        ValueError: naming ``half``, ``k`` or ``new_half`` (:func:`splice_half`).
     """
     spliced = splice_half(plan, half, k, new_half)
-    if spliced.N != plan.N:
-        raise ValueError(f"new_half: {new_half.N} intervals from knot {k} make the half {spliced.N} long, but a "
-                         f"Plan holds halves of N = {plan.N} only: use splice_half and the half's own time base")
     return replace(plan, halves=[spliced if i == half else h for i, h in enumerate(plan.halves)])
 
 

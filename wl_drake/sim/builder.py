@@ -94,10 +94,10 @@ def make_plant(plant: str, scenario, plan: Plan, settings: CycleSettings):
     if plant == "kinematic":
         return make_kinematic_plant(scenario.vehicle, settings.longitudinal, settings.disturbance)
     if plant == "highfidelity":
-        return make_highfidelity_plant(scenario.vehicle, settings.highfidelity, payload_until_s=plan.half_duration,
+        return make_highfidelity_plant(scenario.vehicle, settings.highfidelity, payload_until_s=plan.half_end(0),
                                        seed=settings.seed, site_slope=_site_slope(scenario))
     if plant == "multibody":
-        return make_multibody_plant(scenario.vehicle, settings.multibody, payload_until_s=plan.half_duration,
+        return make_multibody_plant(scenario.vehicle, settings.multibody, payload_until_s=plan.half_end(0),
                                     seed=settings.seed, site_slope=_site_slope(scenario))
     raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
 
@@ -160,7 +160,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     if settings.estimator.resolved(plant) == "kf":
         core = tracker.core
         estimator = builder.AddNamedSystem("estimator", DisturbanceEstimator(
-            core.actuators, scenario.vehicle, plan.Ts, plan.half_duration, settings.estimator))
+            core.actuators, scenario.vehicle, plan.Ts, plan.half_end(0), settings.estimator))
         c(measured_state, estimator.GetInputPort("state"))
         c(measured_speed, estimator.GetInputPort("speed"))
         c(commands.GetOutputPort("u_cmd"), estimator.GetInputPort("u_cmd"))

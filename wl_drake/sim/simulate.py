@@ -71,7 +71,7 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
                    *, t_final: float | None = None, progress=None) -> RunResult:
     """Run the cycle from the offset loading pose, at rest; returns the logs."""
     settings = settings or CycleSettings()
-    t_final = 2 * plan.half_duration if t_final is None else t_final
+    t_final = plan.end_time if t_final is None else t_final
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     plant = systems.plant
@@ -80,7 +80,7 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     plant.set_initial_state(pctx, x0, 0.0)
     simulator.Initialize()
     wall0 = time.perf_counter()
-    chunk = max(plan.half_duration / 4, 1.0)
+    chunk = max((plan.end_time - plan.t0) / 8, 1.0)
     t = 0.0
     while t < t_final - 1e-12:
         t = min(t + chunk, t_final)

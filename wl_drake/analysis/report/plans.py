@@ -154,7 +154,7 @@ def plot_inputs(plan: Plan, *, axes: tuple[Axes, Axes]) -> Artists:
     art = Artists(ax_v)
     p = plan.vehicle_params()
     for k, half in enumerate(plan.halves):
-        t = half.t + k * plan.half_duration
+        t = half.t + plan.half_start(k)
         color = HALF_COLORS[k % len(HALF_COLORS)]
         art.lines += ax_v.plot(t, half.u[:, 0], color=color, drawstyle="steps-post", lw=1.5, label=HALF_LABELS[k % 2])
         art.lines += ax_g.plot(t, half.u[:, 1], color=color, drawstyle="steps-post", lw=1.5)

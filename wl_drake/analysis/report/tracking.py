@@ -32,15 +32,15 @@ PLAN_COLOR = "0.15"
 
 def _half_mask(t: np.ndarray, plan: Plan, half: int) -> np.ndarray:
     """Samples of one half by the clock; both halves include the switching instant."""
-    T = plan.half_duration
+    T = plan.half_end(0)
     if half == 0:
         return t <= T + 1e-9
     return t >= T - 1e-9
 
 
 def _half_markers(ax: Axes, plan: Plan) -> list:
-    """Dotted vertical lines at the unloading and loading instants (N Ts, 2 N Ts)."""
-    return [ax.axvline(k * plan.half_duration, color="0.5", ls=":", lw=1.0) for k in (1, 2)]
+    """Dotted vertical lines at the unloading and loading instants (the ends of the halves)."""
+    return [ax.axvline(plan.half_end(k), color="0.5", ls=":", lw=1.0) for k in (0, 1)]
 
 
 def _set_xy_limits(ax: Axes, pts: np.ndarray, pad: float = 2.0, aspect: float = 1.2) -> None:
@@ -123,8 +123,8 @@ def tracking_figure(plan: Plan, results: Mapping[str, object], scenario) -> Figu
         for text in site.texts:  # a name whose obstacle centre is out of view would show clipped
             tx, ty = text.get_position()
             text.set_visible(bool(x0 + 1 < tx < x1 - 1 and y0 + 0.5 < ty < y1 - 0.5))
-        ax.set_title(f"({'ab'[half]}) {HALF_LABELS[half % 2]}, t = {half * plan.half_duration:g}-"
-                     f"{(half + 1) * plan.half_duration:g} s", fontsize=10)
+        ax.set_title(f"({'ab'[half]}) {HALF_LABELS[half % 2]}, t = {plan.half_start(half):g}-"
+                     f"{plan.half_end(half):g} s", fontsize=10)
         ax.legend(fontsize=8.5, loc="best")
     plot_tracking_error(plan, results, ax=axes[2])
     axes[2].set_title("(c) rear-axle tracking error", fontsize=10)
@@ -175,8 +175,8 @@ def angles_figure(plan: Plan, results: Mapping[str, object]) -> Figure:
     ax_h.legend(fontsize=8.5, loc="best")
     ax_h.set_title("(a) rear-body heading", fontsize=10)
     ax_g.set_title("(b) articulation angle", fontsize=10)
-    fig.suptitle(f"Heading and articulation tracking (unloading at t = {plan.half_duration:g} s, "
-                 f"back at the pile at {2 * plan.half_duration:g} s)")
+    fig.suptitle(f"Heading and articulation tracking (unloading at t = {plan.half_end(0):g} s, "
+                 f"back at the pile at {plan.end_time:g} s)")
     return fig
 
 
@@ -189,7 +189,7 @@ def articulation_rate(t: np.ndarray, gamma: np.ndarray) -> np.ndarray:
 
 def _cycle_inputs(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
     """Plan time over the whole cycle and inputs u, both halves back to back."""
-    t = np.concatenate([h.t + k * plan.half_duration for k, h in enumerate(plan.halves)])
+    t = np.concatenate([h.t + plan.half_start(k) for k, h in enumerate(plan.halves)])
     u = np.concatenate([h.u for h in plan.halves])
     return t, u
 

@@ -51,7 +51,7 @@ class OpenLoopLog:
 
 def plan_inputs(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
     """The planned cycle's inputs ``(times, [v, gdot])``, each knot's input held over its step."""
-    times = [half.t[:-1] + k * plan.half_duration for k, half in enumerate(plan.halves)]
+    times = [half.t[:-1] + plan.half_start(k) for k, half in enumerate(plan.halves)]
     inputs = [half.u[:-1] for half in plan.halves]
     return np.concatenate(times), np.vstack(inputs)
 

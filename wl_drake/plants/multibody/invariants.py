@@ -55,7 +55,7 @@ def kinematic_gap(plant: MultibodyWheelLoader, plan: Plan, speed_controller) -> 
     every plant step, and replay the kinematic model on the measured speed and articulation rate."""
     times, inputs = plan_inputs(plan)
     step = plant.params.time_step
-    log = run_open_loop(plant, times=times, commands=inputs, duration=2 * plan.half_duration,
+    log = run_open_loop(plant, times=times, commands=inputs, duration=plan.end_time,
                         initial_state=plan.halves[0].x[0], log_period=step, speed_controller=speed_controller)
     path = kinematic_replay(log, plant.vehicle)
     pose = log.signals["true_state"]
