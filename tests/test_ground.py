@@ -292,7 +292,7 @@ def test_hydroelastic_sinks_are_settled_on_flat_ground_whatever_the_slope(monkey
 def test_the_builder_passes_the_site_ground_to_both_plants():
     data = copy.deepcopy(load_scenario().to_dict())
     scenario = scenario_from_dict({**data, "ground": {"slope_x": 0.04, "slope_y": -0.01}})
-    plan = SimpleNamespace(half_duration=20.0)
+    plan = SimpleNamespace(half_end=lambda half: 20.0)
     hf = make_plant("highfidelity", scenario, plan, CycleSettings())
     assert hf._ground.site_slope == (0.04, -0.01)
     mb = make_plant("multibody", scenario, plan, CycleSettings())
