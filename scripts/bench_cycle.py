@@ -2,7 +2,8 @@
 
 For each tracker and plant: wall time of `simulate_cycle` over the 40 s cycle and the
 real-time factor (simulated seconds per wall second). Targets (LPV-MPC): >= 40x on the
-kinematic plant, >= 20x on the high-fidelity plant.
+kinematic plant, >= 20x on the high-fidelity plant, >= 5x on the multibody plant (its default
+settings), all three in one run.
 """
 
 import argparse
@@ -20,7 +21,7 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario", default=None)
     parser.add_argument("--plan", default=None, help="saved plan.json (default: plan once)")
     parser.add_argument("--controllers", nargs="+", default=["lpv", "lti", "nl"])
-    parser.add_argument("--plants", nargs="+", default=["kinematic", "highfidelity"])
+    parser.add_argument("--plants", nargs="+", default=["kinematic", "highfidelity", "multibody"])
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args(argv)
     scenario = load_scenario(resolve_scenario(args.scenario))

@@ -77,3 +77,34 @@ def test_replan_settings_are_validated():
         ReplanSettings(policy="always").validate()
     with pytest.raises(ValueError, match="latency_s"):
         ReplanSettings(latency_s=-1.0).validate()
+
+
+def test_the_tracker_keeps_its_preview_while_the_plan_in_force_is_unchanged(default_scenario, default_plan):
+    """A replanning source rewrites its state every period; the tracker rebuilds its plan preview only
+    when the plan's content changes (a copy of the plan in force is recognised as the same plan)."""
+    import copy
+    from dataclasses import replace
+
+    from wl_drake.control.preview import PlanPreview
+
+    preview = PlanPreview(default_plan, 10)
+    assert preview.previews(default_plan) and preview.previews(copy.deepcopy(default_plan))
+    moved = copy.deepcopy(default_plan)
+    moved.halves[1].x[40, 0] += 1e-6
+    assert not preview.previews(moved)
+    assert not preview.previews(replace(default_plan, t0=default_plan.Ts))
+    # In the loop: one build at the start, one per plan put in force (builds counted on the class).
+    builds = []
+    original = PlanPreview.__init__
+
+    def counting(self, *a, **kw):
+        builds.append(1)
+        original(self, *a, **kw)
+
+    PlanPreview.__init__ = counting
+    try:
+        result, _ = _run(default_scenario, default_plan, _settings("deviation", deviation_m=0.3), t_final=6.0)
+    finally:
+        PlanPreview.__init__ = original
+    swaps = sum(r.success for r in result.replans)
+    assert swaps >= 1 and len(builds) == 1 + swaps, (len(builds), swaps)

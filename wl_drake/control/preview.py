@@ -109,6 +109,16 @@ class PlanPreview:
                     offset = None
             self._halves.append((x, u, d, xf, ur, z, offset))
 
+    def previews(self, plan: Plan) -> bool:
+        """Whether this preview is of ``plan``: the same object, or a copy with the same timeline and knots
+        (a copy made by the Context's state; the comparison costs a few microseconds)."""
+        mine = self.plan
+        if plan is mine:
+            return True
+        return (plan.t0 == mine.t0 and plan.Ts == mine.Ts and len(plan.halves) == len(mine.halves)
+                and all(np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and np.array_equal(a.direction, b.direction)
+                        for a, b in zip(plan.halves, mine.halves)))
+
     def window(self, t: float) -> NominalWindow:
         """The window at time ``t`` (equal to ``nominal_window(plan, t, horizon)``)."""
         half, k = locate(self.plan, t)

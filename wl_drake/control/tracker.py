@@ -127,10 +127,7 @@ class MpcTracker(LeafSystem):
         # Optional: a disturbance estimator's actuator states and disturbances (unconnected: none).
         self._estimate_port = self.DeclareVectorInputPort("estimate", core.estimate_dim)
         self._preview = self.DeclareCacheEntry(
-            "plan preview",
-            ValueProducer(allocate=lambda: AbstractValue.Make(object()),
-                          calc=lambda c, out: out.set_value(
-                              PlanPreview(self._plan_port.Eval(c), N, core.vehicle, core.actuators))),
+            "plan preview", ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_preview),
             {self.input_port_ticket(self._plan_port.get_index())})
         self.DeclarePeriodicDiscreteUpdateEvent(core.Ts, 0.0, self._update)
         held = {self.discrete_state_ticket(self._command)}
@@ -141,6 +138,16 @@ class MpcTracker(LeafSystem):
         self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[1]),
                                      prerequisites_of_calc=held)
         self.DeclareStateOutputPort("step_info", self._step)
+
+    def _calc_preview(self, context, out) -> None:
+        # A replanning source rewrites its state at every period, which invalidates this entry though the
+        # plan in force is mostly the same (a copy): rebuilding the preview then cost ~75 ms a step.
+        plan = self._plan_port.Eval(context)
+        previous = out.get_value()
+        if isinstance(previous, PlanPreview) and previous.previews(plan):
+            return
+        core = self.core
+        out.set_value(PlanPreview(plan, self._N, core.vehicle, core.actuators))
 
     def _held(self, context) -> np.ndarray:
         return context.get_discrete_state(self._command).get_value()[:2]
