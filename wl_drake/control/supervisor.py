@@ -16,7 +16,8 @@ finite, the supervisor overrides: speed command 0 and articulation rate 0, latch
 of the run, or until a replan puts a new plan in force. Otherwise it passes the tracker's command through.
 
 Until it stops, the supervisor passes the tracker's command straight through (direct feedthrough,
-so a loop with it on is the loop without it, bit for bit); its decision runs ``check_delay_s``
+so a loop it never stops is the loop without it, up to the integrator's round-off: its check is one
+more event time, up to 1e-5 m on the errors of a cycle); its decision runs ``check_delay_s``
 after each tracker update so that it judges the command just issued (the unchecked command acts
 for that 1 ms: 2 mm at 2 m/s). Once stopped, its outputs are zero from its latched state. The stop (time, pose, predicted clearance, reason) is kept in its state and published on
 ``stop`` (the loop logs it): a stop is never silent. With replanning (optional input ``revision``,
