@@ -204,3 +204,17 @@ def test_the_broad_phase_changes_no_decision():
         else:
             skipped += 1
     assert skipped > 50 and checked > 50  # both branches exercised
+
+
+def test_the_scalar_signed_distance_is_the_vectorised_one():
+    """``point_signed_distance`` (the supervisor's per-check path) equals ``signed_distance`` inside and
+    outside rotated rectangles."""
+    from wl_drake.model import Rectangle, point_signed_distance, signed_distance
+
+    rng = np.random.default_rng(9)
+    for yaw in (0.0, 0.4, -2.2, np.pi):
+        rect = Rectangle((1.5, -0.5), (4.0, 2.0), yaw)
+        pts = rng.uniform(-6.0, 6.0, (300, 2))
+        scalar = np.array([point_signed_distance(float(x), float(y), rect) for x, y in pts])
+        np.testing.assert_allclose(scalar, signed_distance(pts, rect), rtol=0, atol=1e-12)
+        assert np.any(scalar < 0.0) and np.any(scalar > 0.0)

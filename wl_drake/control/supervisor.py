@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from wl_drake.model import Rectangle, VehicleParams, checks, euler_rollout
+from wl_drake.model import Rectangle, VehicleParams, checks, euler_rollout, point_signed_distance
 from wl_drake.planning import point_clearances
 
 STOP_REASONS = ("", "predicted clearance below the stop margin", "non-finite measurement")
@@ -99,10 +99,14 @@ def clearance_course(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: Vehicl
     """Clearances (m) of the axle points over the stopping manoeuvre, (K, 3): row 0 is now."""
     if not obstacles:
         return np.full((1, 3), math.inf)
-    dt = s.prediction_step_s
     speeds, rates = stopping_profile(float(v0), float(u_cmd[0]), float(u_cmd[1]), p, s)
-    return point_clearances(euler_rollout(np.asarray(x0, float), speeds, rates, dt, p),
-                            p, obstacles)
+    return _course(np.asarray(x0, float), speeds, rates, obstacles, p, s)
+
+
+def _course(x0: np.ndarray, speeds: np.ndarray, rates: np.ndarray, obstacles: list[Rectangle], p: VehicleParams,
+            s: SupervisorSettings) -> np.ndarray:
+    """The axle points' clearances (K, 3) along the rollout of ``speeds``, ``rates`` from ``x0``."""
+    return point_clearances(euler_rollout(x0, speeds, rates, s.prediction_step_s, p), p, obstacles)
 
 
 def stopping_profile(v0: float, v_cmd: float, gdot_cmd: float, p: VehicleParams, s: SupervisorSettings
@@ -163,17 +167,7 @@ def _clearance_now(x, p: VehicleParams, obstacles: list[Rectangle]) -> float:
     x_r, y_r, theta, gamma = (float(a) for a in x[:4])
     x_j, y_j = x_r + p.L_r * math.cos(theta), y_r + p.L_r * math.sin(theta)
     points = ((x_r, y_r), (x_j, y_j), (x_j + p.L_f * math.cos(theta + gamma), y_j + p.L_f * math.sin(theta + gamma)))
-    lowest = math.inf
-    for r in obstacles:
-        c, s = math.cos(r.yaw), math.sin(r.yaw)
-        cx, cy = r.center
-        hx, hy = 0.5 * r.size[0], 0.5 * r.size[1]
-        for px, py in points:
-            dx, dy = px - cx, py - cy
-            qx, qy = abs(dx * c + dy * s) - hx, abs(dy * c - dx * s) - hy
-            sd = math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
-            lowest = min(lowest, sd)
-    return lowest
+    return min(point_signed_distance(px, py, r) for r in obstacles for px, py in points)
 
 
 def decide(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s: SupervisorSettings
@@ -191,7 +185,7 @@ def decide(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s
     lower = _clearance_now(x0, p, obstacles) - reach_bound(x0[3], speeds, rates, p, s.prediction_step_s)
     if lower >= s.stop_margin:
         return False, lower
-    course = point_clearances(euler_rollout(x0, speeds, rates, s.prediction_step_s, p), p, obstacles)
+    course = _course(x0, speeds, rates, obstacles, p, s)
     return must_stop(course, s), float(course.min())
 
 

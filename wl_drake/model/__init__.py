@@ -7,6 +7,7 @@ from wl_drake.model.geometry import (
     Rectangle,
     footprint_clearance,
     polygon_distance,
+    point_signed_distance,
     signed_distance,
     signed_distance_and_gradient,
     vehicle_polygons,
@@ -43,4 +44,4 @@ from wl_drake.model.identified import (
 )
 from wl_drake.model.longitudinal import LongitudinalParams
 
-__all__ = ["expm", "ActuatorModel", "ArticulationModel", "Channel", "FitQuality", "IdentifiedModel", "PayloadStateModel", "SpeedLoopModel", "FRONT_STATE_NAMES", "INPUT_NAMES", "LongitudinalParams", "NU", "NX", "Rectangle", "STATE_NAMES", "VehicleParams", "articulation_for_curvature", "axle_points", "circle_radius", "euler_rollout", "euler_step", "f_front", "f_rear", "f_rear_batch", "footprint_clearance", "front_speed", "front_to_rear", "jacobians_front", "jacobians_rear", "polygon_distance", "rear_to_front", "rear_to_front_point", "signed_distance", "signed_distance_and_gradient", "vehicle_polygons", "wrap_angle"]
+__all__ = ["expm", "ActuatorModel", "ArticulationModel", "Channel", "FitQuality", "IdentifiedModel", "PayloadStateModel", "SpeedLoopModel", "FRONT_STATE_NAMES", "INPUT_NAMES", "LongitudinalParams", "NU", "NX", "Rectangle", "STATE_NAMES", "VehicleParams", "articulation_for_curvature", "axle_points", "circle_radius", "euler_rollout", "euler_step", "f_front", "f_rear", "f_rear_batch", "footprint_clearance", "front_speed", "front_to_rear", "jacobians_front", "jacobians_rear", "polygon_distance", "rear_to_front", "rear_to_front_point", "point_signed_distance", "signed_distance", "signed_distance_and_gradient", "vehicle_polygons", "wrap_angle"]

@@ -13,6 +13,7 @@ the nearest boundary point), which is the region where the planner's constraint
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,16 @@ def signed_distance(points: np.ndarray, rect: Rectangle) -> np.ndarray:
     dx = np.abs(x * c + y * s) - h[0]  # |R^T (p - c)| - h
     dy = np.abs(y * c - x * s) - h[1]
     return np.hypot(np.maximum(dx, 0.0), np.maximum(dy, 0.0)) + np.minimum(np.maximum(dx, dy), 0.0)
+
+
+def point_signed_distance(px: float, py: float, rect: Rectangle) -> float:
+    """:func:`signed_distance` of one point (m), in scalar arithmetic: for a check at every tracker step,
+    where numpy's per-call overhead would be most of the cost (the same formula, term by term)."""
+    c, s = math.cos(rect.yaw), math.sin(rect.yaw)
+    x, y = px - rect.center[0], py - rect.center[1]
+    dx = abs(x * c + y * s) - 0.5 * rect.size[0]
+    dy = abs(y * c - x * s) - 0.5 * rect.size[1]
+    return math.hypot(max(dx, 0.0), max(dy, 0.0)) + min(max(dx, dy), 0.0)
 
 
 def signed_distance_and_gradient(points: np.ndarray, rect: Rectangle) -> tuple[np.ndarray, np.ndarray]:
