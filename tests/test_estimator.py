@@ -103,7 +103,7 @@ def test_estimator_ports_and_no_feedthrough_from_nothing(name):
     model = (ActuatorModel.lag(0.5, TS),) * 2 if name == "lag" else tuple(
         ActuatorModel.identified(shipped_model().state(loaded), TS) for loaded in (True, False))
     est = DisturbanceEstimator(model, p, TS, 20.0)
-    assert [est.get_input_port(i).get_name() for i in range(est.num_input_ports())] == ["state", "speed", "u_cmd"]
+    assert [est.get_input_port(i).get_name() for i in range(est.num_input_ports())] == ["state", "speed", "u_cmd", "plan"]
     assert est.GetOutputPort("estimate").size() == model[0].m + 3
 
 

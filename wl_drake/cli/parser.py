@@ -11,6 +11,7 @@ plot       redraw the figures of a saved run
 burden     per-step cost of each tracker vs the horizon (the paper's Fig. 8)
 sweep      Monte Carlo sweep: random offsets, payload, lags, seeds; sweep.csv, summary.json
 identify   system identification of the plant's speed loop and articulation servo: model.json
+operate    a working shift: many cycles in a row, the truck placed anew each cycle; cycles.csv, shift.json
 
 Adding a command: write ``_add_<command>(subparsers)`` that creates its parser from the shared
 options of :mod:`wl_drake.cli.options` (``add_scenario_arg``, ``add_loop_args``, ...), every
@@ -29,6 +30,7 @@ import sys
 from wl_drake.analysis import MAX_REPEATS, MAX_RUNS, MAX_SEEDS, max_workers
 from wl_drake.cli import commands
 from wl_drake.cli.commands import PROG, error
+from wl_drake.cli.shift import add_operate
 from wl_drake.cli.options import (
     add_controller_arg,
     add_controllers_arg,
@@ -213,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_burden(subparsers)
     _add_sweep(subparsers)
     _add_identify(subparsers)
+    add_operate(subparsers)
     return parser
 
 

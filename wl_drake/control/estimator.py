@@ -34,6 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from wl_drake.control.disturbance import ND, rear_disturbance_rates
+from wl_drake.control.preview import locate
 from wl_drake.model import ActuatorModel, VehicleParams, checks, f_rear_batch, jacobians_rear, wrap_angle
 
 ESTIMATORS = ("auto", "none", "kf")
@@ -81,7 +82,8 @@ class DisturbanceEstimator(LeafSystem):
     """EKF of the pose, the actuator states and the disturbances (module docstring).
 
     Inputs ``state`` (measured [x_r, y_r, theta, gamma]), ``speed`` (measured), ``u_cmd`` (the command
-    applied to the machine); output ``estimate`` = [z (m), d_lat, d_theta, d_v].
+    applied to the machine), optionally ``plan`` (the plan in force, whose half gives the payload state);
+    output ``estimate`` = [z (m), d_lat, d_theta, d_v].
     ``actuators``: the prediction model of each half; ``half_duration``: the time (s) at which the
     second half (empty machine) starts, the plan's ``half_end(0)``.
     """
@@ -100,6 +102,8 @@ class DisturbanceEstimator(LeafSystem):
         self._state = self.DeclareVectorInputPort("state", 4)
         self._speed = self.DeclareVectorInputPort("speed", 1)
         self._u = self.DeclareVectorInputPort("u_cmd", 2)
+        # Optional: the plan in force (a working shift's cycles); unconnected, ``half_duration`` splits the run.
+        self._plan_port = self.DeclareAbstractInputPort("plan", AbstractValue.Make(object()))
         # [xi (n), P (n x n), initialised (1)]
         self._filter = self.DeclareDiscreteState(BasicVector(np.zeros(n + n * n + 1)))
         self._corrected = self.DeclareCacheEntry(
@@ -108,7 +112,10 @@ class DisturbanceEstimator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(Ts, 0.0, self._update)
         self.DeclareVectorOutputPort("estimate", m + ND, self._output)
 
-    def _model(self, t: float) -> ActuatorModel:
+    def _model(self, context) -> ActuatorModel:
+        t = context.get_time()
+        if self._plan_port.HasValue(context):  # the half of the plan in force tells the payload state
+            return self.actuators[locate(self._plan_port.Eval(context), t)[0]]
         return self.actuators[0 if t < self.half_duration - 1e-9 else 1]
 
     def _calc(self, context, value) -> None:
@@ -120,7 +127,7 @@ class DisturbanceEstimator(LeafSystem):
         store = context.get_discrete_state(self._filter).get_value()
         y = np.append(self._state.Eval(context), self._speed.Eval(context))
         u = np.asarray(self._u.Eval(context), float)
-        model = self._model(context.get_time())
+        model = self._model(context)
         if store[-1] < 0.5:  # the first sample: start from the measurement
             xi = np.zeros(n)
             if not np.all(np.isfinite(y)):

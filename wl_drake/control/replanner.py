@@ -84,7 +84,8 @@ class _Pending:
 
 @dataclass
 class SourceState:
-    """The abstract state: the plan in force, its revisions (start time, plan), a pending swap, the log."""
+    """The abstract state: the plan in force, its revisions (start time, plan), a pending swap, the log,
+    and the site in force (its obstacles: a working shift moves the truck every cycle)."""
 
     plan: Plan
     revisions: list = field(default_factory=list)
@@ -92,6 +93,9 @@ class SourceState:
     log: list = field(default_factory=list)
     last_deviation_t: float = -math.inf
     stop_handled: bool = False
+    scenario: object = None
+    revision: int = 0
+    """Plans put in force after the first: replans that succeeded and cycles begun (the ``revision`` output)."""
 
 
 def carried_forward(x, v: float, u, dt: float, p: VehicleParams, steps: int = 8) -> np.ndarray:
@@ -107,11 +111,12 @@ def carried_forward(x, v: float, u, dt: float, p: VehicleParams, steps: int = 8)
 
 
 class PlanSource(LeafSystem):
-    """Serves the plan in force (outputs ``plan``, ``x_ref``, ``u_ref``, ``revision``) and replans.
+    """Serves the plan in force (outputs ``plan``, ``x_ref``, ``u_ref``, ``revision``, ``obstacles``) and replans.
 
     Inputs (used by the replanning policies): ``state`` and ``speed`` (measured), ``u_cmd`` (the
     command in force) and, optionally, ``stop`` (the supervisor's stop record). ``revision`` counts
-    the replans that succeeded (the supervisor releases its latch on a new revision).
+    the plans put in force after the first, replans and cycles (the supervisor releases its latch on
+    a new revision); ``obstacles`` gives the rectangles of the site in force (:meth:`begin_cycle`).
     """
 
     def __init__(self, plan: Plan, scenario=None, settings: ReplanSettings | None = None):
@@ -125,7 +130,8 @@ class PlanSource(LeafSystem):
         self._speed = self.DeclareVectorInputPort("speed", 1)
         self._u = self.DeclareVectorInputPort("u_cmd", 2)
         self._stop = self.DeclareVectorInputPort("stop", 8)
-        self._index = self.DeclareAbstractState(AbstractValue.Make(SourceState(plan, [(0.0, plan)])))
+        self._index = self.DeclareAbstractState(AbstractValue.Make(SourceState(plan, [(plan.t0, plan)],
+                                                                               scenario=scenario)))
         self._revision = self.DeclareDiscreteState(BasicVector([0.0]))
         deps = {self.abstract_state_ticket(self._index)}
         self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(plan), self._calc_plan,
@@ -133,6 +139,8 @@ class PlanSource(LeafSystem):
         self.DeclareVectorOutputPort("x_ref", 4, self._calc_x, prerequisites_of_calc=deps | {self.time_ticket()})
         self.DeclareVectorOutputPort("u_ref", 2, self._calc_u, prerequisites_of_calc=deps | {self.time_ticket()})
         self.DeclareStateOutputPort("revision", self._revision)
+        self.DeclareAbstractOutputPort("obstacles", lambda: AbstractValue.Make([]), self._calc_obstacles,
+                                       prerequisites_of_calc=deps)
         if s.policy != "never":
             if s.policy == "start":
                 self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
@@ -148,6 +156,10 @@ class PlanSource(LeafSystem):
 
     def _calc_plan(self, context, output):
         output.set_value(self.plan_in_force(context))
+
+    def _calc_obstacles(self, context, output):
+        scenario = self.source_state(context).scenario
+        output.set_value(scenario.rectangles() if scenario is not None else [])
 
     def _calc_x(self, context, output):
         output.SetFromVector(reference_at(self.plan_in_force(context), context.get_time())[0])
@@ -226,12 +238,13 @@ class PlanSource(LeafSystem):
 
     def _replan(self, src: SourceState, t: float, half: int, k: int, x, u, reason: str, *, t_swap: float,
                 immediate: bool = False) -> None:
-        result = replan_rest(src.plan, half, k, x, u, self.scenario, extra_knots=0)
+        result = replan_rest(src.plan, half, k, x, u, src.scenario, extra_knots=0)
         src.log.append(ReplanRecord(t, t_swap, reason, result.success, result.wall_time_s, result.iterations, k, half,
                                     result.status if result.success else result.reason))
         if not result.success:
             return
         new = splice(src.plan, half, k, result.half)
+        src.revision += 1
         if immediate:
             src.plan = new
             src.revisions.append((t_swap, new))
@@ -240,8 +253,33 @@ class PlanSource(LeafSystem):
 
     def _commit(self, state, src: SourceState) -> None:
         state.get_mutable_abstract_state(int(self._index)).set_value(src)
-        succeeded = sum(1 for r in src.log if r.success)
-        state.get_mutable_discrete_state(int(self._revision)).SetFromVector([float(succeeded)])
+        state.get_mutable_discrete_state(int(self._revision)).SetFromVector([float(src.revision)])
+
+    # -- a working shift: one cycle after another in one Simulator -------------------------------
+
+    def begin_cycle(self, context, plan: Plan, scenario) -> None:
+        """Put ``plan`` (starting now: ``plan.t0`` = the context's time) and the site it was planned on
+        (the truck where it stands this cycle) in force, in this system's ``context``, between two
+        ``AdvanceTo`` calls. A new revision: a latched stop is released at the supervisor's next check."""
+        t = context.get_time()
+        if abs(plan.t0 - t) > 1e-9 * max(1.0, t):
+            raise ValueError(f"begin_cycle: the plan starts at t0 = {plan.t0:g} s, the context is at {t:g} s")
+        src = self._copy(context)
+        src.plan, src.scenario, src.pending = plan, scenario, None
+        src.revisions = [(plan.t0, plan)]  # the cycle's timeline starts with its own plan
+        src.stop_handled, src.last_deviation_t = False, -math.inf
+        src.revision += 1
+        context.SetAbstractState(int(self._index), src)
+        context.SetDiscreteState(int(self._revision), [float(src.revision)])
+
+    def drain(self, context) -> tuple[list[ReplanRecord], list[tuple[float, Plan]]]:
+        """The replans and revisions so far, removed from this system's ``context`` (the plan in force
+        stays, as its one revision): a shift keeps no whole-shift record in memory."""
+        src = self._copy(context)
+        log, revisions = src.log, src.revisions
+        src.log, src.revisions = [], [revisions[-1]] if revisions else []
+        context.SetAbstractState(int(self._index), src)
+        return log, revisions
 
     def replans(self, context) -> list[ReplanRecord]:
         """Every replan of the run so far."""

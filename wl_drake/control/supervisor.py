@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wl_drake.model import Rectangle, VehicleParams, checks, euler_rollout, point_signed_distance
@@ -200,7 +201,8 @@ def must_stop(course: np.ndarray, s: SupervisorSettings) -> bool:
 
 
 class SafetySupervisor(LeafSystem):
-    """Inputs ``state``, ``speed`` (measured) and ``u_cmd`` (the tracker's [v_ref, gdot_cmd]); outputs
+    """Inputs ``state``, ``speed`` (measured) and ``u_cmd`` (the tracker's [v_ref, gdot_cmd]), optionally
+    ``revision`` and ``obstacles`` (the plan source's: a new plan releases a stop; the site in force); outputs
     ``u_cmd``, ``v_ref`` and ``articulation_rate_cmd`` (the approved command, as the tracker's ports)
     and ``stop`` (:data:`STOP_FIELDS`)."""
 
@@ -214,6 +216,9 @@ class SafetySupervisor(LeafSystem):
         self._cmd_port = self.DeclareVectorInputPort("u_cmd", 2)
         # Optional: the plan source's revision; a new plan in force releases a latched stop.
         self._revision_port = self.DeclareVectorInputPort("revision", 1)
+        # Optional: the obstacles in force (the plan source's, which a working shift moves every cycle);
+        # unconnected, the constructor's.
+        self._obstacles_port = self.DeclareAbstractInputPort("obstacles", AbstractValue.Make([]))
         self._stop = self.DeclareDiscreteState(BasicVector(np.zeros(len(STOP_FIELDS))))
         self._latch_revision = self.DeclareDiscreteState(BasicVector([0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, s.check_delay_s, self._check)
@@ -227,6 +232,10 @@ class SafetySupervisor(LeafSystem):
         if context.get_discrete_state(self._stop).get_value()[0] > 0.5:
             return np.zeros(2)
         return self._cmd_port.Eval(context)
+
+    def obstacles_in_force(self, context) -> list[Rectangle]:
+        """The ``obstacles`` input when connected, else the constructor's."""
+        return self._obstacles_port.Eval(context) if self._obstacles_port.HasValue(context) else self.obstacles
 
     def safe_stop(self, context) -> SafeStop | None:
         """The stop recorded in this system's ``context``, or None."""
@@ -248,7 +257,7 @@ class SafetySupervisor(LeafSystem):
         if not math.isfinite(x.sum() + v):
             clearance, reason = math.nan, 2
         else:
-            stop_now, clearance = decide(x, v, u, self.obstacles, self.vehicle, self.settings)
+            stop_now, clearance = decide(x, v, u, self.obstacles_in_force(context), self.vehicle, self.settings)
             reason = 1 if stop_now else 0
         if reason:
             discrete_state.get_mutable_vector(self._stop).SetFromVector(

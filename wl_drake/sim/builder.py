@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import Multiplexer, VectorLogSink
 
 from wl_drake.control import (
     CONTROLLERS,
@@ -70,6 +70,8 @@ class CycleSystems:
     """The supervisor's ``stop`` at the tracker period (every stop, released ones too); with the supervisor."""
     sensor_dropout: SensorDropout | None = None
     """Present when ``sensor_dropout_rate > 0``."""
+    force_log: VectorLogSink | None = None
+    """[traction_force, brake_force] (N) of a plant that has them, with ``log_forces`` (a shift's energy)."""
 
 
 def initial_state(scenario, settings: CycleSettings) -> np.ndarray:
@@ -103,9 +105,11 @@ def make_plant(plant: str, scenario, plan: Plan, settings: CycleSettings):
 
 
 def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant: str = "kinematic",
-                        settings: CycleSettings | None = None) -> tuple[Diagram, CycleSystems]:
+                        settings: CycleSettings | None = None, log_forces: bool = False
+                        ) -> tuple[Diagram, CycleSystems]:
     """Build the closed loop; returns the diagram and handles to its subsystems.
 
+    ``log_forces``: also log the plant's traction and brake forces (the high-fidelity plant has them).
     ``settings`` are validated here (:func:`wl_drake.site.validate_tree`): this is where a
     configuration made in Python enters; a bad one raises a :class:`~wl_drake.site.ConfigError`
     naming the field.
@@ -148,6 +152,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         c(measured_state, supervisor.GetInputPort("state"))
         c(measured_speed, supervisor.GetInputPort("speed"))
         c(tracker.GetOutputPort("u_cmd"), supervisor.GetInputPort("u_cmd"))
+        c(source.GetOutputPort("obstacles"), supervisor.GetInputPort("obstacles"))
         commands = supervisor
     if settings.replan.policy != "never":
         c(measured_state, source.GetInputPort("state"))
@@ -165,6 +170,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         c(measured_speed, estimator.GetInputPort("speed"))
         c(commands.GetOutputPort("u_cmd"), estimator.GetInputPort("u_cmd"))
         c(estimator.GetOutputPort("estimate"), tracker.GetInputPort("estimate"))
+        c(source.GetOutputPort("plan"), estimator.GetInputPort("plan"))
     c(commands.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
     # The speed loop runs on the machine at a high rate: it sees the plant's speed directly.
     c(plant_sys.GetOutputPort("speed"), speed.GetInputPort("speed"))
@@ -176,6 +182,12 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         c(port, sink.get_input_port())
         return sink
 
+    force_log = None
+    if log_forces and plant_sys.HasOutputPort("traction_force"):
+        forces = builder.AddNamedSystem("forces", Multiplexer([1, 1]))
+        c(plant_sys.GetOutputPort("traction_force"), forces.get_input_port(0))
+        c(plant_sys.GetOutputPort("brake_force"), forces.get_input_port(1))
+        force_log = log("force_logger", forces.get_output_port(0), 2)
     systems = CycleSystems(
         source=source,
         tracker=tracker,
@@ -187,6 +199,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         reference_log=log("reference_logger", source.GetOutputPort("x_ref"), 4),
         step_log=log("step_logger", tracker.GetOutputPort("step_info"), len(STEP_INFO_FIELDS), plan.Ts),
         sensor_dropout=dropout,
+        force_log=force_log,
         supervisor=supervisor,
         estimator=estimator,
         stop_log=log("stop_logger", supervisor.GetOutputPort("stop"), len(STOP_FIELDS), plan.Ts)

@@ -84,26 +84,38 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     t = 0.0
     while t < t_final - 1e-12:
         t = min(t + chunk, t_final)
-        try:
-            # A plant that changes its model between steps (the multibody payload) steps the simulator itself.
-            if hasattr(plant, "advance_to"):
-                plant.advance_to(simulator, t)
-            else:
-                simulator.AdvanceTo(t)
-        except RuntimeError as e:
-            # Drake's integrator gives up when the plant's state runs away; say where, and how
-            # the tracker was doing, instead of a traceback from inside the Simulator.
-            recs = step_records(systems.step_log.FindLog(simulator.get_context()))
-            failed = sum(not r.success for r in recs)
-            first = str(e).split(". ")[0]
-            raise SimulationError(
-                f"the simulation stopped at t = {simulator.get_context().get_time():.2f} s of {t_final:.1f} s: "
-                f"{first}; the tracker had {failed} failed steps of {len(recs)}"
-            ) from e
+        advance(simulator, systems, t, t_final)
         if progress:
             progress(t, t_final)
-    wall = time.perf_counter() - wall0
-    ctx = simulator.get_context()
+    return collect_result(systems, simulator.get_context(), sim_time_s=float(t_final),
+                          wall_time_s=time.perf_counter() - wall0)
+
+
+def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: float | None = None) -> None:
+    """``AdvanceTo(t)``; an integrator failure becomes a :class:`SimulationError` saying where
+    (``t_final``: the end of the run, for the message)."""
+    plant = systems.plant
+    try:
+        # A plant that changes its model between steps (the multibody payload) steps the simulator itself.
+        if hasattr(plant, "advance_to"):
+            plant.advance_to(simulator, t)
+        else:
+            simulator.AdvanceTo(t)
+    except RuntimeError as e:
+        # Drake's integrator gives up when the plant's state runs away; say where, and how
+        # the tracker was doing, instead of a traceback from inside the Simulator.
+        recs = step_records(systems.step_log.FindLog(simulator.get_context()))
+        failed = sum(not r.success for r in recs)
+        first = str(e).split(". ")[0]
+        raise SimulationError(
+            f"the simulation stopped at t = {simulator.get_context().get_time():.2f} s of "
+            f"{t if t_final is None else t_final:.1f} s: {first}; the tracker had {failed} failed steps of {len(recs)}"
+        ) from e
+
+
+def collect_result(systems: CycleSystems, ctx, *, sim_time_s: float, wall_time_s: float) -> RunResult:
+    """The :class:`RunResult` of what the loggers and the plan source hold in the root context ``ctx``
+    (a shift clears them after each cycle: this is then the cycle's record)."""
 
     def data(sink):
         lg = sink.FindLog(ctx)
@@ -122,8 +134,8 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
         step_injected=np.array([r.injected for r in recs], dtype=bool),
         step_t=np.array([r.t for r in recs]),
         step_u=np.array([r.u for r in recs]).reshape(-1, 2),
-        wall_time_s=wall,
-        sim_time_s=float(t_final),
+        wall_time_s=wall_time_s,
+        sim_time_s=sim_time_s,
         sensor_dropouts=(systems.sensor_dropout.dropouts(systems.sensor_dropout.GetMyContextFromRoot(ctx))
                          if systems.sensor_dropout is not None else 0),
         **_stop_fields(systems, ctx),

@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex, ValueProducer
 
 from wl_drake.model import VehicleParams, rear_to_front
 from wl_drake.plants.highfidelity.disturbances import GroundField, noise_table
@@ -98,11 +98,14 @@ class HighFidelityWheelLoader(LeafSystem):
         self._noise = noise_table(p.noise, p.seed) if p.measurement_noise else None
 
         self.DeclareContinuousState(BasicVector(self._initial_state(initial_state, initial_speed, 0.0)[:]))
+        # When the payload is dumped lives in the Context: a working shift loads and dumps every cycle
+        # (set_payload_until), one Simulator for the whole shift.
+        self._payload_until = self.DeclareNumericParameter(BasicVector([self.payload_until_s]))
 
         self._traction_cmd_port = self.DeclareVectorInputPort("traction_cmd", 1)
         self._rate_cmd_port = self.DeclareVectorInputPort("articulation_rate_cmd", 1)
 
-        state_only = {self.time_ticket(), self.xc_ticket()}
+        state_only = {self.time_ticket(), self.xc_ticket(), self.numeric_parameter_ticket(NumericParameterIndex(self._payload_until))}
         commands = {self.input_port_ticket(port.get_index()) for port in (self._traction_cmd_port, self._rate_cmd_port)}
         # The physics of one (t, x) feeds five output ports and the derivatives: evaluated once per
         # context. With the lags off the demands replace the actuator states, so it reads the command.
@@ -121,7 +124,8 @@ class HighFidelityWheelLoader(LeafSystem):
         for name, size in (("articulation_rate", 1), ("traction_force", 1), ("brake_force", 1), ("axle_forces", 2),
                            ("slip_velocities", 2)):
             self.DeclareVectorOutputPort(name, size, self._signal_calc(name), prerequisites_of_calc=evaluated)
-        self.DeclareVectorOutputPort("payload_mass", 1, self._calc_payload, prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort("payload_mass", 1, self._calc_payload, prerequisites_of_calc={
+            self.time_ticket(), self.numeric_parameter_ticket(NumericParameterIndex(self._payload_until))})
 
     # -- public helpers -------------------------------------------------------
 
@@ -138,13 +142,24 @@ class HighFidelityWheelLoader(LeafSystem):
         x_r, y_r, theta, gamma = (float(c) for c in x)
         return state_of(x_r=x_r, y_r=y_r, theta=theta, gamma=gamma, speed=float(v), articulation_rate=float(gdot))
 
-    def payload_on_board(self, t: float) -> float:
-        """Payload mass m_p(t) of eq. (H1) (kg)."""
-        return self.params.mass.payload_mass * self._payload_fraction(t)
+    def payload_until(self, context) -> float:
+        """t_u of eq. (H1) in this plant's ``context`` (s): the payload is on board until then."""
+        return float(context.get_numeric_parameter(self._payload_until).GetAtIndex(0))
 
-    def normal_loads(self, t: float) -> tuple[float, float]:
-        """Axle loads ``(N_r, N_f)`` of eq. (H2) at time ``t`` (N)."""
-        frac = self._payload_fraction(t)
+    def set_payload_until(self, context, t_until: float) -> None:
+        """Set t_u of eq. (H1) in this plant's ``context``: ``inf`` loads the bucket (it stays full),
+        the current time dumps it (over ``dump_duration_s``). A shift's event, between ``AdvanceTo`` calls."""
+        if math.isnan(t_until):
+            raise ValueError("payload_until: must not be NaN")
+        context.get_mutable_numeric_parameter(self._payload_until).SetAtIndex(0, float(t_until))
+
+    def payload_on_board(self, t: float, until: float | None = None) -> float:
+        """Payload mass m_p(t) of eq. (H1) (kg); ``until`` = t_u (default the constructor's)."""
+        return self.params.mass.payload_mass * self._payload_fraction(t, until)
+
+    def normal_loads(self, t: float, until: float | None = None) -> tuple[float, float]:
+        """Axle loads ``(N_r, N_f)`` of eq. (H2) at time ``t`` (N); ``until`` as for :meth:`payload_on_board`."""
+        frac = self._payload_fraction(t, until)
         return self._N_r0 + frac * self._dN_r, self._N_f0 + frac * self._dN_f
 
     def traction_limit(self, t: float, v: float) -> float:
@@ -153,8 +168,9 @@ class HighFidelityWheelLoader(LeafSystem):
 
     # -- dynamics -------------------------------------------------------------
 
-    def _payload_fraction(self, t: float) -> float:
-        return payload_fraction(t, self.payload_until_s, self.params.mass.dump_duration_s)
+    def _payload_fraction(self, t: float, until: float | None = None) -> float:
+        until = self.payload_until_s if until is None else until
+        return payload_fraction(t, until, self.params.mass.dump_duration_s)
 
     def _state(self, context) -> HighFidelityState:
         # Python floats, not numpy scalars: the physics is scalar math and runs at every step.
@@ -166,13 +182,13 @@ class HighFidelityWheelLoader(LeafSystem):
     def _calc_evaluation(self, context, value) -> None:
         p = self.params
         x = self._state(context)
-        t = context.get_time()
+        t, until = context.get_time(), self.payload_until(context)
         if p.lags:
             actuators = lagged_actuators(x, p.drivetrain)
         else:
             actuators = demands(x.speed, *self._command(context), p.drivetrain, p.steering)
         value.set_value(evaluate(
-            x, actuators, normal_loads=self.normal_loads(t), payload_mass=self.payload_on_board(t), params=p,
+            x, actuators, normal_loads=self.normal_loads(t, until), payload_mass=self.payload_on_board(t, until), params=p,
             vehicle=self.vehicle, ground=self._ground,
         ))
 
@@ -227,7 +243,7 @@ class HighFidelityWheelLoader(LeafSystem):
         output.SetFromVector([self._state(context).speed])
 
     def _calc_payload(self, context, output):
-        output.SetFromVector([self.payload_on_board(context.get_time())])
+        output.SetFromVector([self.payload_on_board(context.get_time(), self.payload_until(context))])
 
 
 def make_highfidelity_plant(

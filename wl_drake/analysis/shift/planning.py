@@ -1,0 +1,92 @@
+r"""Planning one cycle of a shift: from where the machine stands to this cycle's truck and back.
+
+Half 0 runs from the measured pose (at rest, its articulation clipped to the planner's limit) to
+the unloading pose of the truck where it stands; half 1 from there to the pile's loading pose.
+Each half is the shortest that plans (:func:`~wl_drake.planning.shortest.plan_half_shortest`),
+so a cycle takes as long as the machine needs. A cycle that does not plan is refused with the
+planner's reason; a skipped cycle is then *confirmed*: planned once more from the nominal loading
+pose with the iteration limit raised, and unreachable only when that fails too.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from wl_drake.analysis.shift.settings import ShiftSettings
+from wl_drake.errors import PlanningError
+from wl_drake.planning import HALF_NAMES, Plan, PlannerOptions, plan_half
+from wl_drake.planning.shortest import plan_half_shortest
+from wl_drake.site.truck import TruckPose, place_truck
+
+
+@dataclass
+class CyclePlan:
+    """A cycle's plan, or why there is none."""
+
+    plan: Plan | None
+    scenario: object
+    """The site with the truck where it stands this cycle (None when the pose itself is invalid)."""
+    reason: str = ""
+    """Why the cycle is skipped; empty when it planned."""
+    confirmed_unreachable: bool = False
+    """A skipped cycle whose truck does not plan from the nominal loading pose either (or cannot stand there)."""
+    wall_time_s: float = 0.0
+    attempts: int = 0
+    knots: tuple = field(default_factory=tuple)
+    """(N_0, N_1) of the plan."""
+
+
+def start_pose(x, scenario, cfg: PlannerOptions) -> np.ndarray:
+    """The measured pose as a planning start: its articulation clipped to the planner's limit."""
+    x = np.asarray(x, float).copy()
+    limit = scenario.vehicle.gamma_max - cfg.articulation_margin
+    x[3] = float(np.clip(x[3], -limit, limit))
+    return x
+
+
+def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: PlannerOptions, settings: ShiftSettings,
+                     n_start: tuple | None = None) -> CyclePlan:
+    """Plan the cycle to ``truck`` from ``start`` with its timeline at ``t0`` (module docstring).
+
+    ``n_start``: the knot counts of the last cycle, where the search starts (the halves change little).
+    """
+    wall0 = time.perf_counter()
+    try:
+        placed = place_truck(scenario, truck)
+    except ValueError as e:
+        return CyclePlan(None, None, f"the truck cannot stand at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}): {e}",
+                         True, time.perf_counter() - wall0)
+    p, Ts, D = placed.vehicle, placed.planner.Ts, placed.safety_distance
+    rects = placed.rectangles()
+    n_max = int(round(settings.n_max_factor * placed.planner.N))
+    search = replace(cfg, max_iterations=settings.search_iterations)
+    ends = [(start_pose(start, placed, cfg), np.asarray(placed.unloading_pose, float)),
+            (np.asarray(placed.unloading_pose, float), np.asarray(placed.loading_pose, float))]
+    halves, attempts = [], 0
+    for h, (name, (a, b)) in enumerate(zip(HALF_NAMES, ends)):
+        try:
+            found = plan_half_shortest(name, a, b, Ts, p, rects, D, search, n_max=n_max,
+                                       n_start=n_start[h] if n_start else None)
+        except PlanningError as e:
+            attempts += 1
+            confirmed = not _plans_from_nominal(placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations))
+            return CyclePlan(None, placed, str(e), confirmed, time.perf_counter() - wall0, attempts)
+        attempts += len(found.attempts)
+        halves.append(found.half)
+    plan = Plan(scenario=placed.name, scenario_sha256=placed.sha256(), Ts=Ts, N=placed.planner.N, vehicle=asdict(p),
+                halves=halves, articulation_margin=float(cfg.articulation_margin), t0=float(t0))
+    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in halves))
+
+
+def _plans_from_nominal(placed, half: int, n_max: int, cfg: PlannerOptions) -> bool:
+    """Whether half ``half`` of the placed site plans from the nominal poses at the longest N."""
+    a, b = ((placed.loading_pose, placed.unloading_pose), (placed.unloading_pose, placed.loading_pose))[half]
+    try:
+        plan_half(HALF_NAMES[half], a, b, n_max, placed.planner.Ts, placed.vehicle, placed.rectangles(),
+                  placed.safety_distance, cfg)
+        return True
+    except PlanningError:
+        return False

@@ -1,0 +1,191 @@
+r"""What a shift books per cycle (``cycles.csv``) and for the whole shift (``shift.json``).
+
+Per cycle, on the cycle's own timeline (its plan starts at ``t_start_s``):
+
+* status (:data:`~wl_drake.analysis.metrics.STATUSES`, or ``skipped`` with its reason), cycle time,
+  each half's knot count and the planning wall time;
+* tracking error (mean over the cycle and per half, against the plan in force), ride metrics,
+  clearance (axle points and footprint), collision samples, safe stops, replans;
+* payload moved: the bucket's load when the rear axle was within ``dump_tolerance_m`` of the
+  unloading pose as half 0 ended (dumped into the truck), else 0;
+* energy: positive traction work and braking work at the wheels, separately::
+
+      W_trac = sum_k max(F_t,k v_k, 0) dt,   W_brake = sum_k F_b,k |v_k| dt
+
+  from the high-fidelity plant's traction and brake forces at the log rate; the kinematic plant
+  has no forces and is booked by its point-mass model, F = m dv/dt with m the operating mass plus
+  the payload on board (so grade, rolling resistance and slip are not in its figures).
+
+The shift: cycles done (completed) / skipped / safe-stopped / collided / diverged, productivity in
+cycles and tonnes per hour of simulated time, energy per tonne, direction changes per cycle.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from wl_drake.analysis.metrics import compute_metrics, tracking_errors
+from wl_drake.errors import UserError
+
+COLUMNS = (
+    "cycle", "status", "t_start_s", "cycle_time_s", "N0", "N1",
+    "truck_x", "truck_y", "truck_yaw", "start_x", "start_y", "start_theta", "start_gamma",
+    "mean_error_m", "mean_error_half0_m", "mean_error_half1_m", "max_error_m",
+    "speed_command_variation_ratio", "speed_sign_changes", "direction_changes", "articulation_rate_limit_share",
+    "rms_jerk_m_s3", "min_clearance_m", "min_footprint_clearance_m", "collisions", "safe_stops", "replans",
+    "replan_failures", "solver_failures", "payload_t", "traction_work_kj", "braking_work_kj",
+    "unloading_position_error_m", "skip_reason", "confirmed_unreachable", "planning_attempts",
+    "planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb",
+)
+"""Columns of ``cycles.csv`` in order."""
+WALL_COLUMNS = ("planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb")
+"""The columns that depend on the machine the shift ran on, not on the shift (a resumed shift's differ)."""
+_STR = {"status", "skip_reason"}
+_BOOL = {"confirmed_unreachable"}
+_INT = {"cycle", "N0", "N1", "speed_sign_changes", "direction_changes", "collisions", "safe_stops", "replans",
+        "replan_failures", "solver_failures", "planning_attempts"}
+
+
+def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_kg: np.ndarray) -> tuple[float, float]:
+    """(W_trac, W_brake) of the module docstring (kJ); ``forces`` (K, 2) [F_t, F_b] or None (point mass)."""
+    if len(t) < 2:
+        return 0.0, 0.0
+    dt = np.diff(t)
+    v = np.asarray(speed, float)
+    if forces is not None:
+        traction = np.maximum(forces[:-1, 0] * v[:-1], 0.0)
+        braking = forces[:-1, 1] * np.abs(v[:-1])
+    else:
+        power = mass_kg[:-1] * np.diff(v) / dt * v[:-1]  # F = m dv/dt
+        traction, braking = np.maximum(power, 0.0), np.maximum(-power, 0.0)
+    return float(np.sum(traction * dt)) / 1e3, float(np.sum(braking * dt)) / 1e3
+
+
+def cycle_row(cycle: int, result, plan, scenario, *, truck, start, forces, mass_kg, payload_t: float,
+              dump_tolerance_m: float, planning, rss_mb: float) -> dict:
+    """The ``cycles.csv`` row of a cycle that ran; ``planning`` its :class:`~.planning.CyclePlan`."""
+    m = compute_metrics(result, plan, scenario)
+    e_r, _ = tracking_errors(result.t, result.x, plan, result.plan_revisions or None)
+    half0 = result.t < plan.half_end(0) - 1e-9
+    unloading_error = m["pose_error_at_unloading"]["position_m"]
+    moved = payload_t if (unloading_error <= dump_tolerance_m and not m["collisions"]) else 0.0
+    w_trac, w_brake = energy_kj(result.t, result.speed, forces, mass_kg)
+    return {
+        "cycle": cycle, "status": m["status"], "t_start_s": plan.t0, "cycle_time_s": plan.end_time - plan.t0,
+        "N0": plan.halves[0].N, "N1": plan.halves[1].N,
+        "truck_x": truck.x, "truck_y": truck.y, "truck_yaw": truck.yaw,
+        **{f"start_{k}": float(v) for k, v in zip(("x", "y", "theta", "gamma"), start)},
+        "mean_error_m": m["mean_abs_tracking_error_m"],
+        "mean_error_half0_m": float(np.mean(e_r[half0])) if np.any(half0) else math.nan,
+        "mean_error_half1_m": float(np.mean(e_r[~half0])) if np.any(~half0) else math.nan,
+        "max_error_m": m["max_tracking_error_m"],
+        **{k: m[k] for k in ("speed_command_variation_ratio", "speed_sign_changes", "direction_changes",
+                             "articulation_rate_limit_share", "rms_jerk_m_s3", "min_clearance_m",
+                             "min_footprint_clearance_m", "collisions", "solver_failures", "replan_failures")},
+        "safe_stops": m["safe_stop_count"], "replans": m["replan_count"],
+        "payload_t": moved, "traction_work_kj": w_trac, "braking_work_kj": w_brake,
+        "unloading_position_error_m": unloading_error, "skip_reason": "", "confirmed_unreachable": False,
+        "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s,
+        "tracking_wall_s": result.wall_time_s, "replan_wall_s": float(sum(r["wall_time_s"] for r in m["replans"])),
+        "rss_mb": rss_mb,
+    }
+
+
+def skipped_row(cycle: int, t: float, truck, start, planning, rss_mb: float) -> dict:
+    """The row of a cycle that did not plan: its reason, whether unreachability is confirmed."""
+    return {"cycle": cycle, "status": "skipped", "t_start_s": t, "cycle_time_s": 0.0,
+            "truck_x": truck.x, "truck_y": truck.y, "truck_yaw": truck.yaw,
+            **{f"start_{k}": float(v) for k, v in zip(("x", "y", "theta", "gamma"), start)},
+            "skip_reason": planning.reason, "confirmed_unreachable": planning.confirmed_unreachable,
+            "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s, "rss_mb": rss_mb}
+
+
+def _format(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))  # shortest round-trip text: a resumed shift's rows compare exactly
+    if isinstance(value, np.integer):
+        return str(int(value))
+    return " ".join(str(value).split())
+
+
+def _parse(column: str, text: str):
+    if text == "":
+        return None
+    if column in _STR:
+        return text
+    if column in _BOOL:
+        return text == "true"
+    if column in _INT:
+        return int(text)
+    return float(text)
+
+
+def write_row(path: Path, row: dict) -> None:
+    """Append ``row`` to ``cycles.csv`` (the header first when the file is new), flushed to disk."""
+    new = not path.exists() or path.stat().st_size == 0
+    with open(path, "a", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(COLUMNS)
+        w.writerow([_format(row.get(c)) for c in COLUMNS])
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of ``cycles.csv``, typed; a partial last line (a killed shift) is dropped."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    lines = list(csv.reader(text.splitlines()))
+    if not lines:
+        return []
+    if tuple(lines[0]) != COLUMNS:
+        raise UserError(f"{path}: not a cycles.csv of this version (its header differs)")
+    return [{c: _parse(c, v) for c, v in zip(COLUMNS, line)} for line in lines[1:] if line]
+
+
+def summarize(rows: list[dict]) -> dict:
+    """The ``shift.json`` figures of the module docstring, from the cycle rows."""
+    ran = [r for r in rows if r["status"] != "skipped"]
+    count = {s: sum(r["status"] == s for r in rows) for s in ("completed", "safe_stopped", "diverged", "collided",
+                                                              "skipped")}
+    hours = sum(r["cycle_time_s"] for r in ran) / 3600.0
+    tonnes = sum(r["payload_t"] or 0.0 for r in ran)
+    trac = sum(r["traction_work_kj"] or 0.0 for r in ran)
+    brake = sum(r["braking_work_kj"] or 0.0 for r in ran)
+    per_hour = (lambda x: x / hours) if hours > 0 else (lambda x: 0.0)
+    errors = [r["mean_error_m"] for r in ran if r["mean_error_m"] is not None]
+    return {
+        "cycles": len(rows), "done": count["completed"], "skipped": count["skipped"],
+        "skipped_confirmed_unreachable": sum(bool(r["confirmed_unreachable"]) for r in rows if r["status"] == "skipped"),
+        "safe_stopped": count["safe_stopped"], "diverged": count["diverged"], "collided": count["collided"],
+        "collision_samples": sum(r["collisions"] or 0 for r in ran),
+        "safe_stops": sum(r["safe_stops"] or 0 for r in ran), "replans": sum(r["replans"] or 0 for r in ran),
+        "replan_failures": sum(r["replan_failures"] or 0 for r in ran),
+        "simulated_time_h": hours,
+        "cycles_per_hour": per_hour(count["completed"]),
+        "payload_t": tonnes,
+        "tonnes_per_hour": per_hour(tonnes),
+        "mean_cycle_time_s": float(np.mean([r["cycle_time_s"] for r in ran])) if ran else 0.0,
+        "mean_tracking_error_m": float(np.mean(errors)) if errors else math.nan,
+        "traction_work_kj": trac, "braking_work_kj": brake,
+        "traction_energy_per_tonne_kj": trac / tonnes if tonnes > 0 else math.nan,
+        "braking_energy_per_tonne_kj": brake / tonnes if tonnes > 0 else math.nan,
+        "direction_changes_per_cycle": float(np.mean([r["direction_changes"] for r in ran])) if ran else 0.0,
+        "min_clearance_m": min((r["min_clearance_m"] for r in ran), default=math.inf),
+        "planning_wall_s": sum(r["planning_wall_s"] or 0.0 for r in rows),
+        "tracking_wall_s": sum(r["tracking_wall_s"] or 0.0 for r in ran),
+    }

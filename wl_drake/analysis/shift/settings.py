@@ -1,0 +1,30 @@
+"""The settings of a working shift (``wl-drake operate``, issue 14)."""
+
+# No ``from __future__ import annotations``: the configuration loader reads the field types.
+from dataclasses import dataclass
+
+from wl_drake.model import checks
+
+
+@dataclass
+class ShiftSettings:
+    """How a shift plans its cycles and books what they moved."""
+
+    n_max_factor: float = 1.5
+    """The longest half tried, as a multiple of the site's ``planner.N`` (-): past it a cycle is skipped."""
+    search_iterations: int = 300
+    """IPOPT's iteration limit per try of the shortest-half search (-)."""
+    confirm_iterations: int = 3000
+    """The raised limit of the confirming try from the nominal loading pose, when a cycle does not plan (-)."""
+    dump_tolerance_m: float = 0.5
+    """The rear axle within this distance of the unloading pose when the half ends: the payload is dumped
+    into the truck (m); farther, the cycle moved nothing."""
+    settle_speed_m_s: float = 0.05
+    """The machine is at rest at a cycle's end below this speed (m/s); the next cycle is planned from rest."""
+
+    def validate(self) -> None:
+        """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
+        checks.in_range(self, "n_max_factor", 1.0, 10.0)
+        checks.integer_in(self, "search_iterations", 10, 100_000)
+        checks.integer_in(self, "confirm_iterations", 10, 1_000_000)
+        checks.positive(self, "dump_tolerance_m", "settle_speed_m_s")

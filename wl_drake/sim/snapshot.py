@@ -1,0 +1,71 @@
+"""A copy of everything that evolves in a diagram's Context, to save and to restore (a shift's ``--resume``).
+
+Every system keeps its run state in the Context (continuous, discrete and abstract state, numeric
+parameters such as the high-fidelity plant's dump time), so a :class:`ContextSnapshot` of the
+root context and a fresh diagram of the same build continue a run where it was saved. The
+loggers' records are not in it: a shift drains them after every cycle.
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class ContextSnapshot:
+    """Time, continuous state, discrete state groups, abstract state values and numeric parameters."""
+
+    time: float
+    continuous: np.ndarray
+    discrete: list[np.ndarray] = field(default_factory=list)
+    abstract: list[object] = field(default_factory=list)
+    numeric_parameters: list[np.ndarray] = field(default_factory=list)
+
+
+def take_snapshot(context) -> ContextSnapshot:
+    """Copy the run state of a (root) ``context``."""
+    return ContextSnapshot(
+        time=float(context.get_time()),
+        continuous=context.get_continuous_state_vector().CopyToVector(),
+        discrete=[context.get_discrete_state(i).CopyToVector() for i in range(context.num_discrete_state_groups())],
+        abstract=[copy.deepcopy(context.get_abstract_state(i).get_value())
+                  for i in range(context.num_abstract_states())],
+        numeric_parameters=[context.get_numeric_parameter(i).CopyToVector()
+                            for i in range(context.num_numeric_parameter_groups())],
+    )
+
+
+def restore_snapshot(context, snap: ContextSnapshot) -> None:
+    """Write ``snap`` into a context of a diagram built the same way; ``ValueError`` when the shapes differ."""
+    shape = (context.num_continuous_states(), context.num_discrete_state_groups(), context.num_abstract_states(),
+             context.num_numeric_parameter_groups())
+    saved = (len(snap.continuous), len(snap.discrete), len(snap.abstract), len(snap.numeric_parameters))
+    if shape != saved:
+        raise ValueError(f"the saved state has (continuous, discrete groups, abstract, parameter groups) = {saved}, "
+                         f"this diagram {shape}: it was saved from a different build (controller, plant, settings)")
+    context.SetTime(snap.time)
+    context.SetContinuousState(snap.continuous)
+    for i, v in enumerate(snap.discrete):
+        context.SetDiscreteState(i, v)
+    for i, v in enumerate(snap.abstract):
+        context.SetAbstractState(i, copy.deepcopy(v))
+    for i, v in enumerate(snap.numeric_parameters):
+        context.get_mutable_numeric_parameter(i).SetFromVector(v)
+
+
+def save_object(obj, path: Path) -> None:
+    """Pickle ``obj`` to ``path`` atomically (a crash mid-write leaves the previous file)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+    tmp.replace(path)
+
+
+def load_object(path: Path):
+    """The object :func:`save_object` wrote (a file of this project's own making, not user input)."""
+    return pickle.loads(Path(path).read_bytes())
