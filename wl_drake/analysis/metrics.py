@@ -55,11 +55,11 @@ def tracking_errors(t: np.ndarray, x: np.ndarray, plan: Plan, revisions=None) ->
     rear, _, front = axle_points(x, p)
     e_r = np.empty(len(t))
     e_f = np.empty(len(t))
-    half_of = np.where(t < plan.half_end(0) - 1e-9, 0, 1)
     revisions = revisions or [(-np.inf, plan)]
     starts = [r[0] for r in revisions] + [np.inf]
     for (t0, in_force), t1 in zip(revisions, starts[1:]):
         during = (t >= t0 - 1e-9) & (t < t1 - 1e-9)
+        half_of = np.where(t < in_force.half_end(0) - 1e-9, 0, 1)  # a replan may have lengthened half 0
         for h in (0, 1):
             m = during & (half_of == h)
             if not np.any(m):
@@ -158,14 +158,15 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
     safe_stops = [{"t_s": float(s.t), "pose": [float(a) for a in s.pose],
                    "predicted_clearance_m": float(s.predicted_clearance_m), "reason": s.reason} for s in stops]
     replans = getattr(result, "replans", None) or []
+    final = (getattr(result, "plan_revisions", None) or [(0.0, plan)])[-1][1]  # its halves' ends: where it stops
     return {
         "status": run_status(collisions, diverged, stopped),
         "mean_abs_tracking_error_m": float(np.mean(e_r)) if finite else float("inf"),
         "max_tracking_error_m": max_err,
         "mean_abs_tracking_error_front_m": float(np.mean(e_f)) if finite else float("inf"),
         "max_tracking_error_front_m": float(np.max(e_f)) if finite else float("inf"),
-        "pose_error_at_unloading": _pose_error(result.t, result.x, plan.half_end(0), scenario.unloading_pose),
-        "pose_error_at_loading": _pose_error(result.t, result.x, plan.end_time, scenario.loading_pose),
+        "pose_error_at_unloading": _pose_error(result.t, result.x, final.half_end(0), scenario.unloading_pose),
+        "pose_error_at_loading": _pose_error(result.t, result.x, final.end_time, scenario.loading_pose),
         "solve_time_s": {
             "median": float(np.median(times)) if len(times) else 0.0,
             "p5": float(np.percentile(times, 5)) if len(times) else 0.0,

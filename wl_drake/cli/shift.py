@@ -6,9 +6,16 @@ import argparse
 import math
 from pathlib import Path
 
-from wl_drake.analysis import say
-from wl_drake.analysis.shift import SHIFT_PLANTS, ShiftJob, ShiftSettings, check_shift_folder, run_shift
-from wl_drake.analysis.shift.figure import shift_figure
+from wl_drake.analysis import check_file_target, say
+from wl_drake.analysis.shift import (
+    SHIFT_EXTRA_KNOTS,
+    SHIFT_PLANTS,
+    ShiftJob,
+    ShiftSettings,
+    check_shift_folder,
+    run_shift,
+)
+from wl_drake.analysis.shift.figure import shift_figure, shift_html
 from wl_drake.cli.options import (
     add_controller_arg,
     add_mpc_args,
@@ -62,6 +69,9 @@ def add_operate(subparsers) -> None:
     parser.add_argument("--resume", action="store_true",
                         help="continue the shift in --out from its last finished cycle (same options)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    parser.add_argument("--html", metavar="FILE", default=None,
+                        help="also save the whole shift as a self-contained Meshcat HTML recording (the trucks "
+                             "where they stood, the loader driving every cycle)")
     add_mpc_args(parser)
     add_quiet_arg(parser)
     parser.set_defaults(handler=cmd_operate, inject_solver_failure_rate=None, sensor_dropout_rate=None)
@@ -85,10 +95,13 @@ def _trucks(args, scenario) -> list:
                                site.yaw_range if args.truck_yaw_range is None else args.truck_yaw_range)
     try:
         placement.validate()
-        return draw_truck_poses(scenario, args.cycles, args.seed or 0, placement)
     except ValueError as e:
         flag = "--truck-yaw-range" if str(e).startswith("yaw_range") else "--truck-region"
         raise UserError(f"{flag}: {e}") from None
+    try:
+        return draw_truck_poses(scenario, args.cycles, args.seed or 0, placement)
+    except ValueError as e:  # no region given anywhere
+        raise UserError(str(e)) from None
 
 
 def cmd_operate(args: argparse.Namespace) -> int:
@@ -98,6 +111,8 @@ def cmd_operate(args: argparse.Namespace) -> int:
     if args.replan is None:
         args.replan = "deviation"
     settings = settings_from_args(args)
+    if not settings.replan.extra_knots:  # a shift's replans may lengthen a half (docs/operation.md)
+        settings.replan.extra_knots = list(SHIFT_EXTRA_KNOTS)
     trucks = _trucks(args, scenario)
     shift = ShiftSettings()
     if args.max_iterations is not None:
@@ -108,11 +123,15 @@ def cmd_operate(args: argparse.Namespace) -> int:
         raise UserError(f"--max-iterations: {e}") from None
     out = Path(args.out)
     check_shift_folder(out, args.resume)
+    if args.html:
+        check_file_target(args.html, "--html")
     job = ShiftJob(scenario, trucks, args.controller, args.plant, settings, shift, PlannerOptions())
     summary = run_shift(job, out, resume=args.resume, progress=None if args.quiet else say)
     shift_figure(out, scenario)
     print(shift_summary(summary))
     print(f"wrote {out}/cycles.csv, paths.csv, shift.json and shift.png")
+    if args.html:
+        print(f"wrote {shift_html(out, scenario, args.html)}")
     return 0
 
 

@@ -16,8 +16,9 @@ and replans the rest of the half from there with that command as the new plan's 
 (:func:`~wl_drake.planning.replan_rest`), so the reference is continuous at the swap. The new
 plan is put in force at the update just before the tracker's step at ``t_s``. A replan that fails
 keeps the plan in force and is counted; the wall time of every replan is logged beside it.
-A replan keeps the half's knot count (a :class:`~wl_drake.planning.Plan` holds two halves of N
-knots): when the rest of the half is too short to reach its goal, the replan fails and is counted.
+When the rest of the half is too short to reach its goal, a replan adds ``extra_knots`` in turn (the
+half is lengthened, the cycle's timeline follows the plan in force); with none (the default of run,
+compare and sweep) it fails and is counted.
 """
 
 # No ``from __future__ import annotations``: the configuration loader reads ReplanSettings' field types.
@@ -52,6 +53,10 @@ class ReplanSettings:
     """Least time between two 'deviation' replans (s): a replan needs time to take effect."""
     min_knots_left: int = 5
     """No replan closer than this many knots to the end of a half (the machine is stopping there)."""
+    extra_knots: list[int] = field(default_factory=list)
+    """Knots a replan may add, in turn, when the rest of the half does not plan in its own (-): empty
+    (run, compare, sweep: the cycle keeps the offline plan's timeline, as measured in docs/safety.md);
+    a working shift lengthens ([25, 50]: 5 s, 10 s at Ts = 0.2 s)."""
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
@@ -59,6 +64,8 @@ class ReplanSettings:
         checks.in_range(self, "latency_s", 0.0, 10.0)
         checks.positive(self, "deviation_m", "min_interval_s")
         checks.integer_in(self, "min_knots_left", 1, 1000)
+        if not all(isinstance(e, int) and not isinstance(e, bool) and 0 < e <= 1000 for e in self.extra_knots):
+            raise ValueError(f"extra_knots: must be ints in [1, 1000], got {list(self.extra_knots)}")
 
 
 @dataclass
@@ -238,7 +245,7 @@ class PlanSource(LeafSystem):
 
     def _replan(self, src: SourceState, t: float, half: int, k: int, x, u, reason: str, *, t_swap: float,
                 immediate: bool = False) -> None:
-        result = replan_rest(src.plan, half, k, x, u, src.scenario, extra_knots=0)
+        result = replan_rest(src.plan, half, k, x, u, src.scenario, extra_knots=tuple(self.settings.extra_knots))
         src.log.append(ReplanRecord(t, t_swap, reason, result.success, result.wall_time_s, result.iterations, k, half,
                                     result.status if result.success else result.reason))
         if not result.success:

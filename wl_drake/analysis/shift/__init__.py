@@ -13,8 +13,8 @@ from wl_drake.analysis.shift.runner import (
     resident_mb,
     run_shift,
 )
-from wl_drake.analysis.shift.settings import ShiftSettings
+from wl_drake.analysis.shift.settings import SHIFT_EXTRA_KNOTS, ShiftSettings
 
-__all__ = ["COLUMNS", "CYCLES_NAME", "CyclePlan", "PATHS_NAME", "SHIFT_PLANTS", "STATE_NAME", "SUMMARY_NAME",
+__all__ = ["COLUMNS", "CYCLES_NAME", "CyclePlan", "PATHS_NAME", "SHIFT_EXTRA_KNOTS", "SHIFT_PLANTS", "STATE_NAME", "SUMMARY_NAME",
            "ShiftJob", "ShiftSettings", "WALL_COLUMNS", "check_shift_folder", "energy_kj", "plan_shift_cycle",
            "read_rows", "resident_mb", "run_shift", "start_pose", "summarize"]

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import Polygon
+from matplotlib.patches import Patch, Polygon
+from matplotlib.ticker import MaxNLocator
 
 from wl_drake.analysis.report.plans import plot_site
 from wl_drake.analysis.shift.rows import read_rows
@@ -44,12 +45,10 @@ def shift_figure(out: Path, scenario, *, save: bool = True) -> Figure:
     cycles = np.array([r["cycle"] + 1 for r in rows])
     colors = [_STATUS_COLOR.get(r["status"], "k") for r in rows]
     time_ax.bar(cycles, [r["cycle_time_s"] for r in rows], color=colors)
-    for status, color in _STATUS_COLOR.items():
-        n = sum(r["status"] == status for r in rows)
-        if n:
-            time_ax.bar([], [], color=color, label=f"{status.replace('_', '-')} ({n})")
+    counts = {s: sum(r["status"] == s for r in rows) for s in _STATUS_COLOR}
+    time_ax.legend(handles=[Patch(color=c, label=f"{s.replace('_', '-')} ({counts[s]})")
+                            for s, c in _STATUS_COLOR.items() if counts[s]], fontsize=8, ncols=3, loc="lower right")
     time_ax.set_ylabel("cycle time (s)")
-    time_ax.legend(fontsize=8, ncols=3, loc="lower right")
     ran = [r for r in rows if r["status"] != "skipped"]
     c_ran = np.array([r["cycle"] + 1 for r in ran])
     for key, label, style in (("mean_error_half0_m", "pile -> truck", "o-"), ("mean_error_half1_m", "truck -> pile", "s-"),
@@ -65,6 +64,7 @@ def shift_figure(out: Path, scenario, *, save: bool = True) -> Figure:
     for ax in (time_ax, error_ax, energy_ax):
         ax.grid(alpha=0.3)
         ax.set_xlim(0.3, max(len(rows), 1) + 0.7)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     plot_site(scenario, ax=site_ax, labels=True, alpha=0.35)
     for r in rows:  # each cycle's truck where it stood
         placed = _placed(scenario, TruckPose(r["truck_x"], r["truck_y"], r["truck_yaw"]))
@@ -93,3 +93,19 @@ def _placed(scenario, pose: TruckPose):
         return place_truck(scenario, pose)
     except ValueError:
         return None
+
+
+def shift_html(out: Path, scenario, path) -> Path:
+    """The shift in ``out`` as an offline Meshcat page (:func:`~wl_drake.viz.shift_recording.record_shift_html`)."""
+    from wl_drake.viz.shift_recording import CycleView, record_shift_html
+
+    out = Path(out)
+    paths = read_paths(out / PATHS_NAME)
+    views = []
+    for r in read_rows(out / CYCLES_NAME):
+        placed = _placed(scenario, TruckPose(r["truck_x"], r["truck_y"], r["truck_yaw"]))
+        if placed is None:
+            continue
+        truck = next(o for o in placed.rectangles() if o.name == TRUCK)
+        views.append(CycleView(float(r["t_start_s"]), truck, paths.get(r["cycle"], np.zeros((0, 5)))))
+    return record_shift_html(scenario, views, path)

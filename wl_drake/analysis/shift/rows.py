@@ -10,9 +10,10 @@ Per cycle, on the cycle's own timeline (its plan starts at ``t_start_s``):
   unloading pose as half 0 ended (dumped into the truck), else 0;
 * energy: positive traction work and braking work at the wheels, separately::
 
-      W_trac = sum_k max(F_t,k v_k, 0) dt,   W_brake = sum_k F_b,k |v_k| dt
+      W_trac = sum_k max(F_t,k v_k, 0) dt,   W_brake = sum_k (|F_b,k v_k| + max(-F_t,k v_k, 0)) dt
 
-  from the high-fidelity plant's traction and brake forces at the log rate; the kinematic plant
+  from the high-fidelity plant's drive and service-brake forces at the log rate (braking is the
+  service brake's work and the drivetrain's retarding, negative drive power); the kinematic plant
   has no forces and is booked by its point-mass model, F = m dv/dt with m the operating mass plus
   the payload on board (so grade, rolling resistance and slip are not in its figures).
 
@@ -58,8 +59,9 @@ def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_
     dt = np.diff(t)
     v = np.asarray(speed, float)
     if forces is not None:
-        traction = np.maximum(forces[:-1, 0] * v[:-1], 0.0)
-        braking = forces[:-1, 1] * np.abs(v[:-1])
+        drive = forces[:-1, 0] * v[:-1]
+        traction = np.maximum(drive, 0.0)
+        braking = np.abs(forces[:-1, 1] * v[:-1]) + np.maximum(-drive, 0.0)  # the brake force opposes v
     else:
         power = mass_kg[:-1] * np.diff(v) / dt * v[:-1]  # F = m dv/dt
         traction, braking = np.maximum(power, 0.0), np.maximum(-power, 0.0)
@@ -71,7 +73,8 @@ def cycle_row(cycle: int, result, plan, scenario, *, truck, start, forces, mass_
     """The ``cycles.csv`` row of a cycle that ran; ``planning`` its :class:`~.planning.CyclePlan`."""
     m = compute_metrics(result, plan, scenario)
     e_r, _ = tracking_errors(result.t, result.x, plan, result.plan_revisions or None)
-    half0 = result.t < plan.half_end(0) - 1e-9
+    final = (result.plan_revisions or [(plan.t0, plan)])[-1][1]  # a replan may have lengthened half 0
+    half0 = result.t < final.half_end(0) - 1e-9
     unloading_error = m["pose_error_at_unloading"]["position_m"]
     moved = payload_t if (unloading_error <= dump_tolerance_m and not m["collisions"]) else 0.0
     w_trac, w_brake = energy_kj(result.t, result.speed, forces, mass_kg)

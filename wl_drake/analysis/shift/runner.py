@@ -111,6 +111,8 @@ class _Loop:
     def start_cycle(self) -> None:
         """A fresh integrator (same configuration) and ``Initialize()``: a cycle starts alike whether the
         shift ran through or was resumed (the integrator's step-size history is not in the Context)."""
+        # The configuration carries a start time, which ApplySimulatorConfig writes into the context.
+        self.integrator_config.start_time = self.root.get_time()
         ApplySimulatorConfig(self.integrator_config, self.simulator)
         self.simulator.Initialize()
 
@@ -222,7 +224,8 @@ def _run_cycle(loop: _Loop, k: int, cp, truck, x_start, job: ShiftJob, payload_t
     result = replace(result, safe_stops=[st for st in result.safe_stops if st.t >= t_c - 1e-9])
     forces = s.force_log.FindLog(loop.root).data().T if s.force_log is not None else None
     mass = job.settings.highfidelity.mass
-    loaded = result.t < plan.half_end(0)
+    final = s.source.plan_in_force(loop.source_ctx)
+    loaded = result.t < final.half_end(0)
     mass_kg = mass.operating_mass + np.where(loaded, mass.payload_mass, 0.0)
     row = cycle_row(k, result, plan, placed, truck=truck, start=x_start, forces=forces, mass_kg=mass_kg,
                     payload_t=payload_t, dump_tolerance_m=job.shift.dump_tolerance_m, planning=cp,

@@ -1,0 +1,181 @@
+"""A working shift (``wl-drake operate``, issue 14): cycles in a row from where the machine stands,
+unreachable trucks skipped, ``--resume`` equal to an uninterrupted shift, the truck in the Context.
+
+The shifts here run on the kinematic plant (the planning dominates their cost: ~17 s per cycle).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from wl_drake.analysis.shift import (
+    STATE_NAME,
+    WALL_COLUMNS,
+    ShiftJob,
+    ShiftSettings,
+    energy_kj,
+    read_rows,
+    run_shift,
+)
+from wl_drake.analysis.shift.figure import read_paths, shift_figure
+from wl_drake.cli import main
+from wl_drake.control import SafetySupervisor
+from wl_drake.plants import make_highfidelity_plant
+from wl_drake.sim import CycleSettings, build_loading_cycle
+from wl_drake.sim.snapshot import load_object, restore_snapshot
+from wl_drake.site.truck import TruckPose, place_truck
+
+NOMINAL = TruckPose(3.7, 12.2, math.pi)
+MOVED = TruckPose(3.2, 12.7, 3.0)
+
+
+def _job(scenario, trucks, **kw):
+    return ShiftJob(scenario, trucks, "lpv", "kinematic", CycleSettings(lateral_offset=0.3), **kw)
+
+
+@pytest.fixture(scope="module")
+def shifts(default_scenario, tmp_path_factory):
+    """Two cycles uninterrupted (``a``), and one cycle then a resume to two (``b``, its state after cycle 1)."""
+    a, b = tmp_path_factory.mktemp("shift_a"), tmp_path_factory.mktemp("shift_b")
+    trucks = [NOMINAL, MOVED]
+    run_shift(_job(default_scenario, trucks), a)
+    run_shift(_job(default_scenario, trucks[:1]), b)
+    after_first = load_object(b / STATE_NAME)
+    run_shift(_job(default_scenario, trucks), b, resume=True)
+    return a, b, after_first
+
+
+def test_the_second_cycle_starts_from_the_first_ones_end_state(shifts, default_scenario):
+    a, _, after_first = shifts
+    rows = read_rows(a / "cycles.csv")
+    assert [r["status"] for r in rows] == ["completed", "completed"]
+    # The machine's pose in the state saved after cycle 1, read through the plant's own port.
+    diagram, systems = build_loading_cycle(after_first.scenario, after_first.plan, plant="kinematic",
+                                           settings=CycleSettings(lateral_offset=0.3), log_forces=True)
+    context = diagram.CreateDefaultContext()
+    restore_snapshot(context, after_first.snapshot)
+    end = systems.plant.GetOutputPort("state").Eval(systems.plant.GetMyContextFromRoot(context))
+    start = np.array([rows[1][f"start_{k}"] for k in ("x", "y", "theta", "gamma")])
+    np.testing.assert_array_equal(start, end)
+    assert np.hypot(*(start[:2] - default_scenario.loading_pose[:2])) > 1e-3  # not the nominal pose
+    assert rows[1]["t_start_s"] == pytest.approx(rows[0]["t_start_s"] + rows[0]["cycle_time_s"])
+    # One timeline: the second cycle's log starts where the first one's ended (no restart at t = 0).
+    paths = read_paths(a / "paths.csv")
+    assert paths[1][0, 0] == pytest.approx(rows[1]["t_start_s"])
+    assert paths[1][-1, 0] <= rows[1]["t_start_s"] + rows[1]["cycle_time_s"] + 1e-9
+    # Each cycle ends on its own timeline, at the truck of its row.
+    assert (rows[1]["truck_x"], rows[1]["truck_y"]) == (MOVED.x, MOVED.y)
+    assert all(r["payload_t"] == 6.0 and r["min_clearance_m"] > 0.3 for r in rows)
+
+
+def test_resume_gives_the_rows_of_an_uninterrupted_shift(shifts):
+    a, b, _ = shifts
+    ra, rb = read_rows(a / "cycles.csv"), read_rows(b / "cycles.csv")
+    assert len(ra) == len(rb) == 2
+    for x, y in zip(ra, rb):
+        assert {k: v for k, v in x.items() if k not in WALL_COLUMNS} == {k: v for k, v in y.items()
+                                                                          if k not in WALL_COLUMNS}
+
+
+def test_the_shift_figure_and_summary(shifts, default_scenario):
+    a, _, _ = shifts
+    import json
+
+    summary = json.loads((a / "shift.json").read_text())
+    assert summary["done"] == 2 and summary["collided"] == 0
+    assert summary["tonnes_per_hour"] == pytest.approx(12.0 / summary["simulated_time_h"])
+    assert summary["traction_energy_per_tonne_kj"] > 0
+    fig = shift_figure(a, default_scenario)
+    assert (a / "shift.png").stat().st_size > 10_000
+    assert len(fig.axes) == 4
+
+
+def test_an_unreachable_truck_is_skipped_with_its_reason_and_the_next_cycle_runs(default_scenario, tmp_path):
+    # Turned 0.5 rad towards the pile the unloading pose needs a tighter turn than 7.9 m (docs/operation.md).
+    unreachable = TruckPose(NOMINAL.x, NOMINAL.y, NOMINAL.yaw + 0.5)
+    shift = ShiftSettings(n_max_factor=1.0, confirm_iterations=400)
+    run_shift(_job(default_scenario, [unreachable, NOMINAL], shift=shift), tmp_path)
+    rows = read_rows(tmp_path / "cycles.csv")
+    assert rows[0]["status"] == "skipped"
+    assert "no plan up to N = 100" in rows[0]["skip_reason"]
+    assert rows[0]["confirmed_unreachable"] is True
+    assert rows[0]["cycle_time_s"] == 0.0
+    assert rows[1]["status"] == "completed"
+    assert rows[1]["t_start_s"] == 0.0  # the machine stood where it was
+
+
+def test_a_new_cycle_puts_the_moved_truck_in_force_for_the_supervisor(default_scenario, default_plan):
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, plant="kinematic")
+    context = diagram.CreateDefaultContext()
+    source_ctx = systems.source.GetMyMutableContextFromRoot(context)
+    placed = place_truck(default_scenario, MOVED)
+    before = systems.source.GetOutputPort("revision").Eval(source_ctx)[0]
+    systems.source.begin_cycle(source_ctx, default_plan, placed)
+    truck = [r for r in systems.supervisor.obstacles_in_force(systems.supervisor.GetMyContextFromRoot(context))
+             if r.name == "truck"]
+    assert [tuple(truck[0].center), truck[0].yaw] == [(MOVED.x, MOVED.y), MOVED.yaw]
+    assert systems.source.GetOutputPort("revision").Eval(source_ctx)[0] == before + 1  # releases a latched stop
+    with pytest.raises(ValueError, match="t0"):
+        systems.source.begin_cycle(source_ctx, default_plan.__class__(**{**default_plan.__dict__, "t0": 4.0}), placed)
+
+
+def test_an_unconnected_supervisor_keeps_its_constructor_obstacles(default_scenario):
+    sup = SafetySupervisor(default_scenario.rectangles(), default_scenario.vehicle, 0.2)
+    assert sup.obstacles_in_force(sup.CreateDefaultContext()) == default_scenario.rectangles()
+
+
+def test_the_payload_is_loaded_and_dumped_by_events_in_the_context(default_scenario):
+    plant = make_highfidelity_plant(default_scenario.vehicle, payload_until_s=20.0)
+    context = plant.CreateDefaultContext()
+    full = plant.params.mass.payload_mass
+    assert plant.GetOutputPort("payload_mass").Eval(context)[0] == full
+    plant.set_payload_until(context, -100.0)  # dumped long ago
+    assert plant.GetOutputPort("payload_mass").Eval(context)[0] == 0.0
+    plant.set_payload_until(context, math.inf)  # loaded, until it is dumped
+    context.SetTime(1e4)
+    assert plant.GetOutputPort("payload_mass").Eval(context)[0] == full
+    with pytest.raises(ValueError, match="NaN"):
+        plant.set_payload_until(context, math.nan)
+
+
+def test_the_point_mass_energy_of_a_speed_up_and_stop_is_its_kinetic_energy():
+    t = np.linspace(0.0, 10.0, 10_001)
+    v = 2.0 * np.sin(np.pi * t / 10.0)  # 0 -> 2 m/s -> 0
+    m = np.full(len(t), 20_000.0)
+    trac, brake = energy_kj(t, v, None, m)
+    assert trac == pytest.approx(0.5 * 20_000.0 * 4.0 / 1e3, rel=2e-3)
+    assert brake == pytest.approx(trac, rel=2e-3)
+    forces = np.column_stack([np.full(len(t), 1000.0), np.zeros(len(t))])  # 1 kN along ~12.7 m
+    assert energy_kj(t, v, forces, m)[0] == pytest.approx(1000.0 * np.trapezoid(v, t) / 1e3, rel=1e-3)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--plant", "multibody"], "invalid choice"),
+    (["--truck-region", "0", "1", "5", "4", "--truck-yaw-range", "0.5"], "--truck-region: region: must be"),
+    (["--truck-region", "0", "3", "10", "13", "--truck-yaw-range", "4"], "--truck-yaw-range"),
+    ([], "no truck_placement region"),
+    (["--resume", "--truck-region", "2", "5", "11", "14"], "holds no shift to resume"),
+])
+def test_operate_refuses_bad_input_naming_it(argv, message, tmp_path, capsys):
+    try:
+        code = main(["operate", "--cycles", "2", "--out", str(tmp_path / "o"), *argv])
+    except SystemExit as e:  # argparse's own refusals
+        code = e.code
+    assert code == 2
+    assert not (tmp_path / "o").exists()
+    assert message in capsys.readouterr().err
+
+
+def test_operate_refuses_a_folder_that_holds_a_shift(tmp_path, capsys):
+    (tmp_path / "cycles.csv").write_text("x\n")
+    code = main(["operate", "--cycles", "1", "--truck-region", "2", "5", "11", "14", "--out", str(tmp_path)])
+    assert code == 2
+    assert "pass --resume" in capsys.readouterr().err
+
+
+def test_operate_needs_as_many_poses_as_cycles(tmp_path, capsys):
+    poses = tmp_path / "poses.yaml"
+    poses.write_text("poses:\n  - {x: 3.7, y: 12.2, yaw: 3.14}\n")
+    assert main(["operate", "--cycles", "2", "--truck-poses", str(poses), "--out", str(tmp_path / "o")]) == 2
+    assert "1 poses for --cycles 2" in capsys.readouterr().err
