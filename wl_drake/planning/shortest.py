@@ -8,8 +8,9 @@ the search is over N:
    ``N_0 = ceil(|p_goal - p_start| / (v_max Ts))`` (any path is at least that long);
 2. a first try at ``n_start`` (default: the initial guess's path length at ``start_speed`` x v_max,
    the mean speed of the default site's shortest halves; a shift passes the last cycle's N);
-3. a bracket: from there down by the factor ``growth`` while halves plan, or up while they fail
-   (past ``n_max``: :class:`~wl_drake.errors.PlanningError` with the last failure's reason);
+3. a bracket: from there down by the factor ``growth`` while halves plan (by ``resolution`` knots
+   from a given ``n_start``: a hint, such as the last cycle's N, is usually within a few knots), or up
+   while they fail (past ``n_max``: :class:`~wl_drake.errors.PlanningError` with the last failure's reason);
 4. bisection between the largest failing and the smallest succeeding N until they are at most
    ``resolution`` knots apart.
 
@@ -94,6 +95,7 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
 
     floor = max(straight_line_bound(start, goal, Ts, p), n_min)
     failed = floor - 1  # below the floor nothing is tried
+    hinted = n_start is not None
     if n_start is None:
         _, _, info = initial_guess(np.asarray(start, float), np.asarray(goal, float), n_max, Ts, p, obstacles,
                                    safety_distance, (cfg or PlannerOptions()).guess)
@@ -102,7 +104,7 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
     if attempt(N):
         success = N
         while success - failed > resolution:  # down while it plans
-            N = max(failed + 1, math.floor(success / growth))
+            N = max(failed + 1, success - resolution if hinted else math.floor(success / growth))
             if not attempt(N):
                 failed = N
                 break
