@@ -128,11 +128,7 @@ def record_cycle(meshcat: Meshcat, scenario, plan, results: Mapping[str, object]
             lag = (t - times[0]) / realtime_rate - (time.perf_counter() - wall0)
             if lag > 0:
                 time.sleep(lag)
-    meshcat.StopRecording()
-    recording = meshcat.get_mutable_recording()
-    recording.set_autoplay(True)
-    recording.set_loop_mode(recording.LoopMode.kLoopRepeat)
-    meshcat.PublishRecording()
+    publish_recording(meshcat)
     if realtime_rate is None:
         # The scene outside the animation (what a viewer sees before it plays): the start.
         for n in names:
@@ -170,6 +166,20 @@ def record_cycle_html(scenario, plan, results: Mapping[str, object], path, *,
     """
     meshcat = meshcat or make_meshcat()
     record_cycle(meshcat, scenario, plan, results)
+    return write_static_html(meshcat, path)
+
+
+def publish_recording(meshcat: Meshcat) -> None:
+    """Stop the recording and publish it, autoplaying in a loop."""
+    meshcat.StopRecording()
+    recording = meshcat.get_mutable_recording()
+    recording.set_autoplay(True)
+    recording.set_loop_mode(recording.LoopMode.kLoopRepeat)
+    meshcat.PublishRecording()
+
+
+def write_static_html(meshcat: Meshcat, path) -> Path:
+    """Write ``meshcat.StaticHtml()`` to ``path``; ValueError if the page would load from the network."""
     html = meshcat.StaticHtml()
     bad = external_references(html)
     if bad:

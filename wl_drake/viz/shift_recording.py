@@ -9,14 +9,12 @@ nothing for it in memory.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from wl_drake.model import Rectangle
 from wl_drake.viz.loader_drawing import LOADER_COLOR, LoaderDrawing
-from wl_drake.viz.recording import external_references, make_meshcat
+from wl_drake.viz.recording import make_meshcat, publish_recording, write_static_html
 from wl_drake.viz.site_drawing import OBSTACLE_DEFAULT_HEIGHT, OBSTACLE_HEIGHTS, SITE_PATH, draw_site, frame_site, light_site
 from wl_drake.viz.style import rgba
 
@@ -38,7 +36,7 @@ def _planar(rect: Rectangle, z: float = 0.0) -> RigidTransform:
     return RigidTransform(RotationMatrix.MakeZRotation(rect.yaw), [rect.center[0], rect.center[1], z])
 
 
-def record_shift_html(scenario, cycles: list[CycleView], path) -> Path:
+def record_shift_html(scenario, cycles: list[CycleView], path):
     """Record the shift into a fresh Meshcat and write its self-contained HTML page to ``path``."""
     meshcat = make_meshcat()
     paths = [c.poses[:, 1:3] for c in cycles if len(c.poses)]
@@ -66,16 +64,5 @@ def record_shift_html(scenario, cycles: list[CycleView], path) -> Path:
             loader.set_pose(row[1:5], float(row[0]))
         if len(c.poses) > 1:
             meshcat.SetProperty(f"/drake/shift/path/{k}", "visible", True, float(c.poses[-1, 0]))
-    meshcat.StopRecording()
-    recording = meshcat.get_mutable_recording()
-    recording.set_autoplay(True)
-    recording.set_loop_mode(recording.LoopMode.kLoopRepeat)
-    meshcat.PublishRecording()
-    html = meshcat.StaticHtml()
-    bad = external_references(html)
-    if bad:
-        raise ValueError(f"Meshcat's StaticHtml references the network ({bad[0]}...); it would not play offline")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(html, encoding="utf-8")
-    return path
+    publish_recording(meshcat)
+    return write_static_html(meshcat, path)

@@ -16,6 +16,7 @@ from wl_drake.analysis.report.plans import plot_site
 from wl_drake.analysis.shift.rows import read_rows
 from wl_drake.analysis.shift.runner import CYCLES_NAME, PATHS_NAME
 from wl_drake.site.truck import TRUCK, TruckPose, place_truck
+from wl_drake.viz.shift_recording import CycleView, record_shift_html
 
 FIGURE_NAME = "shift.png"
 _STATUS_COLOR = {"completed": "tab:green", "safe_stopped": "tab:orange", "diverged": "tab:purple",
@@ -97,8 +98,6 @@ def _placed(scenario, pose: TruckPose):
 
 def shift_html(out: Path, scenario, path) -> Path:
     """The shift in ``out`` as an offline Meshcat page (:func:`~wl_drake.viz.shift_recording.record_shift_html`)."""
-    from wl_drake.viz.shift_recording import CycleView, record_shift_html
-
     out = Path(out)
     paths = read_paths(out / PATHS_NAME)
     views = []

@@ -27,6 +27,7 @@ import hashlib
 import json
 import math
 import os
+import resource
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -90,8 +91,6 @@ def resident_mb() -> float:
         pages = int(Path("/proc/self/statm").read_text().split()[1])
         return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
     except (OSError, ValueError, IndexError):
-        import resource
-
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
