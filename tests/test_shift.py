@@ -18,7 +18,7 @@ from wl_drake.analysis.shift import (
     read_rows,
     run_shift,
 )
-from wl_drake.analysis.shift.figure import read_paths, shift_figure
+from wl_drake.analysis.shift.figure import read_paths, shift_figure, shift_html
 from wl_drake.cli import main
 from wl_drake.control import SafetySupervisor
 from wl_drake.plants import make_highfidelity_plant
@@ -89,6 +89,8 @@ def test_the_shift_figure_and_summary(shifts, default_scenario):
     fig = shift_figure(a, default_scenario)
     assert (a / "shift.png").stat().st_size > 10_000
     assert len(fig.axes) == 4
+    html = shift_html(a, default_scenario, a / "shift.html").read_text()
+    assert "/drake/shift/path/1" in html and "/drake/site/obstacles/truck" in html
 
 
 def test_an_unreachable_truck_is_skipped_with_its_reason_and_the_next_cycle_runs(default_scenario, tmp_path):
