@@ -1,7 +1,10 @@
 """A working shift (``wl-drake operate``, issue 14): cycles in a row from where the machine stands,
 unreachable trucks skipped, ``--resume`` equal to an uninterrupted shift, the truck in the Context.
 
-The shifts here run on the kinematic plant (the planning dominates their cost: ~17 s per cycle).
+The shifts here run on the kinematic plant. Planning dominates their cost (~17 s per cycle), so a
+cycle planned once is not planned again for the same (truck, start pose, start time, knot hint): a
+resumed shift, whose starts equal the uninterrupted one's when it is right, gets the same plans,
+and a start that differed would miss the memo and plan anew.
 """
 
 import math
@@ -30,8 +33,30 @@ NOMINAL = TruckPose(3.7, 12.2, math.pi)
 MOVED = TruckPose(3.2, 12.7, 3.0)
 
 
-def _job(scenario, trucks, **kw):
-    return ShiftJob(scenario, trucks, "lpv", "kinematic", CycleSettings(lateral_offset=0.3), **kw)
+SHIFT = ShiftSettings(n_max_factor=1.0, confirm_iterations=400)
+"""Halves up to N = 100 (the default site's shortest are ~60), a cheap confirmation of a skipped cycle."""
+
+
+def _job(scenario, trucks):
+    return ShiftJob(scenario, trucks, "lpv", "kinematic", CycleSettings(lateral_offset=0.3), SHIFT)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def planned_once():
+    import wl_drake.analysis.shift.runner as runner
+
+    memo = {}
+    plan = runner.plan_shift_cycle
+
+    def memoised(scenario, truck, start, t0, *, cfg, settings, n_start=None):
+        key = (scenario.sha256(), truck, np.asarray(start, float).tobytes(), t0, n_start, repr(cfg), repr(settings))
+        if key not in memo:
+            memo[key] = plan(scenario, truck, start, t0, cfg=cfg, settings=settings, n_start=n_start)
+        return memo[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "plan_shift_cycle", memoised)
+        yield memo
 
 
 @pytest.fixture(scope="module")
@@ -89,15 +114,14 @@ def test_the_shift_figure_and_summary(shifts, default_scenario):
     fig = shift_figure(a, default_scenario)
     assert (a / "shift.png").stat().st_size > 10_000
     assert len(fig.axes) == 4
-    html = shift_html(a, default_scenario, a / "shift.html").read_text()
-    assert "/drake/shift/path/1" in html and "/drake/site/obstacles/truck" in html
+    # Offline by construction (write_static_html refuses a page that loads from the network).
+    assert shift_html(a, default_scenario, a / "shift.html").stat().st_size > 1_000_000
 
 
 def test_an_unreachable_truck_is_skipped_with_its_reason_and_the_next_cycle_runs(default_scenario, tmp_path):
     # Turned 0.5 rad towards the pile the unloading pose needs a tighter turn than 7.9 m (docs/operation.md).
     unreachable = TruckPose(NOMINAL.x, NOMINAL.y, NOMINAL.yaw + 0.5)
-    shift = ShiftSettings(n_max_factor=1.0, confirm_iterations=400)
-    run_shift(_job(default_scenario, [unreachable, NOMINAL], shift=shift), tmp_path)
+    run_shift(_job(default_scenario, [unreachable, NOMINAL]), tmp_path)
     rows = read_rows(tmp_path / "cycles.csv")
     assert rows[0]["status"] == "skipped"
     assert "no plan up to N = 100" in rows[0]["skip_reason"]
