@@ -169,7 +169,9 @@ def run_shift(job: ShiftJob, out: Path, *, resume: bool = False, progress=None) 
     loop, knots, first = None, None, 0
     if resume:
         saved: _Saved = load_object(out / STATE_NAME)
-        if saved.next_cycle > len(job.trucks) or saved.fingerprint != job.fingerprint(saved.next_cycle):
+        if saved.next_cycle > len(job.trucks):
+            raise UserError(f"--cycles {len(job.trucks)}: the shift in {out} has run {saved.next_cycle} cycles already")
+        if saved.fingerprint != job.fingerprint(saved.next_cycle):
             raise UserError(f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck "
                             f"poses or settings; give the same options")
         first, knots = saved.next_cycle, saved.knots
