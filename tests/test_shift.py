@@ -125,6 +125,7 @@ def test_an_unreachable_truck_is_skipped_with_its_reason_and_the_next_cycle_runs
     rows = read_rows(tmp_path / "cycles.csv")
     assert rows[0]["status"] == "skipped"
     assert "no plan up to N = 100" in rows[0]["skip_reason"]
+    assert rows[0]["skip_reason"].startswith("truck at (3.70, 12.20, yaw 3.642), unloading pose (")
     assert rows[0]["confirmed_unreachable"] is True
     assert rows[0]["cycle_time_s"] == 0.0
     assert rows[1]["status"] == "completed"
@@ -205,3 +206,14 @@ def test_operate_needs_as_many_poses_as_cycles(tmp_path, capsys):
     poses.write_text("poses:\n  - {x: 3.7, y: 12.2, yaw: 3.14}\n")
     assert main(["operate", "--cycles", "2", "--truck-poses", str(poses), "--out", str(tmp_path / "o")]) == 2
     assert "1 poses for --cycles 2" in capsys.readouterr().err
+
+
+def test_validate_prints_the_truck_placement(default_scenario):
+    import dataclasses
+
+    from wl_drake.site import describe_scenario
+    from wl_drake.site.scenario import TruckPlacement
+
+    assert "truck placement" not in describe_scenario(default_scenario)
+    placed = dataclasses.replace(default_scenario, truck_placement=TruckPlacement([-1.5, 1.5, 16.5, 19.5], 0.5))
+    assert "truck placement: centre in x [-1.5, 1.5] m, y [16.5, 19.5] m, yaw +-0.5 rad" in describe_scenario(placed)

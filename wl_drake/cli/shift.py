@@ -147,7 +147,8 @@ def shift_summary(s: dict) -> str:
         if not math.isnan(per_tonne) else "energy: no payload moved",
         f"tracking: mean error {s['mean_tracking_error_m']:.3f} m, min clearance {s['min_clearance_m']:.2f} m, "
         f"{s['safe_stops']} safe stops, {s['replans']} replans ({s['replan_failures']} failed), "
-        f"{s['direction_changes_per_cycle']:.1f} direction changes per cycle",
+        f"{s['direction_changes_per_cycle']:.1f} direction changes per cycle"
+        if s["cycles"] > s["skipped"] else "tracking: no cycle ran (every truck pose was skipped: cycles.csv says why)",
     ]
     return "\n".join(lines)
 

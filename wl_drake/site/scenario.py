@@ -366,4 +366,9 @@ def describe_scenario(scenario: Scenario) -> str:
         steepest = math.hypot(g.slope_x, g.slope_y)
         lines.append(f"ground:          slope_x {100 * g.slope_x:g} %, slope_y {100 * g.slope_y:g} % "
                      f"(steepest {100 * steepest:.3g} %, {math.degrees(math.atan(steepest)):.2f} deg)")
+    tp = scenario.truck_placement
+    if tp.given():
+        x0, x1, y0, y1 = tp.region
+        lines.append(f"truck placement: centre in x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m, yaw +-{tp.yaw_range:g} rad "
+                     f"(wl-drake operate)")
     return "\n".join(lines)

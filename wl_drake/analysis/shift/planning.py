@@ -73,7 +73,10 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
         except PlanningError as e:
             attempts += 1
             confirmed = not _plans_from_nominal(placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations))
-            return CyclePlan(None, placed, str(e), confirmed, time.perf_counter() - wall0, attempts)
+            u = placed.unloading_pose
+            where = (f"truck at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}), unloading pose ({u[0]:.2f}, "
+                     f"{u[1]:.2f}, theta {u[2]:.3f})")
+            return CyclePlan(None, placed, f"{where}: {e}", confirmed, time.perf_counter() - wall0, attempts)
         attempts += len(found.attempts)
         halves.append(found.half)
     plan = Plan(scenario=placed.name, scenario_sha256=placed.sha256(), Ts=Ts, N=placed.planner.N, vehicle=asdict(p),
