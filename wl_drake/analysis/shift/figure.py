@@ -4,6 +4,7 @@ over the site with each cycle's truck where it stood."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
@@ -66,7 +67,9 @@ def shift_figure(out: Path, scenario, *, save: bool = True) -> Figure:
         ax.grid(alpha=0.3)
         ax.set_xlim(0.3, max(len(rows), 1) + 0.7)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    plot_site(scenario, ax=site_ax, labels=True, alpha=0.35)
+    # The site without the file's truck and poses: the trucks are drawn where they stood.
+    fixed = dataclasses.replace(scenario, obstacles=[o for o in scenario.obstacles if o.name != TRUCK])
+    plot_site(fixed, ax=site_ax, poses=False, labels=True, alpha=0.35)
     for r in rows:  # each cycle's truck where it stood
         placed = _placed(scenario, TruckPose(r["truck_x"], r["truck_y"], r["truck_yaw"]))
         if placed is not None:

@@ -192,3 +192,19 @@ def summarize(rows: list[dict]) -> dict:
         "planning_wall_s": sum(r["planning_wall_s"] or 0.0 for r in rows),
         "tracking_wall_s": sum(r["tracking_wall_s"] or 0.0 for r in ran),
     }
+
+
+def shift_table(shifts: dict[str, dict]) -> str:
+    """A markdown table of ``shift.json`` summaries, one row per label (site, tracker)."""
+    head = ("| shift | done / cycles | skipped (confirmed unreachable) | safe-stopped | collided | cycles/h | t/h | "
+            "traction kJ/t | braking kJ/t | mean error (m) | min clearance (m) | safe stops | replans (failed) | "
+            "direction changes / cycle |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for label, s in shifts.items():
+        lines.append(
+            f"| {label} | {s['done']} / {s['cycles']} | {s['skipped']} ({s['skipped_confirmed_unreachable']}) | "
+            f"{s['safe_stopped']} | {s['collided']} | {s['cycles_per_hour']:.1f} | {s['tonnes_per_hour']:.0f} | "
+            f"{s['traction_energy_per_tonne_kj']:.1f} | {s['braking_energy_per_tonne_kj']:.1f} | "
+            f"{s['mean_tracking_error_m']:.3f} | {s['min_clearance_m']:.2f} | {s['safe_stops']} | "
+            f"{s['replans']} ({s['replan_failures']}) | {s['direction_changes_per_cycle']:.1f} |")
+    return "\n".join(lines)
