@@ -217,3 +217,27 @@ def test_validate_prints_the_truck_placement(default_scenario):
     assert "truck placement" not in describe_scenario(default_scenario)
     placed = dataclasses.replace(default_scenario, truck_placement=TruckPlacement([-1.5, 1.5, 16.5, 19.5], 0.5))
     assert "truck placement: centre in x [-1.5, 1.5] m, y [16.5, 19.5] m, yaw +-0.5 rad" in describe_scenario(placed)
+
+
+def test_a_start_a_few_centimetres_inside_the_safety_distance_plans_when_it_regains_it(default_scenario):
+    """A machine stops where its tracker let it: 0.25 m nearer the pile than the loading pose, the
+    front axle is inside the 1 m safety distance; the half regains it over its first knots."""
+    from wl_drake.errors import PlanningError
+    from wl_drake.planning import plan_half, point_clearances
+    from wl_drake.planning.plan import REGAIN_KNOTS, regain_floor, verify_half
+
+    sc = default_scenario
+    start = np.asarray(sc.loading_pose, float) + [0.25, 0.0, 0.0, 0.0]
+    c0 = float(point_clearances(start[None], sc.vehicle, sc.rectangles()).min())
+    assert 0.8 < c0 < sc.safety_distance
+    args = ("pile_to_truck", start, sc.unloading_pose, 100, 0.2, sc.vehicle, sc.rectangles(), sc.safety_distance)
+    with pytest.raises(PlanningError, match="Local infeasibility"):  # x_1 = x_0 at rest: inside D
+        plan_half(*args)
+    half = plan_half(*args, regain=True)
+    check = verify_half(half, start, sc.unloading_pose, sc.vehicle, sc.rectangles(), sc.safety_distance,
+                        start_clearance=c0)
+    assert check.violations() == []
+    knots = point_clearances(half.x, sc.vehicle, sc.rectangles()).reshape(len(half.x), -1).min(axis=1)
+    floor = regain_floor(c0, sc.safety_distance, half.N)
+    assert np.all(knots >= floor - 1e-3)
+    assert np.all(knots[REGAIN_KNOTS + 1:-1] >= sc.safety_distance - 1e-3)  # D held past the ramp

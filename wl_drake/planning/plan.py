@@ -284,6 +284,11 @@ class HalfCheck:
     safety_distance: float
     cusps: int
     reverse_first: bool
+    clearance_shortfall: float = -math.inf
+    """Largest shortfall of a knot's clearance below its floor (<= 0 when held): the safety distance,
+    or the ramp from a start inside it (:func:`regain_floor`)."""
+    start_clearance: float | None = None
+    """The start's clearance when the plan regains the safety distance from it; None otherwise."""
 
     def violations(self, tol_dyn=1e-6, tol_end=1e-6, tol_bound=1e-6, tol_clear=1e-3) -> list[str]:
         out = []
@@ -295,8 +300,11 @@ class HalfCheck:
             out.append(f"state/input bound exceeded by {self.bound_excess:.2e}")
         if self.rate_excess > tol_bound:
             out.append(f"input-rate limit exceeded by {self.rate_excess:.2e}")
-        if self.min_clearance < self.safety_distance - tol_clear:
+        if self.start_clearance is None and self.min_clearance < self.safety_distance - tol_clear:
             out.append(f"clearance {self.min_clearance:.3f} m < safety distance {self.safety_distance:g} m")
+        if self.start_clearance is not None and self.clearance_shortfall > tol_clear:
+            out.append(f"clearance {self.clearance_shortfall:.3f} m below the ramp from the start's "
+                       f"{self.start_clearance:.3f} m to the safety distance {self.safety_distance:g} m")
         if self.cusps != 1:
             out.append(f"{self.cusps} cusps (expected exactly one)")
         if not self.reverse_first:
@@ -304,8 +312,26 @@ class HalfCheck:
         return out
 
 
-def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[Rectangle], safety_distance: float) -> HalfCheck:
-    """Re-verify a planned half against the model and the site (no solver involved)."""
+REGAIN_KNOTS = 10
+"""Knots over which a plan from a start inside the safety distance regains it (2 s at Ts = 0.2 s)."""
+
+
+def regain_floor(start_clearance: float, safety_distance: float, N: int, knots: int = REGAIN_KNOTS) -> np.ndarray:
+    """The clearance each knot 0..N must keep, from a start ``start_clearance`` (m) inside the safety
+    distance D: the start's at knots 0 and 1, a ramp to D over the next ``knots`` knots, then D. A machine that ended its last cycle a few
+    centimetres inside D (it stops where its tracker let it) could not plan otherwise: x_1 = x_0 at rest."""
+    c0, D = float(start_clearance), float(safety_distance)
+    # Knot 1 is knot 0 (x_1 = x_0 + Ts f(x_0, 0)): the ramp starts after it.
+    ramp = np.minimum(np.maximum(np.arange(N + 1) - 1, 0) / knots, 1.0)
+    return np.minimum(D, (c0 - 1e-3) + (D - c0 + 1e-3) * ramp) if c0 < D else np.full(N + 1, D)
+
+
+def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[Rectangle], safety_distance: float,
+                *, start_clearance: float | None = None) -> HalfCheck:
+    """Re-verify a planned half against the model and the site (no solver involved).
+
+    ``start_clearance``: the half regains the safety distance from a start this close to an obstacle
+    (m; :func:`regain_floor`); None: every knot keeps the safety distance."""
     x, u, Ts = half.x, half.u, half.Ts
     defects = x[1:] - x[:-1] - Ts * f_rear_batch(x[:-1], u[:-1], p)
     end = max(
@@ -320,7 +346,10 @@ def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[R
         (np.abs(x[:, 3]) - p.gamma_max).max(),
     )
     rate = (np.abs(np.diff(u, axis=0)) - p.input_rate_max * Ts).max()
-    clear = float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf")
+    per_knot = point_clearances(x, p, obstacles).reshape(len(x), -1).min(axis=1) if obstacles else np.full(len(x), np.inf)
+    clear = float(per_knot.min())
+    floor = (regain_floor(start_clearance, safety_distance, len(x) - 1) if start_clearance is not None
+             else np.full(len(x), safety_distance))
     return HalfCheck(
         dynamics_residual=float(np.abs(defects).max()),
         endpoint_error=float(end),
@@ -330,4 +359,6 @@ def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[R
         safety_distance=safety_distance,
         cusps=cusp_count(u[:, 0]),
         reverse_first=bool(driving_direction(u[:, 0])[0] < 0),
+        clearance_shortfall=float(np.max(floor - per_knot)) if obstacles else -math.inf,
+        start_clearance=start_clearance,
     )

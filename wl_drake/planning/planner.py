@@ -74,6 +74,7 @@ from wl_drake.planning.plan import (
     driving_direction,
     min_footprint_clearance,
     point_clearances,
+    regain_floor,
     verify_half,
 )
 
@@ -177,12 +178,14 @@ class HalfProblem:
 
 
 def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-                       safety_distance: float, cfg: PlannerOptions, *, u_start=None) -> HalfProblem:
+                       safety_distance: float, cfg: PlannerOptions, *, u_start=None,
+                       clearance_floor: np.ndarray | None = None) -> HalfProblem:
     """The NLP (4) of one half, N steps of Ts (s) from ``start`` to ``goal`` (rear-axle states).
 
     ``u_start``: the fixed first input u_0 = [v (m/s), gdot (rad/s)]; None (default) is at rest,
     the offline planner's u_0 = 0. A replan from a moving machine fixes it to the command in force
-    (:func:`wl_drake.planning.replan_rest`).
+    (:func:`wl_drake.planning.replan_rest`). ``clearance_floor``: the clearance of each knot 0..N
+    (m) in place of ``safety_distance`` (:func:`~wl_drake.planning.plan.regain_floor`).
     """
     prog = MathematicalProgram()
     X = prog.NewContinuousVariables(N + 1, 4, "x")
@@ -241,7 +244,9 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
         for i0 in range(1, N, k):
             kk = min(k, N - i0)
             chunk = _ClearanceChunk(kk, p, obstacles)
-            b = prog.AddConstraint(chunk, np.full(chunk.nout, safety_distance), np.full(chunk.nout, np.inf),
+            lower = (np.full(chunk.nout, safety_distance) if clearance_floor is None
+                     else np.repeat(np.asarray(clearance_floor, float)[i0: i0 + kk], 3 * len(obstacles)))
+            b = prog.AddConstraint(chunk, lower, np.full(chunk.nout, np.inf),
                                    X[i0: i0 + kk].ravel(), description=f"clearance[{i0}:{i0 + kk}]")
             if cfg.declare_sparsity:
                 b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
@@ -261,13 +266,23 @@ def _iterations_from(output_file: str) -> int | None:
 
 
 def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-              safety_distance: float, cfg: PlannerOptions | None = None) -> PlanHalf:
-    """Plan one half; raises :class:`PlanningError` when the solver fails."""
+              safety_distance: float, cfg: PlannerOptions | None = None, *, regain: bool = False) -> PlanHalf:
+    """Plan one half; raises :class:`PlanningError` when the solver fails.
+
+    ``regain``: a start inside the safety distance (a machine that stopped a few centimetres inside it)
+    is planned from, regaining the distance over the first knots (:func:`~wl_drake.planning.plan.regain_floor`);
+    False: the start must keep it, as the site's poses do.
+    """
     cfg = cfg or PlannerOptions()
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     # The program and its guess see the planning limit; the plan is verified against the machine's.
     p_plan = replace(p, gamma_max=p.gamma_max - cfg.articulation_margin) if cfg.articulation_margin else p
-    problem = build_half_program(start, goal, N, Ts, p_plan, obstacles, safety_distance, cfg)
+    c0 = float(point_clearances(start[None], p, obstacles).min()) if (regain and obstacles) else math.inf
+    if c0 <= 0.0:
+        raise PlanningError(f"planning {name}: the start has an axle point inside an obstacle ({c0:.3f} m)")
+    start_clearance = c0 if c0 < safety_distance else None
+    floor = regain_floor(c0, safety_distance, N) if start_clearance is not None else None
+    problem = build_half_program(start, goal, N, Ts, p_plan, obstacles, safety_distance, cfg, clearance_floor=floor)
     x0, u0, guess_info = initial_guess(start, goal, N, Ts, p_plan, obstacles, safety_distance, cfg.guess)
     Rd = np.asarray(cfg.R_d, float)
     guess = np.zeros(problem.prog.num_vars())
@@ -309,7 +324,7 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
         min_clearance_m=float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf"),
         min_footprint_clearance_m=min_footprint_clearance(x, p, obstacles),
     )
-    check = verify_half(half, start, goal, p, obstacles, safety_distance)
+    check = verify_half(half, start, goal, p, obstacles, safety_distance, start_clearance=start_clearance)
     problems = check.violations()
     acceptable = result.is_success()  # Drake's SolutionResult: IPOPT's acceptable point counts as found
     if not (acceptable and not problems):

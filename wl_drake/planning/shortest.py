@@ -66,7 +66,7 @@ def straight_line_bound(start, goal, Ts: float, p: VehicleParams) -> int:
 def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
                        safety_distance: float, cfg: PlannerOptions | None = None, *, n_max: int,
                        n_min: int = 10, n_start: int | None = None, start_speed: float = 0.6, growth: float = 1.25,
-                       resolution: int = 4) -> ShortestHalf:
+                       resolution: int = 4, regain: bool = False) -> ShortestHalf:
     """Plan ``name`` from ``start`` to ``goal`` with the smallest N found (module docstring).
 
     Args:
@@ -75,6 +75,7 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
         n_start: the first N tried (default from ``start_speed``, a fraction of v_max).
         growth: factor of N between the bracketing tries (> 1).
         resolution: stop the bisection when the bracket is this many knots wide (>= 1).
+        regain: as for :func:`~wl_drake.planning.planner.plan_half` (a start inside the safety distance).
     """
     if not (growth > 1.0 and resolution >= 1 and 2 <= n_min <= n_max and 0.0 < start_speed <= 1.0):
         raise ValueError(f"plan_half_shortest: need growth > 1, resolution >= 1, 2 <= n_min <= n_max and "
@@ -86,7 +87,7 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
     def attempt(N: int) -> bool:
         t0 = time.perf_counter()
         try:
-            found[N] = plan_half(name, start, goal, N, Ts, p, obstacles, safety_distance, cfg)
+            found[N] = plan_half(name, start, goal, N, Ts, p, obstacles, safety_distance, cfg, regain=regain)
             attempts.append(Attempt(N, True, time.perf_counter() - t0))
             return True
         except PlanningError as e:

@@ -68,8 +68,9 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
     halves, attempts = [], 0
     for h, (name, (a, b)) in enumerate(zip(HALF_NAMES, ends)):
         try:
+            # Half 0 starts where the machine stopped, which may be a few centimetres inside D.
             found = plan_half_shortest(name, a, b, Ts, p, rects, D, search, n_max=n_max,
-                                       n_start=n_start[h] if n_start else None)
+                                       n_start=n_start[h] if n_start else None, regain=h == 0)
         except PlanningError as e:
             attempts += 1
             confirmed = not _plans_from_nominal(placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations))
