@@ -440,6 +440,18 @@ def _rows(path: Path) -> int:
     return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
 
 
+def _has_forkserver_child(pid: int) -> bool:
+    """Whether process ``pid`` has a child running multiprocessing's fork server (Linux /proc)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == pid and b"forkserver" in (stat.parent / "cmdline").read_bytes():
+                return True
+        except (OSError, ValueError, IndexError):
+            continue
+    return False
+
+
 def _group_alive(pgid: int) -> bool:
     try:
         os.killpg(pgid, 0)
@@ -466,7 +478,10 @@ def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, w
             _wait_for(lambda: _rows(out / "sweep.csv") >= 1, 120, "no row written")
         else:  # sweep.csv is opened just before the cluster starts, which takes seconds
             _wait_for(lambda: (out / "sweep.csv").exists(), 120, "sweep.csv not created")
-            time.sleep(0.5)
+            # After the fork server is up: the moments it starts with SIGINT ignored lose a Ctrl-C
+            # (analysis/sweep/runner.py says so), and on a loaded machine they passed 0.5 s (CI, 2026-12-20).
+            _wait_for(lambda: _has_forkserver_child(proc.pid), 120, "no fork server started")
+            time.sleep(0.2)
         assert proc.poll() is None, "the sweep ended before the interrupt"
         if to == "the process group":
             os.killpg(proc.pid, signal.SIGINT)
