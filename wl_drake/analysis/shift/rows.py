@@ -23,15 +23,13 @@ cycles and tonnes per hour of simulated time, energy per tonne, direction change
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from wl_drake.analysis.metrics import compute_metrics, tracking_errors
-from wl_drake.errors import UserError
+from wl_drake.analysis.typed_csv import CsvSchema
 
 COLUMNS = (
     "cycle", "status", "t_start_s", "cycle_time_s", "N0", "N1",
@@ -108,56 +106,18 @@ def skipped_row(cycle: int, t: float, truck, start, planning, rss_mb: float) -> 
             "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s, "rss_mb": rss_mb}
 
 
-def _format(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (float, np.floating)):
-        return repr(float(value))  # shortest round-trip text: a resumed shift's rows compare exactly
-    if isinstance(value, np.integer):
-        return str(int(value))
-    return " ".join(str(value).split())
-
-
-def _parse(column: str, text: str):
-    if text == "":
-        return None
-    if column in _STR:
-        return text
-    if column in _BOOL:
-        return text == "true"
-    if column in _INT:
-        return int(text)
-    return float(text)
+SCHEMA = CsvSchema("cycles.csv", COLUMNS, strings=frozenset(_STR), bools=frozenset(_BOOL), ints=frozenset(_INT))
+"""``cycles.csv``'s types: floats round-trip exactly, so a resumed shift's rows compare exactly."""
 
 
 def write_row(path: Path, row: dict) -> None:
     """Append ``row`` to ``cycles.csv`` (the header first when the file is new), flushed to disk."""
-    new = not path.exists() or path.stat().st_size == 0
-    with open(path, "a", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        if new:
-            w.writerow(COLUMNS)
-        w.writerow([_format(row.get(c)) for c in COLUMNS])
-        f.flush()
-        os.fsync(f.fileno())
+    SCHEMA.append(path, row)
 
 
 def read_rows(path: Path) -> list[dict]:
     """The rows of ``cycles.csv``, typed; a partial last line (a killed shift) is dropped."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
-    if text and not text.endswith("\n"):
-        text = text[: text.rfind("\n") + 1]
-    lines = list(csv.reader(text.splitlines()))
-    if not lines:
-        return []
-    if tuple(lines[0]) != COLUMNS:
-        raise UserError(f"{path}: not a cycles.csv of this version (its header differs)")
-    return [{c: _parse(c, v) for c, v in zip(COLUMNS, line)} for line in lines[1:] if line]
+    return SCHEMA.read(path)
 
 
 def summarize(rows: list[dict]) -> dict:

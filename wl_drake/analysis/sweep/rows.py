@@ -8,9 +8,7 @@ per-run tracking errors.
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -19,8 +17,8 @@ import numpy as np
 from wl_drake.analysis.jobs import run_cycle
 from wl_drake.analysis.metrics import STATUSES as RUN_STATUSES
 from wl_drake.analysis.sweep.draws import Draw
+from wl_drake.analysis.typed_csv import CsvSchema, TableWriter
 from wl_drake.control import controller_label
-from wl_drake.errors import UserError
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings
 
@@ -118,53 +116,16 @@ def run_task(task: RunTask, scenario, plan: Plan) -> dict:
     return row
 
 
-def _format(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)  # shortest round-trip text: the draws read back exactly
-    return str(value)
+SCHEMA = CsvSchema("sweep.csv", COLUMNS, strings=frozenset(_STR_COLUMNS), bools=frozenset(_BOOL_COLUMNS),
+                   ints=frozenset(_INT_COLUMNS))
+"""``sweep.csv``'s types: the draws read back exactly, so ``--resume`` can check them."""
 
 
-def _parse(column: str, text: str):
-    if text == "":
-        return None
-    if column in _STR_COLUMNS:
-        return text
-    if column in _BOOL_COLUMNS:
-        if text not in ("true", "false"):
-            raise ValueError(f"{column}: expected true/false, got {text!r}")
-        return text == "true"
-    if column in _INT_COLUMNS:
-        return int(text)
-    return float(text)
-
-
-class CsvLog:
+class CsvLog(TableWriter):
     """``sweep.csv``, appended one flushed row at a time."""
 
     def __init__(self, path: Path):
-        self.path = path
-        new = not path.exists() or path.stat().st_size == 0
-        self._file = open(path, "a", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._file)
-        if new:
-            self._writer.writerow(COLUMNS)
-            self._file.flush()
-
-    def write(self, row: dict) -> None:
-        self._writer.writerow([_format(row.get(c, "")) for c in COLUMNS])
-        self._file.flush()
-        os.fsync(self._file.fileno())
-
-    def close(self) -> None:
-        self._file.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+        super().__init__(SCHEMA, path)
 
 
 def read_rows(path: Path, *, repair: bool = False) -> list[dict]:
@@ -173,31 +134,7 @@ def read_rows(path: Path, *, repair: bool = False) -> list[dict]:
     A sweep killed mid-write can leave a partial last line; ``repair=True`` cuts it off
     (before appending to the file), otherwise it is ignored.
     """
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
-    if raw and not raw.endswith(b"\n"):
-        raw = raw[: raw.rfind(b"\n") + 1]
-        if repair:
-            with open(path, "r+b") as f:
-                f.truncate(len(raw))
-    lines = raw.decode("utf-8", errors="replace").splitlines()
-    reader = csv.reader(lines)
-    header = next(reader, None)
-    if header is None:
-        return []
-    if tuple(header) != COLUMNS:
-        raise UserError(f"{path}: not a sweep.csv of this version (unexpected header)")
-    rows = []
-    for k, values in enumerate(reader, start=2):
-        if len(values) != len(COLUMNS):
-            raise UserError(f"{path}: line {k}: expected {len(COLUMNS)} values, got {len(values)}")
-        try:
-            rows.append({c: _parse(c, v) for c, v in zip(COLUMNS, values)})
-        except ValueError as e:
-            raise UserError(f"{path}: line {k}: {e}") from None
-    return rows
+    return SCHEMA.read(path, repair=repair)
 
 
 def _stats(values: list[float]) -> dict:
