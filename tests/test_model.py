@@ -107,3 +107,26 @@ def test_wrap_angle_range():
     a = model.wrap_angle(np.array([-np.pi, np.pi, 3 * np.pi, -3 * np.pi + 1e-3, 0.1]))
     assert np.all(a > -np.pi) and np.all(a <= np.pi)
     assert a[0] == pytest.approx(np.pi) and a[4] == pytest.approx(0.1)
+
+
+def test_batched_signed_distances_are_each_rectangles_and_their_gradient_is_the_difference_quotient():
+    """``signed_distances_and_gradients`` (one pass over M rectangles, the planner's constraint) gives,
+    per rectangle, the value of the independent ``signed_distance`` formula, and a gradient equal to
+    central differences of it wherever the distance is smooth (away from the corner bisectors inside)."""
+    from wl_drake.model import Rectangle, signed_distance, signed_distances_and_gradients
+
+    rects = [Rectangle((6.3, 0.0), (4.0, 8.0), 0.0), Rectangle((3.7, 12.2), (9.0, 2.6), np.pi),
+             Rectangle((1.0, -2.0), (1.5, 1.2), 0.85)]
+    rng = np.random.default_rng(7)
+    points = rng.uniform(-6.0, 14.0, (40, 3, 2))
+    sd, grad = signed_distances_and_gradients(points, rects)
+    assert sd.shape == (40, 3, 3) and grad.shape == (40, 3, 3, 2)
+    h = 1e-6
+    for m, rect in enumerate(rects):
+        np.testing.assert_allclose(sd[..., m], signed_distance(points, rect), rtol=0.0, atol=1e-12)
+        fd = np.stack([(signed_distance(points + h * e, rect) - signed_distance(points - h * e, rect)) / (2 * h)
+                       for e in np.eye(2)], axis=-1)
+        smooth = np.linalg.norm(fd, axis=-1) > 0.999  # a kink inside gives |fd| < 1
+        assert smooth.mean() > 0.9
+        np.testing.assert_allclose(grad[..., m, :][smooth], fd[smooth], atol=1e-6)
+        np.testing.assert_allclose(np.linalg.norm(grad[..., m, :], axis=-1), 1.0, atol=1e-12)  # a unit normal

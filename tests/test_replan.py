@@ -239,3 +239,25 @@ def test_bench_replan_prints_well_formed_figures():
     for mode in ("warm", "cold"):
         assert re.search(rf"^default\s+{mode}\s+\d+/4\s+{number}\s+{number}\s+{number}\s+{number}\s+\d+\s+\d+$",
                          r.stdout, re.MULTILINE), r.stdout
+
+
+def test_soft_clearance_rows_jacobian_is_the_difference_quotient(default_scenario):
+    """The replan's soft clearance rows ``sd(x_i) + s_i`` hand IPOPT the Jacobian of their values,
+    states and slacks, through AutoDiffXd (central differences of the float evaluation)."""
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
+    from wl_drake.planning.replan import _SoftClearance
+
+    p, rects, k = default_scenario.vehicle, default_scenario.rectangles(), 4
+    rows = _SoftClearance(k, p, rects)
+    rng = np.random.default_rng(3)
+    z = np.concatenate([(np.array([1.0, 3.0, 0.6, 0.1]) + rng.normal(0.0, 0.3, (k, 4))).ravel(), rng.uniform(0, 0.5, k)])
+    ad = rows(InitializeAutoDiff(z).ravel())
+    np.testing.assert_allclose(ExtractValue(ad).ravel(), rows(z), atol=1e-12)
+    h = 1e-6
+    fd = np.column_stack([(rows(z + h * e) - rows(z - h * e)) / (2 * h) for e in np.eye(len(z))])
+    J = ExtractGradient(ad)
+    np.testing.assert_allclose(J, fd, atol=1e-6)
+    declared = np.zeros_like(J, dtype=bool)
+    declared[tuple(np.array(rows.sparsity).T)] = True
+    assert not np.any(J[~declared])  # the declared sparsity covers every nonzero

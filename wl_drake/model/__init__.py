@@ -10,6 +10,7 @@ from wl_drake.model.geometry import (
     point_signed_distance,
     signed_distance,
     signed_distance_and_gradient,
+    signed_distances_and_gradients,
     vehicle_polygons,
 )
 from wl_drake.model.kinematics import (
@@ -44,4 +45,4 @@ from wl_drake.model.identified import (
 )
 from wl_drake.model.longitudinal import LongitudinalParams
 
-__all__ = ["expm", "ActuatorModel", "ArticulationModel", "Channel", "FitQuality", "IdentifiedModel", "PayloadStateModel", "SpeedLoopModel", "FRONT_STATE_NAMES", "INPUT_NAMES", "LongitudinalParams", "NU", "NX", "Rectangle", "STATE_NAMES", "VehicleParams", "articulation_for_curvature", "axle_points", "circle_radius", "euler_rollout", "euler_step", "f_front", "f_rear", "f_rear_batch", "footprint_clearance", "front_speed", "front_to_rear", "jacobians_front", "jacobians_rear", "polygon_distance", "rear_to_front", "rear_to_front_point", "point_signed_distance", "signed_distance", "signed_distance_and_gradient", "vehicle_polygons", "wrap_angle"]
+__all__ = ["expm", "ActuatorModel", "ArticulationModel", "Channel", "FitQuality", "IdentifiedModel", "PayloadStateModel", "SpeedLoopModel", "FRONT_STATE_NAMES", "INPUT_NAMES", "LongitudinalParams", "NU", "NX", "Rectangle", "STATE_NAMES", "VehicleParams", "articulation_for_curvature", "axle_points", "circle_radius", "euler_rollout", "euler_step", "f_front", "f_rear", "f_rear_batch", "footprint_clearance", "front_speed", "front_to_rear", "jacobians_front", "jacobians_rear", "polygon_distance", "rear_to_front", "rear_to_front_point", "point_signed_distance", "signed_distance", "signed_distance_and_gradient", "signed_distances_and_gradients", "vehicle_polygons", "wrap_angle"]

@@ -69,28 +69,35 @@ def point_signed_distance(px: float, py: float, rect: Rectangle) -> float:
 
 def signed_distance_and_gradient(points: np.ndarray, rect: Rectangle) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance (...,) and its gradient wrt the point (..., 2)."""
-    points = np.asarray(points, dtype=float)
-    R = rect.rotation
-    q = (points - np.asarray(rect.center, dtype=float)) @ R  # R^T (p - c)
-    aq = np.abs(q)
-    sgn = np.where(q >= 0.0, 1.0, -1.0)
-    d = aq - rect.half_extents
-    dpos = np.maximum(d, 0.0)
-    outside = np.linalg.norm(dpos, axis=-1)
-    inside = np.minimum(np.max(d, axis=-1), 0.0)
-    sd = outside + inside
-    # Gradient in the rectangle frame.
-    g_local = np.zeros_like(q)
+    sd, grad = signed_distances_and_gradients(points, [rect])
+    return sd[..., 0], grad[..., 0, :]
+
+
+def signed_distances_and_gradients(points: np.ndarray, rects: list[Rectangle]) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distances (..., M) of points (..., 2) to each of M rectangles, and their gradients wrt
+    the point (..., M, 2), in one pass over all of them (the planner's constraint calls are mostly
+    numpy's per-call overhead, one pass per rectangle cost 5 times this).
+
+    Outside, the gradient is ``R (max(d, 0) / ||max(d, 0)||) * sign(q)``; inside, the outward normal
+    of the nearest face (x on a tie).
+    """
+    rel = np.asarray(points, dtype=float)[..., None, :] - np.array([r.center for r in rects], dtype=float)
+    yaw = np.array([r.yaw for r in rects], dtype=float)
+    half = 0.5 * np.array([r.size for r in rects], dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    x, y = rel[..., 0], rel[..., 1]
+    qx, qy = x * c + y * s, x * (-s) + y * c  # R^T (p - c)
+    sx, sy = np.where(qx >= 0.0, 1.0, -1.0), np.where(qy >= 0.0, 1.0, -1.0)
+    dx, dy = np.abs(qx) - half[:, 0], np.abs(qy) - half[:, 1]
+    px, py = np.maximum(dx, 0.0), np.maximum(dy, 0.0)
+    outside = np.sqrt(px * px + py * py)
+    sd = outside + np.minimum(np.maximum(dx, dy), 0.0)
     is_out = outside > 0.0
-    safe = np.where(is_out, outside, 1.0)[..., None]
-    g_local = np.where(is_out[..., None], dpos / safe * sgn, 0.0)
-    # Inside: gradient along the axis of the nearest face.
-    ax = np.argmax(d, axis=-1)
-    inside_grad = np.zeros_like(q)
-    np.put_along_axis(inside_grad, ax[..., None], np.take_along_axis(sgn, ax[..., None], axis=-1), axis=-1)
-    g_local = np.where(is_out[..., None], g_local, inside_grad)
-    grad = g_local @ R.T
-    return sd, grad
+    safe = np.where(is_out, outside, 1.0)
+    x_face = dx >= dy
+    gx = np.where(is_out, px / safe * sx, np.where(x_face, sx, 0.0))  # in the rectangle's frame
+    gy = np.where(is_out, py / safe * sy, np.where(x_face, 0.0, sy))
+    return sd, np.stack([gx * c + gy * (-s), gx * s + gy * c], axis=-1)
 
 
 def vehicle_polygons(x: np.ndarray, p) -> tuple[np.ndarray, np.ndarray]:

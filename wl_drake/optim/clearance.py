@@ -11,14 +11,15 @@ joint ``p_j`` and front axle ``p_f``. With ``e(a) = [cos a, sin a]`` and ``n(a) 
 
 so ``dp/d(x, y) = I`` and ``dp/dtheta``, ``dp/dgamma`` are sums of ``L_r n(theta)`` and
 ``L_f n(theta + gamma)`` terms. The signed distance of each point to each rectangle is
-:func:`~wl_drake.model.signed_distance_and_gradient`; the chain rule gives its gradient in the state.
+:func:`~wl_drake.model.signed_distances_and_gradients`; the chain rule gives its gradient in the state.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from wl_drake.model import Rectangle, VehicleParams, signed_distance_and_gradient
+from wl_drake.model import Rectangle, VehicleParams, signed_distances_and_gradients
+from wl_drake.optim.autodiff import chain, values
 
 
 def _axle_points_and_derivatives(x: np.ndarray, p: VehicleParams, front: bool):
@@ -64,11 +65,43 @@ def axle_clearances(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle],
         ``d sd / d x`` in the representation of ``x``.
     """
     pts, dth, dga = _axle_points_and_derivatives(x, p, front)
-    sds, grads = zip(*(signed_distance_and_gradient(pts, r) for r in obstacles))
-    sd = np.stack(sds, axis=-1)  # (k, 3, M)
+    sd, g = signed_distances_and_gradients(pts, obstacles)  # (k, 3, M), (k, 3, M, 2): d sd / d point
     if not gradient:
         return sd, None
-    g = np.stack(grads, axis=-2)  # (k, 3, M, 2): d sd / d point
     grad = np.concatenate([g, np.sum(g * dth[:, :, None, :], axis=-1, keepdims=True),
                            np.sum(g * dga[:, :, None, :], axis=-1, keepdims=True)], axis=-1)
     return sd, grad
+
+
+class ClearanceChunk:
+    """The planner's clearance constraint (eq. 4) on k knots, a Drake constraint evaluator: signed
+    distances of rear axle, joint and front axle of each knot to every obstacle, with their analytic
+    Jacobian (the dynamics: :class:`~wl_drake.optim.EulerDefects`).
+
+    Variables: x of the k knots (4 k). Output order: knot, point, obstacle.
+    """
+
+    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
+        self.k, self.p, self.obstacles = k, p, obstacles
+        self.nout = 3 * len(obstacles) * k
+        self.sparsity = [
+            (row, 4 * i + c)
+            for i in range(k)
+            for row in range(3 * len(obstacles) * i, 3 * len(obstacles) * (i + 1))
+            for c in range(4)
+        ]
+
+    def evaluate(self, x: np.ndarray, gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """The clearances (3 M k) of float states ``x`` (4 k) and, if ``gradient``, their Jacobian (3 M k, 4 k)."""
+        k, M = self.k, len(self.obstacles)
+        sd, g = axle_clearances(x.reshape(k, 4), self.p, self.obstacles, gradient=gradient)
+        if not gradient:
+            return sd.ravel(), None
+        J = np.zeros((k, 3, M, k, 4))
+        idx = np.arange(k)
+        J[idx, :, :, idx, :] = g  # (k, 3, M, 4): each knot's rows depend on its own state only
+        return sd.ravel(), J.reshape(3 * M * k, 4 * k)
+
+    def __call__(self, z):
+        value, J = self.evaluate(values(z), z.dtype == object)
+        return value if J is None else chain(z, value, J)

@@ -58,15 +58,13 @@ from wl_drake.model import (
     VehicleParams,
 )
 from wl_drake.optim import (
+    ClearanceChunk,
     EulerDefects,
-    chain,
     drake_warnings_silenced,
     ipopt_options,
     snopt_options,
     status_text,
-    values,
 )
-from wl_drake.optim.clearance import axle_clearances
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 from wl_drake.planning.plan import (
     Plan,
@@ -127,39 +125,6 @@ class PlannerOptions:
             if abs(pose[3]) > limit + 1e-12:
                 raise ValueError(f"articulation_margin: {m:g} rad plans |gamma| <= {limit:g} rad, "
                                  f"but {name} has gamma = {pose[3]:g} rad")
-
-
-# ---------------------------------------------------------------------------
-# Obstacle constraints with analytic gradients (the dynamics: wl_drake.optim.EulerDefects)
-# ---------------------------------------------------------------------------
-
-
-class _ClearanceChunk:
-    """Signed distances of rear axle, joint and front axle of k knots to every obstacle.
-
-    Variables: x of the k knots (4 k). Output order: knot, point, obstacle.
-    """
-
-    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
-        self.k, self.p, self.obstacles = k, p, obstacles
-        self.nout = 3 * len(obstacles) * k
-        self.sparsity = [
-            (row, 4 * i + c)
-            for i in range(k)
-            for row in range(3 * len(obstacles) * i, 3 * len(obstacles) * (i + 1))
-            for c in range(4)
-        ]
-
-    def __call__(self, z):
-        k, M = self.k, len(self.obstacles)
-        sd, g = axle_clearances(values(z).reshape(k, 4), self.p, self.obstacles, gradient=z.dtype == object)
-        value = sd.ravel()
-        if z.dtype != object:
-            return value
-        J = np.zeros((k, 3, M, k, 4))
-        idx = np.arange(k)
-        J[idx, :, :, idx, :] = g  # (k, 3, M, 4): each knot's rows depend on its own state only
-        return chain(z, value, J.reshape(3 * M * k, 4 * k))
 
 
 # ---------------------------------------------------------------------------
@@ -243,7 +208,7 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
     if obstacles:
         for i0 in range(1, N, k):
             kk = min(k, N - i0)
-            chunk = _ClearanceChunk(kk, p, obstacles)
+            chunk = ClearanceChunk(kk, p, obstacles)
             lower = (np.full(chunk.nout, safety_distance) if clearance_floor is None
                      else np.repeat(np.asarray(clearance_floor, float)[i0: i0 + kk], 3 * len(obstacles)))
             b = prog.AddConstraint(chunk, lower, np.full(chunk.nout, np.inf),

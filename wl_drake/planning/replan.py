@@ -33,14 +33,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver
 
 from wl_drake.model import Rectangle, VehicleParams, f_rear_batch
-from wl_drake.optim import drake_warnings_silenced, ipopt_options, status_text
+from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, status_text, values
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 from wl_drake.planning.plan import Plan, PlanHalf, driving_direction, point_clearances, verify_half
-from wl_drake.planning.planner import PlannerOptions, _ClearanceChunk, _iterations_from, build_half_program
+from wl_drake.planning.planner import PlannerOptions, _iterations_from, build_half_program
 
 DEFAULT_EXTRA_KNOTS = (25, 50)
 """Knots added, in turn, when the rest does not plan in its own knots (5 s, 10 s at Ts = 0.2)."""
@@ -222,7 +221,7 @@ def _too_short(x_start, u_start, goal, n: int, Ts: float, p: VehicleParams) -> s
     return ""
 
 
-class _SoftClearance(_ClearanceChunk):
+class _SoftClearance(ClearanceChunk):
     """The planner's clearance rows of k knots plus each knot's slack: ``sd(x_i) + s_i``. Variables:
     x of the k knots (4 k), then their slacks (k). Output order: knot, point, obstacle."""
 
@@ -231,11 +230,14 @@ class _SoftClearance(_ClearanceChunk):
         self.sparsity = self.sparsity + [(row, 4 * k + row // (3 * len(obstacles))) for row in range(self.nout)]
 
     def __call__(self, z):
-        sd, s = super().__call__(z[: 4 * self.k]), np.repeat(z[4 * self.k:], self.nout // self.k)
-        if z.dtype != object:
-            return sd + s
-        value = ExtractValue(sd).ravel() + ExtractValue(s).ravel()
-        return InitializeAutoDiff(value, ExtractGradient(sd) + ExtractGradient(s))
+        k, rows = self.k, self.nout // self.k
+        zv = values(z)
+        sd, J = self.evaluate(zv[: 4 * k], z.dtype == object)
+        value = sd + np.repeat(zv[4 * k:], rows)
+        if J is None:
+            return value
+        slack = np.repeat(np.eye(k), rows, axis=0)  # row r of knot i: + s_i
+        return chain(z, value, np.hstack([J, slack]))
 
 
 def _guess(kind: str, old: PlanHalf, k: int, n: int, x_start, u_start, goal, Ts, p, rects, D, cfg):
