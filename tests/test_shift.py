@@ -173,6 +173,15 @@ def test_the_point_mass_energy_of_a_speed_up_and_stop_is_its_kinetic_energy():
     trac, brake = energy_kj(t, v, None, m)
     assert trac == pytest.approx(0.5 * 20_000.0 * 4.0 / 1e3, rel=2e-3)
     assert brake == pytest.approx(trac, rel=2e-3)
+    # On a coarse, jerky log the work is still the kinetic energy's change, to round-off: rest to rest,
+    # traction and braking are equal, and up to a speed, traction less braking is m v^2 / 2.
+    rng = np.random.default_rng(4)
+    tc = np.arange(41) * 0.25
+    vc = np.concatenate([[0.0], rng.uniform(-2.5, 2.5, 39), [0.0]])
+    trac, brake = energy_kj(tc, vc, None, np.full(41, 20_000.0))
+    assert trac == pytest.approx(brake, rel=1e-12) and trac > 0.0
+    trac, brake = energy_kj(tc[:21], vc[:21], None, np.full(21, 20_000.0))
+    assert trac - brake == pytest.approx(0.5 * 20_000.0 * vc[20] ** 2 / 1e3, rel=1e-12)
     forces = np.column_stack([np.full(len(t), 1000.0), np.zeros(len(t))])  # 1 kN along ~12.7 m
     assert energy_kj(t, v, forces, m)[0] == pytest.approx(1000.0 * np.trapezoid(v, t) / 1e3, rel=1e-3)
 

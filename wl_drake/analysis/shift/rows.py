@@ -61,7 +61,9 @@ def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_
         traction = np.maximum(drive, 0.0)
         braking = np.abs(forces[:-1, 1] * v[:-1]) + np.maximum(-drive, 0.0)  # the brake force opposes v
     else:
-        power = mass_kg[:-1] * np.diff(v) / dt * v[:-1]  # F = m dv/dt
+        # F = m dv/dt at the interval's mean speed: the work then sums to the change of m v^2 / 2 exactly
+        # (at v_k it fell short by m dv^2 / 2 per interval: 4 % more braking than traction over a shift)
+        power = mass_kg[:-1] * np.diff(v) / dt * 0.5 * (v[:-1] + v[1:])
         traction, braking = np.maximum(power, 0.0), np.maximum(-power, 0.0)
     return float(np.sum(traction * dt)) / 1e3, float(np.sum(braking * dt)) / 1e3
 
