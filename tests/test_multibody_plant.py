@@ -232,6 +232,36 @@ def test_payload_is_on_board_until_payload_until_s_then_dumped_in_steps():
     assert plant.payload_change_times()[0] == 10.0
 
 
+def test_a_shift_loads_and_dumps_the_payload_through_the_context():
+    """The dump time t_u is a parameter in the Context (a shift moves it at every load and dump): two
+    contexts of one plant hold their own, and ``advance_to`` dumps at the context's t_u."""
+    plant = plant_with(10.0)
+    full = plant.params.bodies.payload_mass
+    body = plant.model.payload
+    loaded, dumped = plant.CreateDefaultContext(), plant.CreateDefaultContext()
+    mbp = plant.model.plant
+    plant.set_initial_state(loaded, [0.0, 0.0, 0.0, 0.0])
+    plant.set_initial_state(dumped, [0.0, 0.0, 0.0, 0.0])
+    plant.set_payload_until(dumped, -100.0)
+    assert body.get_mass(plant.GetSubsystemContext(mbp, dumped)) == 0.0
+    assert body.get_mass(plant.GetSubsystemContext(mbp, loaded)) == full
+    assert plant.payload_until(loaded) == 10.0
+    # Loaded for good (inf), then dumped from t = 0.2 s: empty once the dump's steps have passed.
+    for name in ("traction_cmd", "articulation_rate_cmd"):
+        plant.GetInputPort(name).FixValue(dumped, [0.0])
+    simulator = Simulator(plant, dumped)
+    plant.set_payload_until(dumped, math.inf)
+    assert body.get_mass(plant.GetSubsystemContext(mbp, dumped)) == full
+    plant.advance_to(simulator, 0.2)
+    assert body.get_mass(plant.GetSubsystemContext(mbp, dumped)) == full
+    plant.set_payload_until(dumped, 0.2)
+    plant.advance_to(simulator, 0.2 + plant.params.bodies.dump_duration_s + 0.01)
+    assert body.get_mass(plant.GetSubsystemContext(mbp, dumped)) == 0.0
+    assert plant.total_mass(dumped) == pytest.approx(plant.total_mass(loaded) - full)
+    with pytest.raises(ValueError, match="NaN"):
+        plant.set_payload_until(dumped, math.nan)
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_payload_change_shows_in_the_mass_and_the_speed_response(mode):
     """(d) Dumped at 2 s while driving at a constant 25 kN: CalcTotalMass goes 26 t -> 20 t and the

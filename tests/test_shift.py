@@ -1,7 +1,7 @@
 """A working shift (``wl-drake operate``, issue 14): cycles in a row from where the machine stands,
 unreachable trucks skipped, ``--resume`` equal to an uninterrupted shift, the truck in the Context.
 
-The shifts here run on the kinematic plant. Planning dominates their cost (~17 s per cycle), so a
+The shifts here run on the kinematic plant, one on the multibody plant. Planning dominates their cost (~17 s per cycle), so a
 cycle planned once is not planned again for the same (truck, start pose, start time, knot hint): a
 resumed shift, whose starts equal the uninterrupted one's when it is right, gets the same plans,
 and a start that differed would miss the memo and plan anew.
@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from wl_drake.analysis.shift import (
+    SHIFT_EXTRA_KNOTS,
     STATE_NAME,
     WALL_COLUMNS,
     ShiftJob,
@@ -23,7 +24,7 @@ from wl_drake.analysis.shift import (
 )
 from wl_drake.analysis.shift.figure import read_paths, shift_figure, shift_html
 from wl_drake.cli import main
-from wl_drake.control import SafetySupervisor
+from wl_drake.control import ReplanSettings, SafetySupervisor
 from wl_drake.plants import make_highfidelity_plant
 from wl_drake.sim import CycleSettings, build_loading_cycle
 from wl_drake.sim.snapshot import load_object, restore_snapshot
@@ -118,6 +119,53 @@ def test_the_shift_figure_and_summary(shifts, default_scenario):
     assert shift_html(a, default_scenario, a / "shift.html").stat().st_size > 1_000_000
 
 
+@pytest.fixture(scope="module")
+def multibody_shifts(default_scenario, tmp_path_factory):
+    """``shifts`` on the multibody plant, with ``operate``'s replanning: its first cycle starts where the
+    kinematic one's does (the memo's plan)."""
+    a, b = tmp_path_factory.mktemp("mb_shift_a"), tmp_path_factory.mktemp("mb_shift_b")
+    trucks = [NOMINAL, MOVED]
+    settings = CycleSettings(lateral_offset=0.3, replan=ReplanSettings("deviation", extra_knots=list(SHIFT_EXTRA_KNOTS)))
+
+    def job(trucks):
+        return ShiftJob(default_scenario, trucks, "lpv", "multibody", settings, SHIFT)
+
+    run_shift(job(trucks), a)
+    run_shift(job(trucks[:1]), b)
+    run_shift(job(trucks), b, resume=True)
+    return a, b, settings
+
+
+def test_a_multibody_shift_loads_dumps_and_resumes(multibody_shifts):
+    a, b, settings = multibody_shifts
+    ra, rb = read_rows(a / "cycles.csv"), read_rows(b / "cycles.csv")
+    assert [r["status"] for r in ra] == [r["status"] for r in rb] == ["completed", "completed"]
+    for r in ra:
+        # The plant's own drive and brake forces: the loaded half needs more traction than the empty one
+        # can brake back, and each cycle carries the full payload out and back empty.
+        assert r["payload_t"] == 6.0 and r["min_clearance_m"] > 0.3
+        assert r["traction_work_kj"] > r["braking_work_kj"] > 0.0
+    assert ra[0]["traction_work_kj"] != ra[1]["traction_work_kj"]
+    strip = WALL_COLUMNS
+    assert {k: v for k, v in ra[0].items() if k not in strip} == {k: v for k, v in rb[0].items() if k not in strip}
+    # Resumed after cycle 1: the same start, so the same plan; the contact solver's step memory is the one
+    # value a snapshot cannot copy (wl_drake.sim.snapshot), so the second cycle agrees to its round-off.
+    assert [ra[1][f"start_{k}"] for k in "xy"] == [rb[1][f"start_{k}"] for k in "xy"]
+    assert (ra[1]["N0"], ra[1]["N1"]) == (rb[1]["N0"], rb[1]["N1"])
+    assert rb[1]["mean_error_m"] == pytest.approx(ra[1]["mean_error_m"], abs=1e-3)
+    assert rb[1]["traction_work_kj"] == pytest.approx(ra[1]["traction_work_kj"], rel=1e-3)
+    # The shift's last event is in the saved Context: dumped at the truck of cycle 2, back at the pile empty.
+    saved = load_object(a / STATE_NAME)
+    diagram, systems = build_loading_cycle(saved.scenario, saved.plan, plant="multibody", settings=settings,
+                                           log_forces=True)
+    context = diagram.CreateDefaultContext()
+    restore_snapshot(context, saved.snapshot)
+    plant = systems.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    assert plant.payload_until(plant_context) == pytest.approx(saved.plan.half_end(0))
+    assert plant.model.payload.get_mass(plant.GetSubsystemContext(plant.model.plant, plant_context)) == 0.0
+
+
 def test_an_unreachable_truck_is_skipped_with_its_reason_and_the_next_cycle_runs(default_scenario, tmp_path):
     # Turned 0.5 rad towards the pile the unloading pose needs a tighter turn than 7.9 m (docs/operation.md).
     unreachable = TruckPose(NOMINAL.x, NOMINAL.y, NOMINAL.yaw + 0.5)
@@ -187,7 +235,7 @@ def test_the_point_mass_energy_of_a_speed_up_and_stop_is_its_kinetic_energy():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--plant", "multibody"], "invalid choice"),
+    (["--plant", "rigid"], "invalid choice"),
     (["--truck-region", "0", "1", "5", "4", "--truck-yaw-range", "0.5"], "--truck-region: region: must be"),
     (["--truck-region", "0", "3", "10", "13", "--truck-yaw-range", "4"], "--truck-yaw-range"),
     ([], "no truck_placement region"),
@@ -250,3 +298,21 @@ def test_a_start_a_few_centimetres_inside_the_safety_distance_plans_when_it_rega
     floor = regain_floor(c0, sc.safety_distance, half.N)
     assert np.all(knots >= floor - 1e-3)
     assert np.all(knots[REGAIN_KNOTS + 1:-1] >= sc.safety_distance - 1e-3)  # D held past the ramp
+
+
+def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default_scenario):
+    import pickle
+
+    from wl_drake.plants import make_multibody_plant
+    from wl_drake.sim.snapshot import NotCopied, take_snapshot
+
+    plant = make_multibody_plant(default_scenario.vehicle, payload_until_s=20.0)
+    context = plant.CreateDefaultContext()
+    snap = pickle.loads(pickle.dumps(take_snapshot(context)))
+    assert [v.type_name for v in snap.abstract if isinstance(v, NotCopied)] == [
+        "drake::Value<drake::multibody::internal::DiscreteStepMemory>"]
+    plant.set_payload_until(context, -100.0)
+    restore_snapshot(context, snap)
+    assert plant.payload_until(context) == 20.0
+    assert plant.model.payload.get_mass(plant.GetSubsystemContext(plant.model.plant, context)) == \
+        plant.params.bodies.payload_mass

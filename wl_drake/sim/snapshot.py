@@ -4,16 +4,39 @@ Every system keeps its run state in the Context (continuous, discrete and abstra
 parameters such as the high-fidelity plant's dump time), so a :class:`ContextSnapshot` of the
 root context and a fresh diagram of the same build continue a run where it was saved. The
 loggers' records are not in it: a shift drains them after every cycle.
+
+One kind of value is not copied: an abstract state whose C++ type has no Python binding. The one
+met is the MultibodyPlant's ``DiscreteStepMemory`` (what its discrete contact solver keeps of the
+last step); a restored context keeps the fresh diagram's value there, so the multibody plant's first
+step after a restore is solved as a first step, and a resumed run differs from an uninterrupted one
+by that step's round-off rather than not at all.
 """
 
 from __future__ import annotations
 
 import copy
 import pickle
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class NotCopied:
+    """Stands in a snapshot for an abstract state value Python cannot read (its type's name)."""
+
+    type_name: str
+
+
+def _abstract_value(context, i: int):
+    value = context.get_abstract_state(i)
+    try:
+        return copy.deepcopy(value.get_value())
+    except RuntimeError as e:  # a C++ type without a Python binding (the module docstring)
+        found = re.search(r"`(drake::Value<.*?>)`", str(e))
+        return NotCopied(found.group(1) if found else type(value).__name__)
 
 
 @dataclass
@@ -33,8 +56,7 @@ def take_snapshot(context) -> ContextSnapshot:
         time=float(context.get_time()),
         continuous=context.get_continuous_state_vector().CopyToVector(),
         discrete=[context.get_discrete_state(i).CopyToVector() for i in range(context.num_discrete_state_groups())],
-        abstract=[copy.deepcopy(context.get_abstract_state(i).get_value())
-                  for i in range(context.num_abstract_states())],
+        abstract=[_abstract_value(context, i) for i in range(context.num_abstract_states())],
         numeric_parameters=[context.get_numeric_parameter(i).CopyToVector()
                             for i in range(context.num_numeric_parameter_groups())],
     )
@@ -53,7 +75,8 @@ def restore_snapshot(context, snap: ContextSnapshot) -> None:
     for i, v in enumerate(snap.discrete):
         context.SetDiscreteState(i, v)
     for i, v in enumerate(snap.abstract):
-        context.SetAbstractState(i, copy.deepcopy(v))
+        if not isinstance(v, NotCopied):
+            context.SetAbstractState(i, copy.deepcopy(v))
     for i, v in enumerate(snap.numeric_parameters):
         context.get_mutable_numeric_parameter(i).SetFromVector(v)
 

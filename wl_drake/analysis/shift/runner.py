@@ -40,14 +40,14 @@ from wl_drake.analysis.shift.rows import cycle_row, read_rows, skipped_row, summ
 from wl_drake.analysis.shift.settings import ShiftSettings
 from wl_drake.errors import UserError
 from wl_drake.planning import PlannerOptions
-from wl_drake.sim import CycleSettings, advance, build_loading_cycle, collect_result, initial_state
+from wl_drake.sim import PLANTS, CycleSettings, advance, build_loading_cycle, collect_result, initial_state
 from wl_drake.sim.snapshot import load_object, restore_snapshot, save_object, take_snapshot
 from wl_drake.site.truck import TruckPose
 
 CYCLES_NAME, SUMMARY_NAME, STATE_NAME, PATHS_NAME = "cycles.csv", "shift.json", "shift_state.pkl", "paths.csv"
-SHIFT_PLANTS = ("kinematic", "highfidelity")
-"""Plants a shift runs on: the multibody plant's payload is a model-level mass it changes in its own
-stepping (``advance_to``), not yet driven by the shift's events."""
+SHIFT_PLANTS = PLANTS
+"""Plants a shift runs on: every plant of :data:`~wl_drake.sim.PLANTS`. The shift loads and dumps
+through the plant's ``set_payload_until`` (the kinematic plant has no payload)."""
 PATH_PERIOD_S = 0.5
 """Rate of the driven paths kept for the shift figure (s)."""
 
@@ -155,8 +155,7 @@ def run_shift(job: ShiftJob, out: Path, *, resume: bool = False, progress=None) 
                   planner=job.planner or PlannerOptions())
     job.shift.validate()
     if job.plant not in SHIFT_PLANTS:
-        raise UserError(f"--plant {job.plant}: a shift runs on {' or '.join(SHIFT_PLANTS)} (the multibody plant's "
-                        f"payload is not yet driven by the shift's load and dump events)")
+        raise UserError(f"--plant {job.plant}: a shift runs on {', '.join(SHIFT_PLANTS)}")
     if job.settings.mpc.obstacle_rows:
         raise UserError("mpc.obstacle_rows: the trackers' clearance rows are built for a fixed obstacle set; a shift "
                         "moves the truck every cycle (the supervisor guards it): turn them off")

@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wl_drake.plants.highfidelity.params import (
     DrivetrainParams,
@@ -50,8 +50,8 @@ from wl_drake.plants.highfidelity.physics import (
 )
 from wl_drake.plants.multibody.model import StateIndex
 
-PayloadSchedule = Callable[[float], float]
-"""Payload mass on board (kg) for the step starting at time t (s)."""
+PayloadSchedule = Callable[[float, float], float]
+"""Payload mass on board (kg) for the step starting at time t (s), the payload dumped from t_u (s)."""
 Statics = Callable[[float], tuple[tuple[float, float], tuple[float, float]]]
 """Static axle loads (N_r, N_f) (N) and loaded tyre radii (r_r, r_f) (m) for a payload mass (kg)."""
 _COMMAND_BOUND = 1e12  # N: a traction command beyond this acts as this
@@ -84,12 +84,15 @@ class Drivetrain(LeafSystem):
 
     Inputs ``traction_cmd`` (N) and ``plant_state`` (the MultibodyPlant's [q; v]); outputs
     ``wheel_torques`` (N m, :data:`~wl_drake.plants.multibody.model.WHEEL_NAMES` order),
-    ``traction_force`` (F_drive, N) and ``brake_force`` (F_brake, N). Discrete state [l_t, l_b].
+    ``traction_force`` (F_drive, N) and ``brake_force`` (F_brake, N). Discrete state [l_t, l_b];
+    numeric parameter ``payload_until`` [t_u] (s, eq. H1: the axle loads and tyre radii follow the
+    payload), ``payload_until_s`` by default: a working shift sets it in the Context at every load
+    and dump.
     """
 
     def __init__(self, *, drivetrain: DrivetrainParams, steering: SteeringParams, friction_coefficient: float,
                  rolling_resistance: float, rolling_resistance_speed: float, period: float, index: StateIndex,
-                 state_size: int, payload: PayloadSchedule, statics: Statics):
+                 state_size: int, payload: PayloadSchedule, statics: Statics, payload_until_s: float = 0.0):
         super().__init__()
         self._drivetrain, self._steering = drivetrain, steering
         self._tire = TireParams(friction_coefficient=friction_coefficient)
@@ -101,11 +104,20 @@ class Drivetrain(LeafSystem):
         self._cmd_port = self.DeclareVectorInputPort("traction_cmd", 1)
         self._x_port = self.DeclareVectorInputPort("plant_state", state_size)
         self._levels = self.DeclareDiscreteState(2)
+        self._payload_until = self.DeclareNumericParameter(BasicVector([float(payload_until_s)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         depends = {self.xd_ticket(), self.input_port_ticket(self._x_port.get_index()), self.time_ticket()}
         self.DeclareVectorOutputPort("wheel_torques", 4, self._calc_torques, prerequisites_of_calc=depends)
         self.DeclareVectorOutputPort("traction_force", 1, self._calc_signal(0), prerequisites_of_calc=depends)
         self.DeclareVectorOutputPort("brake_force", 1, self._calc_signal(1), prerequisites_of_calc=depends)
+
+    def payload_until(self, context) -> float:
+        """t_u of eq. (H1) in this system's ``context`` (s)."""
+        return float(context.get_numeric_parameter(self._payload_until).GetAtIndex(0))
+
+    def set_payload_until(self, context, t_until: float) -> None:
+        """Set t_u in this system's ``context``: ``inf`` keeps the bucket full."""
+        context.get_mutable_numeric_parameter(self._payload_until).SetAtIndex(0, float(t_until))
 
     def set_rest(self, context) -> None:
         """No traction or brake force (this system's own ``context``)."""
@@ -129,7 +141,7 @@ class Drivetrain(LeafSystem):
         levels = context.get_discrete_state(self._levels).value()
         x = self._x_port.Eval(context).tolist()
         v = rear_axle_speed(x, self._index)
-        loads, radii = self._statics(self._payload(context.get_time()))
+        loads, radii = self._statics(self._payload(context.get_time(), self.payload_until(context)))
         capacity = self._mu * (loads[0] + loads[1])
         limit = traction_limit(v, loads[0] + loads[1], d, self._tire)
         drive = min(max(levels[0] * d.max_traction_force, -limit), limit)

@@ -19,12 +19,14 @@ Ports (those of :mod:`wl_drake.plants.interface`): inputs ``traction_cmd`` (N),
 ``MeshcatVisualizer``), ``plant_state`` (the MultibodyPlant's [q; v]) and ``contact_results``.
 The MultibodyPlant is discrete and its outputs are sampled, so no output feeds through an input.
 
-Payload (eq. H1 of the high-fidelity plant): on board until ``payload_until_s``, then dumped over
-``bodies.dump_duration_s`` in ``bodies.dump_steps`` equal steps of the payload body's mass. The mass
-is a Drake parameter, which only the application may change, between ``AdvanceTo`` calls (Drake
-issue 13289): :meth:`MultibodyWheelLoader.set_initial_state` sets it for the context's time and
-:meth:`MultibodyWheelLoader.advance_to` steps a Simulator to a time through the dump instants.
-A bare ``Simulator.AdvanceTo`` keeps the payload of the start.
+Payload (eq. H1 of the high-fidelity plant): on board until t_u, then dumped over
+``bodies.dump_duration_s`` in ``bodies.dump_steps`` equal steps of the payload body's mass. t_u is
+a numeric parameter in the Context (the drivetrain's ``payload_until``, ``payload_until_s`` by
+default; :meth:`MultibodyWheelLoader.set_payload_until` moves it, as a working shift does at every
+load and dump). The mass is a Drake parameter, which only the application may change, between
+``AdvanceTo`` calls (Drake issue 13289): :meth:`MultibodyWheelLoader.set_initial_state` sets it
+for the context's time and :meth:`MultibodyWheelLoader.advance_to` steps a Simulator to a time
+through the dump instants. A bare ``Simulator.AdvanceTo`` keeps the payload of the start.
 """
 
 from __future__ import annotations
@@ -91,7 +93,8 @@ class MultibodyWheelLoader(Diagram):
             drivetrain=p.drivetrain, steering=p.steering, friction_coefficient=p.wheels.friction_coefficient,
             rolling_resistance=p.wheels.rolling_resistance if point else 0.0,
             rolling_resistance_speed=p.wheels.rolling_resistance_speed, period=p.time_step, index=model.index,
-            state_size=size, payload=self.payload_on_board, statics=self.statics))
+            state_size=size, payload=self.payload_on_board, statics=self.statics,
+            payload_until_s=self.payload_until_s))
         self._servo = builder.AddNamedSystem("articulation_servo",
                                              ArticulationServo(steering=p.steering, period=p.time_step))
         sensors = builder.AddNamedSystem("sensors", Measurement(
@@ -131,13 +134,14 @@ class MultibodyWheelLoader(Diagram):
 
     # -- payload ---------------------------------------------------------------
 
-    def payload_on_board(self, t: float) -> float:
+    def payload_on_board(self, t: float, until: float | None = None) -> float:
         """Payload mass (kg) for the step that starts at time ``t``: eq. (H1) in ``dump_steps`` steps.
 
-        ``m_pay`` for t < t_u; then ``m_pay (1 - (k + 1) / n)`` over ``[t_u + k T_d / n, t_u + (k + 1) T_d / n)``.
+        ``m_pay`` for t < t_u; then ``m_pay (1 - (k + 1) / n)`` over ``[t_u + k T_d / n, t_u + (k + 1) T_d / n)``;
+        ``until`` = t_u (default ``payload_until_s``).
         """
         b = self.params.bodies
-        late = t - self.payload_until_s
+        late = t - (self.payload_until_s if until is None else until)
         if late < 0.0:
             return b.payload_mass
         if b.dump_duration_s <= 0.0:
@@ -146,18 +150,32 @@ class MultibodyWheelLoader(Diagram):
         k = math.floor(late / step + 1e-9)
         return b.payload_mass * max(0.0, 1.0 - (k + 1) / b.dump_steps)
 
-    def payload_change_times(self) -> list[float]:
-        """The instants (s) at which :meth:`payload_on_board` changes."""
+    def payload_change_times(self, until: float | None = None) -> list[float]:
+        """The instants (s) at which :meth:`payload_on_board` changes (``until`` as there)."""
         b = self.params.bodies
-        if b.payload_mass == 0.0:
+        until = self.payload_until_s if until is None else until
+        if b.payload_mass == 0.0 or not math.isfinite(until):
             return []
         steps = 1 if b.dump_duration_s <= 0.0 else b.dump_steps
-        return [self.payload_until_s + k * b.dump_duration_s / steps for k in range(steps)]
+        return [until + k * b.dump_duration_s / steps for k in range(steps)]
+
+    def payload_until(self, context) -> float:
+        """t_u of eq. (H1) in this plant's ``context`` (s)."""
+        return self._drivetrain.payload_until(self.GetSubsystemContext(self._drivetrain, context))
+
+    def set_payload_until(self, context, t_until: float) -> None:
+        """Set t_u in this plant's ``context``: ``inf`` loads the bucket (it stays full), the current time
+        dumps it (over ``dump_duration_s``), and sets the payload body's mass for the context's time.
+        A shift's event, between ``AdvanceTo`` calls (the high-fidelity plant's method of that name)."""
+        if math.isnan(t_until):
+            raise ValueError("payload_until: must not be NaN")
+        self._drivetrain.set_payload_until(self.GetMutableSubsystemContext(self._drivetrain, context), t_until)
+        self.apply_payload(context)
 
     def apply_payload(self, context) -> None:
         """Set the payload body's mass for the time of ``context`` (this plant's own context)."""
         mbp_context = self.GetMutableSubsystemContext(self.model.plant, context)
-        mass = self.payload_on_board(context.get_time())
+        mass = self.payload_on_board(context.get_time(), self.payload_until(context))
         if self.model.payload.get_mass(mbp_context) != mass:
             self.model.payload.SetMass(mbp_context, mass)
 
@@ -169,7 +187,7 @@ class MultibodyWheelLoader(Diagram):
         root = simulator.get_mutable_context()
         context = self.GetMyMutableContextFromRoot(root)
         self.apply_payload(context)
-        for change in self.payload_change_times():
+        for change in self.payload_change_times(self.payload_until(context)):
             if root.get_time() < change < t:
                 simulator.AdvanceTo(change)
                 self.apply_payload(context)
@@ -246,7 +264,7 @@ class MultibodyWheelLoader(Diagram):
         actuators at rest, parking brake off. ``context`` is this plant's own context.
         """
         self.apply_payload(context)
-        payload = self.payload_on_board(context.get_time())
+        payload = self.payload_on_board(context.get_time(), self.payload_until(context))
         self._prepare_radii()
         self.place(context, x, v, self.axle_stiffness(payload))
 
