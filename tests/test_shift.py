@@ -236,6 +236,7 @@ def test_the_point_mass_energy_of_a_speed_up_and_stop_is_its_kinetic_energy():
 
 @pytest.mark.parametrize("argv, message", [
     (["--plant", "rigid"], "invalid choice"),
+    (["--speed-margin", "0.7", "--truck-region", "0", "3", "10", "13"], "--speed-margin: speed_margin: must be in"),
     (["--truck-region", "0", "1", "5", "4", "--truck-yaw-range", "0.5"], "--truck-region: region: must be"),
     (["--truck-region", "0", "3", "10", "13", "--truck-yaw-range", "4"], "--truck-yaw-range"),
     ([], "no truck_placement region"),
@@ -316,3 +317,43 @@ def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default
     assert plant.payload_until(context) == 20.0
     assert plant.model.payload.get_mass(plant.GetSubsystemContext(plant.model.plant, context)) == \
         plant.params.bodies.payload_mass
+
+
+def test_a_speed_margin_plans_below_the_limits(default_scenario):
+    from dataclasses import asdict, replace
+
+    from wl_drake.analysis.shift.planning import plan_shift_cycle
+    from wl_drake.planning import PlannerOptions
+
+    sc, m = default_scenario, 0.2
+    cp = plan_shift_cycle(sc, NOMINAL, sc.loading_pose, 0.0, cfg=PlannerOptions(),
+                          settings=replace(SHIFT, speed_margin=m))
+    assert cp.plan is not None and cp.plan.vehicle == asdict(sc.vehicle)  # the machine's, for the trackers
+    p = sc.vehicle
+    fastest = max(float(np.abs(h.u[:, 0]).max()) for h in cp.plan.halves)
+    steepest = max(float(np.abs(np.diff(h.u[:, 0])).max()) / h.Ts for h in cp.plan.halves)
+    assert fastest <= (1 - m) * p.v_max + 1e-6 and steepest <= (1 - m) * p.a_max + 1e-6
+    # The margin is what binds: the halves are the shortest at the reduced speed rate.
+    assert steepest > 0.95 * (1 - m) * p.a_max
+
+
+def test_a_half_that_does_not_plan_with_the_margin_is_planned_at_the_limits(default_scenario, monkeypatch):
+    import wl_drake.analysis.shift.planning as planning
+    from wl_drake.errors import PlanningError
+
+    p = default_scenario.vehicle
+    calls = []
+
+    def fake(name, a, b, Ts, vehicle, *args, **kw):
+        calls.append(vehicle.v_max)
+        if vehicle.v_max < p.v_max or kw.get("n_max") == 1:
+            raise PlanningError(f"no plan at v_max {vehicle.v_max:g}")
+        return "found"
+
+    monkeypatch.setattr(planning, "plan_half_shortest", fake)
+    from dataclasses import replace
+    limits = [replace(p, v_max=0.8 * p.v_max, a_max=0.8 * p.a_max), p]
+    assert planning._shortest("h", None, None, 0.2, limits, [], 1.0, None, 100, None, regain=False) == "found"
+    assert calls == [0.8 * p.v_max, p.v_max]
+    with pytest.raises(PlanningError, match=f"v_max {p.v_max:g}"):  # the machine's limits' reason
+        planning._shortest("h", None, None, 0.2, limits, [], 1.0, None, 1, None, regain=False)

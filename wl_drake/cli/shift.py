@@ -66,6 +66,10 @@ def add_operate(subparsers) -> None:
     parser.add_argument("--max-iterations", type=positive_int, default=None,
                         help=f"IPOPT's limit per try of the shortest-half search (default: "
                              f"{ShiftSettings().search_iterations})")
+    parser.add_argument("--speed-margin", type=finite_float, default=None, metavar="F",
+                        help="fraction of the top speed and speed rate held back when planning each cycle, in "
+                             f"[0, 0.5] (default: {ShiftSettings().speed_margin:g}; 0 plans at the limits; the "
+                             "trackers keep them)")
     parser.add_argument("--resume", action="store_true",
                         help="continue the shift in --out from its last finished cycle (same options)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
@@ -117,10 +121,13 @@ def cmd_operate(args: argparse.Namespace) -> int:
     shift = ShiftSettings()
     if args.max_iterations is not None:
         shift.search_iterations = args.max_iterations
+    if args.speed_margin is not None:
+        shift.speed_margin = args.speed_margin
     try:
         shift.validate()
     except ValueError as e:
-        raise UserError(f"--max-iterations: {e}") from None
+        flag = "--speed-margin" if str(e).startswith("speed_margin") else "--max-iterations"
+        raise UserError(f"{flag}: {e}") from None
     out = Path(args.out)
     check_shift_folder(out, args.resume)
     if args.html:

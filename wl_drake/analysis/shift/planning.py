@@ -3,7 +3,9 @@ r"""Planning one cycle of a shift: from where the machine stands to this cycle's
 Half 0 runs from the measured pose (at rest, its articulation clipped to the planner's limit) to
 the unloading pose of the truck where it stands; half 1 from there to the pile's loading pose.
 Each half is the shortest that plans (:func:`~wl_drake.planning.shortest.plan_half_shortest`),
-so a cycle takes as long as the machine needs. A cycle that does not plan is refused with the
+so a cycle takes as long as the machine needs; with ``ShiftSettings.speed_margin`` m, the shortest
+under ``(1 - m) v_max`` and ``(1 - m) a_max`` (the machine's own limits when that does not plan),
+which leaves the trackers speed to catch up. A cycle that does not plan is refused with the
 planner's reason; a skipped cycle is then *confirmed*: planned once more from the nominal loading
 pose with the iteration limit raised, and unreachable only when that fails too.
 """
@@ -65,12 +67,14 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
     search = replace(cfg, max_iterations=settings.search_iterations)
     ends = [(start_pose(start, placed, cfg), np.asarray(placed.unloading_pose, float)),
             (np.asarray(placed.unloading_pose, float), np.asarray(placed.loading_pose, float))]
+    m = settings.speed_margin
+    # The margin's limits first, then the machine's (a half that plans only at the limits still runs).
+    limits = [replace(p, v_max=(1.0 - m) * p.v_max, a_max=(1.0 - m) * p.a_max), p] if m > 0.0 else [p]
     halves, attempts = [], 0
     for h, (name, (a, b)) in enumerate(zip(HALF_NAMES, ends)):
         try:
-            # Half 0 starts where the machine stopped, which may be a few centimetres inside D.
-            found = plan_half_shortest(name, a, b, Ts, p, rects, D, search, n_max=n_max,
-                                       n_start=n_start[h] if n_start else None, regain=h == 0)
+            found = _shortest(name, a, b, Ts, limits, rects, D, search, n_max, n_start[h] if n_start else None,
+                              regain=h == 0)
         except PlanningError as e:
             attempts += 1
             confirmed = not _plans_from_nominal(placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations))
@@ -83,6 +87,18 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
     plan = Plan(scenario=placed.name, scenario_sha256=placed.sha256(), Ts=Ts, N=placed.planner.N, vehicle=asdict(p),
                 halves=halves, articulation_margin=float(cfg.articulation_margin), t0=float(t0))
     return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in halves))
+
+
+def _shortest(name, a, b, Ts, limits, rects, D, cfg, n_max, n_start, *, regain):
+    """The shortest half under the first of ``limits`` (vehicle parameters) that plans it; the last one's error."""
+    # Half 0 starts where the machine stopped, which may be a few centimetres inside D (regain).
+    kw = dict(n_max=n_max, n_start=n_start, regain=regain)
+    for p in limits[:-1]:
+        try:
+            return plan_half_shortest(name, a, b, Ts, p, rects, D, cfg, **kw)
+        except PlanningError:
+            pass
+    return plan_half_shortest(name, a, b, Ts, limits[-1], rects, D, cfg, **kw)
 
 
 def _plans_from_nominal(placed, half: int, n_max: int, cfg: PlannerOptions) -> bool:

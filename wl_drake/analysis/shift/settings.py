@@ -26,6 +26,13 @@ class ShiftSettings:
     into the truck (m); farther, the cycle moved nothing."""
     settle_speed_m_s: float = 0.05
     """The machine is at rest at a cycle's end below this speed (m/s); the next cycle is planned from rest."""
+    speed_margin: float = 0.2
+    """Fraction of the machine's top speed ``v_max`` and speed rate ``a_max`` held back when a cycle's
+    halves are planned (-): the trackers and the replans keep the full limits, so the margin is speed
+    left to catch up with the plan. 0 plans at the limits. A half that does not plan with the margin
+    is planned without it before the cycle is skipped. In the 20-cycle LPV-MPC shifts
+    (docs/operation.md) 0.2 had no safe stop on either site and within 4 % of the most cycles per
+    hour (0.1's on the default site: 114.5 against 109.8; 0.1 stopped five times on the quarry)."""
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
@@ -33,3 +40,4 @@ class ShiftSettings:
         checks.integer_in(self, "search_iterations", 10, 100_000)
         checks.integer_in(self, "confirm_iterations", 10, 1_000_000)
         checks.positive(self, "dump_tolerance_m", "settle_speed_m_s")
+        checks.in_range(self, "speed_margin", 0.0, 0.5)
