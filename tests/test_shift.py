@@ -8,6 +8,8 @@ and a start that differed would miss the memo and plan anew.
 """
 
 import math
+import pickle
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
@@ -22,12 +24,15 @@ from wl_drake.analysis.shift import (
     read_rows,
     run_shift,
 )
+import wl_drake.analysis.shift.planning as planning
 from wl_drake.analysis.shift.figure import read_paths, shift_figure, shift_html
 from wl_drake.cli import main
 from wl_drake.control import ReplanSettings, SafetySupervisor
-from wl_drake.plants import make_highfidelity_plant
+from wl_drake.errors import PlanningError
+from wl_drake.planning import PlannerOptions
+from wl_drake.plants import make_highfidelity_plant, make_multibody_plant
 from wl_drake.sim import CycleSettings, build_loading_cycle
-from wl_drake.sim.snapshot import load_object, restore_snapshot
+from wl_drake.sim.snapshot import NotCopied, load_object, restore_snapshot, take_snapshot
 from wl_drake.site.truck import TruckPose, place_truck
 
 NOMINAL = TruckPose(3.7, 12.2, math.pi)
@@ -280,7 +285,6 @@ def test_validate_prints_the_truck_placement(default_scenario):
 def test_a_start_a_few_centimetres_inside_the_safety_distance_plans_when_it_regains_it(default_scenario):
     """A machine stops where its tracker let it: 0.25 m nearer the pile than the loading pose, the
     front axle is inside the 1 m safety distance; the half regains it over its first knots."""
-    from wl_drake.errors import PlanningError
     from wl_drake.planning import plan_half, point_clearances
     from wl_drake.planning.plan import REGAIN_KNOTS, regain_floor, verify_half
 
@@ -302,11 +306,6 @@ def test_a_start_a_few_centimetres_inside_the_safety_distance_plans_when_it_rega
 
 
 def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default_scenario):
-    import pickle
-
-    from wl_drake.plants import make_multibody_plant
-    from wl_drake.sim.snapshot import NotCopied, take_snapshot
-
     plant = make_multibody_plant(default_scenario.vehicle, payload_until_s=20.0)
     context = plant.CreateDefaultContext()
     snap = pickle.loads(pickle.dumps(take_snapshot(context)))
@@ -320,14 +319,9 @@ def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default
 
 
 def test_a_speed_margin_plans_below_the_limits(default_scenario):
-    from dataclasses import asdict, replace
-
-    from wl_drake.analysis.shift.planning import plan_shift_cycle
-    from wl_drake.planning import PlannerOptions
-
     sc, m = default_scenario, 0.2
-    cp = plan_shift_cycle(sc, NOMINAL, sc.loading_pose, 0.0, cfg=PlannerOptions(),
-                          settings=replace(SHIFT, speed_margin=m))
+    cp = planning.plan_shift_cycle(sc, NOMINAL, sc.loading_pose, 0.0, cfg=PlannerOptions(),
+                                   settings=replace(SHIFT, speed_margin=m))
     assert cp.plan is not None and cp.plan.vehicle == asdict(sc.vehicle)  # the machine's, for the trackers
     p = sc.vehicle
     fastest = max(float(np.abs(h.u[:, 0]).max()) for h in cp.plan.halves)
@@ -338,9 +332,6 @@ def test_a_speed_margin_plans_below_the_limits(default_scenario):
 
 
 def test_a_half_that_does_not_plan_with_the_margin_is_planned_at_the_limits(default_scenario, monkeypatch):
-    import wl_drake.analysis.shift.planning as planning
-    from wl_drake.errors import PlanningError
-
     p = default_scenario.vehicle
     calls = []
 
@@ -351,7 +342,6 @@ def test_a_half_that_does_not_plan_with_the_margin_is_planned_at_the_limits(defa
         return "found"
 
     monkeypatch.setattr(planning, "plan_half_shortest", fake)
-    from dataclasses import replace
     limits = [replace(p, v_max=0.8 * p.v_max, a_max=0.8 * p.a_max), p]
     assert planning._shortest("h", None, None, 0.2, limits, [], 1.0, None, 100, None, regain=False) == "found"
     assert calls == [0.8 * p.v_max, p.v_max]
