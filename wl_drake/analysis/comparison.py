@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from wl_drake import strict_json
 from wl_drake.analysis.jobs import manifest, run_cycle, say
+from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.report import angles_figure, commands_figure, tracking_figure
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
@@ -92,11 +93,11 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
         "seeds": seeds,
         "aggregate": f"mean over {seeds} seeds" if seeds > 1 else "one seed",
         "plan_articulation_margin_rad": plan.articulation_margin,
-        "results": results,
+        "results": {c: strict_json.with_null_reasons(m, METRIC_NULL_REASONS) for c, m in results.items()},
         "paper": dict(PAPER_TABLE3),
         "manifest": manifest(scenario, settings),
     }
-    (out / "comparison.json").write_text(json.dumps(doc, indent=1))
+    strict_json.write_json(out / "comparison.json", doc)
     plan.save(out / "plan.json")
     tracking_figure(plan, first_runs, scenario).savefig(out / "fig5_tracking.png", dpi=110)
     angles_figure(plan, first_runs).savefig(out / "fig6_angles.png", dpi=110)

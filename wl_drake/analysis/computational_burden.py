@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from wl_drake import strict_json
 from wl_drake.analysis.jobs import manifest, run_cycle, say
+from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.report import burden_figure
 from wl_drake.control import CONTROLLERS, controller_label
 from wl_drake.errors import UserError
@@ -67,7 +68,7 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
                 pooled[(c, N)][2].append(float(np.median(result.step_times)))
     for (c, N), (t, ms, repeat_medians) in pooled.items():
         t = np.asarray(t)
-        doc["controllers"][c][str(N)] = {
+        doc["controllers"][c][str(N)] = strict_json.with_null_reasons({
             "median_s": float(np.median(t)),
             "p5_s": float(np.percentile(t, 5)),
             "p95_s": float(np.percentile(t, 95)),
@@ -77,9 +78,9 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
             "steps": len(t),
             "solver_failures": int(sum(m["solver_failures"] for m in ms)),
             "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
-        }
+        }, METRIC_NULL_REASONS)
     doc["manifest"] = manifest(scenario, settings)
-    (out / "burden.json").write_text(json.dumps(doc, indent=1))
+    strict_json.write_json(out / "burden.json", doc)
     burden_figure(doc).savefig(out / "burden.png", dpi=110)
     return doc
 

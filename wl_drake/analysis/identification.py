@@ -24,7 +24,6 @@ starts (the best kept) is deterministic, so a seed gives the same ``model.json``
 # No ``from __future__ import annotations``: the configuration loader reads the field types at run time.
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +41,7 @@ from wl_drake.analysis.identification_runs import (
     run_experiment,
 )
 from wl_drake.analysis.outputs import write_text_atomic
+from wl_drake import strict_json
 from wl_drake.model import (
     expm,
     ArticulationModel,
@@ -247,7 +247,7 @@ def _rounded(obj):
 
 def model_json(model: IdentifiedModel) -> str:
     """The text of ``model.json``."""
-    return json.dumps(dataclasses.asdict(_rounded(model)), indent=2) + "\n"
+    return strict_json.dumps(dataclasses.asdict(_rounded(model)), indent=2) + "\n"
 
 
 def save_model(model: IdentifiedModel, path) -> Path:

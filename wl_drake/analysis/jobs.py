@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wl_drake import strict_json
+from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.metrics import compute_metrics
 from wl_drake.analysis.outputs import drake_version
 from wl_drake.analysis.report import plan_figure, run_figures
@@ -205,7 +207,7 @@ def load_result(path) -> RunResult:
 def write_run(out: Path, scenario, plan: Plan, result: RunResult, metrics: dict, settings: CycleSettings) -> None:
     metrics = dict(metrics)
     metrics["manifest"] = manifest(scenario, settings)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    strict_json.write_json(out / "metrics.json", strict_json.with_null_reasons(metrics, METRIC_NULL_REASONS))
     write_log_csv(result, out / "log.csv")
     save_result(result, out / "result.npz")
     plan.save(out / "plan.json")

@@ -35,6 +35,15 @@ from wl_drake.planning import MOVING_SPEED, Plan, cusp_count, point_clearances
 
 DIVERGENCE_M = 2.0
 """A run whose tracking error exceeds this (m) counts as diverged."""
+_NOT_FINITE = "the run's state or command became non-finite (diverged)"
+_NO_OBSTACLES = "the site has no obstacles"
+NULL_REASONS = {
+    "mean_abs_tracking_error_m": _NOT_FINITE, "max_tracking_error_m": _NOT_FINITE,
+    "mean_abs_tracking_error_front_m": _NOT_FINITE, "max_tracking_error_front_m": _NOT_FINITE,
+    "min_clearance_m": _NO_OBSTACLES, "min_footprint_clearance_m": _NO_OBSTACLES,
+    "speed_command_variation_ratio": "the plan's speeds do not vary (a ratio to zero)",
+}
+"""Why a metric is undefined (infinite in Python, null in metrics.json, beside the reason)."""
 
 
 def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:

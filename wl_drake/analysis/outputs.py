@@ -19,14 +19,17 @@ one :class:`OutputDir`:
    earlier set is left as it was, and a folder that ``__enter__`` created is removed again.
 
 So a folder holding an earlier result ends with the old set intact or the new set whole,
-never a mix. Logs that are written row by row and resumed (``sweep.csv``) are exempt from
-the move: :meth:`OutputDir.live` returns their path in the folder itself and marks them
-``unfinished`` in the manifest until the set is committed. ``add=True`` (``diagram``, ``plot``)
-adds the new files to the folder's set instead of replacing it.
+never a mix. Logs that are written row by row and resumed (``sweep.csv``; a shift's
+``cycles.csv``, ``paths.csv`` and ``shift_state.pkl``) are exempt from the move:
+:meth:`OutputDir.live` returns their path in the folder itself and marks them ``unfinished``
+in the manifest until the set is committed (a live file that was never written is left out of
+the set). ``add=True`` (``diagram``, ``plot``) adds the new files to the folder's set instead of
+replacing it.
 
 ``manifest.json``: the command line, the versions (wl_drake, Drake, Python), the scenario and
-its sha256, the start and end times (UTC), the files of the set, the unfinished ones, and
-``complete``, the last key.
+its sha256, the start and end times (UTC), the kind of set (``"shift"`` for ``operate``, whose
+``--resume`` accepts only such a folder; null for the others), the files of the set, the
+unfinished ones, and ``complete``, the last key.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ import tempfile
 import threading
 from pathlib import Path
 
+from wl_drake import strict_json
 from wl_drake.errors import UserError
 from wl_drake.version import __version__
 
@@ -221,14 +225,20 @@ class OutputDir:
         scenario: the site the outputs belong to (``name`` and ``sha256()``), for the manifest.
         add: add the new files to the folder's set (``diagram``, ``plot``) instead of
             replacing the set (every other command).
+        kind: what the set is, for the manifest (``"shift"``: a folder ``operate --resume``
+            continues), or None.
     """
 
-    def __init__(self, path, *, option: str = "--out", command_line=None, scenario=None, add: bool = False):
+    def __init__(self, path, *, option: str = "--out", command_line=None, scenario=None, add: bool = False,
+                 kind: str | None = None):
         self.path = check_folder_target(path, option)
         self.option = option
         self.command_line = list(command_line) if command_line is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]
         self.scenario = (scenario.name, scenario.sha256()) if scenario is not None else (None, None)
         self.add = add
+        self.kind = kind
+        self.files: list[str] = []
+        """The names of the set, once committed (the manifest's ``files``)."""
         self._created: list[Path] = []
         self._staging: Path | None = None
         self._live: list[str] = []
@@ -291,6 +301,7 @@ class OutputDir:
             "python": platform.python_version(),
             "scenario": self.scenario[0],
             "scenario_sha256": self.scenario[1],
+            "kind": self.kind,
             "started": self._started,
             "finished": _utc_now() if complete else None,
             "files": sorted(set(files) | (set(previous) if self.add else set())),
@@ -303,11 +314,11 @@ class OutputDir:
             last = {k: self._previous.get(k) for k in ("command_line", "started", "finished")}
             doc["earlier"] = (earlier + [last])[-20:]  # the commands whose files the folder holds
         doc["complete"] = complete  # the last key, as the manifest is the last file
-        write_text_atomic(self.path / MANIFEST_NAME, json.dumps(doc, indent=1))
+        write_text_atomic(self.path / MANIFEST_NAME, strict_json.dumps(doc, indent=1))
 
     def _commit(self) -> None:
         staged = sorted(p.name for p in self.staging.iterdir())
-        files = sorted(set(staged) | set(self._live))
+        files = sorted(set(staged) | {n for n in self._live if (self.path / n).is_file()})
         self._write_manifest(complete=False, files=files)
         for name in staged:
             os.replace(self.staging / name, self.path / name)
@@ -318,6 +329,7 @@ class OutputDir:
         shutil.rmtree(self.staging, ignore_errors=True)
         self._staging = None
         self._write_manifest(complete=True, files=files)
+        self.files = sorted(set(files) | (set(self._previous_files()) if self.add else set()))
 
     def _discard(self) -> None:
         if self._staging is not None:

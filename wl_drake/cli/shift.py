@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
-
-from wl_drake.analysis import check_file_target, say
+from wl_drake.analysis import OutputDir, check_file_target, say, staged_file
 from wl_drake.analysis.shift import (
     SHIFT_EXTRA_KNOTS,
+    SHIFT_KIND,
     SHIFT_PLANTS,
     ShiftJob,
     ShiftSettings,
     check_shift_folder,
+    no_cycle_ran,
     run_shift,
 )
 from wl_drake.analysis.shift.figure import shift_figure, shift_html
+from wl_drake.cli.commands import error
 from wl_drake.cli.options import (
     add_controller_arg,
     add_mpc_args,
@@ -28,7 +29,7 @@ from wl_drake.cli.options import (
     scenario_from_args,
     settings_from_args,
 )
-from wl_drake.errors import UserError
+from wl_drake.errors import PlanningError, UserError
 from wl_drake.planning import PlannerOptions
 from wl_drake.site.scenario import TruckPlacement
 from wl_drake.site.truck import draw_truck_poses, load_truck_poses, site_truck_pose
@@ -43,7 +44,9 @@ def add_operate(subparsers) -> None:
         description="Run K loading cycles in one diagram and one Simulator: each cycle is planned from the "
                     "machine's measured pose to this cycle's truck and back to the pile, the halves as short as "
                     "they plan; replanning 'deviation' and the supervisor on. Writes cycles.csv (row by row), "
-                    "paths.csv, shift.json, shift.png and shift_state.pkl (for --resume).")
+                    "paths.csv, shift.json, shift.png and shift_state.pkl (for --resume), and manifest.json (the "
+                    "folder is one set: complete when the shift ends). A shift in which no cycle ran (every truck "
+                    "pose skipped) exits 3.")
     add_scenario_arg(parser)
     parser.add_argument("--cycles", type=int_in(1, MAX_CYCLES), required=True, help="loading cycles to run")
     add_controller_arg(parser, help="tracker (default: lpv)")
@@ -128,17 +131,26 @@ def cmd_operate(args: argparse.Namespace) -> int:
     except ValueError as e:
         flag = "--speed-margin" if str(e).startswith("speed_margin") else "--max-iterations"
         raise UserError(f"{flag}: {e}") from None
-    out = Path(args.out)
-    check_shift_folder(out, args.resume)
+    output = OutputDir(args.out, command_line=getattr(args, "command_line", None), scenario=scenario,
+                       kind=SHIFT_KIND)
+    check_shift_folder(output.path, args.resume)
     if args.html:
         check_file_target(args.html, "--html")
     job = ShiftJob(scenario, trucks, args.controller, args.plant, settings, shift, PlannerOptions())
-    summary = run_shift(job, out, resume=args.resume, progress=None if args.quiet else say)
-    shift_figure(out, scenario)
+    with output:
+        summary = run_shift(job, output, resume=args.resume, progress=None if args.quiet else say)
+        shift_figure(output.path, scenario, into=output.staging)
+    out = output.path
     print(shift_summary(summary))
-    print(f"wrote {out}/cycles.csv, paths.csv, shift.json and shift.png")
+    print(f"wrote {out}/{', '.join(n for n in output.files)} and manifest.json")
     if args.html:
-        print(f"wrote {shift_html(out, scenario, args.html)}")
+        with staged_file(args.html, "--html") as tmp:  # whole or not at all, as run's and compare's
+            shift_html(out, scenario, tmp)
+        print(f"wrote {args.html}")
+    if no_cycle_ran(summary):
+        # The planner could plan none of the cycles: the shift's exit code is planning's (3).
+        error("no cycle ran: every truck pose was skipped (cycles.csv says why); the shift's files are written")
+        return PlanningError.exit_code
     return 0
 
 

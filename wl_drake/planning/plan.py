@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wl_drake import strict_json
 from wl_drake.errors import UserError
 from wl_drake.model import (
     Rectangle,
@@ -145,7 +146,7 @@ class Plan:
     def save(self, path: str | os.PathLike) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
+        path.write_text(strict_json.dumps(self.to_dict(), indent=1))
         return path
 
     @staticmethod

@@ -22,7 +22,6 @@ one line ``<source>: <field.path>: <problem>``. The dataclasses must carry real 
 
 import dataclasses
 import difflib
-import json
 import math
 import os
 import pathlib
@@ -33,6 +32,7 @@ import typing
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from wl_drake import strict_json
 from wl_drake.errors import UserError
 
 
@@ -309,7 +309,7 @@ def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitud
     # The checked document holds only finite numbers, so JSON text (valid YAML) carries it
     # to yaml_load_typed exactly.
     try:
-        obj = yaml_load_typed(schema=cls, data=json.dumps(data), defaults=defaults, allow_schema_with_no_yaml=True)
+        obj = yaml_load_typed(schema=cls, data=strict_json.dumps(data), defaults=defaults, allow_schema_with_no_yaml=True)
     except (RuntimeError, ValueError, TypeError) as e:  # pragma: no cover - the check comes first
         raise ConfigError(source, "", f"cannot build {cls.__name__} ({e})") from None
     validate_tree(obj, source=source)

@@ -27,7 +27,6 @@ the articulation limit and clear of the obstacles). Every problem raises
 
 import dataclasses
 import hashlib
-import json
 import math
 import os
 import pathlib
@@ -36,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wl_drake import strict_json
 from wl_drake.model import (
     Rectangle,
     VehicleParams,
@@ -244,7 +244,7 @@ class Scenario:
         for name, absent in (("ground", Ground()), ("truck_placement", TruckPlacement())):
             if content[name] == _plain(absent):
                 del content[name]
-        text = json.dumps(content, sort_keys=True, separators=(",", ":"))
+        text = strict_json.dumps(content, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

@@ -35,8 +35,9 @@ def read_paths(path: Path) -> dict[int, np.ndarray]:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
-def shift_figure(out: Path, scenario, *, save: bool = True) -> Figure:
-    """Draw ``out/shift.png`` from the shift's ``cycles.csv`` and ``paths.csv`` (Figure API, no pyplot)."""
+def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = None) -> Figure:
+    """Draw ``shift.png`` from the shift's ``cycles.csv`` and ``paths.csv`` in ``out`` (Figure API, no pyplot),
+    saved into ``into`` (default: ``out``; a command stages it there)."""
     out = Path(out)
     rows = read_rows(out / CYCLES_NAME)
     paths = read_paths(out / PATHS_NAME)
@@ -84,7 +85,7 @@ def shift_figure(out: Path, scenario, *, save: bool = True) -> Figure:
     done = sum(r["status"] == "completed" for r in rows)
     fig.suptitle(f"shift on '{scenario.name}': {done} of {len(rows)} cycles done")
     if save:
-        fig.savefig(out / FIGURE_NAME, dpi=110)
+        fig.savefig(Path(into or out) / FIGURE_NAME, dpi=110)
     return fig
 
 

@@ -156,6 +156,11 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted, or "n/a" for a figure ``shift.json`` holds as null (its ``null_reasons`` say why)."""
+    return "n/a" if value is None or (isinstance(value, float) and not math.isfinite(value)) else format(value, spec)
+
+
 def shift_table(shifts: dict[str, dict]) -> str:
     """A markdown table of ``shift.json`` summaries, one row per label (site, tracker)."""
     head = ("| shift | done / cycles | skipped (confirmed unreachable) | safe-stopped | collided | cycles/h | t/h | "
@@ -166,7 +171,7 @@ def shift_table(shifts: dict[str, dict]) -> str:
         lines.append(
             f"| {label} | {s['done']} / {s['cycles']} | {s['skipped']} ({s['skipped_confirmed_unreachable']}) | "
             f"{s['safe_stopped']} | {s['collided']} | {s['cycles_per_hour']:.1f} | {s['tonnes_per_hour']:.0f} | "
-            f"{s['traction_energy_per_tonne_kj']:.1f} | {s['braking_energy_per_tonne_kj']:.1f} | "
-            f"{s['mean_tracking_error_m']:.3f} | {s['min_clearance_m']:.2f} | {s['safe_stops']} | "
+            f"{_fmt(s['traction_energy_per_tonne_kj'], '.1f')} | {_fmt(s['braking_energy_per_tonne_kj'], '.1f')} | "
+            f"{_fmt(s['mean_tracking_error_m'], '.3f')} | {_fmt(s['min_clearance_m'], '.2f')} | {s['safe_stops']} | "
             f"{s['replans']} ({s['replan_failures']}) | {s['direction_changes_per_cycle']:.1f} |")
     return "\n".join(lines)

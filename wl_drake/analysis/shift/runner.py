@@ -19,12 +19,19 @@ Per cycle k (:func:`run_shift`):
 every cycle starts with ``Simulator.Initialize()`` (whether resumed or not), so that the
 integrator starts each cycle alike and the rows equal an uninterrupted shift's, wall-time
 columns aside.
+
+The shift's folder is one output set (:class:`~wl_drake.analysis.outputs.OutputDir`, kind
+``"shift"``): ``cycles.csv``, ``paths.csv`` and ``shift_state.pkl`` grow in place after every
+cycle, marked unfinished in ``manifest.json`` (``"complete": false``) while the shift runs;
+``shift.json`` (strict JSON: an undefined figure is null, with its reason) and the caller's
+figure are staged and moved into place at the end, and the manifest then says complete. A
+folder that held another command's set is replaced whole when the shift ends; ``--resume``
+accepts only a shift's folder.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import os
 import resource
@@ -35,6 +42,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, ExtractSimulatorConfig, Simulator
 
+from wl_drake import strict_json
+from wl_drake.analysis.outputs import OutputDir, read_manifest
 from wl_drake.analysis.shift.planning import plan_shift_cycle
 from wl_drake.analysis.shift.rows import cycle_row, read_rows, skipped_row, summarize, write_row
 from wl_drake.analysis.shift.settings import ShiftSettings
@@ -50,6 +59,14 @@ SHIFT_PLANTS = PLANTS
 through the plant's ``set_payload_until`` (the kinematic plant has no payload)."""
 PATH_PERIOD_S = 0.5
 """Rate of the driven paths kept for the shift figure (s)."""
+SHIFT_KIND = "shift"
+"""The manifest's ``kind`` of a shift's folder."""
+_NO_CYCLE = "no cycle ran (every truck pose was skipped: cycles.csv says why)"
+NULL_REASONS = {
+    "mean_tracking_error_m": _NO_CYCLE, "min_clearance_m": _NO_CYCLE,
+    "traction_energy_per_tonne_kj": "no payload moved", "braking_energy_per_tonne_kj": "no payload moved",
+}
+"""Why a figure of ``shift.json`` is null."""
 
 
 @dataclass
@@ -70,7 +87,7 @@ class ShiftJob:
         doc = {"site": self.scenario.sha256(), "controller": self.controller, "plant": self.plant,
                "settings": asdict(self.settings), "shift": asdict(self.shift), "planner": asdict(self.planner),
                "trucks": [asdict(t) for t in self.trucks[:cycles]]}
-        return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
+        return hashlib.sha256(strict_json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
 
 
 @dataclass
@@ -139,18 +156,37 @@ class _Loop:
 
 
 def check_shift_folder(out: Path, resume: bool) -> None:
-    """A new shift needs a folder without one; ``--resume`` needs one with its saved state."""
-    state = out / STATE_NAME
-    if resume and not state.exists():
+    """A new shift needs a folder without one; ``--resume`` needs a shift's folder (its manifest's kind
+    ``shift``, or, written before shifts had one, no manifest) with its saved state."""
+    out = Path(out)
+    manifest = read_manifest(out)
+    is_shift = manifest is not None and manifest.get("kind") == SHIFT_KIND
+    if resume and not (out / STATE_NAME).is_file():
         raise UserError(f"--resume: {out} holds no shift to resume (no {STATE_NAME})")
-    if not resume and (out / CYCLES_NAME).exists():
+    if resume and manifest is not None and not is_shift:
+        raise UserError(f"--resume: {out} holds no shift to resume (its manifest.json is of another command's "
+                        f"files: {' '.join(manifest.get('command_line', [])[:2]) or 'unknown'})")
+    if not resume and (is_shift or (out / CYCLES_NAME).exists()):
         raise UserError(f"--out {out} already holds a shift ({CYCLES_NAME}): pass --resume to continue it, "
                         f"or choose another folder")
 
 
-def run_shift(job: ShiftJob, out: Path, *, resume: bool = False, progress=None) -> dict:
-    """Run the shift into ``out`` (``cycles.csv``, ``paths.csv``, ``shift.json``, ``shift_state.pkl``);
-    returns the summary. ``progress``: a callable taking one line per cycle."""
+def no_cycle_ran(summary: dict) -> bool:
+    """Whether every cycle of the shift was skipped (none was planned, so none ran)."""
+    return summary["cycles"] == summary["skipped"]
+
+
+def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, progress=None) -> dict:
+    """Run the shift into ``out`` (``cycles.csv``, ``paths.csv`` when a cycle ran, ``shift.json``,
+    ``shift_state.pkl``); returns the summary. ``progress``: a callable taking one line per cycle.
+
+    ``out``: the shift's folder, or the :class:`~wl_drake.analysis.outputs.OutputDir` (kind
+    :data:`SHIFT_KIND`) of a command that opened it and stages more files (the figure) before the
+    set is committed.
+    """
+    if not isinstance(out, OutputDir):
+        with OutputDir(out, scenario=job.scenario, kind=SHIFT_KIND) as folder:
+            return run_shift(job, folder, resume=resume, progress=progress)
     job = replace(job, settings=job.settings or CycleSettings(), shift=job.shift or ShiftSettings(),
                   planner=job.planner or PlannerOptions())
     job.shift.validate()
@@ -162,9 +198,8 @@ def run_shift(job: ShiftJob, out: Path, *, resume: bool = False, progress=None) 
     if job.settings.replan.policy == "start":
         raise UserError("--replan start: every cycle of a shift is planned from the measured pose already; "
                         "use deviation (default), cusp or never")
-    out = Path(out)
+    folder, out = out, out.path
     check_shift_folder(out, resume)
-    out.mkdir(parents=True, exist_ok=True)
     loop, knots, first = None, None, 0
     if resume:
         saved: _Saved = load_object(out / STATE_NAME)
@@ -174,6 +209,9 @@ def run_shift(job: ShiftJob, out: Path, *, resume: bool = False, progress=None) 
             raise UserError(f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck "
                             f"poses or settings; give the same options")
         first, knots = saved.next_cycle, saved.knots
+    # Grown in place after every cycle, unfinished in the manifest until the shift ends.
+    cycles_csv, paths_csv, state_pkl = (folder.live(n) for n in (CYCLES_NAME, PATHS_NAME, STATE_NAME))
+    if resume:
         _truncate(out, first)
         if saved.snapshot is not None:
             loop = _Loop(job, saved.plan, saved.scenario)
@@ -192,19 +230,19 @@ def run_shift(job: ShiftJob, out: Path, *, resume: bool = False, progress=None) 
                 loop.systems.plant.set_initial_state(loop.plant_ctx, x, 0.0)
             else:
                 loop.systems.source.begin_cycle(loop.source_ctx, cp.plan, cp.scenario)
-            row = _run_cycle(loop, k, cp, truck, x, job, payload_t, out / PATHS_NAME)
-        write_row(out / CYCLES_NAME, row)
+            row = _run_cycle(loop, k, cp, truck, x, job, payload_t, paths_csv)
+        write_row(cycles_csv, row)
         save_object(_Saved(job.fingerprint(k + 1), k + 1, knots, take_snapshot(loop.root) if loop else None,
                            loop.systems.source.plan_in_force(loop.source_ctx) if loop else None,
                            loop.systems.source.source_state(loop.source_ctx).scenario if loop else None),
-                    out / STATE_NAME)
+                    state_pkl)
         if progress:
             progress(_progress_line(k, len(job.trucks), row))
-    summary = summarize(read_rows(out / CYCLES_NAME))
-    (out / SUMMARY_NAME).write_text(json.dumps({**summary, "controller": job.controller, "plant": job.plant,
-                                                "scenario": job.scenario.name, "seed": job.settings.seed,
-                                                "replan": job.settings.replan.policy,
-                                                "supervisor": job.settings.supervisor.enabled}, indent=1))
+    summary = summarize(read_rows(cycles_csv))
+    doc = {**summary, "controller": job.controller, "plant": job.plant, "scenario": job.scenario.name,
+           "seed": job.settings.seed, "replan": job.settings.replan.policy,
+           "supervisor": job.settings.supervisor.enabled}
+    strict_json.write_json(folder.staging / SUMMARY_NAME, strict_json.with_null_reasons(doc, NULL_REASONS))
     return summary
 
 

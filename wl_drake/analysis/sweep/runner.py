@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from wl_drake import strict_json
 from wl_drake.analysis.outputs import OutputDir, deferred_interrupts, write_text_atomic
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
 from wl_drake.analysis.sweep.figure import sweep_figure
@@ -72,12 +73,12 @@ PLAN_NAME = "plan.json"
 
 def plan_digest(plan: Plan) -> str:
     """Content hash of a plan (its canonical JSON)."""
-    text = json.dumps(plan.to_dict(), sort_keys=True, separators=(",", ":"))
+    text = strict_json.dumps(plan.to_dict(), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _json_normalize(obj):
-    return json.loads(json.dumps(obj, sort_keys=True))
+    return json.loads(strict_json.dumps(obj, sort_keys=True))
 
 
 @dataclass
@@ -312,8 +313,8 @@ def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, cont
                          settings=_json_normalize(asdict(settings)))
     done = _prepare(out.path, config, settings, resume)
     # What --resume continues from, in place from the start (unfinished in the manifest until the end).
-    write_text_atomic(out.live(CONFIG_NAME), json.dumps(asdict(config), indent=1))
-    write_text_atomic(out.live(PLAN_NAME), json.dumps(plan.to_dict(), indent=1))
+    write_text_atomic(out.live(CONFIG_NAME), strict_json.dumps(asdict(config), indent=1))
+    write_text_atomic(out.live(PLAN_NAME), strict_json.dumps(plan.to_dict(), indent=1))
 
     draws = draw_runs(n, seed, ranges=ranges, base=settings)
     # Run by run, all controllers of a run together: a partial sweep compares like with like.
@@ -356,7 +357,7 @@ def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_
         "horizon": config.settings.get("mpc", {}).get("horizon"),
         "wl_drake_version": __version__,
     }
-    (into / SUMMARY_NAME).write_text(json.dumps(doc, indent=1, allow_nan=False))
+    strict_json.write_json(into / SUMMARY_NAME, doc)
     sweep_figure(rows, order=config.controllers).savefig(into / FIGURE_NAME, dpi=110)
     return doc
 
