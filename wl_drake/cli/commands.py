@@ -29,6 +29,7 @@ from wl_drake.analysis import (
     burden_table,
     check_file_target,
     check_run_site,
+    check_sweep_args,
     check_sweep_folder,
     compare,
     draw_run,
@@ -280,6 +281,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     settings = settings_from_args(args)
     ranges = sweep_ranges(args)
+    check_sweep_args(args.controllers, args.plant, args.n, args.sweep_seed, args.workers, args.scheduler)
     plan = load_plan_for(scenario, args.plan, args.out, args.resume)
     out = _output(args, scenario)
     check_sweep_folder(out.path, args.resume)

@@ -23,6 +23,7 @@ from wl_drake.analysis.sweep.runner import (
     PLAN_NAME,
     SUMMARY_NAME,
     SweepConfig,
+    check_sweep_args,
     check_sweep_folder,
     load_plan_for,
     max_workers,
@@ -31,4 +32,4 @@ from wl_drake.analysis.sweep.runner import (
     write_summary,
 )
 
-__all__ = ["COLUMNS", "CONFIG_NAME", "CSV_NAME", "CsvLog", "DRAW_COLUMNS", "Draw", "FIGURE_NAME", "MAX_RUNS", "METRIC_COLUMNS", "PLAN_NAME", "RunTask", "STATUSES", "SUMMARY_NAME", "SweepConfig", "SweepRanges", "check_sweep_folder", "crashed_row", "draw_runs", "load_plan_for", "max_workers", "nominal_params", "plan_digest", "read_rows", "run_sweep", "run_task", "summarize", "summary_table", "sweep_figure", "write_summary"]
+__all__ = ["COLUMNS", "CONFIG_NAME", "CSV_NAME", "CsvLog", "DRAW_COLUMNS", "Draw", "FIGURE_NAME", "MAX_RUNS", "METRIC_COLUMNS", "PLAN_NAME", "RunTask", "STATUSES", "SUMMARY_NAME", "SweepConfig", "SweepRanges", "check_sweep_args", "check_sweep_folder", "crashed_row", "draw_runs", "load_plan_for", "max_workers", "nominal_params", "plan_digest", "read_rows", "run_sweep", "run_task", "summarize", "summary_table", "sweep_figure", "write_summary"]

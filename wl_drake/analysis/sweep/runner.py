@@ -120,7 +120,29 @@ def max_workers() -> int:
     return 4 * (os.cpu_count() or 1)
 
 
-def _validate(controllers, plant: str, n: int, seed: int, workers) -> list[str]:
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+"""The address schemes of a Dask scheduler (``distributed.comm``)."""
+
+
+def check_scheduler(address: str | None) -> None:
+    """Refuse, before any work, a ``--scheduler`` that is not a Dask address ``[SCHEME://]HOST:PORT``
+    (Dask requires the port; whether a scheduler listens there is known only on connecting)."""
+    if address is None:
+        return
+    scheme, sep, location = address.rpartition("://")
+    if sep and scheme not in SCHEDULER_SCHEMES:
+        raise UserError(f"--scheduler {address}: unknown scheme '{scheme}' (one of {', '.join(SCHEDULER_SCHEMES)})")
+    if scheme == "inproc":
+        return
+    host, colon, port = location.rpartition(":")
+    if not colon or not host.strip("[]") or not port.isdigit() or not 0 < int(port) < 65536:
+        raise UserError(f"--scheduler {address}: not a Dask scheduler address (tcp://HOST:PORT, "
+                        f"e.g. tcp://127.0.0.1:8786)")
+
+
+def check_sweep_args(controllers, plant: str, n: int, seed: int, workers, scheduler: str | None = None) -> list[str]:
+    """Refuse bad sweep arguments (UserError, exit 2), before any work; returns the controllers, each once."""
+    check_scheduler(scheduler)
     if not 1 <= n <= MAX_RUNS:
         raise UserError(f"--n: must be an integer in [1, {MAX_RUNS}], got {n}")
     if seed < 0:
@@ -307,7 +329,7 @@ def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, cont
             return run_sweep(scenario, plan, out=folder, n=n, controllers=controllers, plant=plant, settings=settings,
                              seed=seed, ranges=ranges, workers=workers, scheduler=scheduler, resume=resume, quiet=quiet)
     settings = settings or CycleSettings()
-    controllers = _validate(controllers, plant, n, seed, workers)
+    controllers = check_sweep_args(controllers, plant, n, seed, workers, scheduler)
     config = SweepConfig(seed=seed, n=n, plant=plant, controllers=controllers, scenario=scenario.name,
                          scenario_sha256=scenario.sha256(), plan_sha256=plan_digest(plan), ranges=asdict(ranges),
                          settings=_json_normalize(asdict(settings)))
