@@ -209,6 +209,7 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
             raise UserError(f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck "
                             f"poses or settings; give the same options")
         first, knots = saved.next_cycle, saved.knots
+    folder.kind = SHIFT_KIND  # what --resume looks for in the manifest
     # Grown in place after every cycle, unfinished in the manifest until the shift ends.
     cycles_csv, paths_csv, state_pkl = (folder.live(n) for n in (CYCLES_NAME, PATHS_NAME, STATE_NAME))
     if resume:
