@@ -15,6 +15,7 @@ test, whose one cycle tracks the session's default plan (its planning replaced b
 import json
 import math
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -285,3 +286,11 @@ def test_every_json_a_command_writes_is_strict_json(capsys, tmp_path, default_pl
     for path in written:
         _strict(path)  # raises on NaN / Infinity
     assert _strict(tmp_path / "operate" / "shift.json")["done"] == 1
+
+
+def test_json_is_dumped_only_by_the_strict_writer():
+    """The one writer: no module of the package but :mod:`wl_drake.strict_json` calls ``json.dump(s)``."""
+    package = Path(strict_json.__file__).parent
+    callers = [str(p.relative_to(package)) for p in sorted(package.rglob("*.py"))
+               if p.name != "strict_json.py" and re.search(r"\bjson\.dumps?\(", p.read_text(encoding="utf-8"))]
+    assert callers == []
