@@ -13,10 +13,12 @@ one :class:`OutputDir`:
    incomplete, each staged file is moved into place with :func:`os.replace` (atomic: the
    staging folder is on the same file system), the files of the folder's previous set (as
    its manifest listed them) that the new set lacks are removed, and ``manifest.json`` is
-   written last with ``"complete": true``. A Ctrl-C during the commit is held until it is
-   done (:func:`deferred_interrupts`).
-4. When the block raises (a failure, a Ctrl-C), the staging folder is removed, the folder's
-   earlier set is left as it was, and a folder that ``__enter__`` created is removed again.
+   written last with ``"complete": true``. An interrupt during the commit is held until it
+   is done (:func:`deferred_interrupts`).
+4. When the block raises (a failure, a Ctrl-C or SIGTERM), or ends with an interrupt pending
+   (:func:`~wl_drake.errors.pending_interrupt`: one that a solver swallowed), the staging
+   folder is removed, the folder's earlier set is left as it was, and a folder that
+   ``__enter__`` created is removed again.
 
 So a folder holding an earlier result ends with the old set intact or the new set whole,
 never a mix. Logs that are written row by row and resumed (``sweep.csv``; a shift's
@@ -49,7 +51,7 @@ import threading
 from pathlib import Path
 
 from wl_drake import strict_json
-from wl_drake.errors import UserError
+from wl_drake.errors import INTERRUPT_SIGNALS, Interrupted, UserError, pending_interrupt, raise_if_interrupted
 from wl_drake.version import __version__
 
 MANIFEST_NAME = "manifest.json"
@@ -67,26 +69,33 @@ def drake_version() -> str:
 
 @contextlib.contextmanager
 def deferred_interrupts():
-    """Hold a Ctrl-C (SIGINT) that arrives inside the block and raise it when the block is done.
+    """Hold an interrupt (SIGINT, SIGTERM) that arrives inside the block and raise it when the block is done.
 
     For steps that must not be cut in half: moving an output set into place, starting or
-    closing a Dask cluster. Outside the main thread (where Python cannot set handlers) the
-    block runs unprotected.
+    closing a Dask cluster. The held signal then goes to the handler the block found (the
+    CLI's raises :class:`~wl_drake.errors.Interrupted`; Python's default SIGINT handler a
+    KeyboardInterrupt; SIGTERM's default ends the process). Outside the main thread (where
+    Python cannot set handlers) the block runs unprotected.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     caught = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in INTERRUPT_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
     if caught:
-        if callable(previous):
-            previous(signal.SIGINT, None)  # Python's default handler raises KeyboardInterrupt
-        elif previous == signal.SIG_DFL:
-            raise KeyboardInterrupt
+        signum = caught[0]
+        handler = previous[signum]
+        if callable(handler):
+            handler(signum, None)
+        elif handler is None or handler == signal.SIG_DFL:
+            if signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            signal.raise_signal(signum)  # the default action, now that the block is done
 
 
 def _first_existing(path: Path) -> Path:
@@ -186,6 +195,7 @@ def staged_file(path, option: str):
     tmp = _partial_name(path)
     try:
         yield tmp
+        raise_if_interrupted()  # one swallowed on the way: the file may be cut short
         with deferred_interrupts():
             os.replace(tmp, path)
     except BaseException:
@@ -280,6 +290,11 @@ class OutputDir:
             if exc_type is not None:
                 self._discard()
                 return False
+            if pending_interrupt() is not None:
+                # An interrupt that something on the way swallowed (a solver callback's): the
+                # set may be cut short, so the earlier one stays.
+                self._discard()
+                raise Interrupted(pending_interrupt())
             try:
                 self._commit()
             except OSError as e:  # e.g. a folder where a file of the set goes; the manifest says incomplete

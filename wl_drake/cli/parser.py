@@ -20,7 +20,9 @@ option with a help text, and sets ``handler=`` to a function ``cmd_<command>(arg
 :class:`~wl_drake.errors.UserError` (a :class:`~wl_drake.site.ScenarioError` is one); :func:`main`
 prints it as one line ``wl-drake: error: <message>`` on stderr and returns the error's exit code
 (2 for bad input, 3 when planning fails, 5 when the simulation cannot be carried to its end), no
-traceback; a Ctrl-C is one line ``wl-drake: error: interrupted`` and exit code 130.
+traceback; a Ctrl-C (SIGINT) is one line ``wl-drake: error: interrupted`` and exit code 130, a
+SIGTERM ``wl-drake: error: terminated (SIGTERM)`` and exit code 143, whichever solver or callback
+was running (:func:`~wl_drake.errors.interrupts_raised`), the outputs' staging removed.
 """
 
 import argparse
@@ -48,7 +50,7 @@ from wl_drake.cli.options import (
     nonneg_int,
     positive_int,
 )
-from wl_drake.errors import PlanningError, SimulationError, UserError
+from wl_drake.errors import Interrupted, PlanningError, SimulationError, UserError, interrupts_raised, raise_if_interrupted
 from wl_drake.version import __version__
 
 DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]
@@ -225,13 +227,17 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.command_line = [PROG, *argv]  # for the outputs' manifest.json
     try:
-        return int(args.handler(args))
+        with interrupts_raised():
+            code = int(args.handler(args))
+            raise_if_interrupted()  # one that something swallowed: the command did not finish
+            return code
     except (UserError, PlanningError, SimulationError) as e:
         error(str(e))
         return int(getattr(e, "exit_code", 2))
-    except KeyboardInterrupt:
-        error("interrupted")
-        return 130
+    except KeyboardInterrupt as e:  # Interrupted (SIGINT, SIGTERM), or Python's own KeyboardInterrupt
+        stop = e if isinstance(e, Interrupted) else Interrupted()
+        error(stop.message)
+        return stop.exit_code
     except BrokenPipeError:
         # stdout closed early (`wl-drake ... | head`): not an error of ours; silence the
         # interpreter's own report at exit by pointing stdout at devnull.

@@ -41,6 +41,7 @@ from wl_drake.control.clearance_rows import clearance_rows, input_reach
 from wl_drake.control.condenser import Condenser
 from wl_drake.control.settings import MpcSettings
 from wl_drake.model import Rectangle, VehicleParams
+from wl_drake.optim import solve as solve_program  # the name solve is the method below
 
 
 @dataclass
@@ -360,7 +361,7 @@ class LinearMpcQp:
     def solve_current(self) -> QpSolution:
         """Solve the chosen program with its current coefficients and bounds."""
         N = self.N
-        result = self.solver.Solve(self.active.prog, None, self.options)
+        result = solve_program(self.solver, self.active.prog, None, self.options)
         self.last_result = result
         ok = result.is_success()
         if not ok:

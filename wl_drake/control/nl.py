@@ -43,7 +43,7 @@ from wl_drake.model import (
     jacobians_front,
     jacobians_rear,
 )
-from wl_drake.optim import EulerDefects, ipopt_options, snopt_options
+from wl_drake.optim import EulerDefects, ipopt_options, snopt_options, solve
 from wl_drake.optim.clearance import axle_clearances
 
 
@@ -202,7 +202,7 @@ class NlMpc(TrackerCore):
             sd, _ = axle_clearances(x_guess[1:, :4], p, self.obstacles, front=frame.front, gradient=False)
             P.prog.SetDecisionVariableValueInVector(P.C, np.maximum(s.obstacle_margin - sd.min(axis=(1, 2)), 0.0), guess)
         t0 = time.perf_counter()
-        result = self.solver.Solve(P.prog, guess, P.options)
+        result = solve(self.solver, P.prog, guess, P.options)
         elapsed = time.perf_counter() - t0
         status = result.get_solution_result().name
         ok = result.is_success()

@@ -36,6 +36,7 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 from wl_drake.control.core import StepOutcome, TrackerCore
 from wl_drake.control.fallback import fallback_sequence
 from wl_drake.control.preview import PlanPreview
+from wl_drake.errors import raise_if_interrupted
 
 STEP_STATUSES = ("Success", "injected failure", "non-finite measurement", "non-finite solution", "solver error",
                  "time limit exceeded") + tuple(r.name for r in SolutionResult.__members__.values())
@@ -179,6 +180,7 @@ class MpcTracker(LeafSystem):
                 estimate = self._estimate_port.Eval(context) if self._estimate_port.HasValue(context) else None
                 outcome = core.step(window, x_meas, u_last, v_meas, warm_start=warm, estimate=estimate)
             except (RuntimeError, ValueError, np.linalg.LinAlgError):  # a solver wrapper error is a failed step
+                raise_if_interrupted()  # ... unless it is an interrupt that came back from a solver's callback
                 outcome = StepOutcome(failed, False, "solver error", False)
         seq = outcome.u_seq
         ok = outcome.success and math.isfinite(seq.sum())  # NaN and inf propagate into the sum

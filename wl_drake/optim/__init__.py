@@ -8,9 +8,10 @@ from wl_drake.optim.solvers import (
                                     drake_warnings_silenced,
                                     ipopt_options,
                                     snopt_options,
+                                    solve,
                                     solver_options,
                                     status_text,
 )
 
 __all__ = ["ClearanceChunk", "EulerDefects", "TUNED_IPOPT", "augment", "axle_clearances", "axle_positions", "chain", "drake_warnings_silenced", "ipopt_options",
-           "offset_jacobian", "snopt_options", "solver_options", "status_text", "values"]
+           "offset_jacobian", "snopt_options", "solve", "solver_options", "status_text", "values"]

@@ -18,6 +18,8 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
+from wl_drake.errors import raise_if_interrupted
+
 TUNED_IPOPT = {
     "limited_memory_initialization": "constant",
     "limited_memory_init_val": 2.0,  # the scaled cost's curvature: L-BFGS starts right
@@ -46,6 +48,25 @@ def solver_options(solver_id, options: dict) -> SolverOptions:
     for name, value in options.items():
         out.SetOption(solver_id, name, value)
     return out
+
+
+def solve(solver, prog, guess, options) -> MathematicalProgramResult:
+    """``solver.Solve(prog, guess, options)``, raising an interrupt that arrived during the solve.
+
+    An interrupt raised inside a Python callback of the solver (a constraint evaluator) need not
+    come back as itself: Drake's SNOPT wrapper turns it into a RuntimeError ("Exception while
+    evaluating SNOPT costs and constraints"; IPOPT's passes it on). Such an error, or a result
+    returned while an interrupt is pending, is then the interrupt, not a failed solve
+    (:func:`~wl_drake.errors.raise_if_interrupted`). A solver without Python callbacks (the QPs)
+    returns before the handler runs, and the interrupt comes with the next Python line.
+    """
+    try:
+        result = solver.Solve(prog, guess, options)
+    except RuntimeError:
+        raise_if_interrupted()
+        raise
+    raise_if_interrupted()
+    return result
 
 
 def status_text(result: MathematicalProgramResult) -> str:

@@ -63,6 +63,7 @@ from wl_drake.optim import (
     drake_warnings_silenced,
     ipopt_options,
     snopt_options,
+    solve,
     status_text,
 )
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
@@ -268,7 +269,7 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
             raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'ipopt' or 'snopt')")
         t0 = time.perf_counter()
         with drake_warnings_silenced():  # a failure is reported once, by the PlanningError below
-            result = solver.Solve(prog, guess, options)
+            result = solve(solver, prog, guess, options)
         solve_time = time.perf_counter() - t0
         iterations = _iterations_from(out_file) if out_file else None
 

@@ -36,7 +36,7 @@ import numpy as np
 from pydrake.solvers import IpoptSolver
 
 from wl_drake.model import Rectangle, VehicleParams, f_rear_batch
-from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, status_text, values
+from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, solve, status_text, values
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 from wl_drake.planning.plan import Plan, PlanHalf, driving_direction, point_clearances, verify_half
 from wl_drake.planning.planner import PlannerOptions, _iterations_from, build_half_program
@@ -305,7 +305,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
                                 file_print_level=3, **{**REPLAN_IPOPT, **extra, **cfg.ipopt_overrides})
         t0 = time.perf_counter()
         with drake_warnings_silenced():  # a failure is reported once, in the result
-            result = IpoptSolver().Solve(prog, guess, options)
+            result = solve(IpoptSolver(), prog, guess, options)
         solve_time = time.perf_counter() - t0
         iterations = _iterations_from(out_file)
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wl_drake.errors import PlanningError
+from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.plan import PlanHalf
@@ -91,6 +91,7 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
             attempts.append(Attempt(N, True, time.perf_counter() - t0))
             return True
         except PlanningError as e:
+            raise_if_interrupted()  # an interrupt is not a knot count that failed
             attempts.append(Attempt(N, False, time.perf_counter() - t0, str(e)))
             return False
 

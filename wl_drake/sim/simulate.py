@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram
 
 from wl_drake.control import STOP_FIELDS, STOP_REASONS, SafeStop, step_records
-from wl_drake.errors import SimulationError
+from wl_drake.errors import SimulationError, raise_if_interrupted
 from wl_drake.planning import Plan
 from wl_drake.sim.builder import CycleSystems, initial_state
 from wl_drake.sim.settings import CycleSettings
@@ -102,6 +102,7 @@ def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: floa
         else:
             simulator.AdvanceTo(t)
     except RuntimeError as e:
+        raise_if_interrupted()  # an interrupt that a Python callback's wrapper turned into a RuntimeError
         # Drake's integrator gives up when the plant's state runs away; say where, and how
         # the tracker was doing, instead of a traceback from inside the Simulator.
         recs = step_records(systems.step_log.FindLog(simulator.get_context()))

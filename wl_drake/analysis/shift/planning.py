@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from wl_drake.analysis.shift.settings import ShiftSettings
-from wl_drake.errors import PlanningError
+from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.planning import HALF_NAMES, Plan, PlannerOptions, plan_half
 from wl_drake.planning.shortest import plan_half_shortest
 from wl_drake.site.truck import TruckPose, place_truck
@@ -76,6 +76,7 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
             found = _shortest(name, a, b, Ts, limits, rects, D, search, n_max, n_start[h] if n_start else None,
                               regain=h == 0)
         except PlanningError as e:
+            raise_if_interrupted()  # an interrupt is not a truck pose that cannot be planned
             attempts += 1
             confirmed = not _plans_from_nominal(placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations))
             u = placed.unloading_pose
@@ -97,7 +98,7 @@ def _shortest(name, a, b, Ts, limits, rects, D, cfg, n_max, n_start, *, regain):
         try:
             return plan_half_shortest(name, a, b, Ts, p, rects, D, cfg, **kw)
         except PlanningError:
-            pass
+            raise_if_interrupted()  # the machine's own limits are tried next, an interrupt is not
     return plan_half_shortest(name, a, b, Ts, limits[-1], rects, D, cfg, **kw)
 
 
@@ -109,4 +110,5 @@ def _plans_from_nominal(placed, half: int, n_max: int, cfg: PlannerOptions) -> b
                   placed.safety_distance, cfg)
         return True
     except PlanningError:
+        raise_if_interrupted()
         return False

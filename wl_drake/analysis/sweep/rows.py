@@ -19,6 +19,7 @@ from wl_drake.analysis.metrics import STATUSES as RUN_STATUSES
 from wl_drake.analysis.sweep.draws import Draw
 from wl_drake.analysis.typed_csv import CsvSchema, TableWriter
 from wl_drake.control import controller_label
+from wl_drake.errors import raise_if_interrupted
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings
 
@@ -102,6 +103,7 @@ def run_task(task: RunTask, scenario, plan: Plan) -> dict:
         _, m = run_cycle(scenario, plan, controller=task.controller, plant=task.plant,
                          settings=task.draw.settings(task.settings), quiet=True)
     except Exception as e:  # noqa: BLE001 - recorded in the row, by design
+        raise_if_interrupted()  # a serial sweep's interrupt ends the sweep, not the run
         return crashed_row(task, f"{type(e).__name__}: {e}")
     status = m["status"]
     row = {c: "" for c in COLUMNS}

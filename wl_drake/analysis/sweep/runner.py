@@ -59,7 +59,7 @@ from wl_drake.analysis.sweep.rows import (
     summarize,
 )
 from wl_drake.control import CONTROLLERS
-from wl_drake.errors import UserError
+from wl_drake.errors import UserError, raise_if_interrupted
 from wl_drake.planning import Plan, load_plan
 from wl_drake.sim import PLANTS, CycleSettings
 from wl_drake.version import __version__
@@ -294,6 +294,7 @@ def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: 
                         try:
                             row = fut.result()
                         except Exception as e:  # noqa: BLE001 - a lost worker is a crashed run, not a lost sweep
+                            raise_if_interrupted()
                             row = crashed_row(task, f"{type(e).__name__}: {e}")
                         on_row(row)
                 except BaseException:
