@@ -73,7 +73,7 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
         for k, s in enumerate(runs_settings):
             if not quiet:
                 say(f"{controller_label(c)} seed {s.seed} ({k + 1}/{seeds}) ...")
-            r, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=True)
+            r, m = run_cycle(scenario, plan, controller=c, plant=plant, settings=s, quiet=quiet)
             per_seed.append(m)
             if k == 0:
                 first_runs[c] = r
