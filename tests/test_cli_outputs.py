@@ -390,7 +390,22 @@ def test_a_sweep_marks_its_log_unfinished_until_it_ends(capsys, tmp_path, defaul
     _no_staging_left(out)
 
 
-def test_a_ctrl_c_during_the_commit_is_held_until_the_set_is_whole(tmp_path, monkeypatch):
+@pytest.fixture
+def python_sigint_handler():
+    """Python's own SIGINT handler (KeyboardInterrupt) for the test, whatever this process inherited
+    (pytest started as a background job of a script has SIGINT ignored); the one before it afterwards."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)
+
+
+def _default_dispositions() -> None:
+    """In a child before exec: SIGINT and SIGTERM at their defaults, whatever this process inherited."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)
+
+
+def test_a_ctrl_c_during_the_commit_is_held_until_the_set_is_whole(tmp_path, monkeypatch, python_sigint_handler):
     """A Ctrl-C while the files are moved into place is raised after the manifest is written."""
     folder = tmp_path / "out"
     real = outputs.os.replace
@@ -461,18 +476,21 @@ def _group_alive(pgid: int) -> bool:
 
 
 @pytest.mark.slow  # ~5 s each: a local Dask cluster of 2 workers
-@pytest.mark.parametrize("when, to", [("after the first row", "the process group"),
-                                      ("while the workers start", "the process group"),
-                                      ("after the first row", "the main process")])
-def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, when, to):
+@pytest.mark.parametrize("when, to, sig", [("after the first row", "the process group", signal.SIGINT),
+                                           ("while the workers start", "the process group", signal.SIGINT),
+                                           ("after the first row", "the main process", signal.SIGINT),
+                                           ("after the first row", "the process group", signal.SIGTERM)])
+def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, when, to, sig):
     """Item 5: SIGINT to the terminal's process group (the workers get it too) or to the main
     process: exit 130, the one line ``wl-drake: error: interrupted``, no Dask traceback or
-    warning, every process of the sweep gone, sweep.csv kept and marked unfinished."""
+    warning, every process of the sweep gone, sweep.csv kept and marked unfinished. SIGTERM to the
+    group (``timeout``; issue 28 item 8): the same with exit 143 and ``terminated (SIGTERM)``."""
     pytest.importorskip("distributed")
     out = tmp_path / "sweep"
     argv = [sys.executable, "-m", "wl_drake", "sweep", "--n", "40", "--controllers", "lpv", "--plant", "kinematic",
             "--workers", "2", "--plan", default_plan_file, "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_default_dispositions)
     try:
         if when == "after the first row":
             _wait_for(lambda: _rows(out / "sweep.csv") >= 1, 120, "no row written")
@@ -484,16 +502,17 @@ def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, w
             time.sleep(0.2)
         assert proc.poll() is None, "the sweep ended before the interrupt"
         if to == "the process group":
-            os.killpg(proc.pid, signal.SIGINT)
+            os.killpg(proc.pid, sig)
         else:
-            os.kill(proc.pid, signal.SIGINT)
+            os.kill(proc.pid, sig)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert proc.returncode == 130, stderr
-    assert stderr == "wl-drake: error: interrupted\n" and stdout == ""
+    assert proc.returncode == 128 + sig, stderr
+    message = "interrupted" if sig == signal.SIGINT else "terminated (SIGTERM)"
+    assert stderr == f"wl-drake: error: {message}\n" and stdout == ""
     _wait_for(lambda: not _group_alive(proc.pid), 30, "processes of the sweep are still running")
     doc = json.loads((out / MANIFEST_NAME).read_text())
     assert doc["complete"] is False and "sweep.csv" in doc["unfinished"]
