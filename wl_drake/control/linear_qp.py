@@ -41,7 +41,7 @@ from wl_drake.control.clearance_rows import clearance_rows, input_reach
 from wl_drake.control.condenser import Condenser
 from wl_drake.control.settings import MpcSettings
 from wl_drake.model import Rectangle, VehicleParams
-from wl_drake.optim import solve as solve_program  # the name solve is the method below
+from wl_drake.optim import solve as solve_program  # `solve` is also a method of LinearMpcQp
 
 
 @dataclass
