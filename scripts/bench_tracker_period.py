@@ -24,7 +24,7 @@ from wl_drake.analysis import run_cycle
 from wl_drake.control import DisturbanceEstimator, actuator_models
 from wl_drake.control.supervisor import decide
 from wl_drake.planning import plan_cycle
-from wl_drake.sim import CycleSettings
+from wl_drake.sim import CycleSettings, plant_spec
 from wl_drake.site import load_scenario, load_typed
 
 PAPER = {"mpc": {"prediction_model": "lag", "weights": "paper"}, "estimator": {"kind": "none"}}
@@ -32,7 +32,7 @@ PAPER = {"mpc": {"prediction_model": "lag", "weights": "paper"}, "estimator": {"
 
 def _estimator_times(scenario, plan, settings: CycleSettings, result) -> np.ndarray:
     """Wall time (s) of the estimator's filter step at each tracker step of ``result``."""
-    models = actuator_models(settings.mpc, plan.Ts, "highfidelity")
+    models = actuator_models(settings.mpc, plan.Ts, plant_spec("highfidelity").identified_model)
     est = DisturbanceEstimator(models, scenario.vehicle, plan.Ts, plan.half_end(0), settings.estimator)
     ctx = est.CreateDefaultContext()
     times = []

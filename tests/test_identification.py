@@ -204,10 +204,10 @@ def test_shipped_multibody_model_matches_a_reidentification():
     """The multibody plant's shipped prediction model (control/data/multibody_model.json), with the
     tolerances of the high-fidelity test above."""
     from wl_drake.control import load_model
-    from wl_drake.control.prediction_model import IDENTIFIED_PLANTS
+    from wl_drake.control.prediction_model import MULTIBODY_MODEL
 
     fresh = run_identification("multibody", VEHICLE, seed=0).model
-    shipped = load_model(IDENTIFIED_PLANTS["multibody"])
+    shipped = load_model(MULTIBODY_MODEL)
     assert (shipped.plant, shipped.seed) == ("multibody", 0)
     for name in PAYLOAD_STATES:
         ours, theirs = getattr(fresh, name), getattr(shipped, name)

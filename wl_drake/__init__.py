@@ -20,7 +20,6 @@ The subpackages are the architecture (docs/architecture.md), each importing only
 
 from wl_drake.analysis import compare, compute_metrics, run_cycle, table3
 from wl_drake.control import (
-           CONTROLLERS,
            MpcSettings,
            SpeedControllerParams,
            make_tracker,
@@ -33,7 +32,6 @@ from wl_drake.plants import (
            make_kinematic_plant,
 )
 from wl_drake.sim import (
-           PLANTS,
            CycleSettings,
            RunResult,
            build_loading_cycle,
@@ -48,8 +46,17 @@ from wl_drake.site import (
 )
 from wl_drake.version import __version__
 
-__all__ = ["CONTROLLERS", "ConfigError", "CycleSettings", "HighFidelityParams", "MpcSettings", "PLANTS", "Plan",
+__all__ = ["ConfigError", "CycleSettings", "HighFidelityParams", "MpcSettings", "Plan",
            "PlannerOptions", "PlanningError", "RunResult", "Scenario", "SimulationError", "SpeedControllerParams",
            "UserError", "__version__", "build_loading_cycle", "compare", "compute_metrics", "load_file",
            "load_plan", "load_scenario", "make_highfidelity_plant", "make_kinematic_plant", "make_tracker",
            "plan_cycle", "run_cycle", "shipped_scenarios", "simulate_cycle", "table3"]
+
+
+def __getattr__(name: str):
+    # CONTROLLERS, PLANTS: the installed trackers' and plants' names (entry points), read when asked for.
+    if name in ("CONTROLLERS", "PLANTS"):
+        from wl_drake import plugins  # Deferred: read the registry only when the names are asked for.
+
+        return plugins.names(plugins.TRACKERS if name == "CONTROLLERS" else plugins.PLANTS)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

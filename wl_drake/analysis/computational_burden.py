@@ -11,7 +11,7 @@ from wl_drake import strict_json
 from wl_drake.analysis.jobs import manifest, run_cycle, say
 from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.report import burden_figure
-from wl_drake.control import CONTROLLERS, controller_label
+from wl_drake.control import checked_trackers, controller_label
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings
@@ -32,10 +32,7 @@ def burden_inputs(settings: CycleSettings, horizons, controllers, repeats: int) 
             replace(settings.mpc, horizon=N).validate()
         except ValueError as e:
             raise UserError(f"--horizons: {str(e).removeprefix('horizon: ')}") from None
-    bad = [c for c in controllers if c not in CONTROLLERS]
-    if bad or not controllers:
-        given = ", ".join(map(str, controllers)) or "none"
-        raise UserError(f"--controllers: must be among {', '.join(CONTROLLERS)}, got {given}")
+    controllers = checked_trackers(controllers)
     if not (isinstance(repeats, int) and 1 <= repeats <= MAX_REPEATS):
         raise UserError(f"--repeats: must be an integer in [1, {MAX_REPEATS}], got {repeats!r}")
     return [int(N) for N in horizons], controllers

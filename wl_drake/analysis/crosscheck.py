@@ -39,7 +39,8 @@ from wl_drake.control import SpeedController
 from wl_drake.model import VehicleParams
 from wl_drake.planning import Plan
 from wl_drake.plants.multibody.harness import plan_inputs
-from wl_drake.sim import PLANTS, CycleSettings, make_plant
+from wl_drake import plugins
+from wl_drake.sim import CycleSettings, make_plant, plant_spec
 
 LOG_PERIOD = 0.01
 """Log period of every run (s)."""
@@ -120,7 +121,7 @@ def _plant(name: str, vehicle: VehicleParams, settings: CycleSettings, payload_u
 
 def simulate(name: str, inputs: Inputs, *, vehicle: VehicleParams, settings: CycleSettings,
              payload_until_s: float) -> Response:
-    """Run plant ``name`` (one of :data:`wl_drake.sim.PLANTS`) on ``inputs`` from rest, the speed loop closed."""
+    """Run plant ``name`` (an installed plant) on ``inputs`` from rest, the speed loop closed."""
     plant = _plant(name, vehicle, settings, payload_until_s)
     times, commands = np.asarray(inputs.times, float), np.asarray(inputs.commands, float)
     if times[-1] < inputs.duration:  # ZeroOrderHold holds the last value only up to its last instant
@@ -142,17 +143,14 @@ def simulate(name: str, inputs: Inputs, *, vehicle: VehicleParams, settings: Cyc
     plant.set_initial_state(plant.GetMyMutableContextFromRoot(root), inputs.initial_state, 0.0)
     simulator.Initialize()
     # The multibody plant dumps its payload only when stepped through its own advance_to.
-    if hasattr(plant, "advance_to"):
-        plant.advance_to(simulator, inputs.duration)
-    else:
-        simulator.AdvanceTo(inputs.duration)
+    plant.advance_to(simulator, inputs.duration)
     state, speed, command = (log.FindLog(root) for log in logs)
     return Response(name, state.sample_times(), state.data().T, speed.data()[0], command.data().T)
 
 
 def _runs(name: str, inputs: Inputs, payload_until, **kw) -> dict:
-    # The kinematic plant has no payload: one run stands for both payload states.
-    if name == "kinematic":
+    # A plant without a payload (the kinematic one): one run stands for both payload states.
+    if not plant_spec(name).has_payload:
         run = simulate(name, inputs, payload_until_s=0.0, **kw)
         return {p: run for p in payload_until}
     return {p: simulate(name, inputs, payload_until_s=until, **kw) for p, until in payload_until.items()}
@@ -175,9 +173,11 @@ class CrossCheck:
         return (markdown_table(self.step_rows, STEP_COLUMNS) + "\n\n" + markdown_table(self.pair_rows, PAIR_COLUMNS))
 
 
-def run_crosscheck(plan: Plan, *, settings: CycleSettings | None = None, plants=PLANTS) -> CrossCheck:
-    """All cases on every plant of ``plants``; ``settings`` as :func:`crosscheck_settings` makes them."""
+def run_crosscheck(plan: Plan, *, settings: CycleSettings | None = None, plants=None) -> CrossCheck:
+    """All cases on every plant of ``plants`` (default: wl-drake's three); ``settings`` as
+    :func:`crosscheck_settings` makes them."""
     settings = crosscheck_settings(settings)
+    plants = plugins.builtin_names(plugins.PLANTS) if plants is None else plants
     kw = dict(vehicle=plan.vehicle_params(), settings=settings)
     steps = {"loaded": LOADED_UNTIL_S, "empty": EMPTY_UNTIL_S}
     responses = {"speed_step": {p: {} for p in PAYLOADS}, "articulation_step": {p: {} for p in PAYLOADS},
@@ -226,12 +226,13 @@ def step_rows(responses: dict) -> list[dict]:
     rows = []
     for payload in PAYLOADS:
         for name, run in responses["speed_step"][payload].items():
-            if name == "kinematic" and payload != PAYLOADS[0]:
+            without = not plant_spec(name).has_payload
+            if without and payload != PAYLOADS[0]:
                 continue
             art = responses["articulation_step"][payload][name]
             forward = step_metrics(run.time, run.speed, start=t1, end=t2, before=0.0, after=v1)
             reverse = step_metrics(run.time, run.speed, start=t2, end=SPEED_STEP_DURATION_S, before=v1, after=v2)
-            rows.append({"plant": name, "payload": "none" if name == "kinematic" else payload,
+            rows.append({"plant": name, "payload": "none" if without else payload,
                          **{f"fwd_{k}": val for k, val in forward.items()},
                          **{f"rev_{k}": val for k, val in reverse.items()},
                          "art_lag_s": articulation_lag(art), "art_gamma_max": float(art.x[:, 3].max()),

@@ -197,7 +197,7 @@ def fit_articulation(run: ExperimentRun) -> ArticulationModel:
 
 def run_identification(plant: str, vehicle: VehicleParams, *, seed: int = 0, settings: CycleSettings | None = None,
                        progress=None) -> Identification:
-    """Run the experiments on ``plant`` (a name of ``wl_drake.sim.PLANTS``) and fit the models.
+    """Run the experiments on ``plant`` (an installed plant, :func:`wl_drake.sim.plant_names`) and fit the models.
 
     ``settings`` supply the plant's parameters and the speed controller's (default: the defaults);
     ``progress``: a callback taking one line per experiment (None: silent).

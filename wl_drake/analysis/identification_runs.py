@@ -29,8 +29,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from wl_drake.control import SpeedController, SpeedControllerParams
 from wl_drake.model import VehicleParams
-from wl_drake.plants import make_highfidelity_plant, make_kinematic_plant, make_multibody_plant
-from wl_drake.sim import PLANTS, CycleSettings
+from wl_drake.sim import CycleSettings, build_plant
 
 SAMPLE_PERIOD = 0.01
 """Grid of the command signals and of the logs (s)."""
@@ -115,19 +114,12 @@ def held_out_signal() -> CommandSignal:
 
 def make_identification_plant(plant: str, vehicle: VehicleParams, settings: CycleSettings, *, loaded: bool,
                               seed: int):
-    """The plant named ``plant`` with the payload on board throughout (``loaded``) or never.
+    """The plant named ``plant`` (any installed one) with the payload on board throughout (``loaded``) or never.
 
-    The kinematic plant has no payload: both states are the same machine.
+    A plant without a payload (its spec's ``has_payload``, the kinematic one) is the same machine in both.
     """
-    if plant == "kinematic":
-        return make_kinematic_plant(vehicle, settings.longitudinal)
-    if plant == "highfidelity":
-        until = PAYLOAD_HORIZON_S if loaded else -PAYLOAD_HORIZON_S
-        return make_highfidelity_plant(vehicle, settings.highfidelity, payload_until_s=until, seed=seed)
-    if plant == "multibody":
-        until = PAYLOAD_HORIZON_S if loaded else -PAYLOAD_HORIZON_S
-        return make_multibody_plant(vehicle, settings.multibody, payload_until_s=until, seed=seed)
-    raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
+    until = PAYLOAD_HORIZON_S if loaded else -PAYLOAD_HORIZON_S
+    return build_plant(plant, vehicle, settings, payload_until_s=until, seed=seed)
 
 
 def run_experiment(plant, signal: CommandSignal, *, speed_params: SpeedControllerParams | None = None) -> ExperimentRun:

@@ -25,10 +25,10 @@ from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.metrics import compute_metrics
 from wl_drake.analysis.outputs import drake_version
 from wl_drake.analysis.report import plan_figure, run_figures
-from wl_drake.control import CONTROLLERS, controller_label, resolved_prediction_model
+from wl_drake.control import controller_label, resolved_prediction_model, tracker_class, tracker_names
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan, plan_cycle
-from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
+from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, plant_spec, simulate_cycle
 from wl_drake.site import read_text
 from wl_drake.version import __version__
 
@@ -95,23 +95,23 @@ def run_cycle(scenario, plan: Plan, *, controller: str, plant: str, settings: Cy
 
     result = simulate_cycle(diagram, systems, scenario, plan, settings, progress=progress)
     metrics = compute_metrics(result, plan, scenario)
+    core, spec = tracker_class(controller), plant_spec(plant)
     metrics.update(
         controller=controller,
         plant=plant,
         scenario=scenario.name,
         horizon=settings.mpc.horizon,
-        solver=settings.mpc.nl_solver if controller == "nl" else settings.mpc.solver,
+        solver=core.solver_name(settings.mpc),
         formulation=settings.mpc.formulation,
         representation=settings.mpc.representation,
-        prediction_model=resolved_prediction_model(settings.mpc, plant),
-        estimator=settings.estimator.resolved(plant),
+        prediction_model=resolved_prediction_model(settings.mpc, spec.identified_model),
+        estimator=settings.estimator.resolved(spec.estimator),
         weights=settings.mpc.weights,
         lateral_offset_m=settings.lateral_offset,
         seed=settings.seed,
         plan_articulation_margin_rad=plan.articulation_margin,
     )
-    if controller == "lti":
-        metrics["lti_linearization"] = settings.mpc.lti_linearization
+    metrics.update(core.metrics(settings.mpc))
     return result, metrics
 
 
@@ -243,8 +243,9 @@ def _read_metrics(path: Path) -> dict:
                         f"(invalid JSON: {e.msg}, line {e.lineno})") from None
     if not isinstance(doc, dict):
         raise UserError(f"{path}: not a metrics.json of `wl-drake run` (a JSON {type(doc).__name__}, not an object)")
-    if doc.get("controller") not in CONTROLLERS:
-        raise UserError(f"{path}: controller: must be one of {', '.join(CONTROLLERS)}, got {doc.get('controller')!r}")
+    if doc.get("controller") not in tracker_names():
+        raise UserError(f"{path}: controller: not an installed tracker: {doc.get('controller')!r}; "
+                        f"installed trackers: {', '.join(tracker_names())}")
     if not isinstance(doc.get("scenario"), str):
         raise UserError(f"{path}: scenario: expected the name of the run's site, got {doc.get('scenario')!r}")
     return doc

@@ -62,7 +62,7 @@ from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan
-from wl_drake.sim import MAX_OFFSET_M
+from wl_drake.sim import MAX_OFFSET_M, plant_spec
 from wl_drake.site import (
     describe_scenario,
     load_scenario,
@@ -107,7 +107,9 @@ def _view(args: argparse.Namespace, html: Path | None, scenario, plan, results, 
     On the multibody plant a single run is replayed with the plant's own bodies (MeshcatVisualizer);
     several runs (compare) are drawn as the kinematic ghosts of every tracker.
     """
-    multibody = getattr(args, "plant", "") == "multibody" and len(results) == 1
+    # How Meshcat draws the plant is its spec's: its own geometry ('multibody') or the machine from its state.
+    multibody = plant_spec(args.plant).meshcat == "multibody" if getattr(args, "plant", None) else False
+    multibody = multibody and len(results) == 1
     (name, result), = results.items() if multibody else ((None, None),)
     if html is not None:
         try:

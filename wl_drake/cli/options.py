@@ -8,8 +8,9 @@ values they parse become library inputs through :func:`scenario_from_args` and
 import argparse
 import math
 
-from wl_drake.control import CONTROLLERS, ESTIMATORS, FORMULATIONS, REPLAN_POLICIES, SOLVERS, WEIGHT_PRESETS
-from wl_drake.sim import PLANTS, CycleSettings
+from wl_drake import plugins
+from wl_drake.control import ESTIMATORS, FORMULATIONS, REPLAN_POLICIES, SOLVERS, WEIGHT_PRESETS, tracker_names
+from wl_drake.sim import CycleSettings, plant_names
 from wl_drake.site import (
     Scenario,
     load_scenario,
@@ -108,19 +109,24 @@ def add_quiet_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
+# The choices are the installed trackers and plants (the registry's names, wl_drake/plugins.py): a plugin
+# installed into the environment is a choice without a change here.
+
+
 def add_controller_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
     """``--controller``: the one tracker of a closed loop (default: lpv)."""
-    parser.add_argument("--controller", choices=CONTROLLERS, default="lpv", help=help)
+    parser.add_argument("--controller", choices=tracker_names(), default="lpv", help=help)
 
 
 def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
-    """``--controllers``: the trackers of a study (default: all)."""
-    parser.add_argument("--controllers", choices=CONTROLLERS, nargs="+", default=list(CONTROLLERS), help=help)
+    """``--controllers``: the trackers of a study (default: wl-drake's three; any installed tracker)."""
+    parser.add_argument("--controllers", choices=tracker_names(), nargs="+",
+                        default=list(plugins.builtin_names(plugins.TRACKERS)), help=help)
 
 
 def add_plant_arg(parser: argparse.ArgumentParser, *, default: str) -> None:
-    """``--plant``: the plant model the trackers drive."""
-    parser.add_argument("--plant", choices=PLANTS, default=default, help=f"plant model (default: {default})")
+    """``--plant``: the plant model the trackers drive (any installed plant)."""
+    parser.add_argument("--plant", choices=plant_names(), default=default, help=f"plant model (default: {default})")
 
 
 def add_mpc_args(parser: argparse.ArgumentParser, *, horizon_help: str = "MPC horizon N (default: 10)") -> None:

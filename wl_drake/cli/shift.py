@@ -8,7 +8,6 @@ from wl_drake.analysis import OutputDir, check_file_target, say, staged_file
 from wl_drake.analysis.shift import (
     SHIFT_EXTRA_KNOTS,
     SHIFT_KIND,
-    SHIFT_PLANTS,
     ShiftJob,
     ShiftSettings,
     check_shift_folder,
@@ -20,6 +19,7 @@ from wl_drake.cli.commands import error
 from wl_drake.cli.options import (
     add_controller_arg,
     add_mpc_args,
+    add_plant_arg,
     add_quiet_arg,
     add_scenario_arg,
     finite_float,
@@ -50,8 +50,7 @@ def add_operate(subparsers) -> None:
     add_scenario_arg(parser)
     parser.add_argument("--cycles", type=int_in(1, MAX_CYCLES), required=True, help="loading cycles to run")
     add_controller_arg(parser, help="tracker (default: lpv)")
-    parser.add_argument("--plant", choices=SHIFT_PLANTS, default="highfidelity",
-                        help="plant model (default: highfidelity)")
+    add_plant_arg(parser, default="highfidelity")
     parser.add_argument("--truck-region", type=finite_float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"), default=None,
                         help="box the truck's centre is drawn in, uniformly, per cycle (default: the site file's "
                              "truck_placement)")

@@ -14,7 +14,7 @@
   :mod:`~wl_drake.control.estimator`: what the trackers predict with (actuator model per payload
   state, estimated disturbances) and the disturbance estimator.
 * :mod:`~wl_drake.control.supervisor`: the safety supervisor between the tracker and the plant.
-* :mod:`~wl_drake.control.registry`: names -> cores; :mod:`~wl_drake.control.speed_controller`.
+* :mod:`~wl_drake.control.registry`: names -> cores (entry points, :mod:`wl_drake.plugins`); :mod:`~wl_drake.control.speed_controller`.
 """
 
 from wl_drake.control.clearance_rows import clearance_rows, input_reach
@@ -29,6 +29,7 @@ from wl_drake.control.error_frame import (
 from wl_drake.control.estimator import ESTIMATORS, DisturbanceEstimator, EstimatorSettings
 from wl_drake.control.disturbance import DISTURBANCE_NAMES, affine_terms
 from wl_drake.control.prediction_model import (
+                                       MULTIBODY_MODEL,
                                        SHIPPED_MODEL,
                                        actuator_models,
                                        load_model,
@@ -55,13 +56,17 @@ from wl_drake.control.replanner import (
                                        ReplanSettings,
 )
 from wl_drake.control.registry import (
-                                       CONTROLLERS,
                                        CORES,
                                        LABELS,
                                        PAPER_ORDER,
+                                       checked_trackers,
                                        controller_label,
+                                       default_comparison,
                                        make_tracker,
                                        ordered,
+                                       tracker_class,
+                                       tracker_names,
+                                       tracker_options,
 )
 from wl_drake.control.settings import (
                                        FORMULATIONS,
@@ -91,7 +96,7 @@ from wl_drake.control.tracker import (
                                        step_records,
 )
 
-__all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "clearance_rows", "input_reach",
+__all__ = ["CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "clearance_rows", "input_reach",
            "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
            "MpcTracker", "NL_SOLVERS", "NlMpc", "NominalWindow", "PAPER_ORDER", "PlanPreview", "PlanSource", "REPLAN_POLICIES", "ReplanRecord", "ReplanSettings",
            "QpSolution", "REPRESENTATIONS", "SOLVERS", "STEP_INFO_FIELDS", "STEP_STATUSES", "SpeedController",
@@ -100,4 +105,12 @@ __all__ = ["CONTROLLERS", "CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "
            "controller_label", "error_frame", "fallback_sequence", "locate", "make_tracker", "nominal_window",
            "ordered", "reference_at", "step_records", "use_front", "ESTIMATORS", "DisturbanceEstimator",
            "EstimatorSettings", "DISTURBANCE_NAMES", "affine_terms", "SHIPPED_MODEL", "actuator_models", "load_model",
-           "resolved_prediction_model", "shipped_model", "WEIGHT_PRESETS", "PREDICTION_MODELS"]
+           "resolved_prediction_model", "shipped_model", "WEIGHT_PRESETS", "PREDICTION_MODELS", "MULTIBODY_MODEL",
+           "checked_trackers", "default_comparison", "tracker_class", "tracker_names", "tracker_options"]
+
+
+def __getattr__(name: str):
+    # CONTROLLERS: the installed trackers' names, read from the entry points when first asked for.
+    if name == "CONTROLLERS":
+        return tracker_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -32,9 +32,35 @@ class StepOutcome:
 
 
 class TrackerCore(ABC):
-    """A pure tracking problem: no Context, unit-testable alone."""
+    """A pure tracking problem: no Context, unit-testable alone.
+
+    The registry (:mod:`wl_drake.control.registry`) builds a core as
+    ``Core(settings, vehicle, Ts, **extras)``, passing the extras its constructor accepts
+    (``obstacles``, ``actuators``, ``options``); a subclass that keeps this constructor gets
+    ``obstacles`` and ``actuators``. Class attributes a subclass may set: ``label`` (its printed
+    name in tables and figures), ``color`` (a matplotlib colour for its figures; without one it
+    gets one from a fallback cycle), ``Options`` (a dataclass of its own settings, read from
+    ``trackers: {NAME: {...}}`` of a settings file through the strict loader and passed as
+    ``options``), ``solver_name(settings)`` (the solver the metrics name).
+    """
 
     name = "tracker"
+    label: str | None = None
+    """Printed name ('LPV-MPC'); None: the registered name."""
+    color: str | None = None
+    """Colour of its runs in figures and recordings; None: the built-in colour or the fallback cycle."""
+    Options: type | None = None
+    """Dataclass of the tracker's own settings (``trackers: {NAME: {...}}``), or None."""
+
+    @classmethod
+    def solver_name(cls, settings: MpcSettings) -> str:
+        """The solver the metrics name for this tracker (the QP solver of LPV-/LTI-MPC)."""
+        return settings.solver
+
+    @classmethod
+    def metrics(cls, settings: MpcSettings) -> dict:
+        """Settings of this tracker that its metrics record beside the shared ones (none by default)."""
+        return {}
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
                  obstacles: list[Rectangle] = (), actuators: tuple[ActuatorModel, ActuatorModel] | None = None):

@@ -38,9 +38,8 @@ from wl_drake.control.preview import locate
 from wl_drake.model import ActuatorModel, VehicleParams, checks, f_rear_batch, jacobians_rear, wrap_angle
 
 ESTIMATORS = ("auto", "none", "kf")
-"""``estimator.kind``: 'kf' (this filter), 'none', or 'auto' (resolved by the builder per plant)."""
-KF_PLANTS = ("highfidelity", "multibody")
-"""Plants on which ``auto`` turns the filter on (the kinematic plant has no disturbance by default)."""
+"""``estimator.kind``: 'kf' (this filter), 'none', or 'auto' (the plant's default, its
+:class:`~wl_drake.plants.PlantSpec`'s ``estimator``: 'kf' on the high-fidelity and multibody plants)."""
 
 
 @dataclass
@@ -71,11 +70,14 @@ class EstimatorSettings:
             if not np.all(np.isfinite(values)) or np.any(values <= 0.0):
                 raise ValueError(f"{name}: standard deviations must be finite and > 0, got {getattr(self, name)!r}")
 
-    def resolved(self, plant: str) -> str:
-        """'kf' or 'none' for ``plant``."""
+    def resolved(self, plant_default: str) -> str:
+        """'kf' or 'none': :attr:`kind`, or with 'auto' the plant's default (``plant_default``, 'kf' or
+        'none', from its :class:`~wl_drake.plants.PlantSpec`)."""
         if self.kind != "auto":
             return self.kind
-        return "kf" if plant in KF_PLANTS else "none"
+        if plant_default not in ("kf", "none"):
+            raise ValueError(f"estimator: a plant's default must be 'kf' or 'none', got {plant_default!r}")
+        return plant_default
 
 
 class DisturbanceEstimator(LeafSystem):

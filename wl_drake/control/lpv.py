@@ -22,6 +22,7 @@ class LpvMpc(LinearMpc):
     """LPV-MPC: (A_i, B_i) scheduled along the planned knots k..k+N-1 (eq. 9)."""
 
     name = "lpv"
+    label = "LPV-MPC"
 
     def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray):
         return frame.x_nom[:-1], frame.u_lin

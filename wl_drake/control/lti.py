@@ -24,6 +24,11 @@ class LtiMpc(LinearMpc):
     """Adaptive LTI-MPC: one Jacobian pair at the operating point, held over the horizon."""
 
     name = "lti"
+    label = "LTI-MPC"
+
+    @classmethod
+    def metrics(cls, settings) -> dict:
+        return {"lti_linearization": settings.lti_linearization}
 
     def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray):
         if self.settings.lti_linearization == "operating":

@@ -127,6 +127,11 @@ class NlMpc(TrackerCore):
     """NL-MPC: the nonlinear Euler model through SNOPT (or IPOPT), warm-started from the shifted solution."""
 
     name = "nl"
+    label = "NL-MPC"
+
+    @classmethod
+    def solver_name(cls, settings: MpcSettings) -> str:
+        return settings.nl_solver
 
     def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
                  obstacles: list[Rectangle] = (), actuators=None):

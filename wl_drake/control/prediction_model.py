@@ -5,8 +5,9 @@ r"""Which actuator model the trackers predict with (``MpcSettings.prediction_mod
 * ``none``: the paper's model, the kinematics driven by the commands;
 * ``identified``: the shipped identified model of the high-fidelity plant (:data:`SHIPPED_MODEL`,
   written by ``wl-drake identify``), or a path to another ``model.json``;
-* ``auto`` (default): ``identified`` when the plant tracked has a shipped identified model,
-  ``lag`` otherwise (resolved by the loop's builder, which knows the plant).
+* ``auto`` (default): ``identified`` when the plant tracked has an identified model (its
+  :class:`~wl_drake.plants.PlantSpec` carries the path, and the loop's builder passes it here as
+  data: no plant is named in this layer), ``lag`` otherwise.
 
 The payload state follows the half tracked, as a machine's weighing system would tell the
 trackers: loaded from the pile to the truck (half 0), empty back (half 1).
@@ -22,8 +23,8 @@ from wl_drake.site import load_file
 
 SHIPPED_MODEL = Path(__file__).parent / "data" / "highfidelity_model.json"
 """The identified model of the default high-fidelity plant (seed 0), shipped with the package."""
-IDENTIFIED_PLANTS = {"highfidelity": SHIPPED_MODEL, "multibody": Path(__file__).parent / "data" / "multibody_model.json"}
-"""Plants with a shipped identified model: ``auto`` predicts with it."""
+MULTIBODY_MODEL = Path(__file__).parent / "data" / "multibody_model.json"
+"""The identified model of the default multibody plant, shipped with the package."""
 HALF_LOADED = (True, False)
 """Payload state per half: loaded from the pile to the truck, empty back."""
 
@@ -38,21 +39,24 @@ def shipped_model() -> IdentifiedModel:
     return load_model(SHIPPED_MODEL)
 
 
-def resolved_prediction_model(settings: MpcSettings, plant: str) -> str:
-    """``settings.prediction_model`` with ``auto`` resolved for ``plant``."""
+def resolved_prediction_model(settings: MpcSettings, identified: Path | None = None) -> str:
+    """``settings.prediction_model`` with ``auto`` resolved: 'identified' for a plant with an
+    identified model (``identified``, the path of its ``model.json``), 'lag' otherwise."""
     if settings.prediction_model != "auto":
         return settings.prediction_model
-    return "identified" if plant in IDENTIFIED_PLANTS else "lag"
+    return "identified" if identified is not None else "lag"
 
 
-def actuator_models(settings: MpcSettings, Ts: float, plant: str = "kinematic") -> tuple[ActuatorModel, ActuatorModel]:
-    """The prediction model of each half (:data:`HALF_LOADED`)."""
-    kind = resolved_prediction_model(settings, plant)
+def actuator_models(settings: MpcSettings, Ts: float, identified: Path | None = None
+                    ) -> tuple[ActuatorModel, ActuatorModel]:
+    """The prediction model of each half (:data:`HALF_LOADED`); ``identified``: the plant's identified
+    model, if it has one (the 'identified' setting on a plant without one uses :data:`SHIPPED_MODEL`)."""
+    kind = resolved_prediction_model(settings, identified)
     if kind == "none":
         return (ActuatorModel.direct(),) * 2
     if kind == "lag":
         return (ActuatorModel.lag(settings.lag_time_constant_s, Ts),) * 2
-    path = IDENTIFIED_PLANTS.get(plant, SHIPPED_MODEL) if kind == "identified" else Path(kind)
+    path = (identified or SHIPPED_MODEL) if kind == "identified" else Path(kind)
     model = load_model(path)
     name = "identified" if kind == "identified" else f"identified ({Path(kind).name})"
     return tuple(ActuatorModel.identified(model.state(loaded), Ts, name) for loaded in HALF_LOADED)

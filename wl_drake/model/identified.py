@@ -92,7 +92,7 @@ class IdentifiedModel:
     """A plant's identified speed loop and articulation servo, empty and loaded (``model.json``)."""
 
     plant: str = "highfidelity"
-    """The plant identified (a name of ``wl_drake.sim.PLANTS``)."""
+    """The plant identified (an installed plant's name, ``wl_drake.sim.plant_names()``)."""
     seed: int = 0
     """The plant's seed (ground field and noise of the high-fidelity plant)."""
     sample_period: float = 0.01

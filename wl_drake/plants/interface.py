@@ -12,6 +12,11 @@ and (at least) the output ports :data:`PLANT_OUTPUT_PORTS`, and a method
   ``speed`` (measured signed speed of the rear-axle centre along theta, m/s: what the speed
   controller sees), and ``true_state`` / ``true_speed`` (ground truth, for the metrics).
 
+and the methods of :class:`Plant`: ``set_initial_state`` (reset), ``set_payload_until`` (the
+payload events of a cycle or a shift) and ``advance_to`` (stepping), so that no caller asks a plant
+what it has. :class:`PlantBase` gives the defaults of the last two to a plant without a payload and
+without events of its own.
+
 No output depends directly on the inputs (the high-fidelity plant with its lags switched off
 excepted, and only for its extra outputs), so any controller may close the loop on them.
 """
@@ -50,3 +55,29 @@ class Plant(Protocol):
         ``plant.GetMyMutableContextFromRoot(root_context)``); afterwards ``true_state`` is ``x``
         and ``true_speed`` is ``v``.
         """
+
+    def set_payload_until(self, context, t_until: float) -> None:
+        """The payload is on board until ``t_until`` (s), then dumped (``inf``: it stays on board);
+        a plant without a payload ignores it (:class:`PlantBase`)."""
+
+    def advance_to(self, simulator, t: float) -> None:
+        """Step ``simulator`` (whose diagram contains this plant) to time ``t``: ``AdvanceTo(t)``, or
+        in pieces for a plant that changes its model between steps (the multibody payload)."""
+
+
+class PlantBase:
+    """The defaults of :class:`Plant`'s event methods, for a plant with nothing to do in them: mixed
+    into a Drake System subclass (``class MyPlant(Diagram, PlantBase)``)."""
+
+    def set_payload_until(self, context, t_until: float) -> None:
+        """No payload: nothing to set."""
+
+    def advance_to(self, simulator, t: float) -> None:
+        """``simulator.AdvanceTo(t)``."""
+        simulator.AdvanceTo(t)
+
+
+def missing_methods(system) -> list[str]:
+    """The methods of :class:`Plant` that ``system`` lacks (empty for a plant that keeps the contract)."""
+    return [name for name in ("get_name", "GetInputPort", "GetOutputPort", "set_initial_state",
+                              "set_payload_until", "advance_to") if not callable(getattr(system, name, None))]

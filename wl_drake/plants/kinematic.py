@@ -25,6 +25,7 @@ from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, Leaf
 from pydrake.systems.primitives import Multiplexer
 
 from wl_drake.model import LongitudinalParams, VehicleParams, checks, f_rear, rear_to_front
+from wl_drake.plants.interface import PlantBase
 
 
 @dataclass
@@ -117,7 +118,7 @@ class LongitudinalPointMass(LeafSystem):
 
 
 # A Diagram subclass, against the house rule, because the plant interface needs a method on every plant.
-class KinematicPlant(Diagram):
+class KinematicPlant(Diagram, PlantBase):
     """The kinematic plant of the closed loop, a :class:`~wl_drake.plants.interface.Plant` named ``plant``.
 
     Subsystems ``vehicle`` (:class:`ArticulatedVehicle`), ``longitudinal``

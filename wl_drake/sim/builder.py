@@ -7,8 +7,9 @@ r"""The closed-loop loading cycle as one Drake diagram (paper Fig. 3).
           |                       |<---------------- state, speed -------------------|
           x_ref --> logger                              true_state, true_speed --> loggers
 
-The tracker ('lpv', 'lti' or 'nl') and the plant ('kinematic' or 'highfidelity') are
-swapped by one argument each; all share the same port names. Every parameter lives
+The tracker and the plant are swapped by one argument each, a name of the registry
+(:mod:`wl_drake.plugins`: 'lpv', 'lti', 'nl' or a plugin's; 'kinematic', 'highfidelity',
+'multibody' or a plugin's); all share the same port names. Every parameter lives
 in :class:`CycleSettings` (defaults = the paper's values), loadable from YAML.
 """
 
@@ -21,7 +22,6 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Multiplexer, VectorLogSink
 
 from wl_drake.control import (
-    CONTROLLERS,
     STEP_INFO_FIELDS,
     STOP_FIELDS,
     DisturbanceEstimator,
@@ -31,16 +31,13 @@ from wl_drake.control import (
     SafetySupervisor,
     SpeedController,
     make_tracker,
+    tracker_class,
+    tracker_options,
 )
 from wl_drake.planning import Plan
-from wl_drake.plants import (
-    Plant,
-    SensorDropout,
-    make_highfidelity_plant,
-    make_multibody_plant,
-    make_kinematic_plant,
-)
-from wl_drake.sim.settings import PLANTS, CycleSettings
+from wl_drake.plants import Plant, SensorDropout
+from wl_drake.sim.plants import make_plant, plant_spec
+from wl_drake.sim.settings import CycleSettings
 from wl_drake.site import validate_tree
 
 
@@ -83,27 +80,6 @@ def initial_state(scenario, settings: CycleSettings) -> np.ndarray:
     return x0
 
 
-def _site_slope(scenario) -> tuple[float, float]:
-    """The site's ground gradient; flat for a stand-in without a ``ground`` (the cross-check passes a
-    namespace with the vehicle only)."""
-    ground = getattr(scenario, "ground", None)
-    return (0.0, 0.0) if ground is None else ground.gradient()
-
-
-def make_plant(plant: str, scenario, plan: Plan, settings: CycleSettings):
-    """The plant diagram/system named 'plant' with the shared port names; the high-fidelity and the
-    multibody plants get the site's ground slope (``scenario.ground``), the kinematic one ignores it."""
-    if plant == "kinematic":
-        return make_kinematic_plant(scenario.vehicle, settings.longitudinal, settings.disturbance)
-    if plant == "highfidelity":
-        return make_highfidelity_plant(scenario.vehicle, settings.highfidelity, payload_until_s=plan.half_end(0),
-                                       seed=settings.seed, site_slope=_site_slope(scenario))
-    if plant == "multibody":
-        return make_multibody_plant(scenario.vehicle, settings.multibody, payload_until_s=plan.half_end(0),
-                                    seed=settings.seed, site_slope=_site_slope(scenario))
-    raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
-
-
 def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant: str = "kinematic",
                         settings: CycleSettings | None = None, log_forces: bool = False
                         ) -> tuple[Diagram, CycleSystems]:
@@ -115,21 +91,19 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     naming the field.
     """
     settings = settings or CycleSettings()
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller: must be one of {CONTROLLERS}, got {controller!r}")
-    if plant not in PLANTS:
-        raise ValueError(f"plant: must be one of {PLANTS}, got {plant!r}")
+    tracker_class(controller)
+    spec = plant_spec(plant)
     validate_tree(settings, source="settings")
     builder = DiagramBuilder()
     source = builder.AddNamedSystem("trajectory_source", PlanSource(plan, scenario, settings.replan))
     tracker = builder.AddSystem(
         make_tracker(controller, settings.mpc, scenario.vehicle, plan.Ts,
                      faults=FaultInjection(settings.inject_solver_failure_rate, settings.seed),
-                     obstacles=scenario.rectangles(), plant=plant)
+                     obstacles=scenario.rectangles(), identified_model=spec.identified_model,
+                     options=tracker_options(controller, settings.trackers.get(controller)))
     )
     speed = builder.AddNamedSystem("speed_controller", SpeedController(params=settings.speed_controller))
     plant_sys = make_plant(plant, scenario, plan, settings)
-    plant_sys.set_name("plant")
     builder.AddSystem(plant_sys)
     c = builder.Connect
     c(source.GetOutputPort("plan"), tracker.GetInputPort("plan"))
@@ -162,7 +136,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
             c(supervisor.GetOutputPort("stop"), source.GetInputPort("stop"))
             c(source.GetOutputPort("revision"), supervisor.GetInputPort("revision"))
     estimator = None
-    if settings.estimator.resolved(plant) == "kf":
+    if settings.estimator.resolved(spec.estimator) == "kf":
         core = tracker.core
         estimator = builder.AddNamedSystem("estimator", DisturbanceEstimator(
             core.actuators, scenario.vehicle, plan.Ts, plan.half_end(0), settings.estimator))

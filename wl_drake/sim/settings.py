@@ -8,11 +8,27 @@ loaded from a settings file through :func:`wl_drake.site.load_file` and validate
 import math
 from dataclasses import dataclass, field
 
-from wl_drake.control import EstimatorSettings, MpcSettings, ReplanSettings, SpeedControllerParams, SupervisorSettings
+from wl_drake.control import (
+    EstimatorSettings,
+    MpcSettings,
+    ReplanSettings,
+    SpeedControllerParams,
+    SupervisorSettings,
+    tracker_names,
+    tracker_options,
+)
 from wl_drake.model import LongitudinalParams, checks
 from wl_drake.plants import HighFidelityParams, KinematicDisturbance, MultibodyParams
+from wl_drake.sim.plants import plant_names, plant_options
+from wl_drake.site import ConfigError
 
-PLANTS = ("kinematic", "highfidelity", "multibody")
+
+def __getattr__(name: str):
+    # PLANTS was a constant; it is the installed names now, read when first asked for.
+    if name == "PLANTS":
+        return plant_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 MAX_OFFSET_M = 10.0
 """Largest initial lateral offset from the loading pose (m): beyond it the run starts off the site."""
 
@@ -51,6 +67,12 @@ class CycleSettings:
     """Parameters of the high-fidelity plant (its ``seed`` is replaced by :attr:`seed`)."""
     multibody: MultibodyParams = field(default_factory=MultibodyParams)
     """Parameters of the multibody plant (its ``seed`` is replaced by :attr:`seed`; docs/multibody_plant.md)."""
+    trackers: dict[str, dict] = field(default_factory=dict, metadata={"free": True})
+    """The installed trackers' own settings by name, ``{NAME: {...}}``: each read through the strict loader
+    into the tracker's ``Options`` dataclass (docs/extending.md); wl-drake's own trackers read ``mpc``."""
+    plants: dict[str, dict] = field(default_factory=dict, metadata={"free": True})
+    """The installed plants' own parameters by name, ``{NAME: {...}}``, into the spec's ``Params`` dataclass;
+    wl-drake's own plants read ``highfidelity`` and ``multibody``."""
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field (the nested settings validate themselves)."""
@@ -60,3 +82,13 @@ class CycleSettings:
         checks.integer_in(self, "seed", 0, 2**31 - 1)
         checks.in_range(self, "inject_solver_failure_rate", 0.0, 1.0)
         checks.in_range(self, "sensor_dropout_rate", 0.0, 1.0)
+        # Each plugin's own settings against its dataclass: a typo in a settings file fails here, where
+        # the file enters, not when the tracker or the plant is built.
+        for group, names, load in (("trackers", tracker_names, tracker_options), ("plants", plant_names, plant_options)):
+            for name, data in getattr(self, group).items():
+                if name not in names():
+                    raise ValueError(f"{group}.{name}: not installed; installed: {', '.join(names())}")
+                try:
+                    load(name, data)
+                except ConfigError as e:
+                    raise ValueError(f"{e.path}: {e.problem}") from None

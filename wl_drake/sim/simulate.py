@@ -97,10 +97,7 @@ def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: floa
     plant = systems.plant
     try:
         # A plant that changes its model between steps (the multibody payload) steps the simulator itself.
-        if hasattr(plant, "advance_to"):
-            plant.advance_to(simulator, t)
-        else:
-            simulator.AdvanceTo(t)
+        plant.advance_to(simulator, t)
     except RuntimeError as e:
         raise_if_interrupted()  # an interrupt that a Python callback's wrapper turned into a RuntimeError
         # Drake's integrator gives up when the plant's state runs away; say where, and how

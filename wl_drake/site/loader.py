@@ -20,6 +20,7 @@ one line ``<source>: <field.path>: <problem>``. The dataclasses must carry real 
 ``yaml_load_typed`` reads them at run time.
 """
 
+import copy
 import dataclasses
 import difflib
 import math
@@ -211,6 +212,12 @@ class _Checker:
         elif typing.get_origin(tp) is dict:
             if not isinstance(value, dict):
                 self.fail(path, f"expected a mapping, got {describe(value)}")
+            args = typing.get_args(tp)
+            for key, item in value.items():
+                if not isinstance(key, str):
+                    self.fail(child_path(path, key), f"names must be strings, got {describe(key)}")
+                if len(args) == 2 and args[1] is dict and not isinstance(item, dict):
+                    self.fail(child_path(path, key), f"expected a mapping, got {describe(item)}")
         else:  # pragma: no cover - a schema type this loader does not know
             raise TypeError(f"{path}: unsupported field type {tp!r}")
 
@@ -306,12 +313,19 @@ def validate_tree(obj, path: str = "", *, source: str = "<dict>") -> None:
 def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitude: float | None = None):
     """A validated ``cls`` from plain ``data`` (fields it leaves out keep ``defaults``' values)."""
     check_document(cls, data, source=source, max_magnitude=max_magnitude)
+    # Top-level fields marked ``metadata={"free": True}`` (a ``dict`` of plain data, such as the plugins'
+    # own settings, checked later against the plugin's dataclass) are not Drake YAML schemas: they are
+    # kept out of yaml_load_typed and set on the result as given.
+    free = {f.name for f in dataclasses.fields(cls) if f.metadata.get("free")}
+    typed = {k: v for k, v in data.items() if k not in free} if free and isinstance(data, dict) else data
     # The checked document holds only finite numbers, so JSON text (valid YAML) carries it
     # to yaml_load_typed exactly.
     try:
-        obj = yaml_load_typed(schema=cls, data=strict_json.dumps(data), defaults=defaults, allow_schema_with_no_yaml=True)
+        obj = yaml_load_typed(schema=cls, data=strict_json.dumps(typed), defaults=defaults, allow_schema_with_no_yaml=True)
     except (RuntimeError, ValueError, TypeError) as e:  # pragma: no cover - the check comes first
         raise ConfigError(source, "", f"cannot build {cls.__name__} ({e})") from None
+    for name in free & set(data if isinstance(data, dict) else ()):
+        setattr(obj, name, copy.deepcopy(data[name]))
     validate_tree(obj, source=source)
     return obj
 

@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib.colors import to_rgb
 from pydrake.geometry import Rgba
 
+from wl_drake import plugins
 from wl_drake.model import Rectangle, VehicleParams
 
 CONTROLLER_COLORS = {"nl": "#2ca02c", "lpv": "#1f77b4", "lti": "#d62728"}
@@ -33,9 +34,16 @@ BUCKET_EXTRA_WIDTH = 0.2
 
 
 def controller_color(name: str) -> str:
-    """The tracker's colour; unknown names get a fixed colour from their name."""
+    """The tracker's colour: the paper's three's own; a plugin's ``color`` attribute if its core class has
+    one; otherwise the next of the fallback cycle, by the tracker's place among the installed trackers
+    without a built-in colour (so two plugins differ), or from its name for a name not installed."""
     if name in CONTROLLER_COLORS:
         return CONTROLLER_COLORS[name]
+    installed = [n for n in plugins.names(plugins.TRACKERS) if n not in CONTROLLER_COLORS]
+    if name in installed:
+        # The registry loads the class (viz knows trackers as names only: no import of control).
+        own = getattr(plugins.load(plugins.TRACKERS, name), "color", None)
+        return own or _OTHER_COLORS[installed.index(name) % len(_OTHER_COLORS)]
     return _OTHER_COLORS[sum(map(ord, name)) % len(_OTHER_COLORS)]
 
 

@@ -6,7 +6,6 @@ from wl_drake.analysis.shift.runner import (
     CYCLES_NAME,
     PATHS_NAME,
     SHIFT_KIND,
-    SHIFT_PLANTS,
     STATE_NAME,
     SUMMARY_NAME,
     ShiftJob,
@@ -17,6 +16,6 @@ from wl_drake.analysis.shift.runner import (
 )
 from wl_drake.analysis.shift.settings import SHIFT_EXTRA_KNOTS, ShiftSettings
 
-__all__ = ["COLUMNS", "CYCLES_NAME", "CyclePlan", "PATHS_NAME", "SHIFT_EXTRA_KNOTS", "SHIFT_KIND", "SHIFT_PLANTS", "STATE_NAME", "SUMMARY_NAME",
+__all__ = ["COLUMNS", "CYCLES_NAME", "CyclePlan", "PATHS_NAME", "SHIFT_EXTRA_KNOTS", "SHIFT_KIND", "STATE_NAME", "SUMMARY_NAME",
            "ShiftJob", "ShiftSettings", "WALL_COLUMNS", "check_shift_folder", "energy_kj", "no_cycle_ran", "plan_shift_cycle",
            "read_rows", "resident_mb", "run_shift", "start_pose", "summarize"]

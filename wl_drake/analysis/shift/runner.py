@@ -49,14 +49,11 @@ from wl_drake.analysis.shift.rows import cycle_row, read_rows, skipped_row, summ
 from wl_drake.analysis.shift.settings import ShiftSettings
 from wl_drake.errors import UserError
 from wl_drake.planning import PlannerOptions
-from wl_drake.sim import PLANTS, CycleSettings, advance, build_loading_cycle, collect_result, initial_state
+from wl_drake.sim import CycleSettings, advance, build_loading_cycle, collect_result, initial_state, plant_spec
 from wl_drake.sim.snapshot import load_object, restore_snapshot, save_object, take_snapshot
 from wl_drake.site.truck import TruckPose
 
 CYCLES_NAME, SUMMARY_NAME, STATE_NAME, PATHS_NAME = "cycles.csv", "shift.json", "shift_state.pkl", "paths.csv"
-SHIFT_PLANTS = PLANTS
-"""Plants a shift runs on: every plant of :data:`~wl_drake.sim.PLANTS`. The shift loads and dumps
-through the plant's ``set_payload_until`` (the kinematic plant has no payload)."""
 PATH_PERIOD_S = 0.5
 """Rate of the driven paths kept for the shift figure (s)."""
 SHIFT_KIND = "shift"
@@ -136,8 +133,8 @@ class _Loop:
         return self.root.get_time(), np.asarray(self.systems.plant.GetOutputPort("state").Eval(self.plant_ctx), float)
 
     def set_payload(self, until: float) -> None:
-        if hasattr(self.systems.plant, "set_payload_until"):
-            self.systems.plant.set_payload_until(self.plant_ctx, until)
+        # Every plant keeps the contract (a plant without a payload ignores the event).
+        self.systems.plant.set_payload_until(self.plant_ctx, until)
 
     def advance_while(self, end) -> None:
         """Advance until ``end(plan in force)``: a replan may move it."""
@@ -190,8 +187,8 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
     job = replace(job, settings=job.settings or CycleSettings(), shift=job.shift or ShiftSettings(),
                   planner=job.planner or PlannerOptions())
     job.shift.validate()
-    if job.plant not in SHIFT_PLANTS:
-        raise UserError(f"--plant {job.plant}: a shift runs on {', '.join(SHIFT_PLANTS)}")
+    # A shift runs on every installed plant: it loads and dumps through the plant's set_payload_until.
+    plant_spec(job.plant, "--plant")
     if job.settings.mpc.obstacle_rows:
         raise UserError("mpc.obstacle_rows: the trackers' clearance rows are built for a fixed obstacle set; a shift "
                         "moves the truck every cycle (the supervisor guards it): turn them off")

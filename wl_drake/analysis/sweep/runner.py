@@ -58,10 +58,10 @@ from wl_drake.analysis.sweep.rows import (
     run_task,
     summarize,
 )
-from wl_drake.control import CONTROLLERS
+from wl_drake.control import checked_trackers
 from wl_drake.errors import UserError, raise_if_interrupted
 from wl_drake.planning import Plan, load_plan
-from wl_drake.sim import PLANTS, CycleSettings
+from wl_drake.sim import CycleSettings, plant_spec
 from wl_drake.version import __version__
 
 CSV_NAME = "sweep.csv"
@@ -147,12 +147,8 @@ def check_sweep_args(controllers, plant: str, n: int, seed: int, workers, schedu
         raise UserError(f"--n: must be an integer in [1, {MAX_RUNS}], got {n}")
     if seed < 0:
         raise UserError(f"--seed: must be >= 0, got {seed}")
-    if plant not in PLANTS:
-        raise UserError(f"--plant: must be one of {', '.join(PLANTS)}, got {plant!r}")
-    controllers = list(dict.fromkeys(controllers))
-    bad = [c for c in controllers if c not in CONTROLLERS]
-    if bad or not controllers:
-        raise UserError(f"--controllers: must be among {', '.join(CONTROLLERS)}, got {', '.join(controllers) or 'none'}")
+    plant_spec(plant, "--plant")
+    controllers = checked_trackers(controllers)
     if workers is not None and not 0 <= workers <= max_workers():
         raise UserError(f"--workers: must be an integer in [0, {max_workers()}] (4 per core), got {workers}")
     return controllers
@@ -314,7 +310,7 @@ def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: 
                 dask_log.setLevel(level)
 
 
-def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, controllers=CONTROLLERS,
+def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, controllers=("lpv", "lti", "nl"),
               plant: str = "highfidelity", settings: CycleSettings | None = None, seed: int = 0,
               ranges: SweepRanges = SweepRanges(), workers: int | None = None, scheduler: str | None = None,
               resume: bool = False, quiet: bool = False) -> dict:

@@ -42,6 +42,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex, ValueProducer
 
 from wl_drake.model import VehicleParams, rear_to_front
+from wl_drake.plants.interface import PlantBase
 from wl_drake.plants.highfidelity.disturbances import GroundField, noise_table
 from wl_drake.plants.highfidelity.params import (
     HighFidelityParams,
@@ -62,7 +63,7 @@ from wl_drake.plants.highfidelity.physics import (
 )
 
 
-class HighFidelityWheelLoader(LeafSystem):
+class HighFidelityWheelLoader(LeafSystem, PlantBase):
     """High-fidelity articulated wheel loader (the paper's AGX Dynamics stand-in); see the module docstring.
 
     A :class:`~wl_drake.plants.interface.Plant`: input ports ``traction_cmd`` (N) and

@@ -1,0 +1,37 @@
+"""wl-drake's own plants as :class:`~wl_drake.plants.PlantSpec`\\ s, named by its entry points
+(``pyproject.toml``: ``kinematic``, ``highfidelity``, ``multibody``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from wl_drake.plants.highfidelity import make_highfidelity_plant
+from wl_drake.plants.kinematic import make_kinematic_plant
+from wl_drake.plants.multibody import make_multibody_plant
+from wl_drake.plants.spec import PlantRequest, PlantSpec
+
+# The identified models are shipped beside the trackers' code that used to name them; here they are
+# data only (files, no import of ``control``).
+_DATA = Path(__file__).resolve().parents[1] / "control" / "data"
+
+
+def _kinematic(r: PlantRequest):
+    return make_kinematic_plant(r.vehicle, r.settings.longitudinal, r.settings.disturbance)
+
+
+def _highfidelity(r: PlantRequest):
+    return make_highfidelity_plant(r.vehicle, r.settings.highfidelity, payload_until_s=r.payload_until_s,
+                                   seed=r.seed, site_slope=r.site_slope)
+
+
+def _multibody(r: PlantRequest):
+    return make_multibody_plant(r.vehicle, r.settings.multibody, payload_until_s=r.payload_until_s,
+                                seed=r.seed, site_slope=r.site_slope)
+
+
+KINEMATIC = PlantSpec(factory=_kinematic, label="kinematic", has_payload=False)
+"""Eq. 1 driven by a point mass; no disturbance by default, so no estimator."""
+HIGHFIDELITY = PlantSpec(factory=_highfidelity, label="high-fidelity",
+                         identified_model=_DATA / "highfidelity_model.json", estimator="kf")
+MULTIBODY = PlantSpec(factory=_multibody, label="multibody", identified_model=_DATA / "multibody_model.json",
+                      estimator="kf", meshcat="multibody")

@@ -1,0 +1,66 @@
+"""What the registry knows of a plant: :class:`PlantSpec`, the object a ``wl_drake.plants`` entry point names.
+
+A spec is data for the layers that use the plant: ``sim`` builds it with :attr:`PlantSpec.factory`
+from a :class:`PlantRequest`; the trackers get its identified prediction model and its estimator
+default as values (``control`` names no plant); the CLI chooses how Meshcat draws it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from wl_drake.model import VehicleParams
+
+MESHCAT_DRAWINGS = ("loader", "multibody")
+"""How a recording draws a plant: 'loader', the machine drawn from its logged state
+(:class:`~wl_drake.viz.LoaderVisualizer`); 'multibody', its own geometry (a
+``MultibodyPlant``'s scene graph, ``analysis/multibody_view``)."""
+
+
+@dataclass(frozen=True)
+class PlantRequest:
+    """Everything a plant factory may read: the machine, the payload event, the site, the settings."""
+
+    vehicle: VehicleParams
+    payload_until_s: float
+    """The payload is on board until this time (s), then dumped: the end of the plan's first half in a cycle,
+    +-inf for an experiment loaded or empty throughout."""
+    seed: int = 0
+    """Disturbance / noise seed (``CycleSettings.seed``)."""
+    site_slope: tuple[float, float] = (0.0, 0.0)
+    """(dh/dx, dh/dy) (-) of the site's ground."""
+    settings: Any = None
+    """The whole :class:`~wl_drake.sim.CycleSettings` (the built-in plants read their own group of it)."""
+    params: Any = None
+    """The plant's own typed parameters (:attr:`PlantSpec.Params`, from ``plants: {NAME: {...}}`` of a
+    settings file), or None for a spec without them."""
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """A plant as the registry knows it (the value of a ``wl_drake.plants`` entry point)."""
+
+    factory: Callable[[PlantRequest], Any]
+    """PlantRequest -> a Drake System with the ports and methods of :class:`~wl_drake.plants.Plant`."""
+    label: str = ""
+    """Printed name ('high-fidelity'); empty: the registered name."""
+    identified_model: Path | None = None
+    """Its identified prediction model (a ``model.json`` of ``wl-drake identify``), which
+    ``prediction_model: auto`` predicts with; None: the 'lag' model."""
+    estimator: str = "none"
+    """What ``estimator: auto`` is on this plant: 'kf' (a plant with disturbances) or 'none'."""
+    meshcat: str = "loader"
+    """How Meshcat draws it (:data:`MESHCAT_DRAWINGS`)."""
+    has_payload: bool = True
+    """Whether its response depends on the payload (the experiments run a plant without one once)."""
+    Params: type | None = None
+    """Dataclass of its own parameters, read from ``plants: {NAME: {...}}`` through the strict loader."""
+
+    def __post_init__(self):
+        if self.estimator not in ("kf", "none"):
+            raise ValueError(f"estimator: must be 'kf' or 'none', got {self.estimator!r}")
+        if self.meshcat not in MESHCAT_DRAWINGS:
+            raise ValueError(f"meshcat: must be one of {', '.join(MESHCAT_DRAWINGS)}, got {self.meshcat!r}")
