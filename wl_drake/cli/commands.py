@@ -59,7 +59,7 @@ from wl_drake.analysis.multibody_view import (
 )
 from wl_drake.analysis.sweep import SweepRanges
 from wl_drake.cli.options import scenario_from_args, settings_from_args
-from wl_drake.control import controller_label
+from wl_drake.control import checked_trackers, controller_label, ordered
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan
 from wl_drake.sim import MAX_OFFSET_M, plant_spec
@@ -194,10 +194,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with out:
         plan = _planned(args, scenario, plan)
         doc, runs = compare(scenario, plan, plant=args.plant, settings=settings, seeds=args.seeds, out=out.staging,
-                            quiet=args.quiet)
+                            controllers=ordered(checked_trackers(args.controllers)), quiet=args.quiet)
     print(table3(doc))
-    print(f"wrote {out.path}/comparison.json, fig5_tracking.png, fig6_angles.png, fig7_lpv_commands.png, "
-          f"plan.json and manifest.json")
+    fig7 = "fig7_lpv_commands.png, " if "lpv" in runs else ""
+    print(f"wrote {out.path}/comparison.json, fig5_tracking.png, fig6_angles.png, {fig7}plan.json and manifest.json")
     _view(args, html, scenario, plan, runs)  # the ghosts: each tracker's run of the first seed
     stopped = [c for c, m in doc["results"].items() if m.get("safe_stop_count", 0)]
     if stopped:

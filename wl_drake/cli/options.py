@@ -118,10 +118,11 @@ def add_controller_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
     parser.add_argument("--controller", choices=tracker_names(), default="lpv", help=help)
 
 
-def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
-    """``--controllers``: the trackers of a study (default: wl-drake's three; any installed tracker)."""
-    parser.add_argument("--controllers", choices=tracker_names(), nargs="+",
-                        default=list(plugins.builtin_names(plugins.TRACKERS)), help=help)
+def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str, default=None) -> None:
+    """``--controllers``: the trackers of a study (any installed tracker; default: wl-drake's three)."""
+    default = plugins.builtin_names(plugins.TRACKERS) if default is None else default
+    parser.add_argument("--controllers", choices=tracker_names(), nargs="+", default=list(default),
+                        metavar="NAME", help=f"{help}; installed: {', '.join(tracker_names())}")
 
 
 def add_plant_arg(parser: argparse.ArgumentParser, *, default: str) -> None:

@@ -50,6 +50,7 @@ from wl_drake.cli.options import (
     nonneg_int,
     positive_int,
 )
+from wl_drake.control import PAPER_ORDER
 from wl_drake.errors import Interrupted, PlanningError, SimulationError, UserError, interrupts_raised, raise_if_interrupted
 from wl_drake.version import __version__
 
@@ -96,9 +97,13 @@ def _add_run(subparsers) -> None:
 
 def _add_compare(subparsers) -> None:
     parser = subparsers.add_parser("compare", help="compare NL-, LPV- and LTI-MPC on one plan (Table 3)",
-                                   description="Run all three trackers on one plan; print Table 3 beside the paper's.")
+                                   description="Run the trackers (default: the paper's three) on one plan; print "
+                                               "Table 3 beside the paper's.")
     add_scenario_arg(parser)
     add_plan_arg(parser)
+    add_controllers_arg(parser, default=PAPER_ORDER,
+                        help="trackers to compare, tabled in the paper's order (NL, LPV, LTI), others after them "
+                             "(default: nl lpv lti)")
     add_out_arg(parser, files="comparison.json, fig5-7, plan.json")
     parser.add_argument("--seeds", type=int_in(1, MAX_SEEDS), default=1,
                         help="disturbance seeds per controller, seed .. seed + K - 1; the table shows means over "
@@ -138,7 +143,7 @@ def _add_burden(subparsers) -> None:
     parser.add_argument("--horizons", type=positive_int, nargs="+", default=DEFAULT_HORIZONS, metavar="N",
                         help="MPC horizons to time, one closed loop per tracker and horizon; each replaces "
                              "--settings' mpc.horizon (default: 5 10 15 20 30 40)")
-    add_controllers_arg(parser, help="trackers to time (default: all; the LPV/LTI ratio needs lpv and lti)")
+    add_controllers_arg(parser, help="trackers to time (default: lpv lti nl; the LPV/LTI ratio needs lpv and lti)")
     parser.add_argument("--repeats", type=int_in(1, MAX_REPEATS), default=1,
                         help="cycles per tracker and horizon, interleaved, step times pooled (default: 1)")
     add_out_arg(parser, files="burden.json, burden.png")
@@ -156,7 +161,7 @@ def _add_sweep(subparsers) -> None:
     add_scenario_arg(parser)
     add_plan_arg(parser)
     parser.add_argument("--n", type=int_in(1, MAX_RUNS), default=500, help="runs per controller (default: 500)")
-    add_controllers_arg(parser, help="trackers to sweep (default: all)")
+    add_controllers_arg(parser, help="trackers to sweep (default: lpv lti nl)")
     add_plant_arg(parser, default="highfidelity")
     # The draws' seed, not the closed loop's: each run's disturbance seed is one of the draws.
     parser.add_argument("--seed", dest="sweep_seed", type=nonneg_int, default=0,

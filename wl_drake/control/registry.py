@@ -84,7 +84,8 @@ def controller_label(name: str) -> str:
     if name in LABELS:
         return LABELS[name]
     if name in tracker_names():
-        return getattr(tracker_class(name), "label", None) or name
+        # The class's own label: a subclass of LpvMpc registered under another name is not 'LPV-MPC'.
+        return vars(tracker_class(name)).get("label") or name
     return name
 
 

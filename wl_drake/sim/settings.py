@@ -87,7 +87,8 @@ class CycleSettings:
         for group, names, load in (("trackers", tracker_names, tracker_options), ("plants", plant_names, plant_options)):
             for name, data in getattr(self, group).items():
                 if name not in names():
-                    raise ValueError(f"{group}.{name}: not installed; installed: {', '.join(names())}")
+                    noun = group[:-1]
+                    raise ValueError(f"{group}.{name}: unknown {noun} {name!r}; installed {group}: {', '.join(names())}")
                 try:
                     load(name, data)
                 except ConfigError as e:

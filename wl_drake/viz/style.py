@@ -12,6 +12,7 @@ from matplotlib.colors import to_rgb
 from pydrake.geometry import Rgba
 
 from wl_drake import plugins
+from wl_drake.errors import UserError
 from wl_drake.model import Rectangle, VehicleParams
 
 CONTROLLER_COLORS = {"nl": "#2ca02c", "lpv": "#1f77b4", "lti": "#d62728"}
@@ -33,18 +34,30 @@ BUCKET_EXTRA_WIDTH = 0.2
 """Drawn bucket width beyond the body width (m)."""
 
 
+def _own_color(name: str) -> str | None:
+    """The ``color`` a tracker's core class declares (the registry loads it: viz knows trackers as names only,
+    no import of control); None without one or when its entry point cannot be loaded."""
+    try:
+        return getattr(plugins.load(plugins.TRACKERS, name), "color", None)
+    except UserError:
+        return None
+
+
 def controller_color(name: str) -> str:
     """The tracker's colour: the paper's three's own; a plugin's ``color`` attribute if its core class has
-    one; otherwise the next of the fallback cycle, by the tracker's place among the installed trackers
-    without a built-in colour (so two plugins differ), or from its name for a name not installed."""
+    one; otherwise the next of the fallback cycle (less the colours other plugins declare), by the tracker's
+    place among the installed trackers without a colour of their own, so that two plugins differ; a name
+    not installed gets a fixed colour from its name."""
     if name in CONTROLLER_COLORS:
         return CONTROLLER_COLORS[name]
-    installed = [n for n in plugins.names(plugins.TRACKERS) if n not in CONTROLLER_COLORS]
-    if name in installed:
-        # The registry loads the class (viz knows trackers as names only: no import of control).
-        own = getattr(plugins.load(plugins.TRACKERS, name), "color", None)
-        return own or _OTHER_COLORS[installed.index(name) % len(_OTHER_COLORS)]
-    return _OTHER_COLORS[sum(map(ord, name)) % len(_OTHER_COLORS)]
+    others = [n for n in plugins.names(plugins.TRACKERS) if n not in CONTROLLER_COLORS]
+    if name not in others:
+        return _OTHER_COLORS[sum(map(ord, name)) % len(_OTHER_COLORS)]
+    own = {n: _own_color(n) for n in others}
+    if own[name]:
+        return own[name]
+    cycle = [c for c in _OTHER_COLORS if c not in own.values()] or list(_OTHER_COLORS)
+    return cycle[[n for n in others if not own[n]].index(name) % len(cycle)]
 
 
 def obstacle_color(name: str) -> str:
