@@ -177,7 +177,7 @@ def test_a_plant_without_the_contract_is_refused_naming_what_it_lacks(installed,
         build_loading_cycle(default_scenario, default_plan, plant="notaplant")
 
 
-@pytest.mark.slow  # 4 closed loops in subprocesses: 1-2 min on a loaded 2-core machine
+@pytest.mark.slow  # 4 closed loops in subprocesses: 1-4 min on a loaded 2-core machine
 def test_the_command_line_runs_plugins_installed_beside_it(tmp_path, default_plan_file):
     root = write_distribution(tmp_path / "site")
     run = wl_drake(root, "run", "--controller", TRACKER, "--plant", "kinematic", "--plan", default_plan_file,
