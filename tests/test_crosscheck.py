@@ -30,8 +30,11 @@ from wl_drake.analysis.multibody_view import (
 from wl_drake.model import VehicleParams
 from wl_drake.planning import Plan, PlanHalf, driving_direction
 from wl_drake.plants.multibody.harness import plan_inputs
-from wl_drake.sim import PLANTS, CycleSettings, RunResult, build_loading_cycle, simulate_cycle
+from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
 from wl_drake.viz import external_references, make_meshcat
+
+PLANTS = ("kinematic", "highfidelity", "multibody")
+"""wl-drake's own plants, which the cross-check compares (a plugin plant installed beside it is not one)."""
 
 VEHICLE = VehicleParams()
 
