@@ -17,84 +17,38 @@
 * :mod:`~wl_drake.control.registry`: names -> cores (entry points, :mod:`wl_drake.plugins`); :mod:`~wl_drake.control.speed_controller`.
 """
 
-from wl_drake.control.clearance_rows import clearance_rows, input_reach
-from wl_drake.control.condenser import Condenser
-from wl_drake.control.core import StepOutcome, TrackerCore
-from wl_drake.control.error_frame import (
-                                       ErrorDynamics,
-                                       ErrorFrame,
-                                       error_frame,
-                                       use_front,
-)
-from wl_drake.control.estimator import ESTIMATORS, DisturbanceEstimator, EstimatorSettings
-from wl_drake.control.disturbance import DISTURBANCE_NAMES, affine_terms
-from wl_drake.control.prediction_model import (
-                                       MULTIBODY_MODEL,
-                                       SHIPPED_MODEL,
-                                       actuator_models,
-                                       load_model,
-                                       resolved_prediction_model,
-                                       shipped_model,
-)
-from wl_drake.control.fallback import articulation_guard, fallback_sequence
-from wl_drake.control.linear_mpc import LinearMpc
-from wl_drake.control.linear_qp import LinearMpcQp, QpSolution
-from wl_drake.control.lpv import LpvMpc
-from wl_drake.control.lti import LtiMpc
-from wl_drake.control.nl import NlMpc
-from wl_drake.control.preview import (
-                                       NominalWindow,
-                                       PlanPreview,
-                                       locate,
-                                       nominal_window,
-                                       reference_at,
-)
-from wl_drake.control.replanner import (
-                                       REPLAN_POLICIES,
-                                       PlanSource,
-                                       ReplanRecord,
-                                       ReplanSettings,
-)
-from wl_drake.control.registry import (
-                                       CORES,
-                                       LABELS,
-                                       PAPER_ORDER,
-                                       checked_trackers,
-                                       controller_label,
-                                       default_comparison,
-                                       make_tracker,
-                                       ordered,
-                                       tracker_class,
-                                       tracker_names,
-                                       tracker_options,
-)
-from wl_drake.control.settings import (
-                                       FORMULATIONS,
-                                       LINEARIZATION_POINTS,
-                                       NL_SOLVERS,
-                                       REPRESENTATIONS,
-                                       SOLVERS,
-                                       WEIGHT_PRESETS,
-                                       PREDICTION_MODELS,
-                                       MpcSettings,
-)
-from wl_drake.control.speed_controller import SpeedController, SpeedControllerParams
-from wl_drake.control.supervisor import (
-                                       STOP_FIELDS,
-                                       STOP_REASONS,
-                                       SafeStop,
-                                       SafetySupervisor,
-                                       SupervisorSettings,
-                                       predicted_clearance,
-)
-from wl_drake.control.tracker import (
-                                       STEP_INFO_FIELDS,
-                                       STEP_STATUSES,
-                                       FaultInjection,
-                                       MpcTracker,
-                                       StepRecord,
-                                       step_records,
-)
+from wl_drake.lazy import lazy_exports
+
+# Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
+# costs nothing, and a command loads only what it uses.
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "wl_drake.control.clearance_rows": ("clearance_rows", "input_reach"),
+    "wl_drake.control.condenser": ("Condenser",),
+    "wl_drake.control.core": ("StepOutcome", "TrackerCore"),
+    "wl_drake.control.error_frame": ("ErrorDynamics", "ErrorFrame", "error_frame", "use_front"),
+    "wl_drake.control.estimator": ("ESTIMATORS", "DisturbanceEstimator", "EstimatorSettings"),
+    "wl_drake.control.disturbance": ("DISTURBANCE_NAMES", "affine_terms"),
+    "wl_drake.control.prediction_model": ("MULTIBODY_MODEL", "SHIPPED_MODEL", "actuator_models", "load_model",
+                                          "resolved_prediction_model", "shipped_model"),
+    "wl_drake.control.fallback": ("articulation_guard", "fallback_sequence"),
+    "wl_drake.control.linear_mpc": ("LinearMpc",),
+    "wl_drake.control.linear_qp": ("LinearMpcQp", "QpSolution"),
+    "wl_drake.control.lpv": ("LpvMpc",),
+    "wl_drake.control.lti": ("LtiMpc",),
+    "wl_drake.control.nl": ("NlMpc",),
+    "wl_drake.control.preview": ("NominalWindow", "PlanPreview", "locate", "nominal_window", "reference_at"),
+    "wl_drake.control.replanner": ("REPLAN_POLICIES", "PlanSource", "ReplanRecord", "ReplanSettings"),
+    "wl_drake.control.registry": ("CORES", "LABELS", "PAPER_ORDER", "checked_trackers", "controller_label",
+                                  "default_comparison", "make_tracker", "ordered", "tracker_class", "tracker_names",
+                                  "tracker_options"),
+    "wl_drake.control.settings": ("FORMULATIONS", "LINEARIZATION_POINTS", "NL_SOLVERS", "REPRESENTATIONS", "SOLVERS",
+                                  "WEIGHT_PRESETS", "PREDICTION_MODELS", "MpcSettings"),
+    "wl_drake.control.speed_controller": ("SpeedController", "SpeedControllerParams"),
+    "wl_drake.control.supervisor": ("STOP_FIELDS", "STOP_REASONS", "SafeStop", "SafetySupervisor",
+                                    "SupervisorSettings", "predicted_clearance"),
+    "wl_drake.control.tracker": ("STEP_INFO_FIELDS", "STEP_STATUSES", "FaultInjection", "MpcTracker", "StepRecord",
+                                 "step_records"),
+})
 
 __all__ = ["CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "clearance_rows", "input_reach",
            "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
@@ -107,8 +61,6 @@ __all__ = ["CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", 
            "EstimatorSettings", "DISTURBANCE_NAMES", "affine_terms", "SHIPPED_MODEL", "actuator_models", "load_model",
            "resolved_prediction_model", "shipped_model", "WEIGHT_PRESETS", "PREDICTION_MODELS", "MULTIBODY_MODEL",
            "checked_trackers", "default_comparison", "tracker_class", "tracker_names", "tracker_options"]
-
-
 def __getattr__(name: str):
     # CONTROLLERS: the installed trackers' names, read from the entry points when first asked for.
     if name == "CONTROLLERS":

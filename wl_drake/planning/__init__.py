@@ -1,29 +1,18 @@
 """The offline planner of the loading cycle (eq. 4), its initial guess, plans as data and their verification,
 and replanning the rest of a half from the measured state."""
 
-from wl_drake.planning.initial_guess import GuessConfig, initial_guess
-from wl_drake.planning.plan import (
-    MOVING_SPEED,
-    HalfCheck,
-    Plan,
-    PlanHalf,
-    cusp_count,
-    cusp_indices,
-    driving_direction,
-    load_plan,
-    min_footprint_clearance,
-    point_clearances,
-    verify_half,
-    verify_plan,
-)
-from wl_drake.planning.planner import (
-    HALF_NAMES,
-    HalfProblem,
-    PlannerOptions,
-    build_half_program,
-    plan_cycle,
-    plan_half,
-)
-from wl_drake.planning.replan import ReplanResult, replan_rest, splice, splice_half
+from wl_drake.lazy import lazy_exports
+
+# Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
+# costs nothing, and a command loads only what it uses.
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "wl_drake.planning.initial_guess": ("GuessConfig", "initial_guess"),
+    "wl_drake.planning.plan": ("MOVING_SPEED", "HalfCheck", "Plan", "PlanHalf", "cusp_count", "cusp_indices",
+                               "driving_direction", "load_plan", "min_footprint_clearance", "point_clearances",
+                               "verify_half", "verify_plan"),
+    "wl_drake.planning.planner": ("HALF_NAMES", "HalfProblem", "PlannerOptions", "build_half_program", "plan_cycle",
+                                  "plan_half"),
+    "wl_drake.planning.replan": ("ReplanResult", "replan_rest", "splice", "splice_half"),
+})
 
 __all__ = ["HALF_NAMES", "MOVING_SPEED", "GuessConfig", "HalfCheck", "HalfProblem", "Plan", "PlanHalf", "PlannerOptions", "ReplanResult", "build_half_program", "cusp_count", "cusp_indices", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "point_clearances", "replan_rest", "splice", "splice_half", "verify_half", "verify_plan"]
