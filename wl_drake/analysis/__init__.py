@@ -5,8 +5,8 @@ from wl_drake.lazy import lazy_exports
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
 # costs nothing, and a command loads only what it uses.
 __getattr__, __dir__ = lazy_exports(__name__, {
-    "wl_drake.analysis.comparison": ("MAX_SEEDS", "PAPER_TABLE3", "compare", "seed_settings", "table3"),
-    "wl_drake.analysis.computational_burden": ("MAX_REPEATS", "burden", "burden_inputs", "burden_table"),
+    "wl_drake.analysis.comparison": ("PAPER_TABLE3", "compare", "seed_settings", "table3"),
+    "wl_drake.analysis.computational_burden": ("burden", "burden_inputs", "burden_table"),
     "wl_drake.analysis.identification": ("Identification", "articulation_response", "fit_quality", "identify",
                                          "model_json", "predict", "run_identification", "save_model",
                                          "speed_response", "variance_explained", "write_identification"),
@@ -16,6 +16,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
                                "get_plan", "load_result", "load_run", "manifest", "plan_summary", "run_cycle",
                                "run_ok", "run_summary", "save_plan_outputs", "save_result", "say", "write_log_csv",
                                "write_run"),
+    "wl_drake.analysis.limits": ("MAX_REPEATS", "MAX_RUNS", "MAX_SEEDS", "max_workers"),
     "wl_drake.analysis.metrics": ("DIVERGENCE_M", "compute_metrics", "polyline_distance", "tracking_errors"),
     "wl_drake.analysis.outputs": ("MANIFEST_NAME", "OutputDir", "check_file_target", "check_folder_target",
                                   "deferred_interrupts", "drake_version", "read_manifest", "staged_file",
@@ -24,10 +25,10 @@ __getattr__, __dir__ = lazy_exports(__name__, {
                                  "burden_figure", "commands_figure", "plan_figure", "plot_angles", "plot_inputs",
                                  "plot_plan", "plot_site", "plot_tracking", "plot_tracking_error", "run_figures",
                                  "tracking_figure"),
-    "wl_drake.analysis.sweep": ("COLUMNS", "CONFIG_NAME", "CSV_NAME", "DRAW_COLUMNS", "FIGURE_NAME", "MAX_RUNS",
+    "wl_drake.analysis.sweep": ("COLUMNS", "CONFIG_NAME", "CSV_NAME", "DRAW_COLUMNS", "FIGURE_NAME",
                                 "METRIC_COLUMNS", "PLAN_NAME", "STATUSES", "SUMMARY_NAME", "CsvLog", "Draw",
                                 "RunTask", "SweepConfig", "SweepRanges", "check_sweep_args", "check_sweep_folder",
-                                "crashed_row", "draw_runs", "load_plan_for", "max_workers", "nominal_params",
+                                "crashed_row", "draw_runs", "load_plan_for", "nominal_params",
                                 "plan_digest", "read_rows", "run_sweep", "run_task", "summarize", "summary_table",
                                 "sweep_figure", "write_summary"),
     "wl_drake.control": ("SHIPPED_MODEL", "load_model", "shipped_model"),

@@ -9,17 +9,18 @@ import numpy as np
 
 from wl_drake import strict_json
 from wl_drake.analysis.jobs import manifest, run_cycle, say
+from wl_drake.analysis.limits import MAX_SEEDS
 from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.report import angles_figure, commands_figure, tracking_figure
 from wl_drake.control import controller_label
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings, RunResult
+from wl_drake.site import default_scenario_path, load_scenario
 
 PAPER_TABLE3 = {"nl": 0.103, "lpv": 0.120, "lti": 0.246}
-"""The paper's mean absolute tracking errors (m), Table 3."""
-MAX_SEEDS = 1000
-"""Largest ``--seeds``: each seed is one closed loop per tracker (about 10 s on the high-fidelity plant)."""
+"""The paper's mean absolute tracking errors (m), Table 3: of the paper's site, which the shipped
+default site reproduces; on any other site they are no reference (:func:`paper_reference`)."""
 _PER_RUN = ("seed", "horizon")
 """Metrics that are settings of each run: the first seed's value is kept (``per_seed`` has them all)."""
 
@@ -55,6 +56,12 @@ def _mean_metrics(per_seed: list[dict]) -> dict:
             keys = list(dict.fromkeys(kk for m in per_seed for kk in m[k]))
             out[k] = {kk: float(np.mean([m[k].get(kk, 0) for m in per_seed])) for kk in keys}
     return out
+
+
+def paper_reference(scenario) -> dict[str, float]:
+    """The paper's Table 3 errors when ``scenario`` is the shipped default site (by content hash: a
+    site file named ``default`` with other obstacles is another site), else none."""
+    return dict(PAPER_TABLE3) if scenario.sha256() == load_scenario(default_scenario_path()).sha256() else {}
 
 
 def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds: int = 1,
@@ -94,7 +101,7 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
         "aggregate": f"mean over {seeds} seeds" if seeds > 1 else "one seed",
         "plan_articulation_margin_rad": plan.articulation_margin,
         "results": {c: strict_json.with_null_reasons(m, METRIC_NULL_REASONS) for c, m in results.items()},
-        "paper": dict(PAPER_TABLE3),
+        "paper": paper_reference(scenario),
         "manifest": manifest(scenario, settings),
     }
     strict_json.write_json(out / "comparison.json", doc)
@@ -108,29 +115,37 @@ def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds:
 
 def table3(doc: dict) -> str:
     """The paper's Table 3 with our numbers beside it; with several seeds every column is a
-    mean over them (and ``ours`` carries the standard deviation of the per-seed errors)."""
+    mean over them (and ``ours`` carries the standard deviation of the per-seed errors). The
+    paper's column only where ``doc["paper"]`` has numbers (the shipped default site), with a
+    line saying why it is missing elsewhere."""
     seeds = int(doc["seeds"])
+    papers = doc.get("paper") or {}
     title = "1 seed" if seeds == 1 else f"mean over {seeds} seeds (ours: mean +- std; counts: means too)"
 
     def count(v) -> str:
         return f"{v:.1f}" if seeds > 1 else f"{int(v)}"
 
+    paper_head = f" {'paper':>7}" if papers else ""
     lines = [
         (f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
          f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, {title}"),
-        (f"{'controller':<10} {'ours':>16} {'paper':>7} {'max (m)':>8} {'failures':>8} {'injected':>8} "
+        (f"{'controller':<10} {'ours':>16}{paper_head} {'max (m)':>8} {'failures':>8} {'injected':>8} "
          f"{'collisions':>10} {'stops':>5} {'v sign chg':>10} {'median step':>12}"),
     ]
     for c, m in doc["results"].items():
         ours = f"{m['mean_abs_tracking_error_m']:.3f}"
         if "std_abs_tracking_error_m" in m:
             ours += f" +- {m['std_abs_tracking_error_m']:.3f}"
-        paper = doc["paper"].get(c)
+        paper = papers.get(c)
+        paper_cell = f" {(f'{paper:.3f}' if paper is not None else '-'):>7}" if papers else ""
         lines.append(
-            f"{controller_label(c):<10} {ours:>16} {(f'{paper:.3f}' if paper is not None else '-'):>7} "
-            f"{m['max_tracking_error_m']:>8.3f} {count(m['solver_failures']):>8} "
+            f"{controller_label(c):<10} {ours:>16}{paper_cell} {m['max_tracking_error_m']:>8.3f} "
+            f"{count(m['solver_failures']):>8} "
             f"{count(m.get('injected_failures', 0)):>8} {count(m['collisions']):>10} "
             f"{count(m.get('safe_stop_count', 0)):>5} "
             f"{count(m['speed_sign_changes']):>10} {m['solve_time_s']['median'] * 1e3:>9.2f} ms"
         )
+    if not papers:
+        lines.append("(no paper column: the paper's Table 3 is of its own site, which only the shipped default "
+                     "site reproduces)")
     return "\n".join(lines)

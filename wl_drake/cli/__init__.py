@@ -1,6 +1,6 @@
 """The ``wl-drake`` command line: :func:`main` (the console script) and its parser."""
 
-from wl_drake.cli.commands import PROG
+from wl_drake.cli.messages import PROG
 from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.cli.parser import build_parser, main
 

@@ -58,26 +58,15 @@ from wl_drake.analysis.multibody_view import (
     serve_multibody_replay,
 )
 from wl_drake.analysis.sweep import SweepRanges
+from wl_drake.cli.messages import PROG, error
 from wl_drake.cli.options import scenario_from_args, settings_from_args
+from wl_drake.cli.validate import cmd_validate  # noqa: F401  (its home since the CLI imports handlers lazily)
 from wl_drake.control import checked_trackers, controller_label, ordered
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan
 from wl_drake.sim import MAX_OFFSET_M, plant_spec
-from wl_drake.site import (
-    describe_scenario,
-    load_scenario,
-    resolve_scenario,
-    shipped_scenarios,
-)
+from wl_drake.site import load_scenario, shipped_scenarios
 from wl_drake.viz import record_cycle_html, serve_replay
-
-PROG = "wl-drake"
-
-
-def error(message: str) -> None:
-    """``wl-drake: error: <message>`` on stderr, one line whatever the message holds, so scripts can grep it."""
-    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
-
 
 def _inputs(args: argparse.Namespace):
     """The site, the settings and the ``--plan`` of a closed-loop command (None: plan it), checked."""
@@ -126,15 +115,6 @@ def _view(args: argparse.Namespace, html: Path | None, scenario, plan, results, 
             serve_multibody_replay(scenario, plan, result, settings=settings, controller=name)
         else:
             serve_replay(scenario, plan, results)
-
-
-def cmd_validate(args: argparse.Namespace) -> int:
-    path = resolve_scenario(args.scenario)
-    scenario = load_scenario(path)
-    print(f"file:            {path}")
-    print(describe_scenario(scenario))
-    print("OK: scenario is valid")
-    return 0
 
 
 def _planner_starts(message: str) -> None:

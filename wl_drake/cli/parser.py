@@ -15,8 +15,11 @@ operate    a working shift: many cycles in a row, the truck placed anew each cyc
 
 Adding a command: write ``_add_<command>(subparsers)`` that creates its parser from the shared
 options of :mod:`wl_drake.cli.options` (``add_scenario_arg``, ``add_loop_args``, ...), every
-option with a help text, and sets ``handler=`` to a function ``cmd_<command>(args) -> int`` of
-:mod:`wl_drake.cli.commands`; then call it from :func:`build_parser`. Bad input raises
+option with a help text, and sets ``handler=_handler(COMMANDS, "cmd_<command>")``, a function
+``cmd_<command>(args) -> int`` of :mod:`wl_drake.cli.commands` imported only when the command runs
+(the parser itself imports only light modules: option choices and limits, never a job's module);
+then call it from :func:`build_parser`. A word argparse refuses (an unknown option, a bad value) is
+one line too, ``wl-drake <command>: error: <message>``, exit code 2. Bad input raises
 :class:`~wl_drake.errors.UserError` (a :class:`~wl_drake.site.ScenarioError` is one); :func:`main`
 prints it as one line ``wl-drake: error: <message>`` on stderr and returns the error's exit code
 (2 for bad input, 3 when planning fails, 5 when the simulation cannot be carried to its end), no
@@ -28,11 +31,11 @@ was running (:func:`~wl_drake.errors.interrupts_raised`), the outputs' staging r
 import argparse
 import os
 import sys
+from importlib import import_module
 
 from wl_drake.analysis import MAX_REPEATS, MAX_RUNS, MAX_SEEDS, max_workers
-from wl_drake.cli import commands
-from wl_drake.cli.commands import PROG, error
-from wl_drake.cli.shift import add_operate
+from wl_drake.analysis.shift.settings import ShiftSettings
+from wl_drake.cli.messages import PROG, OneLineParser, error
 from wl_drake.cli.options import (
     add_controller_arg,
     add_controllers_arg,
@@ -56,6 +59,18 @@ from wl_drake.version import __version__
 
 DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]
 """The horizons ``burden`` times by default (the paper's Fig. 8 spans 5-40)."""
+COMMANDS = "wl_drake.cli.commands"
+"""The module of most handlers (``validate`` and ``operate`` have their own)."""
+
+
+def _handler(module: str, name: str):
+    """The handler ``module.name``, imported when the command runs: building the parser imports no
+    command's modules (figures, Dask, the simulator), so ``validate`` or ``--help`` starts at once."""
+    def handler(args: argparse.Namespace) -> int:
+        return getattr(import_module(module), name)(args)
+
+    handler.__name__ = handler.__qualname__ = name
+    return handler
 
 
 def _add_validate(subparsers) -> None:
@@ -65,7 +80,7 @@ def _add_validate(subparsers) -> None:
         description="Load a scenario file, check every field and the poses' clearances, print a summary.",
     )
     add_scenario_arg(parser)
-    parser.set_defaults(handler=commands.cmd_validate)
+    parser.set_defaults(handler=_handler("wl_drake.cli.validate", "cmd_validate"))
 
 
 def _add_plan(subparsers) -> None:
@@ -80,7 +95,7 @@ def _add_plan(subparsers) -> None:
                         help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "
                              "(default: 0, the paper's planner; docs/results.md measures 0.03)")
     add_quiet_arg(parser)
-    parser.set_defaults(handler=commands.cmd_plan)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_plan"))
 
 
 def _add_run(subparsers) -> None:
@@ -92,7 +107,7 @@ def _add_run(subparsers) -> None:
     add_out_arg(parser, files="metrics.json, log.csv, result.npz, plan.json, the figures")
     add_loop_args(parser)
     add_view_args(parser)
-    parser.set_defaults(handler=commands.cmd_run)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_run"))
 
 
 def _add_compare(subparsers) -> None:
@@ -112,7 +127,7 @@ def _add_compare(subparsers) -> None:
                         help="exit 4 when any tracker's run diverged or collided (default: a warning)")
     add_loop_args(parser, plant_default="highfidelity")
     add_view_args(parser)
-    parser.set_defaults(handler=commands.cmd_compare)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_compare"))
 
 
 def _add_diagram(subparsers) -> None:
@@ -123,7 +138,7 @@ def _add_diagram(subparsers) -> None:
     add_controller_arg(parser, help="tracker whose loop is drawn (default: lpv)")
     add_out_arg(parser, files="loading_cycle_<controller>_<plant>.dot (and .svg), added to the folder's diagrams")
     add_loop_args(parser)
-    parser.set_defaults(handler=commands.cmd_diagram)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_diagram"))
 
 
 def _add_plot(subparsers) -> None:
@@ -131,7 +146,7 @@ def _add_plot(subparsers) -> None:
                                    description="Redraw the figures of a run directory without simulating.")
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by `wl-drake run`")
     add_scenario_arg(parser)
-    parser.set_defaults(handler=commands.cmd_plot)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_plot"))
 
 
 def _add_burden(subparsers) -> None:
@@ -149,7 +164,7 @@ def _add_burden(subparsers) -> None:
     add_out_arg(parser, files="burden.json, burden.png")
     # --horizon stays an option so that it is refused (cmd_burden), not taken for an abbreviation of --horizons.
     add_loop_args(parser, horizon_help="not for burden, which times each of --horizons (an error here)")
-    parser.set_defaults(handler=commands.cmd_burden)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_burden"))
 
 
 def _add_sweep(subparsers) -> None:
@@ -181,7 +196,7 @@ def _add_sweep(subparsers) -> None:
     add_mpc_args(parser)
     add_fault_args(parser)
     add_quiet_arg(parser)
-    parser.set_defaults(handler=commands.cmd_sweep)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_sweep"))
 
 
 def _add_identify(subparsers) -> None:
@@ -202,12 +217,62 @@ def _add_identify(subparsers) -> None:
                         help="YAML/JSON file of CycleSettings overrides (the plant's and the speed controller's "
                              "parameters are read)")
     add_quiet_arg(parser)
-    parser.set_defaults(handler=commands.cmd_identify)
+    parser.set_defaults(handler=_handler(COMMANDS, "cmd_identify"))
+
+
+MAX_CYCLES = 10_000
+"""The most cycles one shift runs (a typo guard: a 200-cycle shift takes about two hours here)."""
+
+
+def _add_operate(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "operate", help="a working shift: many loading cycles in a row, the truck placed anew each cycle",
+        description="Run K loading cycles in one diagram and one Simulator: each cycle is planned from the "
+                    "machine's measured pose to this cycle's truck and back to the pile, the halves as short as "
+                    "they plan; replanning 'deviation' and the supervisor on. Writes cycles.csv (row by row), "
+                    "paths.csv, shift.json, shift.png and shift_state.pkl (for --resume), and manifest.json (the "
+                    "folder is one set: complete when the shift ends). A shift in which no cycle ran (every truck "
+                    "pose skipped) exits 3.")
+    add_scenario_arg(parser)
+    parser.add_argument("--cycles", type=int_in(1, MAX_CYCLES), required=True, help="loading cycles to run")
+    add_controller_arg(parser, help="tracker (default: lpv)")
+    add_plant_arg(parser, default="highfidelity")
+    parser.add_argument("--truck-region", type=finite_float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"), default=None,
+                        help="box the truck's centre is drawn in, uniformly, per cycle (default: the site file's "
+                             "truck_placement)")
+    parser.add_argument("--truck-yaw-range", type=finite_float, default=None, metavar="RAD",
+                        help="half-width of the truck's yaw draw about its site-file yaw (default: the site file's)")
+    parser.add_argument("--truck-poses", metavar="FILE", default=None,
+                        help="one truck pose per cycle, {poses: [{x, y, yaw}, ...]} (instead of the draw)")
+    parser.add_argument("--seed", type=nonneg_int, default=None,
+                        help="seed of the truck draws and of the plant's disturbances (default: 0)")
+    parser.add_argument("--lateral-offset", type=finite_float, default=None, metavar="M",
+                        help="the first cycle's start, left of the loading pose (default: 0 m)")
+    parser.add_argument("--replan", choices=("never", "deviation", "cusp"), default=None,
+                        help="replanning within a cycle (default: deviation)")
+    parser.add_argument("--supervisor", choices=("on", "off"), default=None, help="the safety supervisor (default: on)")
+    parser.add_argument("--max-iterations", type=positive_int, default=None,
+                        help=f"IPOPT's limit per try of the shortest-half search (default: "
+                             f"{ShiftSettings().search_iterations})")
+    parser.add_argument("--speed-margin", type=finite_float, default=None, metavar="F",
+                        help="fraction of the top speed and speed rate held back when planning each cycle, in "
+                             f"[0, 0.5] (default: {ShiftSettings().speed_margin:g}; 0 plans at the limits; the "
+                             "trackers keep them)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the shift in --out from its last finished cycle (same options)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    parser.add_argument("--html", metavar="FILE", default=None,
+                        help="also save the whole shift as a self-contained Meshcat HTML recording (the trucks "
+                             "where they stood, the loader driving every cycle)")
+    add_mpc_args(parser)
+    add_quiet_arg(parser)
+    parser.set_defaults(handler=_handler("wl_drake.cli.shift", "cmd_operate"), inject_solver_failure_rate=None,
+                        sensor_dropout_rate=None)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=PROG,
         description="Plan and track the Y-shaped loading cycle of an articulated wheel loader (wl_drake).",
     )
@@ -222,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_burden(subparsers)
     _add_sweep(subparsers)
     _add_identify(subparsers)
-    add_operate(subparsers)
+    _add_operate(subparsers)
     return parser
 
 

@@ -1,9 +1,13 @@
-"""``wl-drake operate``: a working shift of many loading cycles, the truck placed anew each cycle."""
+"""``wl-drake operate``: a working shift of many loading cycles, the truck placed anew each cycle.
+
+Its options are in :mod:`wl_drake.cli.parser` (``_add_operate``), which imports this module only
+when the command runs."""
 
 from __future__ import annotations
 
 import argparse
 import math
+
 from wl_drake.analysis import OutputDir, check_file_target, say, staged_file
 from wl_drake.analysis.shift import (
     SHIFT_EXTRA_KNOTS,
@@ -15,72 +19,12 @@ from wl_drake.analysis.shift import (
     run_shift,
 )
 from wl_drake.analysis.shift.figure import shift_figure, shift_html
-from wl_drake.cli.commands import error
-from wl_drake.cli.options import (
-    add_controller_arg,
-    add_mpc_args,
-    add_plant_arg,
-    add_quiet_arg,
-    add_scenario_arg,
-    finite_float,
-    int_in,
-    nonneg_int,
-    positive_int,
-    scenario_from_args,
-    settings_from_args,
-)
+from wl_drake.cli.messages import error
+from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.errors import PlanningError, UserError
 from wl_drake.planning import PlannerOptions
 from wl_drake.site.scenario import TruckPlacement
 from wl_drake.site.truck import draw_truck_poses, load_truck_poses, site_truck_pose
-
-MAX_CYCLES = 10_000
-"""The most cycles one shift runs (a typo guard: a 200-cycle shift takes about two hours here)."""
-
-
-def add_operate(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "operate", help="a working shift: many loading cycles in a row, the truck placed anew each cycle",
-        description="Run K loading cycles in one diagram and one Simulator: each cycle is planned from the "
-                    "machine's measured pose to this cycle's truck and back to the pile, the halves as short as "
-                    "they plan; replanning 'deviation' and the supervisor on. Writes cycles.csv (row by row), "
-                    "paths.csv, shift.json, shift.png and shift_state.pkl (for --resume), and manifest.json (the "
-                    "folder is one set: complete when the shift ends). A shift in which no cycle ran (every truck "
-                    "pose skipped) exits 3.")
-    add_scenario_arg(parser)
-    parser.add_argument("--cycles", type=int_in(1, MAX_CYCLES), required=True, help="loading cycles to run")
-    add_controller_arg(parser, help="tracker (default: lpv)")
-    add_plant_arg(parser, default="highfidelity")
-    parser.add_argument("--truck-region", type=finite_float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"), default=None,
-                        help="box the truck's centre is drawn in, uniformly, per cycle (default: the site file's "
-                             "truck_placement)")
-    parser.add_argument("--truck-yaw-range", type=finite_float, default=None, metavar="RAD",
-                        help="half-width of the truck's yaw draw about its site-file yaw (default: the site file's)")
-    parser.add_argument("--truck-poses", metavar="FILE", default=None,
-                        help="one truck pose per cycle, {poses: [{x, y, yaw}, ...]} (instead of the draw)")
-    parser.add_argument("--seed", type=nonneg_int, default=None,
-                        help="seed of the truck draws and of the plant's disturbances (default: 0)")
-    parser.add_argument("--lateral-offset", type=finite_float, default=None, metavar="M",
-                        help="the first cycle's start, left of the loading pose (default: 0 m)")
-    parser.add_argument("--replan", choices=("never", "deviation", "cusp"), default=None,
-                        help="replanning within a cycle (default: deviation)")
-    parser.add_argument("--supervisor", choices=("on", "off"), default=None, help="the safety supervisor (default: on)")
-    parser.add_argument("--max-iterations", type=positive_int, default=None,
-                        help=f"IPOPT's limit per try of the shortest-half search (default: "
-                             f"{ShiftSettings().search_iterations})")
-    parser.add_argument("--speed-margin", type=finite_float, default=None, metavar="F",
-                        help="fraction of the top speed and speed rate held back when planning each cycle, in "
-                             f"[0, 0.5] (default: {ShiftSettings().speed_margin:g}; 0 plans at the limits; the "
-                             "trackers keep them)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the shift in --out from its last finished cycle (same options)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
-    parser.add_argument("--html", metavar="FILE", default=None,
-                        help="also save the whole shift as a self-contained Meshcat HTML recording (the trucks "
-                             "where they stood, the loader driving every cycle)")
-    add_mpc_args(parser)
-    add_quiet_arg(parser)
-    parser.set_defaults(handler=cmd_operate, inject_solver_failure_rate=None, sensor_dropout_rate=None)
 
 
 def _trucks(args, scenario) -> list:
@@ -171,4 +115,4 @@ def shift_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["add_operate", "cmd_operate", "shift_summary"]
+__all__ = ["cmd_operate", "shift_summary"]

@@ -45,6 +45,7 @@ import numpy as np
 from tqdm import tqdm
 
 from wl_drake import strict_json
+from wl_drake.analysis.limits import MAX_RUNS, max_workers
 from wl_drake.analysis.outputs import OutputDir, deferred_interrupts, write_text_atomic
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
 from wl_drake.analysis.sweep.figure import sweep_figure
@@ -109,15 +110,6 @@ class SweepConfig:
                          else "they differ")
                 raise UserError(f"--resume: {what} differs from the sweep in {where.parent} ({shown}); "
                                 f"resume with the same {what}, or start a new sweep in another --out")
-
-
-MAX_RUNS = 100_000
-"""Largest ``--n`` (runs per controller): about 10 s each on the high-fidelity plant."""
-
-
-def max_workers() -> int:
-    """Largest ``--workers``: 4 per core (each is a process with its own Drake, ~0.3 GB)."""
-    return 4 * (os.cpu_count() or 1)
 
 
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")

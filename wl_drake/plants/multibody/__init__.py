@@ -1,18 +1,16 @@
 """The full-dynamics plant: the wheel loader on Drake's MultibodyPlant (bodies, joints, tyre contact)."""
 
-from wl_drake.plants.multibody.model import WHEEL_NAMES, MachineModel, add_wheel_loader
-from wl_drake.plants.multibody.params import (
-    CONTACT_APPROXIMATIONS,
-    CONTACT_MODELS,
-    TYRE_MODES,
-    BodyParams,
-    MultibodyParams,
-    ServoParams,
-    TyreParams,
-    WheelParams,
-)
-from wl_drake.plants.multibody.rest import RestPose, rest_pose, static_axle_loads
-from wl_drake.plants.multibody.system import MultibodyWheelLoader, make_multibody_plant
+from wl_drake.lazy import lazy_exports
+
+# Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
+# costs nothing, and a command loads only what it uses.
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "wl_drake.plants.multibody.model": ("WHEEL_NAMES", "MachineModel", "add_wheel_loader"),
+    "wl_drake.plants.multibody.params": ("CONTACT_APPROXIMATIONS", "CONTACT_MODELS", "TYRE_MODES", "BodyParams",
+                                         "MultibodyParams", "ServoParams", "TyreParams", "WheelParams"),
+    "wl_drake.plants.multibody.rest": ("RestPose", "rest_pose", "static_axle_loads"),
+    "wl_drake.plants.multibody.system": ("MultibodyWheelLoader", "make_multibody_plant"),
+})
 
 __all__ = [
     "CONTACT_APPROXIMATIONS",
