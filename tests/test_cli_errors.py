@@ -22,9 +22,9 @@ def test_a_misspelt_option_names_the_command_and_the_option_meant(capsys):
 
 
 def test_several_misspelt_options_are_each_named(capsys):
-    line = _refused(capsys, "compare", "--seeed=2", "--out", "x", "--platn", "kinematic")
+    line = _refused(capsys, "compare", "--seeed=2", "--out", "x", "--plnat", "kinematic")
     assert line.startswith("wl-drake compare: error: unrecognized arguments ")
-    assert "--seeed (did you mean --seed?)" in line and "--platn (did you mean --plant?)" in line
+    assert "--seeed (did you mean --seed?)" in line and "--plnat (did you mean --plant?)" in line
 
 
 @pytest.mark.parametrize("argv, words", [

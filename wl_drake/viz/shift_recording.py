@@ -16,7 +16,7 @@ from wl_drake.model import Rectangle
 from wl_drake.viz.loader_drawing import LOADER_COLOR, LoaderDrawing
 from wl_drake.viz.recording import make_meshcat, publish_recording, write_static_html
 from wl_drake.viz.site_drawing import OBSTACLE_DEFAULT_HEIGHT, OBSTACLE_HEIGHTS, SITE_PATH, draw_site, frame_site, light_site
-from wl_drake.viz.style import rgba
+from wl_drake.viz.style import rgba, rounded_rectangle
 
 TRUCK = "truck"
 SHIFT_FPS = 2.0
@@ -39,8 +39,11 @@ def _planar(rect: Rectangle, z: float = 0.0) -> RigidTransform:
 def record_shift_html(scenario, cycles: list[CycleView], path):
     """Record the shift into a fresh Meshcat and write its self-contained HTML page to ``path``."""
     meshcat = make_meshcat()
+    # The ground and the view reach the driven paths and every cycle's truck with its margin; the
+    # site's unloading pose is not drawn: each cycle's moves with its truck.
     paths = [c.poses[:, 1:3] for c in cycles if len(c.poses)]
-    draw_site(meshcat, scenario, None, extra_points=paths)
+    paths += [rounded_rectangle(c.truck, scenario.safety_distance, 4) for c in cycles]
+    draw_site(meshcat, scenario, None, extra_points=paths, unloading_pose=False)
     frame_site(meshcat, scenario, None, extra_points=paths)
     light_site(meshcat)
     site_truck = next(r for r in scenario.rectangles() if r.name == TRUCK)

@@ -76,8 +76,12 @@ def ribbon_mesh(xy: np.ndarray, width: float, z: float) -> tuple[np.ndarray, np.
     return verts.T, faces.T
 
 
-def draw_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=()) -> None:
-    """Ground, grid, obstacles, safety margins, the two poses and the planned paths."""
+def draw_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=(), unloading_pose: bool = True) -> None:
+    """Ground, grid, obstacles, safety margins, the two poses and the planned paths.
+
+    ``extra_points``: paths or outlines (each (K, 2)) the ground must reach as well; ``unloading_pose``:
+    False where the site's unloading pose is not used (a shift moves it with each cycle's truck).
+    """
     pts = site_points(scenario, plan, extra_points)
     lo, hi = pts.min(axis=0) - 3.0, pts.max(axis=0) + 3.0
     lo, hi = np.floor(lo / 2.0) * 2.0, np.ceil(hi / 2.0) * 2.0
@@ -106,7 +110,10 @@ def draw_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=()) -> None
         meshcat.SetLine(f"{SITE_PATH}/margins/{obstacle.name}/rim",
                         np.column_stack([ring, np.full(len(ring), 0.03)]).T, 2.0, rgba(color))
     p = scenario.vehicle
-    for name, pose in (("loading", scenario.loading_pose), ("unloading", scenario.unloading_pose)):
+    poses = [("loading", scenario.loading_pose)]
+    if unloading_pose:
+        poses.append(("unloading", scenario.unloading_pose))
+    for name, pose in poses:
         for k, poly in enumerate(list(vehicle_polygons(np.asarray(pose, float), p)) + [bucket_polygon(pose, p)]):
             ring = np.vstack([poly, poly[:1]])
             meshcat.SetLine(f"{SITE_PATH}/poses/{name}/{k}", np.column_stack([ring, np.full(len(ring), 0.04)]).T,

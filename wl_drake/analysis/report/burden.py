@@ -63,6 +63,7 @@ def burden_figure(burden: Mapping) -> Figure:
     handles, _ = ax.get_legend_handles_labels()
     if handles:
         handles.append(Line2D([], [], ls="none", marker="x", color="0.3", label="maximum"))
-        ax.legend(handles=handles, fontsize=9, loc="upper left")
+        # Beside the axes, not in them: wherever it sat inside, some machine's maxima fell under it.
+        ax.legend(handles=handles, fontsize=9, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.set_title("Computational burden of the trackers")
     return fig
