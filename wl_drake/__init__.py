@@ -23,7 +23,7 @@ from wl_drake.version import __version__
 from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
-# costs nothing, and a command loads only what it uses.
+# costs nothing, and a command loads only what it uses. The registry's names are read at each read.
 __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.analysis": ("compare", "compute_metrics", "run_cycle", "table3"),
     "wl_drake.control": ("MpcSettings", "SpeedControllerParams", "make_tracker"),
@@ -31,17 +31,11 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.plants": ("HighFidelityParams", "make_highfidelity_plant", "make_kinematic_plant"),
     "wl_drake.sim": ("CycleSettings", "RunResult", "build_loading_cycle", "simulate_cycle"),
     "wl_drake.site": ("ConfigError", "Scenario", "load_file", "load_scenario", "shipped_scenarios"),
-})
+}, computed={"CONTROLLERS": ("wl_drake.control.registry", "tracker_names"),
+             "PLANTS": ("wl_drake.sim.plants", "plant_names")})
 
 __all__ = ["ConfigError", "CycleSettings", "HighFidelityParams", "MpcSettings", "Plan",
            "PlannerOptions", "PlanningError", "RunResult", "Scenario", "SimulationError", "SpeedControllerParams",
            "UserError", "__version__", "build_loading_cycle", "compare", "compute_metrics", "load_file",
            "load_plan", "load_scenario", "make_highfidelity_plant", "make_kinematic_plant", "make_tracker",
            "plan_cycle", "run_cycle", "shipped_scenarios", "simulate_cycle", "table3"]
-def __getattr__(name: str):
-    # CONTROLLERS, PLANTS: the installed trackers' and plants' names (entry points), read when asked for.
-    if name in ("CONTROLLERS", "PLANTS"):
-        from wl_drake import plugins  # Deferred: read the registry only when the names are asked for.
-
-        return plugins.names(plugins.TRACKERS if name == "CONTROLLERS" else plugins.PLANTS)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,7 +19,8 @@ from importlib import import_module
 from importlib.util import find_spec
 
 
-def lazy_exports(package: str, exports: Mapping[str, Sequence[str]]) -> tuple[Callable, Callable]:
+def lazy_exports(package: str, exports: Mapping[str, Sequence[str]],
+                 computed: Mapping[str, tuple[str, str]] | None = None) -> tuple[Callable, Callable]:
     """``(__getattr__, __dir__)`` for the package ``package`` that re-export ``exports``.
 
     ``exports``: module (its full name, ``"wl_drake.model.kinematics"``; usually a submodule of
@@ -29,6 +30,10 @@ def lazy_exports(package: str, exports: Mapping[str, Sequence[str]]) -> tuple[Ca
     A name that is not exported but is a submodule (``wl_drake.analysis.sweep``) is imported as
     such, as the eager ``__init__`` made it an attribute; anything else is an AttributeError.
 
+    ``computed``: name -> (module, function): a name whose value is the function's result, computed at
+    every read and never cached (``CONTROLLERS``: the installed trackers' names, which a plugin
+    installed since changes).
+
     A name that is also its module's name (``wl_drake.control.error_frame``, the function of the
     module ``error_frame``) is imported now: importing a submodule binds the package's attribute
     of that name to the module, which would hide the function from ``__getattr__``.
@@ -36,8 +41,13 @@ def lazy_exports(package: str, exports: Mapping[str, Sequence[str]]) -> tuple[Ca
     where = {name: module for module, names in exports.items() for name in names}
     own = sys.modules[package]
 
+    computed = dict(computed or {})
+
     def __getattr__(name: str):
         module = where.get(name)
+        if name in computed:
+            module, function = computed[name]
+            return getattr(import_module(module), function)()
         if module is not None:
             value = getattr(import_module(module), name)
         elif not name.startswith("__") and find_spec(f"{package}.{name}") is not None:
@@ -48,7 +58,7 @@ def lazy_exports(package: str, exports: Mapping[str, Sequence[str]]) -> tuple[Ca
         return value
 
     def __dir__() -> list[str]:
-        return sorted(set(vars(own)) | set(where))
+        return sorted(set(vars(own)) | set(where) | set(computed))
 
     own.__getattr__ = __getattr__  # before the imports below, which may read other names of the package
     for name, module in where.items():

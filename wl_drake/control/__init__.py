@@ -20,7 +20,7 @@
 from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
-# costs nothing, and a command loads only what it uses.
+# costs nothing, and a command loads only what it uses. The registry's names are read at each read.
 __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.control.clearance_rows": ("clearance_rows", "input_reach"),
     "wl_drake.control.condenser": ("Condenser",),
@@ -48,7 +48,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
                                     "SupervisorSettings", "predicted_clearance"),
     "wl_drake.control.tracker": ("STEP_INFO_FIELDS", "STEP_STATUSES", "FaultInjection", "MpcTracker", "StepRecord",
                                  "step_records"),
-})
+}, computed={"CONTROLLERS": ("wl_drake.control.registry", "tracker_names")})
 
 __all__ = ["CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "clearance_rows", "input_reach",
            "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
@@ -61,8 +61,3 @@ __all__ = ["CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", 
            "EstimatorSettings", "DISTURBANCE_NAMES", "affine_terms", "SHIPPED_MODEL", "actuator_models", "load_model",
            "resolved_prediction_model", "shipped_model", "WEIGHT_PRESETS", "PREDICTION_MODELS", "MULTIBODY_MODEL",
            "checked_trackers", "default_comparison", "tracker_class", "tracker_names", "tracker_options"]
-def __getattr__(name: str):
-    # CONTROLLERS: the installed trackers' names, read from the entry points when first asked for.
-    if name == "CONTROLLERS":
-        return tracker_names()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

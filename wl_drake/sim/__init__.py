@@ -3,19 +3,14 @@
 from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
-# costs nothing, and a command loads only what it uses.
+# costs nothing, and a command loads only what it uses. The registry's names are read at each read.
 __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.sim.builder": ("CycleSystems", "build_loading_cycle", "initial_state"),
     "wl_drake.sim.plants": ("build_plant", "make_plant", "plant_label", "plant_names", "plant_options", "plant_spec"),
     "wl_drake.sim.settings": ("MAX_OFFSET_M", "CycleSettings"),
     "wl_drake.sim.simulate": ("RunResult", "advance", "collect_result", "simulate_cycle"),
-})
+}, computed={"PLANTS": ("wl_drake.sim.plants", "plant_names")})
 
 __all__ = ["CycleSettings", "CycleSystems", "MAX_OFFSET_M", "RunResult", "advance", "build_loading_cycle", "build_plant",
            "collect_result", "initial_state", "make_plant", "plant_label", "plant_names", "plant_options", "plant_spec",
            "simulate_cycle"]
-def __getattr__(name: str):
-    # PLANTS: the installed plants' names, read from the entry points when first asked for.
-    if name == "PLANTS":
-        return plant_names()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
