@@ -26,6 +26,8 @@ TRACKER, PLANT = "testfb", "testlag"
 in an environment where the examples are pip-installed)."""
 LEGACY_TRACKER = textwrap.dedent('''
     """A tracker as written against TrackerCore before the registry: its own constructor, no options."""
+    from dataclasses import dataclass
+
     from wl_drake.control import LpvMpc
 
 
@@ -33,6 +35,17 @@ LEGACY_TRACKER = textwrap.dedent('''
         def __init__(self, settings, vehicle, Ts, *, obstacles=(), actuators=None):
             super().__init__(settings, vehicle, Ts, obstacles=obstacles, actuators=actuators)
             self.built_with = sorted(k for k, v in (("obstacles", obstacles), ("actuators", actuators)) if v is not None)
+
+
+    @dataclass
+    class Gains:
+        k: float = 1.0
+
+
+    class WithOptions(LpvMpc):
+        """Options declared, the base's constructor kept: they arrive as the attribute ``options``."""
+
+        Options = Gains
 ''')
 NOT_A_PLANT = textwrap.dedent('''
     """A plant spec whose factory returns a system without the plant contract's event methods."""
@@ -51,7 +64,7 @@ def write_distribution(root: Path) -> Path:
     dist.mkdir(parents=True)
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: wl-drake-test-plugins\nVersion: 0.1.0\n")
     (dist / "entry_points.txt").write_text(
-        f"[wl_drake.trackers]\n{TRACKER} = wl_drake_example_tracker:FeedbackTracker\nlegacy = legacy_tracker:LegacyLpv\n\n"
+        f"[wl_drake.trackers]\n{TRACKER} = wl_drake_example_tracker:FeedbackTracker\nlegacy = legacy_tracker:LegacyLpv\nwithoptions = legacy_tracker:WithOptions\n\n"
         f"[wl_drake.plants]\n{PLANT} = wl_drake_example_plant:SPEC\nnotaplant = not_a_plant:SPEC\n")
     (root / "legacy_tracker.py").write_text(LEGACY_TRACKER)
     (root / "not_a_plant.py").write_text(NOT_A_PLANT)
@@ -91,11 +104,11 @@ def test_the_registry_imports_a_plugin_only_when_its_name_is_resolved(tmp_path):
     root = write_distribution(tmp_path / "site")
     code = ("import sys, wl_drake.plugins as p; before = set(sys.modules); names = p.names(p.TRACKERS); "
             "listed = sorted(m for m in set(sys.modules) - before if m.startswith('wl_drake')); "
-            f"p.load(p.TRACKERS, {TRACKER!r}); print(names[-1], listed, 'wl_drake_example_tracker' in sys.modules)")
+            f"p.load(p.TRACKERS, {TRACKER!r}); print({TRACKER!r} in names, listed, 'wl_drake_example_tracker' in sys.modules)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(plugin_path(root)))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300,
                          env=env).stdout
-    assert out.split() == [TRACKER, "[]", "True"]
+    assert out.split() == ["True", "[]", "True"]
 
 
 def test_an_unknown_name_is_one_line_naming_the_installed_ones(default_scenario, default_plan):
@@ -169,6 +182,9 @@ def test_a_tracker_written_before_the_registry_is_built_unchanged(installed, def
     _, systems = build_loading_cycle(default_scenario, default_plan, controller="legacy")
     assert systems.tracker.core.built_with == ["actuators", "obstacles"]
     assert issubclass(tracker_class("legacy"), tracker_class("lpv"))
+    _, systems = build_loading_cycle(default_scenario, default_plan, controller="withoptions",
+                                     settings=CycleSettings(trackers={"withoptions": {"k": 2.5}}))
+    assert systems.tracker.core.options.k == 2.5
 
 
 def test_a_plant_without_the_contract_is_refused_naming_what_it_lacks(installed, default_scenario, default_plan):

@@ -135,13 +135,18 @@ def make_tracker(controller: str, settings: MpcSettings, vehicle: VehicleParams,
 
     The core is built as ``Core(settings, vehicle, Ts, **extras)``, the extras being those of
     ``obstacles`` (the site's rectangles, for clearance rows), ``actuators`` (the prediction model)
-    and ``options`` (its typed options, :func:`tracker_options`) that its constructor accepts.
+    and ``options`` (its typed options, :func:`tracker_options`) that its constructor accepts; options
+    that it does not accept are set as its attribute ``options`` after construction.
     ``identified_model``: the identified prediction model of the plant tracked (its
     :class:`~wl_drake.plants.PlantSpec` carries it), which the ``auto`` prediction model predicts with.
     """
     core = tracker_class(controller)
     actuators = actuator_models(settings, Ts, identified_model)
     extras = _accepted(core, {"obstacles": obstacles, "actuators": actuators, "options": options})
-    tracker = MpcTracker(core(settings, vehicle, Ts, **extras), faults=faults)
+    instance = core(settings, vehicle, Ts, **extras)
+    if options is not None and "options" not in extras:
+        # A core with Options but a constructor of its base (LpvMpc's, TrackerCore's) reads them as an attribute.
+        instance.options = options
+    tracker = MpcTracker(instance, faults=faults)
     tracker.set_name("tracker")
     return tracker
