@@ -13,6 +13,20 @@ import pytest
 from wl_drake.planning import Plan, plan_cycle
 from wl_drake.site import Scenario, load_scenario
 
+SLOW_FIXTURES = {
+}
+"""``"module file::fixture name"`` (``conftest.py`` for this file's fixtures) -> what it costs: every
+test of that module that uses the fixture, directly or through another fixture, is marked ``slow``."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        for key in SLOW_FIXTURES:
+            module, name = key.split("::")
+            if name in item.fixturenames and module in (item.path.name, "conftest.py"):
+                item.add_marker(pytest.mark.slow)
+                break
+
 
 @pytest.fixture(scope="session")
 def default_scenario() -> Scenario:

@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 import tomllib
 
+pytestmark = pytest.mark.system
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "wl_drake"
 MAX_MODULE_LINES = 400
@@ -24,7 +26,7 @@ def _lint_imports(cwd: Path, extra_path: Path | None = None) -> subprocess.Compl
     env = None if extra_path is None else {**os.environ, "PYTHONPATH": str(extra_path)}
     exe = Path(sys.executable).with_name("lint-imports")
     return subprocess.run([str(exe), "--config", str(cwd / "pyproject.toml"), "--no-cache"], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=1800)
 
 
 def test_layers_contract_is_kept():
@@ -86,5 +88,5 @@ def test_no_repeated_logic():
     r = subprocess.run([sys.executable, "-m", "pylint", "--disable=all", "--enable=duplicate-code",
                         "--min-similarity-lines=6", "--ignore-imports=yes", "--ignore-docstrings=yes",
                         "--ignore-comments=yes", "--score=no", str(PACKAGE)],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stdout

@@ -8,11 +8,13 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.system
+
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 NUMBER = r"[0-9]+(?:\.[0-9]+)?"
 
 
-def _run(args, timeout=300):
+def _run(args, timeout=1800):
     r = subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=timeout)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "Traceback" not in r.stderr

@@ -25,6 +25,8 @@ from wl_drake.planning import Plan, PlanHalf, driving_direction
 from wl_drake.sim import RunResult
 from wl_drake.site import load_scenario
 
+pytestmark = pytest.mark.system
+
 WINDOW = (1024, 768)
 
 
@@ -50,7 +52,7 @@ def _screenshots(browser: str, jobs: list[tuple[Path, Path, int]]) -> None:
                    f"--virtual-time-budget={budget}", f"--screenshot={png}", page.resolve().as_uri()]
             procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
         for p, (_, png, _) in zip(procs, jobs):
-            out, _ = p.communicate(timeout=120)
+            out, _ = p.communicate(timeout=1800)
             assert png.exists(), f"chromium wrote no screenshot (exit {p.returncode}): {out.decode()[-2000:]}"
 
 

@@ -42,6 +42,8 @@ from wl_drake.cli import commands
 from wl_drake.errors import SimulationError, UserError
 from wl_drake.site import default_scenario_path
 
+pytestmark = pytest.mark.system
+
 RUN_FILES = ("metrics.json", "plan.json", "result.npz", "log.csv", "tracking.png", "angles.png", "commands.png")
 
 
@@ -493,19 +495,19 @@ def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, w
                             preexec_fn=_default_dispositions)
     try:
         if when == "after the first row":
-            _wait_for(lambda: _rows(out / "sweep.csv") >= 1, 120, "no row written")
+            _wait_for(lambda: _rows(out / "sweep.csv") >= 1, 600, "no row written")
         else:  # sweep.csv is opened just before the cluster starts, which takes seconds
-            _wait_for(lambda: (out / "sweep.csv").exists(), 120, "sweep.csv not created")
+            _wait_for(lambda: (out / "sweep.csv").exists(), 600, "sweep.csv not created")
             # After the fork server is up: the moments it starts with SIGINT ignored lose a Ctrl-C
             # (analysis/sweep/runner.py says so), and on a loaded machine they passed 0.5 s (CI, 2026-12-20).
-            _wait_for(lambda: _has_forkserver_child(proc.pid), 120, "no fork server started")
+            _wait_for(lambda: _has_forkserver_child(proc.pid), 600, "no fork server started")
             time.sleep(0.2)
         assert proc.poll() is None, "the sweep ended before the interrupt"
         if to == "the process group":
             os.killpg(proc.pid, sig)
         else:
             os.kill(proc.pid, sig)
-        stdout, stderr = proc.communicate(timeout=120)
+        stdout, stderr = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -513,7 +515,7 @@ def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, w
     assert proc.returncode == 128 + sig, stderr
     message = "interrupted" if sig == signal.SIGINT else "terminated (SIGTERM)"
     assert stderr == f"wl-drake: error: {message}\n" and stdout == ""
-    _wait_for(lambda: not _group_alive(proc.pid), 30, "processes of the sweep are still running")
+    _wait_for(lambda: not _group_alive(proc.pid), 600, "processes of the sweep are still running")
     doc = json.loads((out / MANIFEST_NAME).read_text())
     assert doc["complete"] is False and "sweep.csv" in doc["unfinished"]
     assert not (out / "summary.json").exists()
@@ -641,7 +643,7 @@ def test_quiet_html_prints_no_meshcat_line(tmp_path, default_plan_file):
     html = tmp_path / "cycle.html"
     r = subprocess.run([sys.executable, "-m", "wl_drake", "run", "--plan", default_plan_file, "--out",
                         str(tmp_path / "run"), "--quiet", "--html", str(html)], capture_output=True, text=True,
-                       timeout=300)
+                       timeout=1800)
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     assert html.stat().st_size > 100_000

@@ -8,6 +8,8 @@ from pydrake.systems.analysis import Simulator
 from wl_drake.control import step_records
 from wl_drake.sim import CycleSettings, build_loading_cycle, initial_state
 
+pytestmark = pytest.mark.loop
+
 T_END = 12.0
 """Seconds simulated: past the first cusp of the default plan, so both representations run."""
 

@@ -36,6 +36,8 @@ from wl_drake.viz import external_references, make_meshcat
 PLANTS = ("kinematic", "highfidelity", "multibody")
 """wl-drake's own plants, which the cross-check compares (a plugin plant installed beside it is not one)."""
 
+pytestmark = pytest.mark.loop
+
 VEHICLE = VehicleParams()
 
 
@@ -247,7 +249,7 @@ def test_multibody_recording_plays_offline_in_chromium(multibody_page):
                  multibody_page.resolve().as_uri()], stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
             shots.append(png)
         for proc, png in zip(procs, shots):
-            out, _ = proc.communicate(timeout=120)
+            out, _ = proc.communicate(timeout=1800)
             assert png.exists(), f"chromium wrote no screenshot (exit {proc.returncode}): {out.decode()[-2000:]}"
         early, late = (_yellow(png) for png in shots)
     assert early.sum() > 2000, "no multibody-yellow pixels: the frames are not drawn"

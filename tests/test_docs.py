@@ -20,9 +20,11 @@ Conventions for the docs, written in the code block where the reader sees them:
 
 Not run, each for the reason given: the steps matched by ``STEPS_NOT_RUN`` (install lines, the
 test suite itself, live Meshcat; a rule, whichever document holds the step) and the commands or
-snippets listed one by one in ``NOT_RUN``. Everything else must exit 0 within
-``COMMAND_TIMEOUT_S``: a new command in the docs that does not (a synopsis with ``[options]``, a
-multi-minute job without a ``# test:`` form) fails the suite.
+snippets listed one by one in ``NOT_RUN``. Everything else must exit 0 and use at most
+``COMMAND_CPU_S`` of CPU time: a new command in the docs that does not (a synopsis with
+``[options]``, a multi-minute job without a ``# test:`` form) fails the suite. The budget is CPU
+time, not wall time, so that a busy machine does not fail it; ``COMMAND_TIMEOUT_S`` only ends a
+command that hangs.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import functools
 import io
 import os
 import re
+import resource
 import shlex
 import subprocess
 import sys
@@ -43,6 +46,8 @@ import pytest
 
 from wl_drake.cli import build_parser
 
+pytestmark = pytest.mark.system
+
 REPO = Path(__file__).resolve().parents[1]
 DOCS = ("README.md", "docs/user_guide.md")
 """The documents whose commands and snippets must run (paths from the repository root)."""
@@ -50,10 +55,15 @@ DOCS = ("README.md", "docs/user_guide.md")
 SHELL_LANGUAGES = {"bash", "sh", "shell", "console"}
 PYTHON_LANGUAGES = {"python", "py", "python3"}
 
-COMMAND_TIMEOUT_S = 180.0
-"""A command or snippet still running after this long fails. The README's main job (the
-high-fidelity compare, one seed) takes ~30 s on an idle 2-core machine and about twice that on a
-busy one; a command that needs minutes wants a ``# test:`` reduced form or an entry in NOT_RUN."""
+COMMAND_CPU_S = 240.0
+"""CPU seconds (user + system, of the command and its children) a command or snippet may use. The
+README's main job (the high-fidelity compare, one seed) is the largest; a command that needs
+minutes wants a ``# test:`` reduced form or an entry in NOT_RUN. CPU time hardly moves with the
+machine's load, where the wall time of the same command grows several times on a busy machine."""
+
+COMMAND_TIMEOUT_S = 1800.0
+"""A guard against a command that hangs, not a budget: a command still running after this long
+(wall clock) is killed and fails."""
 
 STEPS_NOT_RUN = [
     (r"^python3? -m venv\b", "creates the virtual environment the suite already runs in"),
@@ -277,14 +287,20 @@ def _tail(r: subprocess.CompletedProcess) -> str:
     return "\n".join("      " + line for line in text.splitlines()[-TAIL_LINES:])
 
 
-def _run(argv: list[str], folder: Path) -> tuple[subprocess.CompletedProcess | None, float]:
-    start = time.perf_counter()
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _run(argv: list[str], folder: Path) -> tuple[subprocess.CompletedProcess | None, float, float]:
+    """(the finished process or None after COMMAND_TIMEOUT_S, wall seconds, CPU seconds of the command)."""
+    start, cpu = time.perf_counter(), _children_cpu_s()
     try:
         r = subprocess.run(argv, cwd=folder, env=_environment(), stdin=subprocess.DEVNULL, capture_output=True,
                            text=True, timeout=COMMAND_TIMEOUT_S)
     except subprocess.TimeoutExpired:
         r = None
-    return r, time.perf_counter() - start
+    return r, time.perf_counter() - start, _children_cpu_s() - cpu
 
 
 def run_item(item: DocCommand | DocSnippet, folder: Path) -> str | None:
@@ -303,13 +319,15 @@ def run_item(item: DocCommand | DocSnippet, folder: Path) -> str | None:
         if not shown:
             return None
         argv = ["bash", "-o", "pipefail", "-c", shown]
-    r, seconds = _run(argv, folder)
+    r, seconds, cpu = _run(argv, folder)
     if r is None:
-        return (f"{item.where}: `{shown}` still running after {COMMAND_TIMEOUT_S:g} s: give it a `# test:` "
-                f"reduced form in the doc or list it in NOT_RUN")
+        return f"{item.where}: `{shown}` still running after {COMMAND_TIMEOUT_S:g} s: does it hang?"
     if r.returncode != 0:
         written = "" if isinstance(item, DocSnippet) or not item.reduced else f" (reduced form of `{item.text}`)"
         return f"{item.where}: `{shown}`{written} exited {r.returncode} after {seconds:.1f} s:\n{_tail(r)}"
+    if cpu > COMMAND_CPU_S:
+        return (f"{item.where}: `{shown}` used {cpu:.0f} s of CPU, more than {COMMAND_CPU_S:g} s: give it a "
+                f"`# test:` reduced form in the doc or list it in NOT_RUN")
     return None
 
 

@@ -13,6 +13,8 @@ from wl_drake.analysis.comparison import PAPER_TABLE3, paper_reference, table3
 from wl_drake.cli import build_parser
 from wl_drake.site import load_scenario
 
+pytestmark = pytest.mark.system
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 GUIDE = (ROOT / "docs" / "user_guide.md").read_text()
@@ -47,7 +49,7 @@ def test_dask_is_a_dependency_and_the_guide_says_so():
 def _hf_mean_error(tmp_path, plan_file, *args: str) -> float:
     r = subprocess.run([sys.executable, "-m", "wl_drake", "run", "--plant", "highfidelity", *args, "--plan", plan_file,
                         "--out", str(tmp_path / f"run{len(list(tmp_path.iterdir()))}"), "--quiet"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stderr
     return float(re.search(r"mean \|e\| = ([0-9.]+) m", r.stdout).group(1))
 

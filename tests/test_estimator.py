@@ -12,6 +12,8 @@ from wl_drake.plants import KinematicDisturbance
 from wl_drake.sim import CycleSettings, build_loading_cycle
 from wl_drake.site import load_scenario
 
+pytestmark = pytest.mark.loop
+
 TS, N, SPEED = 0.2, 100, 1.0
 DRIFT = 0.05
 """Lateral drift of the test (m/s): about what the high-fidelity plant's slip gives in a turn."""

@@ -11,6 +11,8 @@ from wl_drake.analysis.sweep import sweep_figure
 from wl_drake.sim import CycleSettings
 from wl_drake.viz import controller_color
 
+pytestmark = pytest.mark.loop
+
 
 def _drawn(fig):
     FigureCanvasAgg(fig).draw()

@@ -32,6 +32,8 @@ from wl_drake.sim.builder import make_plant
 from wl_drake.site import ScenarioError, describe_scenario, load_scenario, scenario_from_dict
 from wl_drake.site.scenario import MAX_SLOPE, Ground
 
+pytestmark = pytest.mark.unit
+
 VEHICLE = VehicleParams()
 G = 9.81
 EMPTY = -1e3

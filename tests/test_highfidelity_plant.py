@@ -24,6 +24,8 @@ from wl_drake.plants import (
 )
 from wl_drake.site import validate_tree
 
+pytestmark = pytest.mark.unit
+
 VEHICLE = VehicleParams()
 LOADED = 1e3  # payload_until_s far beyond every run: loaded throughout
 EMPTY = -1e3  # payload dumped long before t = 0

@@ -40,6 +40,8 @@ from wl_drake.site import (  # noqa: E402
     scenario_from_dict,
 )
 
+pytestmark = pytest.mark.system
+
 DEFAULT_DOC = json.loads(default_scenario_path().read_text())
 
 EXTREME_FLOATS = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1.7976931348623157e308, -0.0, 0.0,
@@ -259,7 +261,7 @@ def test_bad_scenario_is_a_one_line_scenario_error(tmp_path, document, message):
     assert "\n" not in str(info.value)
 
 
-def _run_cli(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+def _run_cli(*args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "wl_drake", *args], capture_output=True, text=True, timeout=timeout)
 
 

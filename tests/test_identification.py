@@ -33,6 +33,8 @@ from wl_drake.control import SpeedControllerParams
 from wl_drake.plants import HighFidelityParams
 from wl_drake.site import ConfigError, default_scenario_path, load_scenario
 
+pytestmark = pytest.mark.unit
+
 VEHICLE = load_scenario(default_scenario_path()).vehicle
 
 

@@ -21,6 +21,8 @@ from wl_drake.plants import (
     make_kinematic_plant,
 )
 
+pytestmark = pytest.mark.unit
+
 V_REF = 1.5  # m/s
 GDOT = 0.05  # rad/s; reaches gamma = 0.2 rad (half of gamma_max) in 4 s
 DURATION = 4.0  # s

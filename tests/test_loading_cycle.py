@@ -8,6 +8,8 @@ from wl_drake.analysis import compute_metrics
 from wl_drake.control import MpcSettings
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
 
+pytestmark = pytest.mark.loop
+
 SUBSYSTEMS = ("trajectory_source", "tracker", "speed_controller", "plant")
 PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "speed")
 

@@ -8,6 +8,8 @@ from pydrake.symbolic import Evaluate, Expression, Jacobian, Variable
 from wl_drake.model import VehicleParams
 from wl_drake.model import kinematics as model
 
+pytestmark = pytest.mark.unit
+
 RNG = np.random.default_rng(7)
 # Random states within the vehicle's range and inputs within (and a bit beyond) its limits.
 STATES = np.column_stack([RNG.uniform(-20, 20, 50), RNG.uniform(-20, 20, 50), RNG.uniform(-np.pi, np.pi, 50),

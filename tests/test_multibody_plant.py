@@ -40,6 +40,8 @@ from wl_drake.plants.multibody.tyres import (
     tyre_step,
 )
 
+pytestmark = pytest.mark.unit
+
 VEHICLE = VehicleParams()
 LOADED, EMPTY = 1e3, -1e3
 """``payload_until_s`` that keeps the payload on board throughout, or never."""

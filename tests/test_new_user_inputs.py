@@ -10,8 +10,10 @@ import pytest
 from wl_drake.errors import UserError
 from wl_drake.planning import load_plan, verify_plan
 
+pytestmark = pytest.mark.system
 
-def wl_drake(*args, cwd, timeout=300):
+
+def wl_drake(*args, cwd, timeout=1800):
     return subprocess.run([sys.executable, "-m", "wl_drake", *map(str, args)], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
 

@@ -21,6 +21,8 @@ from wl_drake.model import (
 from wl_drake.optim.clearance import axle_clearances
 from wl_drake.sim import CycleSettings
 
+pytestmark = pytest.mark.loop
+
 TS = 0.2
 
 

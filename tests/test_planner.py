@@ -20,6 +20,8 @@ from wl_drake.planning import (
 )
 from wl_drake.site import load_scenario, shipped_scenarios
 
+pytestmark = pytest.mark.loop
+
 
 @pytest.fixture(scope="module", params=sorted(shipped_scenarios()))
 def planned(request):
@@ -109,7 +111,7 @@ def test_cli_plan_exit_code_3_on_failure(tmp_path):
     bad = tmp_path / "short.json"
     bad.write_text(json.dumps(doc))
     r = subprocess.run([sys.executable, "-m", "wl_drake", "plan", "--scenario", str(bad), "--out", str(tmp_path / "o"),
-                        "--quiet", "--max-iterations", "300"], capture_output=True, text=True, timeout=300)
+                        "--quiet", "--max-iterations", "300"], capture_output=True, text=True, timeout=1800)
     assert r.returncode == 3
     assert "Traceback" not in r.stderr
     assert "planning pile_to_truck failed" in r.stderr
@@ -158,6 +160,6 @@ def test_bad_articulation_margin_is_a_clear_error(default_scenario, change, marg
 
 def test_cli_plan_rejects_a_bad_margin_with_exit_2(tmp_path):
     r = subprocess.run([sys.executable, "-m", "wl_drake", "plan", "--articulation-margin", "0.5", "--out", str(tmp_path),
-                        "--quiet"], capture_output=True, text=True, timeout=120)
+                        "--quiet"], capture_output=True, text=True, timeout=1800)
     assert r.returncode == 2
     assert r.stderr.strip() == "wl-drake: error: --articulation-margin: must be in [0, gamma_max = 0.4) rad, got 0.5"

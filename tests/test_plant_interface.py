@@ -16,6 +16,8 @@ from wl_drake.plants import (
     make_multibody_plant,
 )
 
+pytestmark = pytest.mark.unit
+
 VEHICLE = VehicleParams()
 OUTPUT_SIZES = {"state": 4, "front_state": 4, "speed": 1, "true_state": 4, "true_speed": 1}
 

@@ -28,6 +28,8 @@ from wl_drake.planning import (
 from wl_drake.sim import RunResult
 from wl_drake.site import load_scenario
 
+pytestmark = pytest.mark.unit
+
 N, TS = 20, 0.5
 
 

@@ -11,6 +11,8 @@ import json
 import pytest
 from refactoring_guard import CASES, DATA, METRICS, compute
 
+pytestmark = pytest.mark.loop
+
 TOLERANCE_M = 1e-4
 """Distances (m) agree to this; tracking errors differ by ~1e-9 m across runs on one machine."""
 

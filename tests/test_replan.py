@@ -23,6 +23,8 @@ from wl_drake.planning import (
 )
 from wl_drake.planning.replan import RECOVERY_KNOTS
 
+pytestmark = pytest.mark.loop
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # The plan and the replan stop at IPOPT's tolerances (1e-4 and the replan's 1e-2, on the dual
@@ -233,7 +235,7 @@ def test_replan_leaves_the_plan_in_force_untouched(default_scenario, default_pla
 @pytest.mark.slow  # 15 s: plans the cycle and replans 8 times, half of them cold
 def test_bench_replan_prints_well_formed_figures():
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_replan.py"), "--scenario", "default",
-                        "--points", "2"], capture_output=True, text=True, timeout=300, check=False)
+                        "--points", "2"], capture_output=True, text=True, timeout=1800, check=False)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-2000:]
     number = r"[0-9]+(?:\.[0-9]+)?"
     for mode in ("warm", "cold"):

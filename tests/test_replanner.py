@@ -9,6 +9,8 @@ from wl_drake.control import ReplanSettings
 from wl_drake.planning import ReplanResult
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
 
+pytestmark = pytest.mark.loop
+
 
 def _settings(policy: str, offset: float = 1.0, **kw) -> CycleSettings:
     s = CycleSettings(lateral_offset=offset, replan=ReplanSettings(policy=policy, **kw))

@@ -6,6 +6,8 @@ import pytest
 from wl_drake.analysis.metrics import STATUSES, plan_speeds, ride_metrics, run_status
 from wl_drake.sim import RunResult
 
+pytestmark = pytest.mark.unit
+
 LOG = 0.05
 
 

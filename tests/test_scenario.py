@@ -34,6 +34,8 @@ from wl_drake.site.scenario import (
     shipped_scenarios,
 )
 
+pytestmark = pytest.mark.unit
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
 # The default site exactly as the format's specification gives it.
@@ -456,7 +458,7 @@ def test_unreadable_files(tmp_path, make, message):
 def _cli(*args: str) -> subprocess.CompletedProcess:
     # cwd = repository root so that `-m wl_drake` finds the package without installing it.
     return subprocess.run(
-        [sys.executable, "-m", "wl_drake", *args], cwd=REPO, capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "wl_drake", *args], cwd=REPO, capture_output=True, text=True, timeout=1800
     )
 
 

@@ -35,6 +35,8 @@ from wl_drake.sim import CycleSettings, build_loading_cycle
 from wl_drake.sim.snapshot import NotCopied, load_object, restore_snapshot, take_snapshot
 from wl_drake.site.truck import TruckPose, place_truck
 
+pytestmark = pytest.mark.loop
+
 NOMINAL = TruckPose(3.7, 12.2, math.pi)
 MOVED = TruckPose(3.2, 12.7, 3.0)
 

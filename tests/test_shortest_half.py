@@ -10,6 +10,8 @@ from wl_drake.model import VehicleParams
 from wl_drake.planning import PlannerOptions, verify_half
 from wl_drake.planning.shortest import plan_half_shortest, straight_line_bound
 
+pytestmark = pytest.mark.loop
+
 P = VehicleParams()
 START, GOAL = [0.0, 0.0, 0.0, 0.0], [-3.0, 2.5, 0.6, 0.0]
 TS = 0.4

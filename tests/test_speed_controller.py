@@ -14,6 +14,8 @@ from wl_drake.control import SpeedController, SpeedControllerParams
 from wl_drake.model import LongitudinalParams
 from wl_drake.plants import LongitudinalPointMass
 
+pytestmark = pytest.mark.unit
+
 LOG_PERIOD = 0.005  # s; fine enough to resolve a 1 s settling time to 0.5 %
 
 

@@ -15,6 +15,8 @@ from wl_drake.planning import point_clearances
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
 from wl_drake.site import Obstacle
 
+pytestmark = pytest.mark.loop
+
 
 def _on_the_path(plan, half: int, knot: int, size=(1.0, 1.0)) -> Obstacle:
     """A block centred on the planned rear-axle path at one knot."""
@@ -98,7 +100,7 @@ def test_run_with_the_supervisor_exits_6_and_says_why(tmp_path, default_plan_fil
     settings.write_text("supervisor: {stop_margin: 0.9}\n")  # the +0.5 m start is 0.85 m from the pile
     r = subprocess.run([sys.executable, "-m", "wl_drake", "run", "--plan", default_plan_file, "--supervisor", "on",
                         "--settings", str(settings), "--out", str(tmp_path / "run"), "--quiet"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True, timeout=1800)
     assert r.returncode == 6, r.stderr
     assert "safe stop at t = 0.00 s" in r.stdout and "Traceback" not in r.stderr
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())

@@ -27,6 +27,8 @@ from wl_drake.control import CONTROLLERS
 from wl_drake.plants import HighFidelityParams
 from wl_drake.sim import CycleSettings
 
+pytestmark = pytest.mark.system
+
 
 @pytest.fixture(scope="module")
 def scenario(default_scenario):
@@ -214,13 +216,13 @@ def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         try:
             os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(timeout=15)
+            proc.wait(timeout=120)
         except (ProcessLookupError, subprocess.TimeoutExpired):
             try:
                 os.killpg(proc.pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-            proc.wait(timeout=15)
+            proc.wait(timeout=120)
 
 
 @pytest.fixture
@@ -242,7 +244,7 @@ def dask_scheduler(tmp_path):
             logs.append(log)
             procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
             if name == "scheduler":
-                deadline = time.monotonic() + 30
+                deadline = time.monotonic() + 600
                 while True:  # the scheduler is up when its port accepts connections
                     assert procs[0].poll() is None, (tmp_path / "scheduler.log").read_text()
                     try:
@@ -251,8 +253,8 @@ def dask_scheduler(tmp_path):
                     except OSError:
                         assert time.monotonic() < deadline, "scheduler did not start"
                         time.sleep(0.2)
-        with distributed.Client(address, timeout="30s") as client:
-            client.wait_for_workers(1, timeout=60)
+        with distributed.Client(address, timeout="600s") as client:
+            client.wait_for_workers(1, timeout=600)
         yield address
     finally:
         for p in reversed(procs):

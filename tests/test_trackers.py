@@ -29,6 +29,8 @@ from wl_drake.model.kinematics import (
 from wl_drake.model import ActuatorModel
 from wl_drake.optim import augment
 
+pytestmark = pytest.mark.unit
+
 CONTROLLERS = ("lpv", "lti", "nl")
 
 

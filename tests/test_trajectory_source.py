@@ -1,6 +1,7 @@
 """PlanSource and the nominal window the trackers preview."""
 
 import numpy as np
+import pytest
 
 from wl_drake.control import (
     PlanSource,
@@ -9,6 +10,8 @@ from wl_drake.control import (
     reference_at,
 )
 from wl_drake.planning import Plan, PlanHalf, driving_direction
+
+pytestmark = pytest.mark.unit
 
 
 def _plan(N=10, Ts=0.2):

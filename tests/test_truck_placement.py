@@ -12,6 +12,8 @@ from wl_drake.site import ConfigError, ScenarioError, load_scenario, scenario_fr
 from wl_drake.site.scenario import TruckPlacement
 from wl_drake.site.truck import TruckPose, draw_truck_poses, load_truck_poses, place_truck, site_truck_pose
 
+pytestmark = pytest.mark.unit
+
 REGION = TruckPlacement(region=[2.2, 5.2, 11.0, 14.0], yaw_range=0.5)
 
 

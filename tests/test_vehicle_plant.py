@@ -9,6 +9,8 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from wl_drake.model import VehicleParams, circle_radius, rear_to_front
 from wl_drake.plants import ArticulatedVehicle
 
+pytestmark = pytest.mark.unit
+
 
 def _simulate(u, x0, t_final, p=VehicleParams()):
     b = DiagramBuilder()

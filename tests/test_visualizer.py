@@ -21,6 +21,8 @@ from wl_drake.model import VehicleParams, axle_points, vehicle_polygons
 from wl_drake.planning import Plan, PlanHalf, driving_direction
 from wl_drake.sim import RunResult
 
+pytestmark = pytest.mark.unit
+
 STATES = [np.array([0.0, 0.0, 0.0, 0.0]), np.array([1.3, -2.0, 0.7, 0.35]), np.array([-4.0, 3.0, -2.5, -0.4])]
 
 
