@@ -126,10 +126,11 @@ def pinned_settings(offset: float):
     return load_typed(CycleSettings, {**PINNED, "lateral_offset": offset}, source="pinned settings")
 
 
-def compute() -> dict:
-    """Plan the default site and run every case; returns {case key: {metric: value}}."""
+def compute(plan=None) -> dict:
+    """Run every case on ``plan`` (``plan_cycle`` of the default site when None, its default options);
+    returns {case key: {metric: value}}."""
     scenario = load_scenario()
-    plan = plan_cycle(scenario)
+    plan = plan_cycle(scenario) if plan is None else plan
     out = {}
     for plant, controller, offset in CASES:
         settings = pinned_settings(offset)

@@ -18,8 +18,9 @@ TOLERANCE_M = 1e-4
 
 
 @pytest.fixture(scope="module")
-def measured():
-    return compute()
+def measured(default_plan):
+    """The guard's cases on the session's plan of the default site (what ``compute()`` plans itself)."""
+    return compute(default_plan)
 
 
 def test_guard_covers_every_case():
