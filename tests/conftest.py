@@ -14,6 +14,8 @@ from wl_drake.planning import Plan, plan_cycle
 from wl_drake.site import Scenario, load_scenario
 
 SLOW_FIXTURES = {
+    "test_shift.py::shifts": "three kinematic shifts, two cycles planned",
+    "test_shift.py::multibody_shifts": "three multibody shifts with replanning",
 }
 """``"module file::fixture name"`` (``conftest.py`` for this file's fixtures) -> what it costs: every
 test of that module that uses the fixture, directly or through another fixture, is marked ``slow``."""

@@ -173,6 +173,7 @@ def test_a_multibody_shift_loads_dumps_and_resumes(multibody_shifts):
     assert plant.model.payload.get_mass(plant.GetSubsystemContext(plant.model.plant, plant_context)) == 0.0
 
 
+@pytest.mark.slow  # plans a cycle and confirms a skip
 def test_an_unreachable_truck_is_skipped_with_its_reason_and_the_next_cycle_runs(default_scenario, tmp_path):
     # Turned 0.5 rad towards the pile the unloading pose needs a tighter turn than 7.9 m (docs/operation.md).
     unreachable = TruckPose(NOMINAL.x, NOMINAL.y, NOMINAL.yaw + 0.5)
@@ -284,6 +285,7 @@ def test_validate_prints_the_truck_placement(default_scenario):
     assert "truck placement: centre in x [-1.5, 1.5] m, y [16.5, 19.5] m, yaw +-0.5 rad" in describe_scenario(placed)
 
 
+@pytest.mark.slow  # two halves of N = 100 planned
 def test_a_start_a_few_centimetres_inside_the_safety_distance_plans_when_it_regains_it(default_scenario):
     """A machine stops where its tracker let it: 0.25 m nearer the pile than the loading pose, the
     front axle is inside the 1 m safety distance; the half regains it over its first knots."""
@@ -320,6 +322,7 @@ def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default
         plant.params.bodies.payload_mass
 
 
+@pytest.mark.slow  # plans a shift cycle's two shortest halves
 def test_a_speed_margin_plans_below_the_limits(default_scenario):
     sc, m = default_scenario, 0.2
     cp = planning.plan_shift_cycle(sc, NOMINAL, sc.loading_pose, 0.0, cfg=PlannerOptions(),
