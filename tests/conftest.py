@@ -6,7 +6,22 @@ non-writeable, so that a test that edits the shared plan in place fails at once 
 changing what the tests after it see. A test that needs an edited plan copies it
 (``copy.deepcopy(default_plan)``) or plans a site of its own. Tests of other sites or of
 reduced problems plan those themselves.
+
+Tiers (issue 24, docs/testing.md): every test module sets one of the markers ``unit``, ``loop`` or
+``system`` in its ``pytestmark``; ``slow`` marks a test whose own run or whose fixture takes more
+than ~4 s. A fixture's cost is paid by the first test of its scope that asks for it, whichever
+that is, so every test that asks for a fixture of ``SLOW_FIXTURES`` is marked ``slow`` at
+collection: the fast tier, ``-m "not slow"``, then never builds it.
+
+``--cpu-durations N`` lists the N tests that used the most CPU time (user + system, of the test
+process and of the subprocesses it waited for; setup, call and teardown together) and the CPU time
+per module. Unlike ``--durations``' wall times it hardly moves with the machine's load, so it is
+the one to read on a shared machine.
 """
+
+import resource
+import time
+from collections import defaultdict
 
 import pytest
 
@@ -19,6 +34,50 @@ SLOW_FIXTURES = {
 }
 """``"module file::fixture name"`` (``conftest.py`` for this file's fixtures) -> what it costs: every
 test of that module that uses the fixture, directly or through another fixture, is marked ``slow``."""
+
+
+def pytest_addoption(parser):
+    parser.addoption("--cpu-durations", type=int, default=None, metavar="N",
+                     help="list the N tests that used the most CPU time, and the CPU time per module")
+
+
+_CPU = defaultdict(lambda: [0.0, 0.0])
+"""nodeid -> [CPU seconds, wall seconds] of setup, call and teardown (only with --cpu-durations)."""
+
+
+def _cpu_s() -> float:
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    if item.config.getoption("cpu_durations") is None:
+        yield
+        return
+    cpu, wall = _cpu_s(), time.perf_counter()
+    yield
+    _CPU[item.nodeid][0] += _cpu_s() - cpu
+    _CPU[item.nodeid][1] += time.perf_counter() - wall
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    n = config.getoption("cpu_durations")
+    if n is None or not _CPU:
+        return
+    write = terminalreporter.write_line
+    terminalreporter.section(f"CPU time: the {n} costliest tests (setup + call + teardown)")
+    for nodeid, (cpu, wall) in sorted(_CPU.items(), key=lambda kv: -kv[1][0])[:n]:
+        write(f"{cpu:8.1f} s cpu {wall:8.1f} s wall  {nodeid}")
+    modules = defaultdict(lambda: [0.0, 0.0, 0])
+    for nodeid, (cpu, wall) in _CPU.items():
+        row = modules[nodeid.split("::")[0]]
+        row[0], row[1], row[2] = row[0] + cpu, row[1] + wall, row[2] + 1
+    terminalreporter.section("CPU time per module")
+    for module, (cpu, wall, count) in sorted(modules.items(), key=lambda kv: -kv[1][0]):
+        write(f"{cpu:8.1f} s cpu {wall:8.1f} s wall  {count:4d} tests  {module}")
+    total_cpu, total_wall = sum(v[0] for v in _CPU.values()), sum(v[1] for v in _CPU.values())
+    write(f"{total_cpu:8.1f} s cpu {total_wall:8.1f} s wall  {len(_CPU):4d} tests  in all")
 
 
 def pytest_collection_modifyitems(config, items):
