@@ -83,6 +83,7 @@ def test_imports_are_at_module_top(path):
     assert not inner, f"{path.relative_to(ROOT)}: imports inside functions at lines {inner}"
 
 
+@pytest.mark.slow  # pylint over the package: 12 s of CPU (--cpu-durations, 2026-12-23)
 def test_no_repeated_logic():
     """pylint's duplicate-code check over the package (imports, docstrings and comments aside)."""
     r = subprocess.run([sys.executable, "-m", "pylint", "--disable=all", "--enable=duplicate-code",
