@@ -108,6 +108,7 @@ def test_draw_settings_reach_the_highfidelity_plant():
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # 8 s of CPU: four closed loops and the figure
 def test_serial_sweep_writes_rows_summary_and_figure(tmp_path, plan_file):
     out = tmp_path / "s"
     assert _sweep(out, plan_file, "--workers", "0") == 0
@@ -263,6 +264,7 @@ def dask_scheduler(tmp_path):
             log.close()
 
 
+@pytest.mark.slow  # 14 s of CPU: a Dask scheduler and worker started as processes
 def test_sweep_on_an_existing_scheduler(tmp_path, plan_file, dask_scheduler):
     out = tmp_path / "s"
     assert _sweep(out, plan_file, "--scheduler", dask_scheduler) == 0
@@ -278,7 +280,8 @@ def test_sweep_on_an_existing_scheduler(tmp_path, plan_file, dask_scheduler):
 FAULTS = CycleSettings(inject_solver_failure_rate=0.2, sensor_dropout_rate=0.1, seed=1)
 
 
-@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("controller", [pytest.param(c, marks=[pytest.mark.slow] if c == "nl" else [])
+                                        for c in CONTROLLERS])  # NL-MPC: 20 s of CPU
 def test_every_tracker_completes_the_cycle_under_faults(scenario, plan, controller):
     """20 % of the solves failed on purpose and 10 % of the measurements lost: each tracker
     holds its shifted previous solution / the last measurement and still finishes the cycle.
