@@ -4,6 +4,8 @@ import pytest
 
 from wl_drake import cli
 
+pytestmark = pytest.mark.unit
+
 
 def _refused(capsys, *argv: str) -> str:
     with pytest.raises(SystemExit) as info:

@@ -2,6 +2,7 @@
 burden.png's legend hides no marker."""
 
 import numpy as np
+import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from wl_drake.analysis.report import burden_figure
@@ -10,6 +11,8 @@ from wl_drake.viz import shift_recording
 from wl_drake.viz.shift_recording import TRUCK, CycleView, record_shift_html
 from wl_drake.viz.site_drawing import SITE_PATH
 from wl_drake.viz.style import rounded_rectangle
+
+pytestmark = pytest.mark.unit
 
 MARKER_PX = 5.0
 """Half the size of a marker, in pixels, that must keep clear of the legend too."""

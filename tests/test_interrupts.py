@@ -32,6 +32,8 @@ from wl_drake.analysis.outputs import STAGING_PREFIX, deferred_interrupts
 from wl_drake.errors import Interrupted, interrupts_raised, pending_interrupt
 from wl_drake.optim import solve
 
+pytestmark = pytest.mark.system
+
 GUARD_S = 600.0
 """Wall time after which a child still running is killed: a guard against a hang, not a measurement."""
 

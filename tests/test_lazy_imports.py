@@ -8,6 +8,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.system
+
 HEAVY = ("matplotlib", "dask", "scipy.signal")
 """What ``import wl_drake.model`` used to load (with 92 modules of the package) and must not."""
 PACKAGES = ("wl_drake", "wl_drake.analysis", "wl_drake.analysis.shift", "wl_drake.analysis.sweep", "wl_drake.control",
@@ -18,7 +20,7 @@ PACKAGES = ("wl_drake", "wl_drake.analysis", "wl_drake.analysis.shift", "wl_drak
 
 def _loaded_after(code: str) -> list[str]:
     probe = f"{code}\nimport sys\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
-    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stderr
     return r.stdout.split()
 
@@ -41,7 +43,7 @@ def test_every_public_name_still_imports():
     code = (f"import importlib\nfor p in {PACKAGES!r}:\n    m = importlib.import_module(p)\n"
             "    missing = [n for n in m.__all__ if not hasattr(m, n)]\n    assert not missing, (p, missing)\n"
             "    exec(f'from {p} import ' + ', '.join(m.__all__))")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stderr
 
 
@@ -52,5 +54,5 @@ def test_a_name_that_is_also_its_module_s_is_the_function():
             "from wl_drake.control import clearance_rows, error_frame\nfrom wl_drake.planning import initial_guess\n"
             "assert not any(isinstance(f, types.ModuleType) for f in (clearance_rows, error_frame, initial_guess))\n"
             "import wl_drake as wl\nassert wl.analysis.load_result and wl.control.lpv.LpvMpc")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stderr

@@ -4,7 +4,11 @@
 import re
 from pathlib import Path
 
+import pytest
+
 from wl_drake.cli.reference import MARKED, commands, options, render
+
+pytestmark = pytest.mark.unit
 
 ROOT = Path(__file__).resolve().parents[1]
 GUIDE = (ROOT / "docs" / "user_guide.md").read_text(encoding="utf-8")

@@ -29,6 +29,8 @@ from wl_drake.analysis.shift import SHIFT_KIND, STATE_NAME, CyclePlan, ShiftJob,
 from wl_drake.site import load_scenario
 from wl_drake.site.truck import TruckPose, place_truck, site_truck_pose
 
+pytestmark = pytest.mark.system
+
 FAR_TRUCK = TruckPose(5.5, 0.5, math.pi)
 """A truck pose in NO_CYCLE's region."""
 NO_CYCLE = ["--truck-region", "5", "6", "0", "1", "--truck-yaw-range", "0.1", "--plant", "kinematic"]

@@ -19,6 +19,8 @@ from wl_drake.sim import CycleSettings, build_loading_cycle, plant_names, plant_
 from wl_drake.site import ConfigError, load_typed
 from wl_drake.viz import controller_color
 
+pytestmark = pytest.mark.system
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 TRACKER, PLANT = "testfb", "testlag"
