@@ -93,7 +93,6 @@ PINNED = {'heading_offset': 0.0,
                    'horizon': 10,
                    'lti_linearization': 'operating',
                    'nl_max_iterations': 200,
-                   'nl_max_time_s': 1000000.0,
                    'nl_solver': 'snopt',
                    'obstacle_rows': False,
                    'osqp_eps': 0.0001,
@@ -117,8 +116,8 @@ PINNED = {'heading_offset': 0.0,
                                 'windup_band': 9000.0}}
 """Every field of CycleSettings and of the high-fidelity plant's parameters as they were when the guard
 was made (the supervisor, on by default since issue 13, pinned off: the guard is the paper's loop, which
-has none), except NL-MPC's wall-time limit (off: a slow machine must not turn a slow solve into a
-failure) and the lateral offset (per case)."""
+has none), except NL-MPC's wall-time limit (pinned off until issue 24 removed it: NL-MPC stops on its
+iteration cap alone) and the lateral offset (per case)."""
 
 
 def pinned_settings(offset: float):

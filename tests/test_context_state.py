@@ -16,10 +16,8 @@ T_END = 12.0
 
 def _settings(controller):
     # Fault injection and sensor dropouts on: their draws must come from the step index, not from
-    # a generator on the system; NL-MPC's wall-time limit off so that timing cannot change a step.
-    s = CycleSettings(inject_solver_failure_rate=0.2, sensor_dropout_rate=0.1, seed=4)
-    s.mpc.nl_max_time_s = 1e6
-    return s
+    # a generator on the system. No wall-time setting: nothing in the Context depends on the clock.
+    return CycleSettings(inject_solver_failure_rate=0.2, sensor_dropout_rate=0.1, seed=4)
 
 
 def _logs(systems, context):
@@ -27,8 +25,6 @@ def _logs(systems, context):
     for name in ("state_log", "command_log", "step_log"):
         log = getattr(systems, name).FindLog(context)
         out[name] = log.data().copy()
-    # the wall time of each step is data about the machine, not about the run
-    out["step_log"][1] = 0.0
     return out
 
 

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from wl_drake.analysis import compute_metrics
-from wl_drake.control import MpcSettings
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
 
 pytestmark = pytest.mark.loop
@@ -29,9 +28,7 @@ def run(scenario_plan):
     def _run(controller, offset, t_final=None):
         key = (controller, offset, t_final)
         if key not in cache:
-            # Tests assert behaviour, not wall time: NL-MPC's real-time limit is lifted so that
-            # a loaded machine cannot turn a slow solve into a counted failure.
-            cs = CycleSettings(lateral_offset=offset, mpc=MpcSettings(nl_max_time_s=3600.0))
+            cs = CycleSettings(lateral_offset=offset)
             diagram, systems = build_loading_cycle(s, plan, controller=controller, plant="kinematic", settings=cs)
             result = simulate_cycle(diagram, systems, s, plan, cs, t_final=t_final)
             cache[key] = (result, compute_metrics(result, plan, s))

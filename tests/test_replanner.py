@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-import wl_drake.control.replanner as replanner_module
+import wl_drake.control.replan_policy as policy_module
 from wl_drake.control import ReplanSettings
 from wl_drake.planning import ReplanResult
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
@@ -64,7 +64,7 @@ def test_a_failed_replan_keeps_the_plan_in_force_and_is_counted(default_scenario
     def fail(*args, **kwargs):
         return ReplanResult(False, None, "not solved", 80, 0.5, 90, "planted failure", 1)
 
-    monkeypatch.setattr(replanner_module, "replan_rest", fail)
+    monkeypatch.setattr(policy_module, "replan_rest", fail)
     result, systems = _run(default_scenario, default_plan, _settings("deviation", deviation_m=0.05), t_final=6.0)
     assert result.replans and not any(r.success for r in result.replans)
     assert all(r.status == "planted failure" for r in result.replans)

@@ -27,7 +27,6 @@ def _on_the_path(plan, half: int, knot: int, size=(1.0, 1.0)) -> Obstacle:
 def _settings(**kw):
     s = CycleSettings(**kw)
     s.supervisor = SupervisorSettings(enabled=True)
-    s.mpc.nl_max_time_s = 1e6
     return s
 
 

@@ -1,8 +1,9 @@
 """The trackers (LPV-, LTI-, NL-MPC), what they share, the tracker LeafSystem, the speed controller.
 
 * :mod:`~wl_drake.control.settings`: :class:`MpcSettings` (paper Table 2).
-* :mod:`~wl_drake.control.preview`, :mod:`~wl_drake.control.replanner`: the plan's windows and
-  the LeafSystem that serves the plan in force and replans.
+* :mod:`~wl_drake.control.preview`, :mod:`~wl_drake.control.replanner`,
+  :mod:`~wl_drake.control.replan_policy`: the plan's windows, the LeafSystem that serves the plan in
+  force, and the pure replanning policy it asks.
 * :mod:`~wl_drake.control.error_frame`: the representation switch and the error dynamics (eq. 6-9).
 * :mod:`~wl_drake.control.linear_qp`, :mod:`~wl_drake.control.condenser`,
   :mod:`~wl_drake.control.clearance_rows`: the condensed QP (eq. 10), with soft clearance rows, of
@@ -37,7 +38,9 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.control.lti": ("LtiMpc",),
     "wl_drake.control.nl": ("NlMpc",),
     "wl_drake.control.preview": ("NominalWindow", "PlanPreview", "locate", "nominal_window", "reference_at"),
-    "wl_drake.control.replanner": ("REPLAN_POLICIES", "PlanSource", "ReplanRecord", "ReplanSettings"),
+    "wl_drake.control.replan_policy": ("REPLAN_POLICIES", "Decision", "Measurement", "ReplanPolicy", "ReplanRecord",
+                                       "ReplanSettings", "SourceState", "replan"),
+    "wl_drake.control.replanner": ("PlanSource",),
     "wl_drake.control.registry": ("CORES", "LABELS", "PAPER_ORDER", "checked_trackers", "controller_label",
                                   "default_comparison", "make_tracker", "ordered", "tracker_class", "tracker_names",
                                   "tracker_options"),
@@ -53,6 +56,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
 __all__ = ["CORES", "Condenser", "ErrorDynamics", "ErrorFrame", "FORMULATIONS", "FaultInjection", "clearance_rows", "input_reach",
            "LABELS", "LINEARIZATION_POINTS", "LinearMpc", "LinearMpcQp", "LpvMpc", "LtiMpc", "MpcSettings",
            "MpcTracker", "NL_SOLVERS", "NlMpc", "NominalWindow", "PAPER_ORDER", "PlanPreview", "PlanSource", "REPLAN_POLICIES", "ReplanRecord", "ReplanSettings",
+           "Decision", "Measurement", "ReplanPolicy", "SourceState", "replan",
+           "Decision", "Measurement", "ReplanPolicy", "SourceState", "replan",
            "QpSolution", "REPRESENTATIONS", "SOLVERS", "STEP_INFO_FIELDS", "STEP_STATUSES", "SpeedController",
            "SafeStop", "SafetySupervisor", "STOP_FIELDS", "STOP_REASONS", "SpeedControllerParams", "StepOutcome",
            "SupervisorSettings", "predicted_clearance", "StepRecord", "TrackerCore", "articulation_guard",

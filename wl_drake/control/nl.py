@@ -25,8 +25,6 @@ The dynamics of all N steps are one vectorised constraint with analytic gradient
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver
 
@@ -119,8 +117,7 @@ class _Program:
                                             "Major iterations limit": int(s.nl_max_iterations)})
         else:
             self.options = ipopt_options(tol=1e-4, acceptable_tol=1e-3, acceptable_iter=3,
-                                         max_iter=int(s.nl_max_iterations), max_wall_time=float(s.nl_max_time_s),
-                                         mu_strategy="adaptive")
+                                         max_iter=int(s.nl_max_iterations), mu_strategy="adaptive")
 
 
 class NlMpc(TrackerCore):
@@ -206,13 +203,11 @@ class NlMpc(TrackerCore):
         if P.C is not None:
             sd, _ = axle_clearances(x_guess[1:, :4], p, self.obstacles, front=frame.front, gradient=False)
             P.prog.SetDecisionVariableValueInVector(P.C, np.maximum(s.obstacle_margin - sd.min(axis=(1, 2)), 0.0), guess)
-        t0 = time.perf_counter()
+        # The solve ends on its iteration cap (``nl_max_iterations``), never on the wall clock: a step's
+        # outcome is a function of its inputs, whatever the machine's load.
         result = solve(self.solver, P.prog, guess, P.options)
-        elapsed = time.perf_counter() - t0
         status = result.get_solution_result().name
         ok = result.is_success()
-        if ok and elapsed > s.nl_max_time_s:
-            ok, status = False, "time limit exceeded"
         u = result.GetSolution(P.U)
         if not ok or not np.all(np.isfinite(u)):
             return StepOutcome(np.full((N, 2), np.nan), False, status, frame.front)

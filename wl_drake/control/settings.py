@@ -94,9 +94,9 @@ class MpcSettings:
     """NL-MPC's NLP solver through MathematicalProgram: 'snopt' (default) or 'ipopt'
     (see :mod:`wl_drake.control.nl` for the measured difference)."""
     nl_max_iterations: int = 200
-    """Iteration limit of one NL-MPC solve (SNOPT major iterations, IPOPT iterations)."""
-    nl_max_time_s: float = 1.0
-    """Wall-time limit of one NL-MPC solve (s); exceeding it counts as a failure."""
+    """Iteration cap of one NL-MPC solve (SNOPT major iterations, IPOPT iterations); a solve that reaches
+    it fails. The only limit on a solve: no wall-time limit, so that a step's outcome does not depend on
+    the machine's load (docs/performance.md gives the iterations the steps take)."""
     clarabel_iterative_refinement: bool = False
     """Clarabel's iterative refinement (off by default: docs/performance.md measures the cost)."""
     osqp_eps: float = 1e-4
@@ -121,7 +121,7 @@ class MpcSettings:
                              f"model.json, got {self.prediction_model!r}")
         checks.nonnegative(self, "lag_time_constant_s", "obstacle_margin")
         checks.positive(self, "Qf_factor", "Qf_smooth", "gamma_slack_quadratic", "gamma_slack_linear",
-                        "obstacle_slack_quadratic", "obstacle_slack_linear", "nl_max_time_s", "osqp_eps")
+                        "obstacle_slack_quadratic", "obstacle_slack_linear", "osqp_eps")
         checks.integer_in(self, "nl_max_iterations", 1, 100_000)
 
     def state_weight(self, m: int = 0) -> np.ndarray:

@@ -10,9 +10,13 @@ same context reproduces the run; two diagrams share nothing):
   has_sequence (1), last_step_solved (1)]``; the sequence is the fallback's shift source and,
   when the last step solved, NL-MPC's warm start;
 * discrete state ``step``: the record of the latest step (:class:`StepRecord`), published on the
-  output port ``step_info`` so that a logger keeps the history (timing is data);
+  output port ``step_info`` so that a logger keeps the history;
 * a cache entry: the plan's preview windows (:class:`~wl_drake.control.preview.PlanPreview`),
   recomputed only when the plan on the input port changes.
+
+The wall time of each update is data about the machine, not about the run, so it is not in the
+Context (two runs from one context agree exactly, whatever the load): the tracker keeps it on a
+side log keyed by the step's time (:meth:`MpcTracker.step_wall_times`), and no rule reads it.
 
 Run-time faults
 ---------------
@@ -38,11 +42,11 @@ from wl_drake.control.fallback import fallback_sequence
 from wl_drake.control.preview import PlanPreview
 from wl_drake.errors import raise_if_interrupted
 
-STEP_STATUSES = ("Success", "injected failure", "non-finite measurement", "non-finite solution", "solver error",
-                 "time limit exceeded") + tuple(r.name for r in SolutionResult.__members__.values())
+STEP_STATUSES = ("Success", "injected failure", "non-finite measurement", "non-finite solution",
+                 "solver error") + tuple(r.name for r in SolutionResult.__members__.values())
 """Every status a step may end with: the tracker's own, then Drake's ``SolutionResult`` names."""
 _STATUS_CODE = {name: float(i) for i, name in enumerate(STEP_STATUSES)}
-STEP_INFO_FIELDS = ("t", "solve_time_s", "success", "status", "front", "injected", "v_ref", "gdot_cmd")
+STEP_INFO_FIELDS = ("t", "success", "status", "front", "injected", "v_ref", "gdot_cmd")
 """The entries of the ``step_info`` output (status as an index into :data:`STEP_STATUSES`)."""
 
 
@@ -52,8 +56,6 @@ class StepRecord:
 
     t: float
     """Time of the step (s)."""
-    solve_time_s: float
-    """Wall time of the whole update (s)."""
     success: bool
     status: str
     """One of :data:`STEP_STATUSES`."""
@@ -66,8 +68,8 @@ class StepRecord:
 
     @staticmethod
     def from_vector(v) -> "StepRecord":
-        t, wall, ok, status, front, injected, v_ref, gdot = (float(x) for x in v)
-        return StepRecord(t, wall, ok > 0.5, STEP_STATUSES[int(status)], front > 0.5, injected > 0.5, (v_ref, gdot))
+        t, ok, status, front, injected, v_ref, gdot = (float(x) for x in v)
+        return StepRecord(t, ok > 0.5, STEP_STATUSES[int(status)], front > 0.5, injected > 0.5, (v_ref, gdot))
 
 
 def step_records(log) -> list[StepRecord]:
@@ -118,6 +120,8 @@ class MpcTracker(LeafSystem):
         super().__init__()
         self.core = core
         self.faults = faults or FaultInjection()
+        self._wall_times: dict[float, float] = {}
+        """Side log, outside the Context: step time (s) -> wall time of its update (s)."""
         N = self._N = core.settings.horizon
         self._state_port = self.DeclareVectorInputPort("state", 4)
         self._speed_port = self.DeclareVectorInputPort("speed", 1)
@@ -158,6 +162,15 @@ class MpcTracker(LeafSystem):
         values = state.get_discrete_state() if isinstance(state, Context) else state
         return StepRecord.from_vector(values.get_vector(int(self._step)).get_value())
 
+    def step_wall_times(self, step_t) -> np.ndarray:
+        """Wall time (s) of the update at each time of ``step_t`` (s), from the side log; NaN for a step
+        this system did not run (the wall time of a step run twice, from one context, is the latest)."""
+        return np.array([self._wall_times.get(float(t), math.nan) for t in step_t], dtype=float)
+
+    def drop_wall_times(self, before: float) -> None:
+        """Forget the wall times of the steps before ``before`` (s): a shift keeps no whole-shift record."""
+        self._wall_times = {t: w for t, w in self._wall_times.items() if t >= before}
+
     def _update(self, context, discrete_state):
         t0 = time.perf_counter()
         t = context.get_time()
@@ -191,5 +204,6 @@ class MpcTracker(LeafSystem):
         new = discrete_state.get_mutable_vector(self._command)
         new.SetFromVector(np.concatenate([seq[0], seq.reshape(-1), [1.0, 1.0 if ok else 0.0]]))
         discrete_state.get_mutable_vector(self._step).SetFromVector([
-            t, time.perf_counter() - t0, float(ok), _STATUS_CODE.get(status, _STATUS_CODE["solver error"]),
+            t, float(ok), _STATUS_CODE.get(status, _STATUS_CODE["solver error"]),
             float(outcome.front), float(injected), seq[0, 0], seq[0, 1]])
+        self._wall_times[t] = time.perf_counter() - t0

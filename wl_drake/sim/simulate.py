@@ -36,7 +36,7 @@ class RunResult:
     x_ref: np.ndarray
     """Held plan reference (K, 4)."""
     step_times: np.ndarray
-    """Tracker update times (s) of each step."""
+    """Wall time (s) of each tracker update, measured outside the Context (the tracker's side log)."""
     step_success: np.ndarray
     step_status: list
     step_injected: np.ndarray
@@ -126,7 +126,7 @@ def collect_result(systems: CycleSystems, ctx, *, sim_time_s: float, wall_time_s
     recs = step_records(systems.step_log.FindLog(ctx))
     return RunResult(
         t=t_log, x=x, speed=v[:, 0], u_cmd=u, x_ref=xr,
-        step_times=np.array([r.solve_time_s for r in recs]),
+        step_times=systems.tracker.step_wall_times([r.t for r in recs]),
         step_success=np.array([r.success for r in recs], dtype=bool),
         step_status=[r.status for r in recs],
         step_injected=np.array([r.injected for r in recs], dtype=bool),

@@ -94,7 +94,7 @@ def cycle_row(cycle: int, result, plan, scenario, *, truck, start, forces, mass_
         "payload_t": moved, "traction_work_kj": w_trac, "braking_work_kj": w_brake,
         "unloading_position_error_m": unloading_error, "skip_reason": "", "confirmed_unreachable": False,
         "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s,
-        "tracking_wall_s": result.wall_time_s, "replan_wall_s": float(sum(r["wall_time_s"] for r in m["replans"])),
+        "tracking_wall_s": result.wall_time_s, "replan_wall_s": float(sum(r["wall_time_s"] or 0.0 for r in m["replans"])),
         "rss_mb": rss_mb,
     }
 

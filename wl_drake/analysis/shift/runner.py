@@ -150,6 +150,7 @@ class _Loop:
             if sink is not None:
                 sink.FindMutableLog(self.root).Clear()
         s.source.drain(self.source_ctx)
+        s.tracker.drop_wall_times(before=self.root.get_time())  # the side log of the steps drained
 
 
 def check_shift_folder(out: Path, resume: bool) -> None:
