@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from wl_drake.control import step_records
+from wl_drake.control import ReplanSettings, step_records
 from wl_drake.sim import CycleSettings, build_loading_cycle, initial_state
 
 pytestmark = pytest.mark.loop
@@ -55,6 +55,7 @@ def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario
     assert any(not r.success for r in step_records(systems.step_log.FindLog(again.get_context())))
     for name in first:
         np.testing.assert_array_equal(first[name], second[name], err_msg=name)
+    assert len(reported) == len(b.log) and all(r.wall_time_s > 0.0 for r in reported)  # reported, from the side log
 
 
 def test_two_diagrams_side_by_side_share_nothing(default_scenario, default_plan):
@@ -78,3 +79,33 @@ def test_two_diagrams_side_by_side_share_nothing(default_scenario, default_plan)
         logs = _logs(systems, sim.get_context())
         for name in reference:
             np.testing.assert_array_equal(logs[name], reference[name], err_msg=name)
+
+
+@pytest.mark.slow  # two 8 s runs with IPOPT replans
+def test_a_replanning_run_repeats_with_its_replans(default_scenario, default_plan):
+    """The plan source's state, replans included, is the same from a copy of the initial context: no wall
+    time is kept in it (the replans' wall times are on the source's side log)."""
+    settings = CycleSettings(lateral_offset=1.0, replan=ReplanSettings(policy="deviation", deviation_m=0.3))
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
+                                           settings=settings)
+    simulator = _start(diagram, systems, default_scenario, settings)
+    initial = simulator.get_context().Clone()
+    runs = []
+    for sim in (simulator, Simulator(diagram, initial)):
+        sim.Initialize()
+        sim.AdvanceTo(8.0)
+        src = systems.source.source_state(systems.source.GetMyContextFromRoot(sim.get_context()))
+        runs.append((_logs(systems, sim.get_context()), src))
+    reported = systems.source.replans(systems.source.GetMyContextFromRoot(sim.get_context()))
+    (first, a), (second, b) = runs
+    assert any(r.success for r in a.log), a.log
+    assert a.log == b.log and all(r.wall_time_s is None for r in a.log)
+    assert [t for t, _ in a.revisions] == [t for t, _ in b.revisions] and a.revision == b.revision
+    for (_, p), (_, q) in zip(a.revisions, b.revisions, strict=True):
+        for h, g in zip(p.halves, q.halves, strict=True):
+            np.testing.assert_array_equal(h.x, g.x)
+            np.testing.assert_array_equal(h.u, g.u)
+            assert h.solve_time_s == g.solve_time_s
+    for name in first:
+        np.testing.assert_array_equal(first[name], second[name], err_msg=name)
+    assert len(reported) == len(b.log) and all(r.wall_time_s > 0.0 for r in reported)  # reported, from the side log
