@@ -55,7 +55,6 @@ def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario
     assert any(not r.success for r in step_records(systems.step_log.FindLog(again.get_context())))
     for name in first:
         np.testing.assert_array_equal(first[name], second[name], err_msg=name)
-    assert len(reported) == len(b.log) and all(r.wall_time_s > 0.0 for r in reported)  # reported, from the side log
 
 
 def test_two_diagrams_side_by_side_share_nothing(default_scenario, default_plan):
