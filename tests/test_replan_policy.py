@@ -13,6 +13,8 @@ from wl_drake.control.preview import locate
 from wl_drake.control.replan_policy import after_decision, carried_forward, swap_due
 from wl_drake.planning import ReplanResult, cusp_indices
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture()
 def src(default_scenario, default_plan):

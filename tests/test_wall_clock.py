@@ -10,6 +10,8 @@ from pydrake.common.value import AbstractValue
 from wl_drake.control import STEP_INFO_FIELDS, MpcSettings, make_tracker
 from wl_drake.optim import EulerDefects
 
+pytestmark = pytest.mark.unit
+
 SLOWDOWN_S = 1.1
 """Sleep (s) planted in the first dynamics evaluation of a solve: past the 1 s wall-time limit NL-MPC had."""
 
