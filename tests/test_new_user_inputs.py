@@ -60,7 +60,8 @@ EDITED_PLANS = [
     ("other-N", _set("N", 99), "not a plan file"),
     ("knot-moved", lambda d: d["halves"][0]["x"][30].__setitem__(0, 1000.0), "pile_to_truck: dynamics residual"),
     ("speed-too-high", lambda d: d["halves"][1]["u"][50].__setitem__(0, 9.0), "truck_to_pile:"),
-    ("nan-knot", lambda d: d["halves"][1]["x"][5].__setitem__(1, float("nan")), "non-finite knots"),
+    ("nan-knot", lambda d: d["halves"][1]["x"][5].__setitem__(1, float("nan")),
+     "x[5][1]: expected a finite number".replace("[", r"\[")),
     ("other-vehicle", _set("vehicle", "L_f", 2.0), "its vehicle differs"),
 ]
 

@@ -131,7 +131,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     try:
         options.validate_for(scenario)
     except ValueError as e:
-        raise UserError(f"--articulation-margin: {str(e).removeprefix('articulation_margin: ')}") from None
+        field, _, problem = str(e).partition(": ")
+        flag = {"articulation_margin": "--articulation-margin", "max_iterations": "--max-iterations",
+                "solver": "--planner-solver"}.get(field, field)
+        raise UserError(f"{flag}: {problem}") from None
     out = _output(args, scenario)
     with out:
         plan = get_plan(scenario, options=options, quiet=args.quiet, progress=_planner_starts)

@@ -10,7 +10,8 @@ import math
 
 from wl_drake import plugins
 from wl_drake.control import ESTIMATORS, FORMULATIONS, REPLAN_POLICIES, SOLVERS, WEIGHT_PRESETS, tracker_names
-from wl_drake.sim import CycleSettings, plant_names
+from wl_drake.model.checks import INT32_MAX
+from wl_drake.sim import CycleSettings, check_settings_for_site, plant_names
 from wl_drake.site import (
     Scenario,
     load_scenario,
@@ -29,20 +30,28 @@ def _integer(text: str, kind: str = "an integer") -> int:
         raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
 
 
+def _within_int32(v: int) -> int:
+    # Every integer option ends in a solver option, a seed or a count; IPOPT, SNOPT, OSQP, Clarabel
+    # and numpy's seeding read 32-bit ints, so a larger one would fail deep inside with a traceback.
+    if v > INT32_MAX:
+        raise argparse.ArgumentTypeError(f"must be <= {INT32_MAX} (a 32-bit integer), got {v}")
+    return v
+
+
 def positive_int(text: str) -> int:
-    """Argument type: an integer > 0."""
+    """Argument type: an integer in [1, 2^31 - 1]."""
     v = _integer(text, "a positive integer")
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {v}")
-    return v
+    return _within_int32(v)
 
 
 def nonneg_int(text: str) -> int:
-    """Argument type: an integer >= 0."""
+    """Argument type: an integer in [0, 2^31 - 1]."""
     v = _integer(text)
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
+    return _within_int32(v)
 
 
 def int_in(low: int, high: int):

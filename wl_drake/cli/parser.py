@@ -55,6 +55,7 @@ from wl_drake.cli.options import (
 )
 from wl_drake.control import PAPER_ORDER
 from wl_drake.errors import Interrupted, PlanningError, SimulationError, UserError, interrupts_raised, raise_if_interrupted
+from wl_drake.optim import MAX_ITERATIONS
 from wl_drake.version import __version__
 
 DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]
@@ -89,7 +90,7 @@ def _add_plan(subparsers) -> None:
     add_scenario_arg(parser)
     add_out_arg(parser, files="plan.json, plan.png")
     parser.add_argument("--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)")
-    parser.add_argument("--max-iterations", type=positive_int, default=3000,
+    parser.add_argument("--max-iterations", type=int_in(1, MAX_ITERATIONS), default=3000,
                         help="solver iteration limit per half; a plan not found within it exits 3 (default: 3000)")
     parser.add_argument("--articulation-margin", type=float, default=0.0, metavar="RAD",
                         help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from wl_drake.control.settings import MpcSettings
 from wl_drake.model import ActuatorModel, IdentifiedModel
-from wl_drake.site import load_file
+from wl_drake.site import SETTINGS_MAX_MAGNITUDE, load_file
 
 SHIPPED_MODEL = Path(__file__).parent / "data" / "highfidelity_model.json"
 """The identified model of the default high-fidelity plant (seed 0), shipped with the package."""
@@ -31,7 +31,7 @@ HALF_LOADED = (True, False)
 
 def load_model(path) -> IdentifiedModel:
     """An :class:`~wl_drake.model.IdentifiedModel` from a ``model.json`` (the strict loader; a bad file is a ConfigError)."""
-    return load_file(IdentifiedModel, path, what="identified model")
+    return load_file(IdentifiedModel, path, what="identified model", max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
 
 
 def shipped_model() -> IdentifiedModel:

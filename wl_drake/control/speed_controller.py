@@ -46,6 +46,19 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from wl_drake.model import LongitudinalParams, checks
 
 
+SPEED_LOOP_PERIOD_S = 0.01
+"""Period of the machine's drivetrain controller that would run this loop (s): 100 Hz, the usual rate
+of a drivetrain ECU. It bounds the gains (:data:`MAX_KP`, :data:`MAX_KI`)."""
+MAX_KP = 2.0 / SPEED_LOOP_PERIOD_S
+"""Largest K_p (1/s). The unsaturated loop is ``vdot = -K_p (v - v_ref)`` (module docstring); stepped at a
+period h, by the machine's controller or by the simulator's explicit integrator, it is stable only for
+K_p h < 2 (forward Euler; RK3's real-axis limit is 2.5). With h = :data:`SPEED_LOOP_PERIOD_S` that is
+200 1/s, 100x the default; beyond it no machine could run the loop, and the simulator's steps shrink
+as 1/K_p (K_p = 1e6 takes ~5e5 steps per simulated second: a run that crawls)."""
+MAX_KI = MAX_KP**2
+"""Largest K_i (1/s^2): the integral loop's natural frequency sqrt(K_i) within the same 2/h."""
+
+
 # A subclass rather than a nested ``model`` field: the feed-forward model's fields keep their
 # settings paths (``speed_controller.mass``, ...), which settings files and the refactoring guard use.
 @dataclass
@@ -70,6 +83,10 @@ class SpeedControllerParams(LongitudinalParams):
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
         super().validate()
         checks.positive(self, "kp", "ki", "force_max", "windup_band")
+        for name, bound, unit in (("kp", MAX_KP, "1/s"), ("ki", MAX_KI, "1/s^2")):
+            if getattr(self, name) > bound:
+                raise ValueError(f"{name}: must be <= {bound:g} {unit}, got {getattr(self, name)!r}: a speed loop run "
+                                 f"at {SPEED_LOOP_PERIOD_S:g} s is unstable beyond it (the simulation would crawl)")
 
     def feed_forward(self, v_ref):
         """Rolling-resistance feed-forward ``F_ff = c_rr m_ff g tanh(v_ref / v_s)`` (N)."""

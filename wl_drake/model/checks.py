@@ -10,6 +10,9 @@ import math
 MIN_POSITIVE = 1e-6
 """Smallest value of a quantity that must be positive (in its own units): a vanishing positive
 value (a subnormal) would overflow the divisions downstream."""
+INT32_MAX = 2**31 - 1
+"""Largest integer a solver option or a seed takes: IPOPT, SNOPT, OSQP and Clarabel read integer
+options as C ``int`` (32 bits), and Drake refuses a larger one with a traceback."""
 
 
 def _value(obj, name: str):

@@ -8,9 +8,9 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.optim.autodiff": ("chain", "values"),
     "wl_drake.optim.clearance": ("ClearanceChunk", "axle_clearances", "axle_positions"),
     "wl_drake.optim.defects": ("EulerDefects", "augment", "offset_jacobian"),
-    "wl_drake.optim.solvers": ("TUNED_IPOPT", "drake_warnings_silenced", "ipopt_options", "snopt_options", "solve",
+    "wl_drake.optim.solvers": ("MAX_ITERATIONS", "TUNED_IPOPT", "drake_warnings_silenced", "ipopt_options", "snopt_options", "solve",
                                "solver_options", "status_text"),
 })
 
-__all__ = ["ClearanceChunk", "EulerDefects", "TUNED_IPOPT", "augment", "axle_clearances", "axle_positions", "chain", "drake_warnings_silenced", "ipopt_options",
+__all__ = ["ClearanceChunk", "EulerDefects", "MAX_ITERATIONS", "TUNED_IPOPT", "augment", "axle_clearances", "axle_positions", "chain", "drake_warnings_silenced", "ipopt_options",
            "offset_jacobian", "snopt_options", "solve", "solver_options", "status_text", "values"]

@@ -19,6 +19,7 @@ from pydrake.solvers import (
 )
 
 from wl_drake.errors import raise_if_interrupted
+from wl_drake.model.checks import INT32_MAX
 
 TUNED_IPOPT = {
     "limited_memory_initialization": "constant",
@@ -42,10 +43,21 @@ def snopt_options(**options) -> SolverOptions:
     return solver_options(SnoptSolver.id(), options)
 
 
+MAX_ITERATIONS = 1_000_000
+"""Largest iteration limit of one solve (-): the planner's 3000 solve a half of N = 100 in seconds; a
+limit this far beyond it is a typo, not a plan that a longer search would find."""
+
+
 def solver_options(solver_id, options: dict) -> SolverOptions:
-    """A :class:`SolverOptions` holding ``options`` for the solver ``solver_id``."""
+    """A :class:`SolverOptions` holding ``options`` for the solver ``solver_id``.
+
+    An integer option beyond a C ``int`` raises ``ValueError`` naming it (Drake's own error is a
+    ``RuntimeError`` that does not say which setting it came from).
+    """
     out = SolverOptions()
     for name, value in options.items():
+        if isinstance(value, int) and not isinstance(value, bool) and not -INT32_MAX - 1 <= value <= INT32_MAX:
+            raise ValueError(f"{name}: a {solver_id.name()} option must be a 32-bit integer, got {value}")
         out.SetOption(solver_id, name, value)
     return out
 

@@ -27,7 +27,8 @@ from wl_drake.model import (
     footprint_clearance,
     signed_distance,
 )
-from wl_drake.site import read_text
+from wl_drake.planning.plan_file import check_plan_document
+from wl_drake.site import ConfigError, read_text
 
 MOVING_SPEED = 0.05
 """|v| (m/s) above which a knot counts as moving when counting cusps and directions."""
@@ -173,9 +174,13 @@ def load_plan(path: str | os.PathLike, scenario=None) -> Plan:
     except json.JSONDecodeError as e:
         raise UserError(f"{path}: not a plan file (invalid JSON: {e.msg}, line {e.lineno})") from None
     try:
+        check_plan_document(data, str(path))
+    except ConfigError as e:
+        raise UserError(f"{path}: not a plan file ({e.path + ': ' if e.path else ''}{e.problem})") from None
+    try:
         plan = Plan.from_dict(data)
-    except (KeyError, TypeError, ValueError, AttributeError) as e:
-        raise UserError(f"{path}: not a plan file ({type(e).__name__}: {e})") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as e:  # pragma: no cover - checked above
+        raise UserError(f"{path}: not a plan file ({e})") from None
     if len(plan.halves) != 2 or any(h.x.shape != (plan.N + 1, 4) or h.u.shape != (plan.N + 1, 2)
                                     or h.t.shape != (plan.N + 1,) for h in plan.halves):
         raise UserError(f"{path}: not a plan file (expected two halves of N+1 = {plan.N + 1} knots)")

@@ -56,8 +56,10 @@ from wl_drake.errors import PlanningError
 from wl_drake.model import (
     Rectangle,
     VehicleParams,
+    checks,
 )
 from wl_drake.optim import (
+    MAX_ITERATIONS,
     ClearanceChunk,
     EulerDefects,
     drake_warnings_silenced,
@@ -118,6 +120,10 @@ class PlannerOptions:
 
     def validate(self, p: VehicleParams, poses: dict | None = None) -> None:
         """Raise ValueError naming the offending option; ``poses``: name -> fixed pose of a half."""
+        checks.one_of(self, "solver", ("ipopt", "snopt"))
+        checks.integer_in(self, "max_iterations", 1, MAX_ITERATIONS)
+        checks.integer_in(self, "knots_per_binding", 1, MAX_ITERATIONS)
+        checks.positive(self, "tol")
         m = self.articulation_margin
         if not (math.isfinite(m) and 0.0 <= m < p.gamma_max):
             raise ValueError(f"articulation_margin: must be in [0, gamma_max = {p.gamma_max:g}) rad, got {m!r}")

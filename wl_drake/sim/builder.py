@@ -37,7 +37,7 @@ from wl_drake.control import (
 from wl_drake.planning import Plan
 from wl_drake.plants import Plant, SensorDropout
 from wl_drake.sim.plants import make_plant, plant_spec
-from wl_drake.sim.settings import CycleSettings
+from wl_drake.sim.settings import CycleSettings, check_settings_for_site
 from wl_drake.site import validate_tree
 
 
@@ -94,6 +94,7 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     tracker_class(controller)
     spec = plant_spec(plant)
     validate_tree(settings, source="settings")
+    check_settings_for_site(settings, scenario.vehicle)
     builder = DiagramBuilder()
     source = builder.AddNamedSystem("trajectory_source", PlanSource(plan, scenario, settings.replan))
     tracker = builder.AddSystem(

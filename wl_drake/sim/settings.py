@@ -18,7 +18,13 @@ from wl_drake.control import (
     tracker_options,
 )
 from wl_drake.model import LongitudinalParams, checks
-from wl_drake.plants import HighFidelityParams, KinematicDisturbance, MultibodyParams
+from wl_drake.plants import (
+    HighFidelityParams,
+    KinematicDisturbance,
+    MultibodyParams,
+    check_against_vehicle,
+    check_multibody_against_vehicle,
+)
 from wl_drake.sim.plants import plant_names, plant_options
 from wl_drake.site import ConfigError
 
@@ -31,6 +37,35 @@ def __getattr__(name: str):
 
 MAX_OFFSET_M = 10.0
 """Largest initial lateral offset from the loading pose (m): beyond it the run starts off the site."""
+
+
+@dataclass
+class WallTimeGuard:
+    """When a simulation that has fallen far behind is ended (:class:`~wl_drake.errors.SimulationError`, exit 5).
+
+    The run is aborted when its wall time exceeds ``floor_s + factor * simulated time`` (both counted
+    from the start of the run, or of a shift's cycle), checked after every integrator step. It only
+    ever aborts: what a run computes never depends on the wall clock. The defaults are generous: an
+    NL-MPC step may use its whole ``nl_max_time_s`` (1 s by default) every 0.2 s tracker period, 5 s
+    of wall time per simulated second, and the factor leaves 6x on top of that for a loaded machine;
+    the floor covers the start (building, the first solves). docs/user_guide.md says how the shipped
+    configurations compare.
+    """
+
+    enabled: bool = True
+    """Off: the run goes on however slowly."""
+    factor: float = 30.0
+    """Wall seconds allowed per simulated second (-)."""
+    floor_s: float = 300.0
+    """Wall seconds allowed on top (s)."""
+
+    def validate(self) -> None:
+        """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
+        checks.nonnegative(self, "factor", "floor_s")
+
+    def budget_s(self, simulated_s: float) -> float:
+        """The wall time (s) allowed for ``simulated_s`` simulated seconds."""
+        return self.floor_s + self.factor * simulated_s
 
 
 @dataclass
@@ -73,6 +108,8 @@ class CycleSettings:
     plants: dict[str, dict] = field(default_factory=dict, metadata={"free": True})
     """The installed plants' own parameters by name, ``{NAME: {...}}``, into the spec's ``Params`` dataclass;
     wl-drake's own plants read ``highfidelity`` and ``multibody``."""
+    wall_time_guard: WallTimeGuard = field(default_factory=WallTimeGuard)
+    """Ends a simulation that falls far behind the wall clock (docs/user_guide.md)."""
 
     def validate(self) -> None:
         """Raise ValueError naming the offending field (the nested settings validate themselves)."""
@@ -93,3 +130,16 @@ class CycleSettings:
                     load(name, data)
                 except ConfigError as e:
                     raise ValueError(f"{e.path}: {e.problem}") from None
+
+
+def check_settings_for_site(settings: CycleSettings, vehicle, source: str = "settings") -> None:
+    """The checks of ``settings`` that need the site's ``vehicle``, where settings and site first meet:
+    both plants' static axle loads positive, empty and loaded (a payload too heavy for the machine, a
+    kg/t slip, tips it forward). Raises :class:`~wl_drake.site.ConfigError` naming the field."""
+    for group, check, params in (("highfidelity", check_against_vehicle, settings.highfidelity),
+                                 ("multibody", check_multibody_against_vehicle, settings.multibody)):
+        try:
+            check(params, vehicle)
+        except ValueError as e:
+            path, _, problem = str(e).partition(": ")
+            raise ConfigError(source, f"{group}.{path}", problem) from None

@@ -13,13 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram
+from pydrake.systems.framework import Diagram, EventStatus
 
 from wl_drake.control import STOP_FIELDS, STOP_REASONS, SafeStop, step_records
 from wl_drake.errors import SimulationError, raise_if_interrupted
 from wl_drake.planning import Plan
 from wl_drake.sim.builder import CycleSystems, initial_state
-from wl_drake.sim.settings import CycleSettings
+from wl_drake.sim.settings import CycleSettings, WallTimeGuard
 
 
 @dataclass
@@ -80,26 +80,66 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     plant.set_initial_state(pctx, x0, 0.0)
     simulator.Initialize()
     wall0 = time.perf_counter()
+    watch = WallClockWatch(simulator, settings.wall_time_guard)
     chunk = max((plan.end_time - plan.t0) / 8, 1.0)
     t = 0.0
     while t < t_final - 1e-12:
         t = min(t + chunk, t_final)
-        advance(simulator, systems, t, t_final)
+        advance(simulator, systems, t, t_final, watch=watch)
         if progress:
             progress(t, t_final)
     return collect_result(systems, simulator.get_context(), sim_time_s=float(t_final),
                           wall_time_s=time.perf_counter() - wall0)
 
 
-def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: float | None = None) -> None:
-    """``AdvanceTo(t)``; an integrator failure becomes a :class:`SimulationError` saying where
-    (``t_final``: the end of the run, for the message)."""
+class WallClockWatch:
+    """The :class:`~wl_drake.sim.settings.WallTimeGuard` of a Simulator: its monitor, called after every
+    step, ends the run (``EventStatus.Failed``) once the wall time since :meth:`restart` exceeds the
+    guard's budget for the simulated time since then. It reads the clock and never changes a step."""
+
+    def __init__(self, simulator: Simulator, guard: WallTimeGuard):
+        self.guard = guard
+        self.tripped = ""
+        """Why the run was ended; empty while it runs within its budget."""
+        self.restart(simulator.get_context().get_time())
+        if guard.enabled:
+            simulator.set_monitor(self._check)
+
+    def restart(self, t: float) -> None:
+        """Count the budget from now and from simulated time ``t`` (a shift's next cycle)."""
+        self.wall0, self.t0, self.tripped, self.paused = time.perf_counter(), t, "", False
+
+    def pause(self) -> None:
+        """No checks until :meth:`restart` (a shift plans between cycles, and ``Initialize()`` calls the monitor)."""
+        self.paused = True
+
+    def _check(self, context):
+        if self.paused:
+            return None
+        simulated = context.get_time() - self.t0
+        wall = time.perf_counter() - self.wall0
+        if wall <= self.guard.budget_s(simulated):
+            return None
+        self.tripped = (f"it fell behind the wall clock: {wall:.3g} s of wall time for {simulated:.3g} s simulated, "
+                        f"over the budget of {self.guard.floor_s:g} s + {self.guard.factor:g} x simulated time "
+                        f"(settings wall_time_guard; a setting that makes the integrator crawl, such as a stiff "
+                        f"gain or a tiny time constant?)")
+        return EventStatus.Failed(None, "wall-time budget exceeded")
+
+
+def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: float | None = None, *,
+            watch: WallClockWatch | None = None) -> None:
+    """``AdvanceTo(t)``; an integrator failure, or the ``watch``'s wall-time guard, becomes a
+    :class:`SimulationError` saying where (``t_final``: the end of the run, for the message)."""
     plant = systems.plant
     try:
         # A plant that changes its model between steps (the multibody payload) steps the simulator itself.
         plant.advance_to(simulator, t)
     except RuntimeError as e:
         raise_if_interrupted()  # an interrupt that a Python callback's wrapper turned into a RuntimeError
+        if watch is not None and watch.tripped:
+            raise SimulationError(f"the simulation was ended at t = {simulator.get_context().get_time():.2f} s of "
+                                  f"{t if t_final is None else t_final:.1f} s: {watch.tripped}") from None
         # Drake's integrator gives up when the plant's state runs away; say where, and how
         # the tracker was doing, instead of a traceback from inside the Simulator.
         recs = step_records(systems.step_log.FindLog(simulator.get_context()))

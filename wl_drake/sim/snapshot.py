@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wl_drake.errors import UserError
+
 
 @dataclass(frozen=True)
 class NotCopied:
@@ -89,6 +91,16 @@ def save_object(obj, path: Path) -> None:
     tmp.replace(path)
 
 
-def load_object(path: Path):
-    """The object :func:`save_object` wrote (a file of this project's own making, not user input)."""
-    return pickle.loads(Path(path).read_bytes())
+def load_object(path: Path, what: str = "saved state"):
+    """The object :func:`save_object` wrote (a file of this project's own making: pickle runs what a file
+    holds, so never point it at one from elsewhere). A file that does not load, truncated by a full disk
+    or overwritten, is a one-line :class:`~wl_drake.errors.UserError` naming it."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise UserError(f"{path}: cannot read the {what} ({e.strerror or e})") from None
+    try:
+        return pickle.loads(data)
+    except Exception:  # noqa: BLE001 - a truncated or foreign pickle fails in many ways (EOF, opcode, import, value)
+        raise UserError(f"{path}: not a {what} written by wl-drake (truncated or corrupt: it does not load)") from None

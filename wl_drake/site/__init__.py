@@ -1,6 +1,7 @@
 """The site: scenario dataclasses, the one strict loader of typed configuration, the shipped sites."""
 
 from wl_drake.site.loader import (
+                                  SETTINGS_MAX_MAGNITUDE,
                                   ConfigError,
                                   check_document,
                                   load_file,
@@ -28,6 +29,6 @@ from wl_drake.site.scenario import (
 )
 
 __all__ = ["ConfigError", "DEFAULT_SCENARIO", "MAX_MAGNITUDE", "MAX_STEPS", "MIN_POSITIVE", "Obstacle", "PlannerConfig",
-           "SCENARIO_DIR", "Scenario", "ScenarioError", "check_document", "default_scenario_path",
+           "SCENARIO_DIR", "SETTINGS_MAX_MAGNITUDE", "Scenario", "ScenarioError", "check_document", "default_scenario_path",
            "describe_scenario", "load_file", "load_scenario", "load_typed", "parse_document", "read_text",
            "resolve_scenario", "scenario_from_dict", "shipped_scenarios", "validate_tree"]

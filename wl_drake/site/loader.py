@@ -181,9 +181,17 @@ def _optional_inner(tp):
     return None
 
 
+SETTINGS_MAX_MAGNITUDE = 1e12
+"""Largest |number| in a settings or model file, in the field's own units. The largest shipped value
+is the multibody servo's stiffness, 1e7 N m/rad; a number past 1e12 is a slip of units or a typo,
+and the product of two such numbers (1e24) stays far from the float range (1.8e308)."""
+SITE_UNITS = "lengths in m, angles in rad, speeds in m/s"
+"""The units the magnitude message names for a site document."""
+
+
 class _Checker:
-    def __init__(self, source: str, max_magnitude: float | None):
-        self.source, self.max_magnitude = source, max_magnitude
+    def __init__(self, source: str, max_magnitude: float | None, units: str = SITE_UNITS):
+        self.source, self.max_magnitude, self.units = source, max_magnitude, units
 
     def fail(self, path: str, problem: str) -> typing.NoReturn:
         raise ConfigError(self.source, path, problem)
@@ -234,8 +242,8 @@ class _Checker:
             self.fail(path, f"expected a finite number, got {_shown(value)}")
         if self.max_magnitude is not None and abs(x) > self.max_magnitude:
             # Finite but absurd (1e308 m): the geometry would overflow in numpy.
-            self.fail(path, f"must be within +-{self.max_magnitude:g} (lengths in m, angles in rad, speeds in m/s), "
-                            f"got {value!r}")
+            units = f" ({self.units})" if self.units else ""
+            self.fail(path, f"must be within +-{self.max_magnitude:g}{units}, got {_shown(value)}")
 
     def sequence(self, tp, value, path: str, length: int | None, what: str) -> None:
         args = typing.get_args(tp)
@@ -273,9 +281,14 @@ class _Checker:
             self.value(hints[key], item, child_path(path, key), f.metadata.get("length"), f.metadata.get("item", ""))
 
 
-def check_document(cls, data, *, source: str = "<dict>", max_magnitude: float | None = None) -> None:
-    """Check plain ``data`` against dataclass ``cls``'s type tree; raise :class:`ConfigError`."""
-    _Checker(source, max_magnitude).mapping(cls, data, "")
+def check_document(cls, data, *, source: str = "<dict>", max_magnitude: float | None = None,
+                   units: str = SITE_UNITS) -> None:
+    """Check plain ``data`` against dataclass ``cls``'s type tree; raise :class:`ConfigError`.
+
+    ``max_magnitude``: the largest |number| (None: any finite one); ``units``: what the message
+    says the numbers are in.
+    """
+    _Checker(source, max_magnitude, units).mapping(cls, data, "")
 
 
 # ---------------------------------------------------------------------------
@@ -310,9 +323,10 @@ def validate_tree(obj, path: str = "", *, source: str = "<dict>") -> None:
         raise ConfigError(source, ".".join(p for p in (path, rel) if p).replace(".[", "["), problem) from None
 
 
-def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitude: float | None = None):
+def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitude: float | None = None,
+               units: str = SITE_UNITS):
     """A validated ``cls`` from plain ``data`` (fields it leaves out keep ``defaults``' values)."""
-    check_document(cls, data, source=source, max_magnitude=max_magnitude)
+    check_document(cls, data, source=source, max_magnitude=max_magnitude, units=units)
     # Top-level fields marked ``metadata={"free": True}`` (a ``dict`` of plain data, such as the plugins'
     # own settings, checked later against the plugin's dataclass) are not Drake YAML schemas: they are
     # kept out of yaml_load_typed and set on the result as given.
@@ -331,8 +345,8 @@ def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitud
 
 
 def load_file(cls, path: str | os.PathLike, *, defaults=None, max_magnitude: float | None = None,
-              what: str = "file", empty=None):
+              what: str = "file", empty=None, units: str = SITE_UNITS):
     """:func:`load_typed` of the YAML/JSON file ``path``; ``empty``: the data of an empty file."""
     source = str(path)
     data = parse_document(read_text(path, what), source, empty=empty)
-    return load_typed(cls, data, source=source, defaults=defaults, max_magnitude=max_magnitude)
+    return load_typed(cls, data, source=source, defaults=defaults, max_magnitude=max_magnitude, units=units)

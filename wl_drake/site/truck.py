@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wl_drake.site.loader import ConfigError, load_file
-from wl_drake.site.scenario import Scenario, TruckPlacement
+from wl_drake.site.scenario import MAX_MAGNITUDE, Scenario, TruckPlacement
 
 TRUCK = "truck"
 """The name of the obstacle that a shift places anew."""
@@ -105,7 +105,8 @@ class _PoseFile:
 def load_truck_poses(path: str | os.PathLike) -> list[TruckPose]:
     """One truck pose per cycle from a YAML/JSON file ``{poses: [{x: .., y: .., yaw: ..}, ...]}``,
     checked by the project's strict loader (:class:`~wl_drake.site.loader.ConfigError` names the field)."""
-    doc = load_file(_PoseFile, path, what="truck poses file")
+    # The site file's cap (+-1e6 m, rad): a pose beyond it overflows the planner's geometry.
+    doc = load_file(_PoseFile, path, what="truck poses file", max_magnitude=MAX_MAGNITUDE)
     if not doc.poses:
         raise ConfigError(str(path), "poses", "expected at least one pose")
     return [TruckPose(float(r.x), float(r.y), float(r.yaw)) for r in doc.poses]

@@ -67,6 +67,16 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
     search = replace(cfg, max_iterations=settings.search_iterations)
     ends = [(start_pose(start, placed, cfg), np.asarray(placed.unloading_pose, float)),
             (np.asarray(placed.unloading_pose, float), np.asarray(placed.loading_pose, float))]
+    reach = p.v_max * n_max * Ts
+    for name, (a, b) in zip(HALF_NAMES, ends):
+        # No path is shorter than the straight line, and no half is faster than v_max over its
+        # longest duration: a truck beyond that reach is unreachable without asking the planner.
+        gap = float(np.hypot(*(b[:2] - a[:2])))
+        if not gap <= reach:
+            return CyclePlan(None, placed, f"truck at ({truck.x:.6g}, {truck.y:.6g}, yaw {truck.yaw:.3f}): {name} "
+                                           f"spans {gap:.6g} m, beyond the {reach:.1f} m the machine covers at v_max "
+                                           f"in the longest half ({n_max} knots of {Ts:g} s)",
+                             True, time.perf_counter() - wall0)
     m = settings.speed_margin
     # The margin's limits first, then the machine's (a half that plans only at the limits still runs).
     limits = [replace(p, v_max=(1.0 - m) * p.v_max, a_max=(1.0 - m) * p.a_max), p] if m > 0.0 else [p]

@@ -32,6 +32,7 @@ accepts only a shift's folder.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 import resource
@@ -49,7 +50,15 @@ from wl_drake.analysis.shift.rows import cycle_row, read_rows, skipped_row, summ
 from wl_drake.analysis.shift.settings import ShiftSettings
 from wl_drake.errors import UserError
 from wl_drake.planning import PlannerOptions
-from wl_drake.sim import CycleSettings, advance, build_loading_cycle, collect_result, initial_state, plant_spec
+from wl_drake.sim import (
+    CycleSettings,
+    WallClockWatch,
+    advance,
+    build_loading_cycle,
+    collect_result,
+    initial_state,
+    plant_spec,
+)
 from wl_drake.sim.snapshot import load_object, restore_snapshot, save_object, take_snapshot
 from wl_drake.site.truck import TruckPose
 
@@ -78,13 +87,17 @@ class ShiftJob:
     shift: ShiftSettings | None = None
     planner: PlannerOptions | None = None
 
-    def fingerprint(self, cycles: int) -> str:
-        """What a resumed shift must share with the saved one after ``cycles`` cycles: everything but
-        the truck poses of later cycles (a shift may be extended)."""
+    def identity(self, cycles: int) -> dict:
+        """What a resumed shift must share with the saved one after ``cycles`` cycles, as JSON data:
+        everything but the truck poses of later cycles (a shift may be extended)."""
         doc = {"site": self.scenario.sha256(), "controller": self.controller, "plant": self.plant,
                "settings": asdict(self.settings), "shift": asdict(self.shift), "planner": asdict(self.planner),
                "trucks": [asdict(t) for t in self.trucks[:cycles]]}
-        return hashlib.sha256(strict_json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
+        return json.loads(strict_json.dumps(doc, sort_keys=True, default=str))
+
+    def fingerprint(self, cycles: int) -> str:
+        """The hash of :meth:`identity`."""
+        return hashlib.sha256(strict_json.dumps(self.identity(cycles), sort_keys=True).encode()).hexdigest()
 
 
 @dataclass
@@ -97,6 +110,53 @@ class _Saved:
     snapshot: object
     plan: object
     scenario: object
+    identity: dict | None = None
+    """:meth:`ShiftJob.identity` of the saved shift, to say which option differs (None in older files)."""
+
+
+_IDENTITY_NAMES = {"site": "site (--scenario)", "controller": "--controller", "plant": "--plant",
+                   "settings": "settings", "shift": "shift settings", "planner": "planner options",
+                   "trucks": "truck poses (--truck-poses, --truck-region, --truck-yaw-range, --seed)"}
+"""The options behind each part of :meth:`ShiftJob.identity`, as the resume message names them."""
+
+
+def _first_difference(old, new, path: str = ""):
+    """``(path, old value, new value)`` of the first leaf where two JSON documents differ; None when equal."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in sorted(set(old) | set(new)):
+            child = f"{path}.{key}" if path else str(key)
+            if key not in old or key not in new:
+                return child, old.get(key), new.get(key)
+            found = _first_difference(old[key], new[key], child)
+            if found:
+                return found
+        return None
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        for i, (a, b) in enumerate(zip(old, new)):
+            found = _first_difference(a, b, f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    return None if old == new else (path, old, new)
+
+
+def _mismatch(saved: _Saved, job: ShiftJob, out: Path) -> str:
+    """The resume refusal, naming the option that differs when the saved state says."""
+    found = _first_difference(saved.identity, job.identity(saved.next_cycle)) if saved.identity else None
+    if not found:
+        return (f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck poses or "
+                f"settings; give the same options")
+    path, then, now = found
+    part, _, rest = path.partition(".")
+    part = part.split("[")[0]
+    where = _IDENTITY_NAMES.get(part, part) + (f" {rest}" if rest and part in ("settings", "shift", "planner") else "")
+
+    def shown(v):
+        text = strict_json.dumps(v)
+        return text if len(text) <= 40 else text[:37] + "..."
+
+    return (f"--resume: {where} differs from the shift in {out} ({path}: {shown(then)} there, {shown(now)} now); "
+            f"give the same options, or start a new shift in another --out")
 
 
 def resident_mb() -> float:
@@ -115,6 +175,8 @@ class _Loop:
         self.diagram, self.systems = build_loading_cycle(scenario, plan, controller=job.controller, plant=job.plant,
                                                          settings=job.settings, log_forces=True)
         self.simulator = Simulator(self.diagram)
+        self.watch = WallClockWatch(self.simulator, job.settings.wall_time_guard)
+        self.watch.pause()
         self.integrator_config = ExtractSimulatorConfig(self.simulator)
         self.root = self.simulator.get_mutable_context()
         s = self.systems
@@ -127,7 +189,9 @@ class _Loop:
         # The configuration carries a start time, which ApplySimulatorConfig writes into the context.
         self.integrator_config.start_time = self.root.get_time()
         ApplySimulatorConfig(self.integrator_config, self.simulator)
+        self.watch.pause()  # the planning since the last cycle is not the simulation's
         self.simulator.Initialize()
+        self.watch.restart(self.root.get_time())  # each cycle's budget: its own wall and simulated time
 
     def measured(self) -> tuple[float, np.ndarray]:
         return self.root.get_time(), np.asarray(self.systems.plant.GetOutputPort("state").Eval(self.plant_ctx), float)
@@ -142,7 +206,7 @@ class _Loop:
             t_end = end(self.systems.source.plan_in_force(self.source_ctx))
             if self.root.get_time() >= t_end - 1e-9:
                 return
-            advance(self.simulator, self.systems, t_end)
+            advance(self.simulator, self.systems, t_end, watch=self.watch)
 
     def drain(self) -> None:
         s = self.systems
@@ -200,12 +264,14 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
     check_shift_folder(out, resume)
     loop, knots, first = None, None, 0
     if resume:
-        saved: _Saved = load_object(out / STATE_NAME)
+        saved: _Saved = load_object(out / STATE_NAME, "shift state")
+        if not (isinstance(saved, _Saved) and isinstance(saved.next_cycle, int) and saved.next_cycle >= 0
+                and isinstance(saved.fingerprint, str)):
+            raise UserError(f"{out / STATE_NAME}: not a shift state written by wl-drake operate")
         if saved.next_cycle > len(job.trucks):
             raise UserError(f"--cycles {len(job.trucks)}: the shift in {out} has run {saved.next_cycle} cycles already")
         if saved.fingerprint != job.fingerprint(saved.next_cycle):
-            raise UserError(f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck "
-                            f"poses or settings; give the same options")
+            raise UserError(_mismatch(saved, job, out))
         first, knots = saved.next_cycle, saved.knots
     folder.kind = SHIFT_KIND  # what --resume looks for in the manifest
     # Grown in place after every cycle, unfinished in the manifest until the shift ends.
@@ -233,7 +299,8 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
         write_row(cycles_csv, row)
         save_object(_Saved(job.fingerprint(k + 1), k + 1, knots, take_snapshot(loop.root) if loop else None,
                            loop.systems.source.plan_in_force(loop.source_ctx) if loop else None,
-                           loop.systems.source.source_state(loop.source_ctx).scenario if loop else None),
+                           loop.systems.source.source_state(loop.source_ctx).scenario if loop else None,
+                           job.identity(k + 1)),
                     state_pkl)
         if progress:
             progress(_progress_line(k, len(job.trucks), row))

@@ -19,6 +19,18 @@ from wl_drake.model import VehicleParams, checks
 
 GRAVITY = 9.81
 """Gravitational acceleration (m/s^2)."""
+MAX_TABLE_SAMPLES = 10_000_000
+"""Most samples of a precomputed table (the ground field, the noise table): 80 MB of floats. The
+defaults use 8000 and 60 000; a length over a spacing beyond this is a slip of units."""
+MAX_SLOPE_MODES = 1000
+"""Most sinusoidal undulations of the terrain (each costs a sine per derivative evaluation; 6 by default)."""
+
+
+def _table_size(obj, length: str, spacing: str) -> None:
+    n = getattr(obj, length) / getattr(obj, spacing)
+    if n > MAX_TABLE_SAMPLES:
+        raise ValueError(f"{length}: {length} / {spacing} = {n:.3g} samples, more than the table's "
+                         f"{MAX_TABLE_SAMPLES:g} (a slip of units?)")
 
 
 @dataclass
@@ -204,8 +216,8 @@ class GroundParams:
                            "slope_variation")
         if self.slope_wavelength_max < self.slope_wavelength_min:
             raise ValueError("slope_wavelength_max: must be >= slope_wavelength_min")
-        if self.slope_modes < 0:
-            raise ValueError(f"slope_modes: must be >= 0, got {self.slope_modes!r}")
+        checks.integer_in(self, "slope_modes", 0, MAX_SLOPE_MODES)
+        _table_size(self, "field_length", "field_spacing")
 
 
 @dataclass
@@ -234,6 +246,7 @@ class NoiseParams:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
         checks.positive(self, "period", "horizon")
         checks.nonnegative(self, "position", "heading", "articulation", "speed")
+        _table_size(self, "horizon", "period")
 
 
 @dataclass
@@ -266,8 +279,7 @@ class HighFidelityParams:
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for its own fields; the groups check theirs."""
-        if self.seed < 0:
-            raise ValueError(f"seed: must be >= 0, got {self.seed!r}")
+        checks.integer_in(self, "seed", 0, checks.INT32_MAX)
 
 
 _GROUPS = ("mass", "drivetrain", "tire", "steering", "ground", "noise")
@@ -279,9 +291,20 @@ def check_against_vehicle(params: HighFidelityParams, vehicle: VehicleParams) ->
     The parameters' own ranges are their ``validate()`` methods, called where a configuration
     enters (the loader, the cycle builder). Raises ``ValueError("mass: ...")``.
     """
-    loads = axle_loads(params.mass, vehicle, payload_mass=params.mass.payload_mass)
-    if min(loads) <= 0.0 or min(axle_loads(params.mass, vehicle, payload_mass=0.0)) <= 0.0:
-        raise ValueError("mass: an axle load is not positive (the machine would tip)")
+    check_axle_loads(axle_loads(params.mass, vehicle, payload_mass=0.0),
+                     axle_loads(params.mass, vehicle, payload_mass=params.mass.payload_mass), params.mass.payload_mass)
+
+
+def check_axle_loads(empty: tuple[float, float], loaded: tuple[float, float], payload_mass: float,
+                     group: str = "mass") -> None:
+    """Both static axle loads ``(N_r, N_f)`` (N) positive, empty and loaded; ``ValueError("<group>...: ...")``
+    naming the axle and the direction the machine would tip (the multibody plant's check too)."""
+    for path, loads, what in ((group, empty, "the empty machine's"),
+                              (f"{group}.payload_mass", loaded, f"with {payload_mass:g} kg in the bucket the")):
+        for axle, load, tips in (("rear", loads[0], "forward"), ("front", loads[1], "backward")):
+            if not load > 0.0:
+                raise ValueError(f"{path}: {what} {axle} axle load is {load:.3g} N, not positive: the machine "
+                                 f"would tip {tips} (the site's vehicle sets the axle positions)")
 
 
 def axle_loads(mass: MassParams, vehicle: VehicleParams, *, payload_mass: float) -> tuple[float, float]:

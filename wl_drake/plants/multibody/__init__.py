@@ -8,7 +8,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.plants.multibody.model": ("WHEEL_NAMES", "MachineModel", "add_wheel_loader"),
     "wl_drake.plants.multibody.params": ("CONTACT_APPROXIMATIONS", "CONTACT_MODELS", "TYRE_MODES", "BodyParams",
                                          "MultibodyParams", "ServoParams", "TyreParams", "WheelParams"),
-    "wl_drake.plants.multibody.rest": ("RestPose", "rest_pose", "static_axle_loads"),
+    "wl_drake.plants.multibody.rest": ("RestPose", "check_multibody_against_vehicle", "rest_pose", "static_axle_loads"),
     "wl_drake.plants.multibody.system": ("MultibodyWheelLoader", "make_multibody_plant"),
 })
 
@@ -29,4 +29,5 @@ __all__ = [
     "make_multibody_plant",
     "rest_pose",
     "static_axle_loads",
+    "check_multibody_against_vehicle",
 ]

@@ -263,5 +263,4 @@ class MultibodyParams:
         if self.tyres == "tyre" and self.time_step > TYRE_MAX_TIME_STEP:
             raise ValueError(f"time_step: the tyre mode needs <= {TYRE_MAX_TIME_STEP} s, got {self.time_step}")
         checks.one_of(self, "discrete_contact_approximation", CONTACT_APPROXIMATIONS)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed: must be an integer >= 0, got {self.seed!r}")
+        checks.integer_in(self, "seed", 0, checks.INT32_MAX)

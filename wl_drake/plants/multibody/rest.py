@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from wl_drake.model import VehicleParams
-from wl_drake.plants.highfidelity.params import GRAVITY
+from wl_drake.plants.highfidelity.params import GRAVITY, check_axle_loads
 from wl_drake.plants.multibody.params import MultibodyParams
 
 WHEEL_SIDES = (1.0, -1.0, 1.0, -1.0)
@@ -93,3 +93,11 @@ def static_axle_loads(params: MultibodyParams, vehicle: VehicleParams, payload_m
     weight, (x_c, _) = weight_and_centre(params, vehicle, payload_mass, 0.0)
     front = weight * x_c / (vehicle.L_r + vehicle.L_f)
     return weight - front, front
+
+
+def check_multibody_against_vehicle(params: MultibodyParams, vehicle: VehicleParams) -> None:
+    """Both static axle loads positive, empty and loaded (the high-fidelity plant's check of the same
+    name); raises ``ValueError("bodies...: ...")``."""
+    payload = params.bodies.payload_mass
+    check_axle_loads(static_axle_loads(params, vehicle, 0.0), static_axle_loads(params, vehicle, payload), payload,
+                     group="bodies")
