@@ -71,7 +71,7 @@ from wl_drake.viz import record_cycle_html, serve_replay
 def _inputs(args: argparse.Namespace):
     """The site, the settings and the ``--plan`` of a closed-loop command (None: plan it), checked."""
     scenario = scenario_from_args(args)
-    settings = settings_from_args(args)
+    settings = settings_from_args(args, scenario)
     plan = load_plan(args.plan, scenario) if args.plan else None
     return scenario, settings, plan
 
@@ -264,7 +264,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.scheduler and args.workers is not None:
         raise UserError("--workers sizes the local cluster; it cannot be combined with --scheduler")
     scenario = scenario_from_args(args)
-    settings = settings_from_args(args)
+    settings = settings_from_args(args, scenario)
     ranges = sweep_ranges(args)
     check_sweep_args(args.controllers, args.plant, args.n, args.sweep_seed, args.workers, args.scheduler)
     plan = load_plan_for(scenario, args.plan, args.out, args.resume)
@@ -282,7 +282,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)  # the machine's geometry
-    settings = settings_from_args(args)  # the plant's and the speed controller's parameters
+    settings = settings_from_args(args, scenario)  # the plant's and the speed controller's parameters
     out = _output(args, scenario) if args.out else None
     progress = None if args.quiet else say
     if out is None:

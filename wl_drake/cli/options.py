@@ -13,6 +13,7 @@ from wl_drake.control import ESTIMATORS, FORMULATIONS, REPLAN_POLICIES, SOLVERS,
 from wl_drake.model.checks import INT32_MAX
 from wl_drake.sim import CycleSettings, check_settings_for_site, plant_names
 from wl_drake.site import (
+    SETTINGS_MAX_MAGNITUDE,
     Scenario,
     load_scenario,
     load_typed,
@@ -206,8 +207,9 @@ _SETTING_FLAGS = {"horizon": ("mpc", "horizon"), "solver": ("mpc", "solver"), "f
 """Command-line flags that set a field of CycleSettings (flag dest -> field path)."""
 
 
-def settings_from_args(args) -> CycleSettings:
-    """CycleSettings from ``--settings FILE`` with the explicit flags on top, loaded and validated once."""
+def settings_from_args(args, scenario: Scenario | None = None) -> CycleSettings:
+    """CycleSettings from ``--settings FILE`` with the explicit flags on top, loaded and validated once;
+    with ``scenario``, also the checks that need its vehicle (:func:`~wl_drake.sim.check_settings_for_site`)."""
     file = getattr(args, "settings", None)
     data = parse_document(read_text(file, "settings file"), str(file), empty={}) if file else {}
     for dest, path in _SETTING_FLAGS.items():
@@ -220,4 +222,8 @@ def settings_from_args(args) -> CycleSettings:
             node = node.setdefault(key, {}) if isinstance(node, dict) else node
         if isinstance(node, dict):
             node[path[-1]] = value
-    return load_typed(CycleSettings, data, source=str(file) if file else "settings")
+    source = str(file) if file else "settings"
+    settings = load_typed(CycleSettings, data, source=source, max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
+    if scenario is not None:
+        check_settings_for_site(settings, scenario.vehicle, source)
+    return settings

@@ -60,7 +60,7 @@ def cmd_operate(args: argparse.Namespace) -> int:
         args.lateral_offset = 0.0
     if args.replan is None:
         args.replan = "deviation"
-    settings = settings_from_args(args)
+    settings = settings_from_args(args, scenario)
     if not settings.replan.extra_knots:  # a shift's replans may lengthen a half (docs/operation.md)
         settings.replan.extra_knots = list(SHIFT_EXTRA_KNOTS)
     trucks = _trucks(args, scenario)

@@ -57,7 +57,7 @@ def solver_options(solver_id, options: dict) -> SolverOptions:
     out = SolverOptions()
     for name, value in options.items():
         if isinstance(value, int) and not isinstance(value, bool) and not -INT32_MAX - 1 <= value <= INT32_MAX:
-            raise ValueError(f"{name}: a {solver_id.name()} option must be a 32-bit integer, got {value}")
+            raise ValueError(f"{name}: an option of {solver_id.name()} must be a 32-bit integer, got {value}")
         out.SetOption(solver_id, name, value)
     return out
 
