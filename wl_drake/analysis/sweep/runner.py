@@ -63,6 +63,7 @@ from wl_drake.control import checked_trackers
 from wl_drake.errors import UserError, raise_if_interrupted
 from wl_drake.planning import Plan, load_plan
 from wl_drake.sim import CycleSettings, plant_spec
+from wl_drake.site import ConfigError, parse_document, read_text
 from wl_drake.version import __version__
 
 CSV_NAME = "sweep.csv"
@@ -163,10 +164,10 @@ def _prepare(out: Path, config: SweepConfig, settings: CycleSettings, resume: bo
     if not resume:
         return set()
     csv_path, cfg_path = out / CSV_NAME, out / CONFIG_NAME
-    try:
-        old = json.loads(cfg_path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise UserError(f"--resume: {cfg_path}: unreadable ({e})") from None
+    try:  # the strict parser every configuration goes through (repeated keys, binary files: one line)
+        old = parse_document(read_text(cfg_path, "sweep config"), str(cfg_path))
+    except ConfigError as e:
+        raise UserError(f"--resume: {e}") from None
     if not isinstance(old, dict):
         raise UserError(f"--resume: {cfg_path}: not a sweep_config.json")
     config.check_resume(old, cfg_path)
