@@ -75,11 +75,10 @@ def test_planner_options_and_solver_options_name_an_integer_beyond_int32(default
 # -- item 4: physically meaningless settings are refused at load -----------------------------------
 
 
-@pytest.mark.parametrize("gain, words", [(1e6, "must be <= 200 1/s"), (1e30, "must be within +-1e+12")])
-def test_a_speed_gain_no_speed_loop_can_run_is_refused_at_load(gain, words, tmp_path):
-    with pytest.raises(ConfigError, match=r"s\.yaml: speed_controller\.kp: ") as e:
+@pytest.mark.parametrize("gain", [1e6, 1e30])
+def test_a_speed_gain_no_speed_loop_can_run_is_refused_at_load(gain, tmp_path):
+    with pytest.raises(ConfigError, match=r"s\.yaml: speed_controller\.kp: must be <= 200 1/s, .* unstable"):
         _settings({"speed_controller": {"kp": gain}}, tmp_path)
-    assert words in str(e.value)
     with pytest.raises(ConfigError, match=r"speed_controller\.ki: must be <= 40000"):
         _settings({"speed_controller": {"ki": 1e6}}, tmp_path)
     SpeedControllerParams(kp=200.0, ki=4e4).validate()  # the bounds themselves are allowed

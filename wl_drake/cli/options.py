@@ -15,6 +15,7 @@ from wl_drake.sim import CycleSettings, check_settings_for_site, plant_names
 from wl_drake.site import (
     SETTINGS_MAX_MAGNITUDE,
     Scenario,
+    check_document,
     load_scenario,
     load_typed,
     parse_document,
@@ -223,7 +224,9 @@ def settings_from_args(args, scenario: Scenario | None = None) -> CycleSettings:
         if isinstance(node, dict):
             node[path[-1]] = value
     source = str(file) if file else "settings"
-    settings = load_typed(CycleSettings, data, source=source, max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
+    settings = load_typed(CycleSettings, data, source=source)
+    # The fields' own ranges first (their messages say more), then the cap on every other number.
+    check_document(CycleSettings, data, source=source, max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
     if scenario is not None:
         check_settings_for_site(settings, scenario.vehicle, source)
     return settings
