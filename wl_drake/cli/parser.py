@@ -55,7 +55,7 @@ from wl_drake.cli.options import (
 )
 from wl_drake.control import PAPER_ORDER
 from wl_drake.errors import Interrupted, PlanningError, SimulationError, UserError, interrupts_raised, raise_if_interrupted
-from wl_drake.optim import MAX_ITERATIONS
+from wl_drake.model.checks import MAX_ITERATIONS
 from wl_drake.version import __version__
 
 DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]

@@ -13,6 +13,9 @@ value (a subnormal) would overflow the divisions downstream."""
 INT32_MAX = 2**31 - 1
 """Largest integer a solver option or a seed takes: IPOPT, SNOPT, OSQP and Clarabel read integer
 options as C ``int`` (32 bits), and Drake refuses a larger one with a traceback."""
+MAX_ITERATIONS = 1_000_000
+"""Largest iteration limit of one solve (-): the planner's 3000 solve a half of N = 100 in seconds; a
+limit this far beyond it is a typo, not a plan that a longer search would find."""
 
 
 def _value(obj, name: str):

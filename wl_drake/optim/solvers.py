@@ -19,7 +19,7 @@ from pydrake.solvers import (
 )
 
 from wl_drake.errors import raise_if_interrupted
-from wl_drake.model.checks import INT32_MAX
+from wl_drake.model.checks import INT32_MAX, MAX_ITERATIONS  # noqa: F401 - MAX_ITERATIONS: exported here too
 
 TUNED_IPOPT = {
     "limited_memory_initialization": "constant",
@@ -41,11 +41,6 @@ def ipopt_options(**options) -> SolverOptions:
 def snopt_options(**options) -> SolverOptions:
     """SNOPT options (SNOPT's own option names, e.g. ``"Major iterations limit"``)."""
     return solver_options(SnoptSolver.id(), options)
-
-
-MAX_ITERATIONS = 1_000_000
-"""Largest iteration limit of one solve (-): the planner's 3000 solve a half of N = 100 in seconds; a
-limit this far beyond it is a typo, not a plan that a longer search would find."""
 
 
 def solver_options(solver_id, options: dict) -> SolverOptions:
