@@ -23,6 +23,8 @@ from wl_drake.sim.snapshot import save_object
 from wl_drake.site import ConfigError
 from wl_drake.site.truck import TruckPose, site_truck_pose
 
+pytestmark = pytest.mark.loop  # closed loops of the kinematic plant, in-process
+
 
 def run_main(argv, capsys) -> tuple[int, str]:
     """``wl-drake argv`` in this process: its exit code and its one error line (none: a traceback would

@@ -45,11 +45,10 @@ class WallTimeGuard:
 
     The run is aborted when its wall time exceeds ``floor_s + factor * simulated time`` (both counted
     from the start of the run, or of a shift's cycle), checked after every integrator step. It only
-    ever aborts: what a run computes never depends on the wall clock. The defaults are generous: an
-    NL-MPC step may use its whole ``nl_max_time_s`` (1 s by default) every 0.2 s tracker period, 5 s
-    of wall time per simulated second, and the factor leaves 6x on top of that for a loaded machine;
-    the floor covers the start (building, the first solves). docs/user_guide.md says how the shipped
-    configurations compare.
+    ever aborts: what a run computes never depends on the wall clock. The defaults are generous: the
+    shipped configurations run faster than real time (docs/user_guide.md points to the measurements),
+    so a factor of 30 slower than real time is two orders of magnitude beyond them, room for a loaded
+    machine and a longer horizon; the floor covers the start (building, the first solves).
     """
 
     enabled: bool = True
