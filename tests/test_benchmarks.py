@@ -21,6 +21,7 @@ def _run(args, timeout=1800):
     return r.stdout
 
 
+@pytest.mark.slow  # 8 s of CPU (--cpu-durations, 2026-12-23)
 def test_bench_planner_prints_time_iterations_cost_per_half():
     out = _run([str(SCRIPTS / "bench_planner.py"), "--repeats", "1"])
     for half in ("pile_to_truck", "truck_to_pile"):
@@ -44,6 +45,7 @@ def test_bench_qp_prints_both_paths_and_the_ratio():
     assert re.search(rf"ratio \(a\)/\(b\) of medians: {NUMBER}", out), out
 
 
+@pytest.mark.slow  # 8 s of CPU
 def test_profile_step_prints_every_stage():
     out = _run([str(SCRIPTS / "profile_step.py"), "--horizon", "5"])
     for stage in ("jacobians", "condense", "program updates", "Drake Solve", "whole core step"):

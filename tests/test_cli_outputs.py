@@ -629,6 +629,7 @@ def test_the_run_summary_shows_injected_failures_beside_real_ones():
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # plans the default site in the command: 5 s of CPU
 def test_plan_prints_its_summary_on_stdout_only(capsys, tmp_path):
     code, out, err = _main(capsys, "plan", "--out", tmp_path / "plan")
     assert code == 0
@@ -638,6 +639,7 @@ def test_plan_prints_its_summary_on_stdout_only(capsys, tmp_path):
     assert "iterations" not in err and "clearance" not in err
 
 
+@pytest.mark.slow  # a run and its recording in a subprocess: 6 s of CPU
 def test_quiet_html_prints_no_meshcat_line(tmp_path, default_plan_file):
     """Item 14: ``--quiet --html`` leaves stderr empty (Drake's "Meshcat listening ..." INFO is silenced)."""
     html = tmp_path / "cycle.html"

@@ -36,7 +36,7 @@ def _start(diagram, systems, scenario, settings):
     return simulator
 
 
-@pytest.mark.parametrize("controller", ["lpv", "nl"])
+@pytest.mark.parametrize("controller", ["lpv", pytest.param("nl", marks=pytest.mark.slow)])  # NL-MPC: 14 s of CPU
 def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario, default_plan):
     settings = _settings(controller)
     diagram, systems = build_loading_cycle(default_scenario, default_plan, controller=controller,
