@@ -9,8 +9,8 @@ import json
 import sys
 from pathlib import Path
 
-from wl_drake.analysis.shift import SUMMARY_NAME
 from wl_drake.analysis.shift.rows import shift_table
+from wl_drake.store import SUMMARY_NAME
 
 
 def main(folders: list[str]) -> int:

@@ -1,7 +1,7 @@
 """What a new user tripped over (issue 15, items 4-6, 8-10, 12-14, 17): output folders written whole
 or not at all, saved runs read back with care, quiet interrupts, and tables that say what they show.
 
-The contract of every command that writes (:mod:`wl_drake.analysis.outputs`): the inputs and the
+The contract of every command that writes (:mod:`wl_drake.store.outputs`): the inputs and the
 output targets are checked before any work, and a target that cannot be written is exit 2 in one
 line naming the option; the outputs are staged inside the target and moved into place when
 complete, with a ``manifest.json`` written last; a failed or interrupted command leaves the
@@ -26,12 +26,9 @@ import pytest
 
 from wl_drake import cli
 from wl_drake.analysis import (
-    MANIFEST_NAME,
-    OutputDir,
     burden_table,
     comparison,
     jobs,
-    outputs,
     plan_summary,
     run_summary,
     table3,
@@ -41,6 +38,7 @@ from wl_drake.analysis.sweep import rows as sweep_rows
 from wl_drake.cli import commands
 from wl_drake.errors import SimulationError, UserError
 from wl_drake.site import default_scenario_path
+from wl_drake.store import MANIFEST_NAME, OutputDir, outputs
 
 pytestmark = pytest.mark.system
 

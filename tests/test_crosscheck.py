@@ -1,5 +1,6 @@
 """The three plants on the same open-loop inputs (wl_drake.analysis.crosscheck), and the multibody
-geometry replayed through MeshcatVisualizer (wl_drake.analysis.multibody_view).
+geometry replayed through MeshcatVisualizer (wl_drake.plants.multibody.replay, drawn by
+wl_drake.viz.body_replay).
 
 Bounds are the measured values of docs/multibody_plant.md ("Cross-check of the three plants") with
 margin; each would fail if a plant's speed loop, servo or no-slip rolling changed.
@@ -19,19 +20,12 @@ import pytest
 from matplotlib.image import imread
 
 from wl_drake.analysis import crosscheck as cc
-from wl_drake.analysis.multibody_view import (
-    BODY_PATHS,
-    PAYLOAD_PATH,
-    MultibodyReplay,
-    record_multibody,
-    record_multibody_html,
-    scene_paths,
-)
 from wl_drake.model import VehicleParams
 from wl_drake.planning import Plan, PlanHalf, driving_direction
+from wl_drake.plants.multibody import BODY_PATHS, PAYLOAD_PATH, MultibodyReplay
 from wl_drake.plants.multibody.harness import plan_inputs
-from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, simulate_cycle
-from wl_drake.viz import external_references, make_meshcat
+from wl_drake.sim import CycleSettings, RunResult, build_loading_cycle, plant_replay, simulate_cycle
+from wl_drake.viz import external_references, make_meshcat, record_body_html, record_body_replay, scene_paths
 
 PLANTS = ("kinematic", "highfidelity", "multibody")
 """wl-drake's own plants, which the cross-check compares (a plugin plant installed beside it is not one)."""
@@ -152,7 +146,8 @@ def _synthetic_result(t: np.ndarray, x: np.ndarray) -> RunResult:
 
 
 def test_wheels_roll_their_centres_travel():
-    replay = MultibodyReplay(make_meshcat(), VEHICLE, CycleSettings(), payload_until_s=20.0)
+    settings = CycleSettings()
+    replay = MultibodyReplay(make_meshcat(), VEHICLE, settings.multibody, payload_until_s=20.0, seed=settings.seed)
     radii = replay.loader.statics(replay.params.bodies.payload_mass)[1]
     s = np.linspace(0.0, 2.0, 41)
     straight = np.column_stack([s, 0 * s, 0 * s, 0 * s])
@@ -182,7 +177,8 @@ def test_payload_is_hidden_once_dumped(default_scenario):
     t = np.arange(18.0, 23.0 + 1e-9, 0.05)
     x = np.column_stack([0.5 * (t - 18.0), 0 * t, 0 * t, 0 * t])
     meshcat = make_meshcat()
-    replay = record_multibody(meshcat, default_scenario, plan, _synthetic_result(t, x))
+    replay = record_body_replay(meshcat, default_scenario, plan, _synthetic_result(t, x),
+                                plant_replay("multibody", default_scenario, plan, CycleSettings()))
     emptied = replay.emptied_at()
     assert emptied == pytest.approx(20.9)
     visible = [a for a in _animations(meshcat.StaticHtml()) if a["path"] == PAYLOAD_PATH
@@ -199,8 +195,9 @@ def multibody_page(default_scenario, default_plan, tmp_path_factory) -> Path:
     """The first 4 s of ``wl-drake run --plant multibody`` (LPV-MPC) replayed on the multibody geometry."""
     diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="multibody")
     result = simulate_cycle(diagram, systems, default_scenario, default_plan, t_final=4.0)
-    return record_multibody_html(default_scenario, default_plan, result,
-                                 tmp_path_factory.mktemp("multibody") / "multibody.html")
+    return record_body_html(default_scenario, default_plan, result,
+                            tmp_path_factory.mktemp("multibody") / "multibody.html",
+                            plant_replay("multibody", default_scenario, default_plan, CycleSettings()))
 
 
 def test_multibody_html_is_self_contained_and_draws_the_bodies(multibody_page):

@@ -8,20 +8,20 @@ import json
 import numpy as np
 import pytest
 
-from wl_drake.analysis.shift import ShiftJob, ShiftSettings, run_shift
-from wl_drake.analysis.shift import runner as shift_runner
-from wl_drake.analysis.shift.planning import CyclePlan, plan_shift_cycle
-from wl_drake.analysis.shift.runner import STATE_NAME, _Saved
+from wl_drake.analysis.shift import run_shift
 from wl_drake.cli import main
 from wl_drake.cli.options import settings_from_args
 from wl_drake.control import SpeedControllerParams
 from wl_drake.errors import SimulationError, UserError
 from wl_drake.optim import ipopt_options
-from wl_drake.planning import PlannerOptions, load_plan
+from wl_drake.planning import CyclePlan, PlannerOptions, ShiftSettings, load_plan, plan_shift_cycle
 from wl_drake.sim import CycleSettings, WallTimeGuard, build_loading_cycle, initial_state, simulate_cycle
+from wl_drake.sim.shift import ShiftJob, ShiftState
+from wl_drake.sim.shift import driver as shift_driver
 from wl_drake.sim.snapshot import save_object
 from wl_drake.site import ConfigError
 from wl_drake.site.truck import TruckPose, site_truck_pose
+from wl_drake.store import STATE_NAME
 
 pytestmark = pytest.mark.loop  # closed loops of the kinematic plant, in-process
 
@@ -135,7 +135,7 @@ def test_the_wall_time_guard_does_not_change_a_run(default_scenario, default_pla
 
 def test_the_wall_time_guard_ends_a_shift_cycle(default_scenario, default_plan, tmp_path, monkeypatch):
     # The cycle's plan is the offline plan (planning it would cost a minute): the guard is the runner's.
-    monkeypatch.setattr(shift_runner, "plan_shift_cycle",
+    monkeypatch.setattr(shift_driver, "plan_shift_cycle",
                         lambda scenario, *a, **k: CyclePlan(default_plan, scenario, knots=(100, 100)))
     settings = CycleSettings(wall_time_guard=WallTimeGuard(factor=0.0, floor_s=0.0))
     settings.replan.extra_knots = [25, 50]
@@ -169,7 +169,7 @@ def test_a_shift_state_of_another_kind_is_refused(default_scenario, tmp_path):
 def test_a_resume_with_another_setting_names_it(default_scenario, tmp_path):
     trucks = [TruckPose(3.7, 11.5, 1.57)] * 2
     saved = ShiftJob(default_scenario, trucks, "lpv", "kinematic", CycleSettings(), ShiftSettings(), PlannerOptions())
-    save_object(_Saved(saved.fingerprint(1), 1, None, None, None, None, saved.identity(1)), tmp_path / STATE_NAME)
+    save_object(ShiftState(saved.fingerprint(1), 1, None, None, None, None, saved.identity(1)), tmp_path / STATE_NAME)
     other = dataclasses.replace(saved, settings=CycleSettings())
     other.settings.mpc.horizon = 15
     with pytest.raises(UserError, match=r"--resume: settings mpc\.horizon differs .*\(settings\.mpc\.horizon: 10 "

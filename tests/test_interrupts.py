@@ -27,10 +27,10 @@ import numpy as np
 import pytest
 from pydrake.solvers import MathematicalProgram, SnoptSolver
 
-from wl_drake.analysis import MANIFEST_NAME, OutputDir
-from wl_drake.analysis.outputs import STAGING_PREFIX, deferred_interrupts
 from wl_drake.errors import Interrupted, interrupts_raised, pending_interrupt
 from wl_drake.optim import solve
+from wl_drake.store import MANIFEST_NAME, OutputDir
+from wl_drake.store.outputs import STAGING_PREFIX, deferred_interrupts
 
 pytestmark = pytest.mark.system
 

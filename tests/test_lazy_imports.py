@@ -14,7 +14,7 @@ HEAVY = ("matplotlib", "dask", "scipy.signal")
 """What ``import wl_drake.model`` used to load (with 92 modules of the package) and must not."""
 PACKAGES = ("wl_drake", "wl_drake.analysis", "wl_drake.analysis.shift", "wl_drake.analysis.sweep", "wl_drake.control",
             "wl_drake.optim", "wl_drake.planning", "wl_drake.plants", "wl_drake.plants.highfidelity",
-            "wl_drake.plants.multibody", "wl_drake.sim", "wl_drake.viz")
+            "wl_drake.plants.multibody", "wl_drake.sim", "wl_drake.sim.shift", "wl_drake.store", "wl_drake.viz")
 """The packages whose ``__init__`` re-exports lazily (wl_drake/lazy.py)."""
 
 
@@ -53,6 +53,6 @@ def test_a_name_that_is_also_its_module_s_is_the_function():
     code = ("import wl_drake.control.lpv, wl_drake.planning.planner\nimport types\n"
             "from wl_drake.control import clearance_rows, error_frame\nfrom wl_drake.planning import initial_guess\n"
             "assert not any(isinstance(f, types.ModuleType) for f in (clearance_rows, error_frame, initial_guess))\n"
-            "import wl_drake as wl\nassert wl.analysis.load_result and wl.control.lpv.LpvMpc")
+            "import wl_drake as wl\nassert wl.store.load_result and wl.control.lpv.LpvMpc")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, r.stderr

@@ -14,26 +14,20 @@ from dataclasses import asdict, replace
 import numpy as np
 import pytest
 
-from wl_drake.analysis.shift import (
-    SHIFT_EXTRA_KNOTS,
-    STATE_NAME,
-    WALL_COLUMNS,
-    ShiftJob,
-    ShiftSettings,
-    energy_kj,
-    read_rows,
-    run_shift,
-)
-import wl_drake.analysis.shift.planning as planning
-from wl_drake.analysis.shift.figure import read_paths, shift_figure, shift_html
+from wl_drake.analysis.shift import energy_kj, run_shift
+import wl_drake.planning.shift_cycle as planning
+from wl_drake.analysis.shift.figure import shift_figure, shift_html
 from wl_drake.cli import main
 from wl_drake.control import ReplanSettings, SafetySupervisor
 from wl_drake.errors import PlanningError
-from wl_drake.planning import PlannerOptions
+from wl_drake.planning import SHIFT_EXTRA_KNOTS, PlannerOptions, ShiftSettings
 from wl_drake.plants import make_highfidelity_plant, make_multibody_plant
 from wl_drake.sim import CycleSettings, build_loading_cycle
+from wl_drake.sim.shift import ShiftJob
 from wl_drake.sim.snapshot import NotCopied, load_object, restore_snapshot, take_snapshot
 from wl_drake.site.truck import TruckPose, place_truck
+from wl_drake.store import STATE_NAME, read_paths
+from wl_drake.store.shift_files import WALL_COLUMNS, read_rows
 
 pytestmark = pytest.mark.loop
 
@@ -51,10 +45,10 @@ def _job(scenario, trucks):
 
 @pytest.fixture(scope="module", autouse=True)
 def planned_once():
-    import wl_drake.analysis.shift.runner as runner
+    import wl_drake.sim.shift.driver as driver
 
     memo = {}
-    plan = runner.plan_shift_cycle
+    plan = driver.plan_shift_cycle
 
     def memoised(scenario, truck, start, t0, *, cfg, settings, n_start=None):
         key = (scenario.sha256(), truck, np.asarray(start, float).tobytes(), t0, n_start, repr(cfg), repr(settings))
@@ -63,7 +57,7 @@ def planned_once():
         return memo[key]
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(runner, "plan_shift_cycle", memoised)
+        mp.setattr(driver, "plan_shift_cycle", memoised)
         yield memo
 
 

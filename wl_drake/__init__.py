@@ -14,8 +14,8 @@ or, in one call, ``result, metrics = wl.run_cycle(scenario, plan, controller=...
 
 The subpackages are the architecture (docs/architecture.md), each importing only those below it:
 ``model`` (kinematics, geometry) < ``site`` (scenarios, the strict loader) < ``optim`` <
-``planning`` < ``control`` | ``plants`` | ``viz`` < ``sim`` (the diagram) < ``analysis``
-(metrics, jobs, sweeps, figures) < ``cli``.
+``planning`` < ``control`` | ``plants`` | ``viz`` < ``sim`` (the diagram, a shift's driver) < ``store``
+(files and persistence) < ``analysis`` (metrics, jobs, sweeps, figures) < ``cli``.
 """
 
 from wl_drake.errors import PlanningError, SimulationError, UserError

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake import strict_json
-from wl_drake.analysis.jobs import manifest, run_cycle, say
+from wl_drake.analysis.jobs import run_cycle, say
 from wl_drake.analysis.limits import MAX_SEEDS
 from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.report import angles_figure, commands_figure, tracking_figure
@@ -17,6 +17,7 @@ from wl_drake.errors import UserError
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings, RunResult
 from wl_drake.site import default_scenario_path, load_scenario
+from wl_drake.store import manifest
 
 PAPER_TABLE3 = {"nl": 0.103, "lpv": 0.120, "lti": 0.246}
 """The paper's mean absolute tracking errors (m), Table 3: of the paper's site, which the shipped

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake import strict_json
-from wl_drake.analysis.jobs import manifest, run_cycle, say
+from wl_drake.analysis.jobs import run_cycle, say
 from wl_drake.analysis.limits import MAX_REPEATS
 from wl_drake.analysis.metrics import NULL_REASONS as METRIC_NULL_REASONS
 from wl_drake.analysis.report import burden_figure
@@ -16,6 +16,7 @@ from wl_drake.control import checked_trackers, controller_label
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings
+from wl_drake.store import manifest
 
 
 def burden_inputs(settings: CycleSettings, horizons, controllers, repeats: int) -> tuple[list[int], list[str]]:

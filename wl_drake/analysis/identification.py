@@ -40,7 +40,7 @@ from wl_drake.analysis.identification_runs import (
     residual_figure,
     run_experiment,
 )
-from wl_drake.analysis.outputs import write_text_atomic
+from wl_drake.store.outputs import write_text_atomic
 from wl_drake import strict_json
 from wl_drake.model import (
     expm,

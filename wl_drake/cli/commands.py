@@ -3,8 +3,8 @@
 Each handler works in the same order, so that a mistake costs nothing and leaves nothing:
 
 1. the inputs it reads (site, settings, plan, run folder) are loaded and checked;
-2. the output targets (``--out``, ``--html``) are checked (:class:`~wl_drake.analysis.OutputDir`,
-   :func:`~wl_drake.analysis.check_file_target`), creating nothing;
+2. the output targets (``--out``, ``--html``) are checked (:class:`~wl_drake.store.OutputDir`,
+   :func:`~wl_drake.store.check_file_target`), creating nothing;
 3. only then does it plan, simulate and draw, into the staging folder of its ``OutputDir``,
    which moves the files into place when the work is complete (a failure leaves the folder's
    earlier files as they were, and no folder it created);
@@ -23,12 +23,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from wl_drake.analysis import (
-    OutputDir,
     burden,
     burden_inputs,
     burden_table,
-    check_file_target,
-    check_run_site,
     check_sweep_args,
     check_sweep_folder,
     compare,
@@ -37,7 +34,6 @@ from wl_drake.analysis import (
     get_plan,
     identification_table,
     load_plan_for,
-    load_run,
     plan_summary,
     run_cycle,
     run_identification,
@@ -47,15 +43,10 @@ from wl_drake.analysis import (
     save_plan_outputs,
     say,
     seed_settings,
-    staged_file,
     summary_table,
     table3,
     write_identification,
     write_run,
-)
-from wl_drake.analysis.multibody_view import (
-    record_multibody_html,
-    serve_multibody_replay,
 )
 from wl_drake.analysis.sweep import SweepRanges
 from wl_drake.cli.messages import PROG, error
@@ -64,9 +55,10 @@ from wl_drake.cli.validate import cmd_validate  # noqa: F401  (its home since th
 from wl_drake.control import checked_trackers, controller_label, ordered
 from wl_drake.errors import UserError
 from wl_drake.planning import Plan, PlannerOptions, load_plan
-from wl_drake.sim import MAX_OFFSET_M, plant_spec
+from wl_drake.sim import MAX_OFFSET_M, CycleSettings, plant_replay
 from wl_drake.site import load_scenario, shipped_scenarios
-from wl_drake.viz import record_cycle_html, serve_replay
+from wl_drake.store import OutputDir, check_file_target, check_run_site, load_run, staged_file
+from wl_drake.viz import record_body_html, record_cycle_html, serve_body_replay, serve_replay
 
 def _inputs(args: argparse.Namespace):
     """The site, the settings and the ``--plan`` of a closed-loop command (None: plan it), checked."""
@@ -93,26 +85,27 @@ def _planned(args: argparse.Namespace, scenario, plan: Plan | None) -> Plan:
 def _view(args: argparse.Namespace, html: Path | None, scenario, plan, results, settings=None) -> None:
     """``--html`` and ``--meshcat`` of run and compare: replay the logged runs.
 
-    On the multibody plant a single run is replayed with the plant's own bodies (MeshcatVisualizer);
-    several runs (compare) are drawn as the kinematic ghosts of every tracker.
+    A single run on a plant that draws itself (:func:`~wl_drake.sim.plant_replay`: the multibody plant's
+    own bodies through MeshcatVisualizer) is replayed on that geometry; other runs, and several runs
+    (compare), are drawn as the kinematic ghosts of every tracker.
     """
-    # How Meshcat draws the plant is its spec's: its own geometry ('multibody') or the machine from its state.
-    multibody = plant_spec(args.plant).meshcat == "multibody" if getattr(args, "plant", None) else False
-    multibody = multibody and len(results) == 1
-    (name, result), = results.items() if multibody else ((None, None),)
+    # How Meshcat draws the plant is its spec's (PlantSpec.replay): its own geometry, or the machine from its state.
+    plant = getattr(args, "plant", None)
+    replay = plant_replay(plant, scenario, plan, settings or CycleSettings()) if plant and len(results) == 1 else None
+    (name, result), = results.items() if replay else ((None, None),)
     if html is not None:
         try:
             with staged_file(html, "--html") as tmp:
-                if multibody:
-                    record_multibody_html(scenario, plan, result, tmp, settings=settings, controller=name)
+                if replay:
+                    record_body_html(scenario, plan, result, tmp, replay, controller=name)
                 else:
                     record_cycle_html(scenario, plan, results, tmp)
         except OSError as e:
             raise UserError(f"--html {html}: cannot write there ({e.strerror or e})") from None
         print(f"wrote {html} (Meshcat recording of the cycle; open it in a browser)")
     if args.meshcat:
-        if multibody:
-            serve_multibody_replay(scenario, plan, result, settings=settings, controller=name)
+        if replay:
+            serve_body_replay(scenario, plan, result, replay, controller=name)
         else:
             serve_replay(scenario, plan, results)
 

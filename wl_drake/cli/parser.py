@@ -34,7 +34,6 @@ import sys
 from importlib import import_module
 
 from wl_drake.analysis import MAX_REPEATS, MAX_RUNS, MAX_SEEDS, max_workers
-from wl_drake.analysis.shift.settings import ShiftSettings
 from wl_drake.cli.messages import PROG, OneLineParser, error
 from wl_drake.cli.options import (
     add_controller_arg,
@@ -56,6 +55,7 @@ from wl_drake.cli.options import (
 from wl_drake.control import PAPER_ORDER
 from wl_drake.errors import Interrupted, PlanningError, SimulationError, UserError, interrupts_raised, raise_if_interrupted
 from wl_drake.model.checks import MAX_ITERATIONS
+from wl_drake.planning.shift_settings import ShiftSettings
 from wl_drake.version import __version__
 
 DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]

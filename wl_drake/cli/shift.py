@@ -8,23 +8,17 @@ from __future__ import annotations
 import argparse
 import math
 
-from wl_drake.analysis import OutputDir, check_file_target, say, staged_file
-from wl_drake.analysis.shift import (
-    SHIFT_EXTRA_KNOTS,
-    SHIFT_KIND,
-    ShiftJob,
-    ShiftSettings,
-    check_shift_folder,
-    no_cycle_ran,
-    run_shift,
-)
+from wl_drake.analysis import say
+from wl_drake.analysis.shift import no_cycle_ran, run_shift
 from wl_drake.analysis.shift.figure import shift_figure, shift_html
 from wl_drake.cli.messages import error
 from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.errors import PlanningError, UserError
-from wl_drake.planning import PlannerOptions
+from wl_drake.planning import SHIFT_EXTRA_KNOTS, PlannerOptions, ShiftSettings
+from wl_drake.sim.shift import ShiftJob
 from wl_drake.site.scenario import TruckPlacement
 from wl_drake.site.truck import draw_truck_poses, load_truck_poses, site_truck_pose
+from wl_drake.store import SHIFT_KIND, OutputDir, check_file_target, check_shift_folder, staged_file
 
 
 def _trucks(args, scenario) -> list:

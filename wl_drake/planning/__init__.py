@@ -1,5 +1,5 @@
 """The offline planner of the loading cycle (eq. 4), its initial guess, plans as data and their verification,
-and replanning the rest of a half from the measured state."""
+replanning the rest of a half from the measured state, and a working shift's cycle from where the machine stands."""
 
 from wl_drake.lazy import lazy_exports
 
@@ -13,6 +13,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.planning.planner": ("HALF_NAMES", "HalfProblem", "PlannerOptions", "build_half_program", "plan_cycle",
                                   "plan_half"),
     "wl_drake.planning.replan": ("ReplanResult", "replan_rest", "splice", "splice_half"),
+    "wl_drake.planning.shift_cycle": ("CyclePlan", "plan_shift_cycle", "start_pose"),
+    "wl_drake.planning.shift_settings": ("SHIFT_EXTRA_KNOTS", "ShiftSettings"),
 })
 
-__all__ = ["HALF_NAMES", "MOVING_SPEED", "GuessConfig", "HalfCheck", "HalfProblem", "Plan", "PlanHalf", "PlannerOptions", "ReplanResult", "build_half_program", "cusp_count", "cusp_indices", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "point_clearances", "replan_rest", "splice", "splice_half", "verify_half", "verify_plan"]
+__all__ = ["HALF_NAMES", "MOVING_SPEED", "SHIFT_EXTRA_KNOTS", "CyclePlan", "GuessConfig", "HalfCheck", "HalfProblem", "Plan", "PlanHalf", "PlannerOptions", "ReplanResult", "ShiftSettings", "build_half_program", "cusp_count", "cusp_indices", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "plan_shift_cycle", "point_clearances", "replan_rest", "splice", "splice_half", "start_pose", "verify_half", "verify_plan"]

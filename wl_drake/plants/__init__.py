@@ -17,8 +17,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.plants.kinematic": ("KinematicDisturbance", "ArticulatedVehicle", "KinematicPlant",
                                   "LongitudinalPointMass", "make_kinematic_plant"),
     "wl_drake.plants.sensors": ("SensorDropout",),
-    "wl_drake.plants.spec": ("MESHCAT_DRAWINGS", "PlantRequest", "PlantSpec"),
+    "wl_drake.plants.spec": ("PlantRequest", "PlantSpec"),
 })
 
-__all__ = ["ARTICULATION_STEP", "ArticulatedVehicle", "DrivetrainParams", "GRAVITY", "GroundParams", "HighFidelityParams", "HighFidelityState", "HighFidelityWheelLoader", "KinematicDisturbance", "MultibodyParams", "MultibodyWheelLoader", "make_multibody_plant", "KinematicPlant", "LongitudinalPointMass", "MassParams", "NUM_STATES", "NoiseParams", "OpenLoopRun", "PLANT_INPUT_PORTS", "PLANT_OUTPUT_PORTS", "Plant", "SensorDropout", "SteeringParams", "TRACTION_STEP", "TireParams", "axle_loads", "benchmark_commands", "effective_mass", "make_highfidelity_plant", "make_kinematic_plant", "simulate_open_loop", "step_responses", "check_against_vehicle", "MESHCAT_DRAWINGS", "PlantBase", "PlantRequest",
+__all__ = ["ARTICULATION_STEP", "ArticulatedVehicle", "DrivetrainParams", "GRAVITY", "GroundParams", "HighFidelityParams", "HighFidelityState", "HighFidelityWheelLoader", "KinematicDisturbance", "MultibodyParams", "MultibodyWheelLoader", "make_multibody_plant", "KinematicPlant", "LongitudinalPointMass", "MassParams", "NUM_STATES", "NoiseParams", "OpenLoopRun", "PLANT_INPUT_PORTS", "PLANT_OUTPUT_PORTS", "Plant", "SensorDropout", "SteeringParams", "TRACTION_STEP", "TireParams", "axle_loads", "benchmark_commands", "effective_mass", "make_highfidelity_plant", "make_kinematic_plant", "simulate_open_loop", "step_responses", "check_against_vehicle", "PlantBase", "PlantRequest",
            "PlantSpec", "missing_methods", "check_multibody_against_vehicle"]

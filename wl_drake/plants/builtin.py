@@ -7,7 +7,7 @@ from pathlib import Path
 
 from wl_drake.plants.highfidelity import make_highfidelity_plant
 from wl_drake.plants.kinematic import make_kinematic_plant
-from wl_drake.plants.multibody import make_multibody_plant
+from wl_drake.plants.multibody import MultibodyReplay, make_multibody_plant
 from wl_drake.plants.spec import PlantRequest, PlantSpec
 
 # The identified models are shipped beside the trackers' code that used to name them; here they are
@@ -29,9 +29,14 @@ def _multibody(r: PlantRequest):
                                 seed=r.seed, site_slope=r.site_slope)
 
 
+def _multibody_replay(r: PlantRequest, meshcat):
+    # The geometry of the plant the run was made with: its parameters, seed and dump time.
+    return MultibodyReplay(meshcat, r.vehicle, r.settings.multibody, r.payload_until_s, seed=r.seed)
+
+
 KINEMATIC = PlantSpec(factory=_kinematic, label="kinematic", has_payload=False)
 """Eq. 1 driven by a point mass; no disturbance by default, so no estimator."""
 HIGHFIDELITY = PlantSpec(factory=_highfidelity, label="high-fidelity",
                          identified_model=_DATA / "highfidelity_model.json", estimator="kf")
 MULTIBODY = PlantSpec(factory=_multibody, label="multibody", identified_model=_DATA / "multibody_model.json",
-                      estimator="kf", meshcat="multibody")
+                      estimator="kf", replay=_multibody_replay)

@@ -2,7 +2,7 @@
 
 A spec is data for the layers that use the plant: ``sim`` builds it with :attr:`PlantSpec.factory`
 from a :class:`PlantRequest`; the trackers get its identified prediction model and its estimator
-default as values (``control`` names no plant); the CLI chooses how Meshcat draws it.
+default as values (``control`` names no plant); a recording draws the plant's own geometry through its hook (:attr:`PlantSpec.replay`).
 """
 
 from __future__ import annotations
@@ -13,12 +13,6 @@ from pathlib import Path
 from typing import Any
 
 from wl_drake.model import VehicleParams
-
-MESHCAT_DRAWINGS = ("loader", "multibody")
-"""How a recording draws a plant: 'loader', the machine drawn from its logged state
-(:class:`~wl_drake.viz.LoaderVisualizer`); 'multibody', its own geometry (a
-``MultibodyPlant``'s scene graph, ``analysis/multibody_view``)."""
-
 
 @dataclass(frozen=True)
 class PlantRequest:
@@ -52,8 +46,11 @@ class PlantSpec:
     ``prediction_model: auto`` predicts with; None: the 'lag' model."""
     estimator: str = "none"
     """What ``estimator: auto`` is on this plant: 'kf' (a plant with disturbances) or 'none'."""
-    meshcat: str = "loader"
-    """How Meshcat draws it (:data:`MESHCAT_DRAWINGS`)."""
+    replay: Callable[[PlantRequest, Any], Any] | None = None
+    """Its drawing hook, for a plant with geometry of its own: ``(PlantRequest, Meshcat) ->`` a
+    :class:`~wl_drake.viz.BodyReplay` that poses and publishes that geometry from a logged run
+    (:func:`wl_drake.viz.record_body_replay` records it beside the site). None: a recording draws the
+    machine from its logged state (:class:`~wl_drake.viz.LoaderVisualizer`)."""
     has_payload: bool = True
     """Whether its response depends on the payload (the experiments run a plant without one once)."""
     Params: type | None = None
@@ -62,5 +59,3 @@ class PlantSpec:
     def __post_init__(self):
         if self.estimator not in ("kf", "none"):
             raise ValueError(f"estimator: must be 'kf' or 'none', got {self.estimator!r}")
-        if self.meshcat not in MESHCAT_DRAWINGS:
-            raise ValueError(f"meshcat: must be one of {', '.join(MESHCAT_DRAWINGS)}, got {self.meshcat!r}")

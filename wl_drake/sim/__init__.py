@@ -1,4 +1,5 @@
-"""The closed loop as one Drake diagram and the simulation of a cycle."""
+"""The closed loop as one Drake diagram, the simulation of a cycle, and (:mod:`.shift`) the driver of a
+working shift."""
 
 from wl_drake.lazy import lazy_exports
 
@@ -6,12 +7,13 @@ from wl_drake.lazy import lazy_exports
 # costs nothing, and a command loads only what it uses. The registry's names are read at each read.
 __getattr__, __dir__ = lazy_exports(__name__, {
     "wl_drake.sim.builder": ("CycleSystems", "build_loading_cycle", "initial_state"),
-    "wl_drake.sim.plants": ("build_plant", "make_plant", "plant_label", "plant_names", "plant_options", "plant_spec"),
+    "wl_drake.sim.plants": ("build_plant", "make_plant", "plant_label", "plant_names", "plant_options",
+                            "plant_replay", "plant_spec"),
     "wl_drake.sim.settings": ("MAX_OFFSET_M", "CycleSettings", "WallTimeGuard", "check_settings_for_site"),
-    "wl_drake.sim.simulate": ("RunResult", "WallClockWatch", "advance", "collect_result", "simulate_cycle"),
+    "wl_drake.sim.simulate": ("ClosedLoop", "RunResult", "WallClockWatch", "advance", "collect_result", "simulate_cycle"),
 }, computed={"PLANTS": ("wl_drake.sim.plants", "plant_names")})
 
-__all__ = ["CycleSettings", "CycleSystems", "MAX_OFFSET_M", "RunResult", "WallClockWatch", "WallTimeGuard", "advance",
+__all__ = ["ClosedLoop", "CycleSettings", "CycleSystems", "MAX_OFFSET_M", "RunResult", "WallClockWatch", "WallTimeGuard", "advance",
            "check_settings_for_site", "build_loading_cycle", "build_plant",
-           "collect_result", "initial_state", "make_plant", "plant_label", "plant_names", "plant_options", "plant_spec",
+           "collect_result", "initial_state", "make_plant", "plant_label", "plant_names", "plant_options", "plant_replay", "plant_spec",
            "simulate_cycle"]

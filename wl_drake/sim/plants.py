@@ -54,15 +54,20 @@ def _site_slope(scenario) -> tuple[float, float]:
     return (0.0, 0.0) if ground is None else ground.gradient()
 
 
+def _request(name: str, vehicle, settings, *, payload_until_s: float, seed: int | None,
+             site_slope: tuple[float, float]) -> PlantRequest:
+    return PlantRequest(vehicle=vehicle, payload_until_s=payload_until_s,
+                        seed=settings.seed if seed is None else seed, site_slope=site_slope, settings=settings,
+                        params=plant_options(name, settings.plants.get(name)))
+
+
 def build_plant(name: str, vehicle, settings, *, payload_until_s: float, seed: int | None = None,
                 site_slope: tuple[float, float] = (0.0, 0.0)):
     """Plant ``name`` from its spec's factory, named 'plant', checked against the plant contract
     (a plant without one of :class:`~wl_drake.plants.Plant`'s methods is refused, naming them)."""
     spec = plant_spec(name)
-    request = PlantRequest(vehicle=vehicle, payload_until_s=payload_until_s,
-                           seed=settings.seed if seed is None else seed, site_slope=site_slope, settings=settings,
-                           params=plant_options(name, settings.plants.get(name)))
-    system = spec.factory(request)
+    system = spec.factory(_request(name, vehicle, settings, payload_until_s=payload_until_s, seed=seed,
+                                   site_slope=site_slope))
     missing = missing_methods(system)
     if missing:
         raise UserError(f"plant {name!r}: its factory returned a system without {', '.join(missing)} "
@@ -76,3 +81,17 @@ def make_plant(plant: str, scenario, plan, settings):
     site's ground slope (``scenario.ground``) for a plant that reads it."""
     return build_plant(plant, scenario.vehicle, settings, payload_until_s=plan.half_end(0),
                        site_slope=_site_slope(scenario))
+
+
+def plant_replay(plant: str, scenario, plan, settings):
+    """The drawing hook of plant ``plant`` for a replay of a run of ``plan``: a factory of its posed
+    geometry in a given Meshcat (:attr:`~wl_drake.plants.PlantSpec.replay`, made with the request the
+    run's plant was made with: parameters, seed, dump time), for :func:`wl_drake.viz.record_body_replay`;
+    None for a plant without geometry of its own, drawn from its logged state. ``settings``: the run's
+    :class:`~wl_drake.sim.CycleSettings`."""
+    spec = plant_spec(plant)
+    if spec.replay is None:
+        return None
+    request = _request(plant, scenario.vehicle, settings, payload_until_s=plan.half_end(0),
+                       seed=None, site_slope=_site_slope(scenario))
+    return lambda meshcat: spec.replay(request, meshcat)

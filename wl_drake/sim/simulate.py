@@ -72,24 +72,37 @@ def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan
     """Run the cycle from the offset loading pose, at rest; returns the logs."""
     settings = settings or CycleSettings()
     t_final = plan.end_time if t_final is None else t_final
-    simulator = Simulator(diagram)
-    root = simulator.get_mutable_context()
-    plant = systems.plant
-    pctx = plant.GetMyMutableContextFromRoot(root)
+    loop = ClosedLoop(diagram, systems)
     x0 = initial_state(scenario, settings)
-    plant.set_initial_state(pctx, x0, 0.0)
-    simulator.Initialize()
+    systems.plant.set_initial_state(loop.plant_ctx, x0, 0.0)
+    loop.simulator.Initialize()
     wall0 = time.perf_counter()
-    watch = WallClockWatch(simulator, settings.wall_time_guard)
+    loop.watch = WallClockWatch(loop.simulator, settings.wall_time_guard)
     chunk = max((plan.end_time - plan.t0) / 8, 1.0)
     t = 0.0
     while t < t_final - 1e-12:
         t = min(t + chunk, t_final)
-        advance(simulator, systems, t, t_final, watch=watch)
+        loop.advance_to(t, t_final)
         if progress:
             progress(t, t_final)
-    return collect_result(systems, simulator.get_context(), sim_time_s=float(t_final),
-                          wall_time_s=time.perf_counter() - wall0)
+    return collect_result(systems, loop.root, sim_time_s=float(t_final), wall_time_s=time.perf_counter() - wall0)
+
+
+class ClosedLoop:
+    """A built loading-cycle diagram in one Simulator, with the root and plant contexts the drivers
+    read: :func:`simulate_cycle` runs one cycle in it, a shift (:mod:`wl_drake.sim.shift`) many."""
+
+    def __init__(self, diagram: Diagram, systems: CycleSystems):
+        self.diagram, self.systems = diagram, systems
+        self.simulator = Simulator(diagram)
+        self.root = self.simulator.get_mutable_context()
+        self.plant_ctx = systems.plant.GetMyMutableContextFromRoot(self.root)
+        self.watch: WallClockWatch | None = None
+        """The wall-time guard of the Simulator, set by the driver when its clock starts."""
+
+    def advance_to(self, t: float, t_final: float | None = None) -> None:
+        """:func:`advance` this loop's Simulator to ``t``, under its :attr:`watch`."""
+        advance(self.simulator, self.systems, t, t_final, watch=self.watch)
 
 
 class WallClockWatch:

@@ -3,7 +3,6 @@ over the site with each cycle's truck where it stood."""
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from pathlib import Path
@@ -14,25 +13,13 @@ from matplotlib.patches import Patch, Polygon
 from matplotlib.ticker import MaxNLocator
 
 from wl_drake.analysis.report.plans import plot_site
-from wl_drake.analysis.shift.rows import read_rows
-from wl_drake.analysis.shift.runner import CYCLES_NAME, PATHS_NAME
 from wl_drake.site.truck import TRUCK, TruckPose, place_truck
+from wl_drake.store.shift_files import CYCLES_NAME, PATHS_NAME, read_paths, read_rows
 from wl_drake.viz.shift_recording import CycleView, record_shift_html
 
 FIGURE_NAME = "shift.png"
 _STATUS_COLOR = {"completed": "tab:green", "safe_stopped": "tab:orange", "diverged": "tab:purple",
                  "collided": "tab:red", "skipped": "0.6"}
-
-
-def read_paths(path: Path) -> dict[int, np.ndarray]:
-    """cycle -> (K, 5) [t, x, y, theta, gamma] of ``paths.csv``."""
-    out: dict[int, list] = {}
-    if not path.exists():
-        return {}
-    with open(path, encoding="utf-8") as f:
-        for row in csv.DictReader(f):
-            out.setdefault(int(row["cycle"]), []).append([float(row[k]) for k in ("t", "x", "y", "theta", "gamma")])
-    return {k: np.asarray(v) for k, v in out.items()}
 
 
 def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = None) -> Figure:

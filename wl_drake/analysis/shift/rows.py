@@ -24,30 +24,10 @@ cycles and tonnes per hour of simulated time, energy per tonne, direction change
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from wl_drake.analysis.metrics import compute_metrics, tracking_errors
-from wl_drake.analysis.typed_csv import CsvSchema
-
-COLUMNS = (
-    "cycle", "status", "t_start_s", "cycle_time_s", "N0", "N1",
-    "truck_x", "truck_y", "truck_yaw", "start_x", "start_y", "start_theta", "start_gamma",
-    "mean_error_m", "mean_error_half0_m", "mean_error_half1_m", "max_error_m",
-    "speed_command_variation_ratio", "speed_sign_changes", "direction_changes", "articulation_rate_limit_share",
-    "rms_jerk_m_s3", "min_clearance_m", "min_footprint_clearance_m", "collisions", "safe_stops", "replans",
-    "replan_failures", "solver_failures", "payload_t", "traction_work_kj", "braking_work_kj",
-    "unloading_position_error_m", "skip_reason", "confirmed_unreachable", "planning_attempts",
-    "planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb",
-)
-"""Columns of ``cycles.csv`` in order."""
-WALL_COLUMNS = ("planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb")
-"""The columns that depend on the machine the shift ran on, not on the shift (a resumed shift's differ)."""
-_STR = {"status", "skip_reason"}
-_BOOL = {"confirmed_unreachable"}
-_INT = {"cycle", "N0", "N1", "speed_sign_changes", "direction_changes", "collisions", "safe_stops", "replans",
-        "replan_failures", "solver_failures", "planning_attempts"}
 
 
 def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_kg: np.ndarray) -> tuple[float, float]:
@@ -70,7 +50,7 @@ def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_
 
 def cycle_row(cycle: int, result, plan, scenario, *, truck, start, forces, mass_kg, payload_t: float,
               dump_tolerance_m: float, planning, rss_mb: float) -> dict:
-    """The ``cycles.csv`` row of a cycle that ran; ``planning`` its :class:`~.planning.CyclePlan`."""
+    """The ``cycles.csv`` row of a cycle that ran; ``planning`` its :class:`~wl_drake.planning.CyclePlan`."""
     m = compute_metrics(result, plan, scenario)
     e_r, _ = tracking_errors(result.t, result.x, plan, result.plan_revisions or None)
     final = (result.plan_revisions or [(plan.t0, plan)])[-1][1]  # a replan may have lengthened half 0
@@ -106,20 +86,6 @@ def skipped_row(cycle: int, t: float, truck, start, planning, rss_mb: float) -> 
             **{f"start_{k}": float(v) for k, v in zip(("x", "y", "theta", "gamma"), start)},
             "skip_reason": planning.reason, "confirmed_unreachable": planning.confirmed_unreachable,
             "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s, "rss_mb": rss_mb}
-
-
-SCHEMA = CsvSchema("cycles.csv", COLUMNS, strings=frozenset(_STR), bools=frozenset(_BOOL), ints=frozenset(_INT))
-"""``cycles.csv``'s types: floats round-trip exactly, so a resumed shift's rows compare exactly."""
-
-
-def write_row(path: Path, row: dict) -> None:
-    """Append ``row`` to ``cycles.csv`` (the header first when the file is new), flushed to disk."""
-    SCHEMA.append(path, row)
-
-
-def read_rows(path: Path) -> list[dict]:
-    """The rows of ``cycles.csv``, typed; a partial last line (a killed shift) is dropped."""
-    return SCHEMA.read(path)
 
 
 def summarize(rows: list[dict]) -> dict:

@@ -17,7 +17,7 @@ import numpy as np
 from wl_drake.analysis.jobs import run_cycle
 from wl_drake.analysis.metrics import STATUSES as RUN_STATUSES
 from wl_drake.analysis.sweep.draws import Draw
-from wl_drake.analysis.typed_csv import CsvSchema, TableWriter
+from wl_drake.store.typed_csv import CsvSchema, TableWriter
 from wl_drake.control import controller_label
 from wl_drake.errors import raise_if_interrupted
 from wl_drake.planning import Plan

@@ -13,10 +13,10 @@ Output in the sweep directory:
     what fixes the draws and the runs (seed, n, ranges, plant, settings, scenario and plan
     hashes), checked by ``--resume``, and the plan every run tracked.
 ``manifest.json``
-    the folder's manifest (:mod:`wl_drake.analysis.outputs`).
+    the folder's manifest (:mod:`wl_drake.store.outputs`).
 
 sweep.csv, sweep_config.json and plan.json are what ``--resume`` continues from, so they are
-written in place at the start (:meth:`~wl_drake.analysis.outputs.OutputDir.live`) and the
+written in place at the start (:meth:`~wl_drake.store.outputs.OutputDir.live`) and the
 manifest marks them unfinished until the sweep ends; summary.json and sweep.png are staged and
 moved into place at the end, with the manifest written last.
 
@@ -46,7 +46,7 @@ from tqdm import tqdm
 
 from wl_drake import strict_json
 from wl_drake.analysis.limits import MAX_RUNS, max_workers
-from wl_drake.analysis.outputs import OutputDir, deferred_interrupts, write_text_atomic
+from wl_drake.store.outputs import OutputDir, deferred_interrupts, write_text_atomic
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
 from wl_drake.analysis.sweep.figure import sweep_figure
 from wl_drake.analysis.sweep.rows import (
@@ -309,7 +309,7 @@ def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, cont
               resume: bool = False, quiet: bool = False) -> dict:
     """Run (or resume) a sweep into ``out``; returns the ``summary.json`` document.
 
-    ``out``: the sweep's folder, or the :class:`~wl_drake.analysis.outputs.OutputDir` of a
+    ``out``: the sweep's folder, or the :class:`~wl_drake.store.outputs.OutputDir` of a
     command that opened it. ``workers``: processes of the local Dask cluster (``None``: one per
     core; ``0``: serial, in this process). ``scheduler``: address of an existing Dask scheduler
     instead.

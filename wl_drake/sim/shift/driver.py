@@ -1,0 +1,223 @@
+r"""A working shift: K loading cycles in a row in one diagram and one Simulator (issue 14).
+
+Per cycle k (:func:`drive_shift`):
+
+1. the truck is placed at this cycle's pose (:func:`~wl_drake.site.truck.place_truck`);
+2. the cycle is planned from the machine's measured pose (the plant's ``state`` output) to the
+   truck's unloading pose and back to the pile (:func:`~wl_drake.planning.plan_shift_cycle`); a cycle
+   that does not plan is booked ``skipped`` with its reason, and the machine stays where it stands;
+3. the plan and the placed site go into the plan source's Context state
+   (:meth:`~wl_drake.control.PlanSource.begin_cycle`): tracker, supervisor (its ``obstacles``
+   input), replanner and metrics see the same truck;
+4. payload events: the bucket is full as the machine leaves (the plant's dump time set to
+   infinity) and dumped when half 0 of the plan in force ends at the unloading pose;
+5. the Simulator advances to the end of the plan in force (replans by the source's policy,
+   ``deviation`` by default), the cycle's row is booked from the loggers (:class:`ShiftBook`:
+   what a row holds and where it is written belong to the layers above), which are then
+   cleared (no whole-shift log in memory), and the run state is handed to the book to be saved.
+
+``--resume`` (a saved :class:`ShiftState`) rebuilds the diagram, restores the saved Context and goes on from the next cycle:
+every cycle starts with ``Simulator.Initialize()`` (whether resumed or not), so that the
+integrator starts each cycle alike and the rows equal an uninterrupted shift's, wall-time
+columns aside.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, replace
+from typing import Protocol
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, ExtractSimulatorConfig
+
+from wl_drake import strict_json
+from wl_drake.errors import UserError
+from wl_drake.planning import CyclePlan, Plan, PlannerOptions, ShiftSettings, plan_shift_cycle
+from wl_drake.sim.builder import build_loading_cycle, initial_state
+from wl_drake.sim.plants import plant_spec
+from wl_drake.sim.settings import CycleSettings
+from wl_drake.sim.simulate import ClosedLoop, RunResult, WallClockWatch, collect_result
+from wl_drake.sim.snapshot import restore_snapshot, take_snapshot
+from wl_drake.site.truck import TruckPose
+
+@dataclass
+class ShiftJob:
+    """What a shift runs: the site, the trackers and plant, the truck poses (one per cycle)."""
+
+    scenario: object
+    trucks: list[TruckPose]
+    controller: str = "lpv"
+    plant: str = "highfidelity"
+    settings: CycleSettings | None = None
+    shift: ShiftSettings | None = None
+    planner: PlannerOptions | None = None
+
+    def identity(self, cycles: int) -> dict:
+        """What a resumed shift must share with the saved one after ``cycles`` cycles, as JSON data:
+        everything but the truck poses of later cycles (a shift may be extended)."""
+        doc = {"site": self.scenario.sha256(), "controller": self.controller, "plant": self.plant,
+               "settings": asdict(self.settings), "shift": asdict(self.shift), "planner": asdict(self.planner),
+               "trucks": [asdict(t) for t in self.trucks[:cycles]]}
+        return json.loads(strict_json.dumps(doc, sort_keys=True, default=str))
+
+    def fingerprint(self, cycles: int) -> str:
+        """The hash of :meth:`identity`."""
+        return hashlib.sha256(strict_json.dumps(self.identity(cycles), sort_keys=True).encode()).hexdigest()
+
+
+def checked_job(job: ShiftJob) -> ShiftJob:
+    """``job`` with its defaults filled in, refused (UserError) when a shift cannot run it."""
+    job = replace(job, settings=job.settings or CycleSettings(), shift=job.shift or ShiftSettings(),
+                  planner=job.planner or PlannerOptions())
+    job.shift.validate()
+    # A shift runs on every installed plant: it loads and dumps through the plant's set_payload_until.
+    plant_spec(job.plant, "--plant")
+    if job.settings.mpc.obstacle_rows:
+        raise UserError("mpc.obstacle_rows: the trackers' clearance rows are built for a fixed obstacle set; a shift "
+                        "moves the truck every cycle (the supervisor guards it): turn them off")
+    if job.settings.replan.policy == "start":
+        raise UserError("--replan start: every cycle of a shift is planned from the measured pose already; "
+                        "use deviation (default), cusp or never")
+    return job
+
+
+@dataclass
+class ShiftState:
+    """What ``shift_state.pkl`` holds: the driver's own state beside the Context's."""
+
+    fingerprint: str
+    next_cycle: int
+    knots: tuple | None
+    snapshot: object
+    plan: object
+    scenario: object
+    identity: dict | None = None
+    """:meth:`ShiftJob.identity` of the saved shift, to say which option differs (None in older files)."""
+
+
+@dataclass
+class CycleRun:
+    """What the simulation of one cycle logged, for its row."""
+
+    result: RunResult
+    """The cycle's logs (the loggers hold this cycle only), its stops from this cycle on."""
+    forces: np.ndarray | None
+    """(K, 2) [F_t, F_b] of the force log, None when the plant logs none."""
+    final: Plan
+    """The plan in force at the cycle's end: a replan may have lengthened it."""
+    t_start: float
+    t_end: float
+
+
+class ShiftBook(Protocol):
+    """What a shift books, outside the simulation: the rows and where they and the state are kept."""
+
+    def skipped(self, k: int, t: float, truck: TruckPose, start: np.ndarray, planning: CyclePlan) -> dict:
+        """The row of cycle ``k``, which did not plan."""
+
+    def ran(self, k: int, run: CycleRun, planning: CyclePlan, truck: TruckPose, start: np.ndarray) -> dict:
+        """The row of cycle ``k``, which ran (called before the loggers are cleared)."""
+
+    def booked(self, k: int, row: dict, state: ShiftState) -> None:
+        """Keep ``row`` and then ``state`` (what ``--resume`` continues from)."""
+
+
+class ShiftLoop(ClosedLoop):
+    """The diagram, its Simulator and handles, built at the first cycle that plans."""
+
+    def __init__(self, job: ShiftJob, plan, scenario):
+        super().__init__(*build_loading_cycle(scenario, plan, controller=job.controller, plant=job.plant,
+                                              settings=job.settings, log_forces=True))
+        self.watch = WallClockWatch(self.simulator, job.settings.wall_time_guard)
+        self.watch.pause()
+        self.integrator_config = ExtractSimulatorConfig(self.simulator)
+        self.source_ctx = self.systems.source.GetMyMutableContextFromRoot(self.root)
+
+    def start_cycle(self) -> None:
+        """A fresh integrator (same configuration) and ``Initialize()``: a cycle starts alike whether the
+        shift ran through or was resumed (the integrator's step-size history is not in the Context)."""
+        # The configuration carries a start time, which ApplySimulatorConfig writes into the context.
+        self.integrator_config.start_time = self.root.get_time()
+        ApplySimulatorConfig(self.integrator_config, self.simulator)
+        self.watch.pause()  # the planning since the last cycle is not the simulation's
+        self.simulator.Initialize()
+        self.watch.restart(self.root.get_time())  # each cycle's budget: its own wall and simulated time
+
+    def measured(self) -> tuple[float, np.ndarray]:
+        return self.root.get_time(), np.asarray(self.systems.plant.GetOutputPort("state").Eval(self.plant_ctx), float)
+
+    def set_payload(self, until: float) -> None:
+        # Every plant keeps the contract (a plant without a payload ignores the event).
+        self.systems.plant.set_payload_until(self.plant_ctx, until)
+
+    def advance_while(self, end) -> None:
+        """Advance until ``end(plan in force)``: a replan may move it."""
+        while True:
+            t_end = end(self.systems.source.plan_in_force(self.source_ctx))
+            if self.root.get_time() >= t_end - 1e-9:
+                return
+            self.advance_to(t_end)
+
+    def run_cycle(self, plan: Plan) -> CycleRun:
+        """Simulate the cycle of ``plan``, in force already: loaded as the machine leaves, dumped when half 0
+        of the plan in force ends, to the end of the plan in force."""
+        t_c = plan.t0
+        self.set_payload(math.inf)  # loaded at the pile, as the machine leaves
+        self.start_cycle()
+        wall0 = time.perf_counter()
+        self.advance_while(lambda p: p.half_end(0))
+        self.set_payload(self.root.get_time())  # dumped at the unloading pose
+        self.advance_while(lambda p: p.end_time)
+        t_end = self.root.get_time()
+        s = self.systems
+        result = collect_result(s, self.root, sim_time_s=t_end - t_c, wall_time_s=time.perf_counter() - wall0)
+        # A stop latched in the last cycle is released at the supervisor's first check of this one.
+        result = replace(result, safe_stops=[st for st in result.safe_stops if st.t >= t_c - 1e-9])
+        forces = s.force_log.FindLog(self.root).data().T if s.force_log is not None else None
+        return CycleRun(result, forces, s.source.plan_in_force(self.source_ctx), t_c, t_end)
+
+    def drain(self) -> None:
+        s = self.systems
+        for sink in (s.state_log, s.speed_log, s.command_log, s.reference_log, s.step_log, s.stop_log, s.force_log):
+            if sink is not None:
+                sink.FindMutableLog(self.root).Clear()
+        s.source.drain(self.source_ctx)
+        s.tracker.drop_wall_times(before=self.root.get_time())  # the side log of the steps drained
+
+    def state(self, fingerprint: str, next_cycle: int, knots, identity: dict) -> ShiftState:
+        source = self.systems.source
+        return ShiftState(fingerprint, next_cycle, knots, take_snapshot(self.root), source.plan_in_force(self.source_ctx),
+                          source.source_state(self.source_ctx).scenario, identity)
+
+
+def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None) -> None:
+    """Run the cycles of ``job`` (:func:`checked_job`) from the first, or from ``saved``'s next one, each
+    booked in ``book`` (module docstring)."""
+    loop, knots, first = None, None, 0
+    if saved is not None:
+        first, knots = saved.next_cycle, saved.knots
+        if saved.snapshot is not None:
+            loop = ShiftLoop(job, saved.plan, saved.scenario)
+            restore_snapshot(loop.root, saved.snapshot)
+    for k in range(first, len(job.trucks)):
+        truck = job.trucks[k]
+        t, x = loop.measured() if loop is not None else (0.0, initial_state(job.scenario, job.settings))
+        cp = plan_shift_cycle(job.scenario, truck, x, t, cfg=job.planner, settings=job.shift, n_start=knots)
+        if cp.plan is None:
+            row = book.skipped(k, t, truck, x, cp)
+        else:
+            knots = cp.knots
+            if loop is None:
+                loop = ShiftLoop(job, cp.plan, cp.scenario)
+                loop.systems.plant.set_initial_state(loop.plant_ctx, x, 0.0)
+            else:
+                loop.systems.source.begin_cycle(loop.source_ctx, cp.plan, cp.scenario)
+            row = book.ran(k, loop.run_cycle(cp.plan), cp, truck, x)
+            loop.drain()
+        fingerprint, identity = job.fingerprint(k + 1), job.identity(k + 1)
+        book.booked(k, row, loop.state(fingerprint, k + 1, knots, identity) if loop is not None
+                    else ShiftState(fingerprint, k + 1, knots, None, None, None, identity))
