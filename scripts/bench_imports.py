@@ -49,15 +49,17 @@ def package_file(tree: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=7, help="runs per tree; the median is printed (default: 7)")
-    parser.add_argument("--against", metavar="REV", default=None,
-                        help="also time a git worktree of this revision, and print the ratio")
+    parser.add_argument(
+        "--against", metavar="REV", default=None, help="also time a git worktree of this revision, and print the ratio"
+    )
     args = parser.parse_args(argv)
     trees = {"this tree": REPO}
     with tempfile.TemporaryDirectory(prefix="bench_imports_") as tmp:
         if args.against:
             other = Path(tmp) / "rev"
-            subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "--quiet", str(other), args.against],
-                           check=True)
+            subprocess.run(
+                ["git", "-C", str(REPO), "worktree", "add", "--detach", "--quiet", str(other), args.against], check=True
+            )
             trees[args.against] = other
         try:
             for name, tree in trees.items():
@@ -70,12 +72,15 @@ def main(argv: list[str] | None = None) -> int:
                     times[name].append(run_once(tree))
         finally:
             if args.against:
-                subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(trees[args.against])],
-                               check=False)
+                subprocess.run(
+                    ["git", "-C", str(REPO), "worktree", "remove", "--force", str(trees[args.against])], check=False
+                )
     medians = {name: statistics.median(t) for name, t in times.items()}
     for name, t in times.items():
-        print(f"{name:>12}: wl-drake validate {medians[name]:.2f} s CPU (median of {len(t)}; "
-              f"min {min(t):.2f}, max {max(t):.2f})")
+        print(
+            f"{name:>12}: wl-drake validate {medians[name]:.2f} s CPU (median of {len(t)}; "
+            f"min {min(t):.2f}, max {max(t):.2f})"
+        )
     if args.against:
         print(f"ratio this tree / {args.against}: {medians['this tree'] / medians[args.against]:.2f}")
     return 0

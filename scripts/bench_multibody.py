@@ -22,9 +22,7 @@ from wl_drake.analysis import get_plan
 from wl_drake.control import SpeedController
 from wl_drake.plants.highfidelity import HighFidelityParams
 from wl_drake.plants.highfidelity.harness import benchmark_commands
-from wl_drake.plants.highfidelity.harness import (
-    step_responses as highfidelity_step_responses,
-)
+from wl_drake.plants.highfidelity.harness import step_responses as highfidelity_step_responses
 from wl_drake.plants.multibody import MultibodyParams, make_multibody_plant
 from wl_drake.plants.multibody.harness import plan_inputs, run_open_loop, step_responses
 from wl_drake.plants.multibody.invariants import (
@@ -56,46 +54,65 @@ def print_invariants(plan, modes) -> None:
             return make_multibody_plant(vehicle, p, payload_until_s=until)
 
         gap = kinematic_gap(plant(plan.half_end(0)), plan, SpeedController())
-        print(f"(a) kinematic replay over the planned cycle: max gap {100 * gap.max_gap_m:.2f} cm "
-              f"over {gap.travelled_m:.1f} m")
+        print(
+            f"(a) kinematic replay over the planned cycle: max gap {100 * gap.max_gap_m:.2f} cm "
+            f"over {gap.travelled_m:.1f} m"
+        )
         for label, until in (("loaded", LOADED), ("empty", EMPTY)):
             for gamma in (0.0, 0.2):
                 creep = creep_at_rest(plant(until), pose=(3.0, 4.0, 0.5, gamma))
-                print(f"(b) creep at rest, {label}, gamma {gamma}: {1000 * creep.moved_m:.3f} mm in 10 s, "
-                      f"heading {creep.heading_rad:.1e} rad, articulation {creep.articulation_rad:.1e} rad")
+                print(
+                    f"(b) creep at rest, {label}, gamma {gamma}: {1000 * creep.moved_m:.3f} mm in 10 s, "
+                    f"heading {creep.heading_rad:.1e} rad, articulation {creep.articulation_rad:.1e} rad"
+                )
         for label, until in (("empty", EMPTY), ("loaded", LOADED)):
             for brake, damping in (("held", PARKING_BRAKE), ("free", 0.0)):
                 sweep = articulation_sweep(plant(until), parking_brake=damping)
-                print(f"(c) -0.4 -> 0.4 rad at standstill, {label}, wheels {brake}: max error "
-                      f"{sweep.max_error_rad:.4f} rad, final {sweep.final_articulation_rad:.4f} rad, rear axle moved "
-                      f"{sweep.rear_axle_moved_m:.3f} m, heading change {sweep.heading_change_rad:+.3f} rad")
+                print(
+                    f"(c) -0.4 -> 0.4 rad at standstill, {label}, wheels {brake}: max error "
+                    f"{sweep.max_error_rad:.4f} rad, final {sweep.final_articulation_rad:.4f} rad, rear axle moved "
+                    f"{sweep.rear_axle_moved_m:.3f} m, heading change {sweep.heading_change_rad:+.3f} rad"
+                )
         for label, payload in (("empty", 0.0), ("loaded", params.bodies.payload_mass)):
             moved, heading = coulomb_articulation(params, vehicle, payload)
-            print(f"(c) the same for a rigid machine on Coulomb point contacts, quasi-static, {label}: rear axle "
-                  f"moved {moved:.3f} m, heading change {heading:+.3f} rad")
+            print(
+                f"(c) the same for a rigid machine on Coulomb point contacts, quasi-static, {label}: rear axle "
+                f"moved {moved:.3f} m, heading change {heading:+.3f} rad"
+            )
         response = payload_response(plant(2.0))
-        print(f"(d) dump at 2 s under 25 kN: mass {response.mass_before_kg:.0f} -> {response.mass_after_kg:.0f} kg, "
-              f"acceleration {response.acceleration_before:.3f} -> {response.acceleration_after:.3f} m/s^2")
+        print(
+            f"(d) dump at 2 s under 25 kN: mass {response.mass_before_kg:.0f} -> {response.mass_after_kg:.0f} kg, "
+            f"acceleration {response.acceleration_before:.3f} -> {response.acceleration_after:.3f} m/s^2"
+        )
 
 
 def print_steps(vehicle) -> None:
     # The multibody ground is flat and uniform: the high-fidelity plant without its ground disturbances.
     flat = dataclasses.replace(HighFidelityParams(), disturbances=False)
     high_fidelity, multibody = highfidelity_step_responses(vehicle, flat), step_responses(vehicle)
-    print(f"{'response':<16} {'t s':>5} {'HF v':>7} {'MB v':>7} {'HF x_r':>7} {'MB x_r':>7} {'HF gamma':>9} "
-          f"{'MB gamma':>9} {'HF theta':>9} {'MB theta':>9}")
+    print(
+        f"{'response':<16} {'t s':>5} {'HF v':>7} {'MB v':>7} {'HF x_r':>7} {'MB x_r':>7} {'HF gamma':>9} "
+        f"{'MB gamma':>9} {'HF theta':>9} {'MB theta':>9}"
+    )
     traction_instants = (2.0, 5.5, 7.0, 9.5, 12.0)
-    for name, instants in (("traction_empty", traction_instants), ("traction_loaded", traction_instants),
-                           ("articulation", (1.0, 2.5, 5.0, 8.0))):
+    for name, instants in (
+        ("traction_empty", traction_instants),
+        ("traction_loaded", traction_instants),
+        ("articulation", (1.0, 2.5, 5.0, 8.0)),
+    ):
         hf, mb = high_fidelity[name], multibody[name]
         for t in instants:
             row = [np.interp(t, hf.time, hf.true_speed), np.interp(t, mb.time, mb.signals["true_speed"][:, 0])]
             for column in (0, 3, 2):
-                row += [np.interp(t, hf.time, hf.true_state[:, column]),
-                        np.interp(t, mb.time, mb.signals["true_state"][:, column])]
+                row += [
+                    np.interp(t, hf.time, hf.true_state[:, column]),
+                    np.interp(t, mb.time, mb.signals["true_state"][:, column]),
+                ]
             v_hf, v_mb, x_hf, x_mb, g_hf, g_mb, th_hf, th_mb = row
-            print(f"{name:<16} {t:5.1f} {v_hf:7.3f} {v_mb:7.3f} {x_hf:7.3f} {x_mb:7.3f} {g_hf:9.4f} {g_mb:9.4f} "
-                  f"{th_hf:9.4f} {th_mb:9.4f}")
+            print(
+                f"{name:<16} {t:5.1f} {v_hf:7.3f} {v_mb:7.3f} {x_hf:7.3f} {x_mb:7.3f} {g_hf:9.4f} {g_mb:9.4f} "
+                f"{th_hf:9.4f} {th_mb:9.4f}"
+            )
 
 
 def main(argv=None) -> int:
@@ -123,8 +140,10 @@ def main(argv=None) -> int:
         "traction benchmark (F, gdot)": (*benchmark_commands(duration), False),
     }
     default = MultibodyParams()
-    print(f"defaults: tyres={default.tyres}, contact_model={default.contact_model}, time_step={default.time_step} s; "
-          f"{duration:.1f} s simulated")
+    print(
+        f"defaults: tyres={default.tyres}, contact_model={default.contact_model}, time_step={default.time_step} s; "
+        f"{duration:.1f} s simulated"
+    )
     print(f"{'sequence':<38} {'mode':<13} {'step s':>7} {'wall s':>8} {'real-time factor':>17}")
     for label, (times, commands, speed_loop) in sequences.items():
         for mode in args.modes:
@@ -133,9 +152,14 @@ def main(argv=None) -> int:
                 walls = []
                 for _ in range(args.repeats):
                     plant = make_multibody_plant(vehicle, params, payload_until_s=plan.half_end(0))
-                    log = run_open_loop(plant, times=times, commands=commands, duration=duration,
-                                        initial_state=plan.halves[0].x[0],
-                                        speed_controller=SpeedController() if speed_loop else None)
+                    log = run_open_loop(
+                        plant,
+                        times=times,
+                        commands=commands,
+                        duration=duration,
+                        initial_state=plan.halves[0].x[0],
+                        speed_controller=SpeedController() if speed_loop else None,
+                    )
                     walls.append(log.wall_time_s)
                 wall = float(np.median(walls))
                 print(f"{label:<38} {mode:<13} {step:7.3f} {wall:8.2f} {duration / wall:16.1f}x")

@@ -95,12 +95,22 @@ def main(argv=None) -> int:
     Ac = sp.csc_matrix(A0)  # constant across steps: only the bounds change
     solver = osqp.OSQP()
     big = 1e20
-    solver.setup(P=upper(P0), q=q0, A=Ac,
-                 l=np.maximum(l0, -big), u=np.minimum(u0, big), eps_abs=1e-4, eps_rel=1e-4,
-                 polish=True, verbose=False, warm_starting=True, max_iter=20000)
+    solver.setup(
+        P=upper(P0),
+        q=q0,
+        A=Ac,
+        l=np.maximum(l0, -big),
+        u=np.minimum(u0, big),
+        eps_abs=1e-4,
+        eps_rel=1e-4,
+        polish=True,
+        verbose=False,
+        warm_starting=True,
+        max_iter=20000,
+    )
     t_osqp = []
     for _ in range(args.repeats):
-        for k, (P, q, A, l, u) in enumerate(data):
+        for P, q, _A, l, u in data:
             Ptri = upper(P)
             t0 = time.perf_counter()
             solver.update(Px=Ptri.data, q=q, l=np.maximum(l, -big), u=np.minimum(u, big))
@@ -115,8 +125,9 @@ def main(argv=None) -> int:
         Ain = sp.vstack([sp.csc_matrix(A[fin_u]), sp.csc_matrix(-A[fin_l])]).tocsc()
         b = np.concatenate([u[fin_u], -l[fin_l]])
         t0 = time.perf_counter()
-        s = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P)).tocsc(), q, Ain, b,
-                                   [clarabel.NonnegativeConeT(len(b))], settings_c)
+        s = clarabel.DefaultSolver(
+            sp.triu(sp.csc_matrix(P)).tocsc(), q, Ain, b, [clarabel.NonnegativeConeT(len(b))], settings_c
+        )
         s.solve()
         t_clar.append(time.perf_counter() - t0)
     print(f"LPV-MPC QP, N = {args.horizon}, {len(steps)} steps x {args.repeats} replays, solver {settings.mpc.solver}")

@@ -43,24 +43,32 @@ def bench_site(name: str, points: int, seed: int, lateral: float, heading: float
                 r = replan_rest(plan, h, int(k), x, old.u[k], scenario, warm=mode == "warm")
                 out.append((r, time.process_time() - cpu, r.success and r.knots > old.N - k))
                 if verbose:
-                    print(f"  {old.name} k={k:3d} {mode}: {'ok  ' if r.success else 'FAIL'} {r.wall_time_s:6.3f} s, "
-                          f"{r.knots} knots, {r.attempts} solves, {r.iterations} it, recovery {r.recovery_knots}"
-                          + ("" if r.success else f"  ({r.reason[:160]})"))
+                    print(
+                        f"  {old.name} k={k:3d} {mode}: {'ok  ' if r.success else 'FAIL'} {r.wall_time_s:6.3f} s, "
+                        f"{r.knots} knots, {r.attempts} solves, {r.iterations} it, recovery {r.recovery_knots}"
+                        + ("" if r.success else f"  ({r.reason[:160]})")
+                    )
     return rows
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scenario", nargs="+", default=["default", "quarry"],
-                        help="scenario files or shipped names (default: default quarry)")
+    parser.add_argument(
+        "--scenario",
+        nargs="+",
+        default=["default", "quarry"],
+        help="scenario files or shipped names (default: default quarry)",
+    )
     parser.add_argument("--points", type=int, default=10, help="perturbed states per half (default: 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default: 0)")
     parser.add_argument("--lateral", type=float, default=0.5, help="lateral offset range +- (m, default: 0.5)")
     parser.add_argument("--heading", type=float, default=0.1, help="heading offset range +- (rad, default: 0.1)")
     parser.add_argument("--verbose", action="store_true", help="one line per replan")
     args = parser.parse_args(argv)
-    print(f"{'site':<10} {'mode':<5} {'ok':>6} {'median s':>9} {'p95 s':>7} {'max s':>7} {'cpu med s':>10} "
-          f"{'median it':>10} {'lengthened':>10}")
+    print(
+        f"{'site':<10} {'mode':<5} {'ok':>6} {'median s':>9} {'p95 s':>7} {'max s':>7} {'cpu med s':>10} "
+        f"{'median it':>10} {'lengthened':>10}"
+    )
     for name in args.scenario:
         rows = bench_site(name, args.points, args.seed, args.lateral, args.heading, args.verbose)
         for mode, out in rows.items():
@@ -68,9 +76,11 @@ def main(argv=None) -> int:
             cpu = np.array([c for _, c, _ in out])
             it = [r.iterations for r, _, _ in out if r.success]
             ok = sum(r.success for r, _, _ in out)
-            print(f"{name:<10} {mode:<5} {ok:>3}/{len(out):<2} {np.median(wall):9.3f} {np.percentile(wall, 95):7.3f} "
-                  f"{wall.max():7.3f} {np.median(cpu):10.3f} {np.median(it) if it else float('nan'):10.0f} "
-                  f"{sum(longer for _, _, longer in out):>10}")
+            print(
+                f"{name:<10} {mode:<5} {ok:>3}/{len(out):<2} {np.median(wall):9.3f} {np.percentile(wall, 95):7.3f} "
+                f"{wall.max():7.3f} {np.median(cpu):10.3f} {np.median(it) if it else float('nan'):10.0f} "
+                f"{sum(longer for _, _, longer in out):>10}"
+            )
     return 0
 
 

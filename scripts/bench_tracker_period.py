@@ -81,13 +81,25 @@ def main(argv=None) -> int:
     a, b = res_a.step_times, res_b.step_times
     sup = _supervisor_times(scenario, default, res_b)
     whole = b + est + sup
-    print(f"work at the tracker period, LPV-MPC, (a) N = 10, (b) N = {default.mpc.horizon}, {args.scenario} site, "
-          f"high-fidelity plant{', clearance rows in (b)' if args.obstacle_rows else ''} ({len(a)} steps; medians / p95, ms)")
-    print(f"  (a) paper setting, tracker update      median {np.median(a) * 1e3:.3f} ms  p95 {np.percentile(a, 95) * 1e3:.3f} ms")
-    print(f"  (b) default, tracker update            median {np.median(b) * 1e3:.3f} ms  p95 {np.percentile(b, 95) * 1e3:.3f} ms")
-    print(f"  (b) default, estimator update          median {np.median(est) * 1e3:.3f} ms  p95 {np.percentile(est, 95) * 1e3:.3f} ms")
-    print(f"  (b) default, supervisor check          median {np.median(sup) * 1e3:.3f} ms  p95 {np.percentile(sup, 95) * 1e3:.3f} ms")
-    print(f"  (b) default, whole work                median {np.median(whole) * 1e3:.3f} ms  p95 {np.percentile(whole, 95) * 1e3:.3f} ms")
+    print(
+        f"work at the tracker period, LPV-MPC, (a) N = 10, (b) N = {default.mpc.horizon}, {args.scenario} site, "
+        f"high-fidelity plant{', clearance rows in (b)' if args.obstacle_rows else ''} ({len(a)} steps; medians / p95, ms)"
+    )
+    print(
+        f"  (a) paper setting, tracker update      median {np.median(a) * 1e3:.3f} ms  p95 {np.percentile(a, 95) * 1e3:.3f} ms"
+    )
+    print(
+        f"  (b) default, tracker update            median {np.median(b) * 1e3:.3f} ms  p95 {np.percentile(b, 95) * 1e3:.3f} ms"
+    )
+    print(
+        f"  (b) default, estimator update          median {np.median(est) * 1e3:.3f} ms  p95 {np.percentile(est, 95) * 1e3:.3f} ms"
+    )
+    print(
+        f"  (b) default, supervisor check          median {np.median(sup) * 1e3:.3f} ms  p95 {np.percentile(sup, 95) * 1e3:.3f} ms"
+    )
+    print(
+        f"  (b) default, whole work                median {np.median(whole) * 1e3:.3f} ms  p95 {np.percentile(whole, 95) * 1e3:.3f} ms"
+    )
     print(f"ratio (b) whole / (a) of medians: {np.median(whole) / np.median(a):.2f} (target <= 2)")
     return 0
 

@@ -16,13 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from wl_drake.analysis import get_plan, plot_site
-from wl_drake.analysis.crosscheck import (
-    ARTICULATION_STEP,
-    PAYLOADS,
-    SPEED_STEP,
-    plan_response,
-    run_crosscheck,
-)
+from wl_drake.analysis.crosscheck import ARTICULATION_STEP, PAYLOADS, SPEED_STEP, plan_response, run_crosscheck
 from wl_drake.site import load_scenario, resolve_scenario
 
 PLANT_COLORS = {"kinematic": "0.2", "highfidelity": "#d95f02", "multibody": "#1f77b4", "plan": "0.6"}
@@ -46,7 +40,7 @@ def steps_figure(check) -> Figure:
     fig = Figure(figsize=(14.0, 8.0), layout="constrained")
     (ax_v, ax_dv, ax_zoom), (ax_g, ax_gv, ax_xy) = fig.subplots(2, 3)
     r = check.responses
-    for payload, name, run, label, style in _runs(r, "speed_step"):
+    for _payload, name, run, label, style in _runs(r, "speed_step"):
         for ax in (ax_v, ax_zoom):
             # The high-fidelity line wider, so that the multibody line on top of it leaves it visible.
             ax.plot(run.time, run.speed, color=PLANT_COLORS[name], ls=style, lw=WIDTHS.get(name, 1.4), label=label)
@@ -54,25 +48,40 @@ def steps_figure(check) -> Figure:
         mb = r["speed_step"][payload]["multibody"]
         for name in ("kinematic", "highfidelity"):
             run = r["speed_step"][payload][name]
-            ax_dv.plot(run.time, run.speed - mb.speed, color=PLANT_COLORS[name], ls=PAYLOAD_STYLES[payload], lw=1.2,
-                       label=f"{name} - multibody, {payload}")
+            ax_dv.plot(
+                run.time,
+                run.speed - mb.speed,
+                color=PLANT_COLORS[name],
+                ls=PAYLOAD_STYLES[payload],
+                lw=1.2,
+                label=f"{name} - multibody, {payload}",
+            )
     for ax in (ax_v, ax_zoom):
         ax.plot(run.time, run.command[:, 0], color="0.6", ls="--", lw=1.0, drawstyle="steps-post", label="v_ref")
     ax_v.set(title=f"(a) speed step {SPEED_STEP[1][1]:g} -> {SPEED_STEP[2][1]:g} m/s", ylabel="speed (m/s)")
-    ax_zoom.set(title="(c) the reversal, enlarged", xlim=(SPEED_STEP[2][0] - 1.0, SPEED_STEP[2][0] + 7.0),
-                ylabel="speed (m/s)")
+    ax_zoom.set(
+        title="(c) the reversal, enlarged", xlim=(SPEED_STEP[2][0] - 1.0, SPEED_STEP[2][0] + 7.0), ylabel="speed (m/s)"
+    )
     ax_dv.set(title="(b) speed less the multibody plant's (same payload)", ylabel="difference (m/s)")
-    for payload, name, run, label, style in _runs(r, "articulation_step"):
+    for _payload, name, run, label, style in _runs(r, "articulation_step"):
         color = PLANT_COLORS[name]
         width = WIDTHS.get(name, 1.4)
         ax_g.plot(run.time, run.x[:, 3], color=color, ls=style, lw=width, label=label)
         ax_gv.plot(run.time, run.speed, color=color, ls=style, lw=width, label=label)
         ax_xy.plot(run.x[:, 0], run.x[:, 1], color=color, ls=style, lw=width, label=label)
-    ax_g.plot(run.time, np.cumsum(run.command[:, 1]) * np.median(np.diff(run.time)), color="0.6", ls="--", lw=1.0,
-              label="integral of the rate command")
+    ax_g.plot(
+        run.time,
+        np.cumsum(run.command[:, 1]) * np.median(np.diff(run.time)),
+        color="0.6",
+        ls="--",
+        lw=1.0,
+        label="integral of the rate command",
+    )
     rate = max(abs(c) for _, c in ARTICULATION_STEP)
-    ax_g.set(title=f"(d) articulation step +-{rate:g} rad/s at v_ref = {run.command[0, 0]:g} m/s",
-             ylabel="articulation gamma (rad)")
+    ax_g.set(
+        title=f"(d) articulation step +-{rate:g} rad/s at v_ref = {run.command[0, 0]:g} m/s",
+        ylabel="articulation gamma (rad)",
+    )
     ax_gv.set(title="(e) speed during the articulation step", ylabel="speed (m/s)")
     ax_xy.set(title="(f) rear-axle path (y enlarged)", xlabel="x (m)", ylabel="y (m)")
     for ax in (ax_v, ax_dv, ax_zoom, ax_g, ax_gv):
@@ -99,22 +108,39 @@ def cycle_figure(check, scenario) -> Figure:
         ax_v.plot(run.time, run.speed, color=color, ls=style, lw=1.2, label=name if name != "plan" else "plan v*")
         ax_g.plot(run.time, run.x[:, 3], color=color, ls=style, lw=1.2, label=name)
     pts = np.vstack([run.x[:, :2] for run in (plan, *runs.values())])
-    ax_xy.set(xlim=(pts[:, 0].min() - 2.0, pts[:, 0].max() + 2.0), ylim=(pts[:, 1].min() - 2.0, pts[:, 1].max() + 2.0),
-              title="(a) rear-axle paths, open loop", xlabel="x (m)", ylabel="y (m)")
+    ax_xy.set(
+        xlim=(pts[:, 0].min() - 2.0, pts[:, 0].max() + 2.0),
+        ylim=(pts[:, 1].min() - 2.0, pts[:, 1].max() + 2.0),
+        title="(a) rear-axle paths, open loop",
+        xlabel="x (m)",
+        ylabel="y (m)",
+    )
     ax_xy.set_aspect("equal", adjustable="box")
-    for a, b in (("kinematic", "plan"), ("multibody", "plan"), ("kinematic", "multibody"),
-                 ("highfidelity", "multibody")):
+    for a, b in (
+        ("kinematic", "plan"),
+        ("multibody", "plan"),
+        ("kinematic", "multibody"),
+        ("highfidelity", "multibody"),
+    ):
         ra, rb = (plan if n == "plan" else runs[n] for n in (a, b))
-        ax_gap.plot(ra.time, np.hypot(*(ra.x[:, :2] - rb.x[:, :2]).T), color=PLANT_COLORS[a],
-                    ls="--" if b == "plan" else "-", lw=1.2, label=f"{a} / {b}")
+        ax_gap.plot(
+            ra.time,
+            np.hypot(*(ra.x[:, :2] - rb.x[:, :2]).T),
+            color=PLANT_COLORS[a],
+            ls="--" if b == "plan" else "-",
+            lw=1.2,
+            label=f"{a} / {b}",
+        )
     ax_v.set(title="(b) speed", ylabel="v (m/s)")
     ax_g.set(title="(c) articulation", ylabel="gamma (rad)")
     ax_gap.set(title="(d) rear-axle distance at equal times", ylabel="distance (m)", xlabel="time (s)")
     for ax in (ax_xy, ax_v, ax_g, ax_gap):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7.5, loc="best")
-    fig.suptitle(f"The planned cycle's inputs (v*, gdot*) on the three plants, open loop, "
-                 f"payload dumped at {check.plan.half_end(0):g} s")
+    fig.suptitle(
+        f"The planned cycle's inputs (v*, gdot*) on the three plants, open loop, "
+        f"payload dumped at {check.plan.half_end(0):g} s"
+    )
     return fig
 
 

@@ -19,8 +19,11 @@ from wl_drake.planning import plan_cycle
 from wl_drake.sim import CycleSettings
 from wl_drake.site import load_scenario, load_typed
 
-PAPER = {"mpc": {"weights": "paper", "prediction_model": "lag"}, "estimator": {"kind": "none"},
-         "supervisor": {"enabled": False}}
+PAPER = {
+    "mpc": {"weights": "paper", "prediction_model": "lag"},
+    "estimator": {"kind": "none"},
+    "supervisor": {"enabled": False},
+}
 """The paper's setting (README: ``--weights paper --prediction-model lag --estimator none --supervisor off``)."""
 
 CAP = "Major iterations limit"
@@ -71,10 +74,13 @@ def main(argv=None) -> int:
             counts.clear()
             _, m = run_cycle(scenario, plan, controller="nl", plant=plant, settings=settings, quiet=True)
             solved = np.array([c for c in counts if c is not None])
-            print(f"{args.cases} {plant} {offset:+g} m: {len(counts)} solves, {len(counts) - len(solved)} failed; "
-                  f"major iterations median {np.median(solved):g}, p99 {np.percentile(solved, 99):g}, "
-                  f"max {solved.max()}; mean error {m['mean_abs_tracking_error_m']:.6f} m, "
-                  f"solver failures {m['solver_failures']}", flush=True)
+            print(
+                f"{args.cases} {plant} {offset:+g} m: {len(counts)} solves, {len(counts) - len(solved)} failed; "
+                f"major iterations median {np.median(solved):g}, p99 {np.percentile(solved, 99):g}, "
+                f"max {solved.max()}; mean error {m['mean_abs_tracking_error_m']:.6f} m, "
+                f"solver failures {m['solver_failures']}",
+                flush=True,
+            )
     return 0
 
 

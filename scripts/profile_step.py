@@ -13,13 +13,7 @@ import time
 import numpy as np
 from pydrake.solvers import ClarabelSolver
 
-from wl_drake.control import (
-    ErrorDynamics,
-    LpvMpc,
-    MpcSettings,
-    PlanPreview,
-    error_frame,
-)
+from wl_drake.control import ErrorDynamics, LpvMpc, MpcSettings, PlanPreview, error_frame
 from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.planning import plan_cycle
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
@@ -40,12 +34,25 @@ def main(argv=None) -> int:
     loop_wall = time.perf_counter() - t0
     core = LpvMpc(settings.mpc, scenario.vehicle, plan.Ts)
     qp = core.qp
-    stages = {k: [] for k in ("window", "error frame", "jacobians + discretisation", "condense + H, g", "program updates (+ presolve)",
-                              "Drake Solve", "solver time", "whole core step")}
+    stages = {
+        k: []
+        for k in (
+            "window",
+            "error frame",
+            "jacobians + discretisation",
+            "condense + H, g",
+            "program updates (+ presolve)",
+            "Drake Solve",
+            "solver time",
+            "whole core step",
+        )
+    }
     N = args.horizon
     # The tracker's own view of the plan (padded windows, precomputed front states and commands).
     preview = PlanPreview(plan, N, scenario.vehicle, core.actuators)
-    dynamics = {(front, half): ErrorDynamics(N, plan.Ts, core.actuators[half]) for front in (False, True) for half in (0, 1)}
+    dynamics = {
+        (front, half): ErrorDynamics(N, plan.Ts, core.actuators[half]) for front in (False, True) for half in (0, 1)
+    }
     for k, t in enumerate(result.step_t):
         i = int(np.argmin(np.abs(result.t - t)))
         x, v = result.x[i], result.speed[i]
@@ -77,11 +84,15 @@ def main(argv=None) -> int:
     for k, v in med.items():
         print(f"  {k:<20} {v:8.1f}")
     own = med["solver time"]
-    print(f"  Drake Solve overhead over the solver's own time: {med['Drake Solve'] - own:.1f} us "
-          f"({med['Drake Solve'] / max(own, 1e-9):.1f}x)")
+    print(
+        f"  Drake Solve overhead over the solver's own time: {med['Drake Solve'] - own:.1f} us "
+        f"({med['Drake Solve'] / max(own, 1e-9):.1f}x)"
+    )
     upd = np.median(result.step_times) * 1e6
-    print(f"  update event in the closed loop (whole tracker update): {upd:.1f} us; "
-          f"LeafSystem wrapper = {upd - med['whole core step']:.1f} us over the core step")
+    print(
+        f"  update event in the closed loop (whole tracker update): {upd:.1f} us; "
+        f"LeafSystem wrapper = {upd - med['whole core step']:.1f} us over the core step"
+    )
     per_period = loop_wall / len(result.step_t) * 1e6
     print(f"  closed loop wall time per tracker period (plant, speed loop, logging, events): {per_period:.0f} us")
     return 0

@@ -19,7 +19,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("dirs", nargs="+", help="compare output directories")
     args = parser.parse_args(argv)
-    print("| plant | site | formulation | offset | seeds | NL-MPC | LPV-MPC | LTI-MPC | ordering NL <= LPV < LTI | failures (NL/LPV/LTI) | collisions |")
+    print(
+        "| plant | site | formulation | offset | seeds | NL-MPC | LPV-MPC | LTI-MPC | ordering NL <= LPV < LTI | failures (NL/LPV/LTI) | collisions |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for d in args.dirs:
         doc = json.loads((Path(d) / "comparison.json").read_text())
@@ -28,8 +30,10 @@ def main(argv=None) -> int:
         order = "yes" if e["nl"] <= e["lpv"] < e["lti"] else ("LPV < LTI only" if e["lpv"] < e["lti"] else "no")
         fails = "/".join(str(r[c]["solver_failures"]) for c in ("nl", "lpv", "lti"))
         coll = "/".join(str(r[c]["collisions"]) for c in ("nl", "lpv", "lti"))
-        print(f"| {doc['plant']} | {doc['scenario']} | {doc['formulation']} | {doc['lateral_offset_m']:+g} m | {doc['seeds']} | "
-              f"{cell(r['nl'])} | {cell(r['lpv'])} | {cell(r['lti'])} | {order} | {fails} | {coll} |")
+        print(
+            f"| {doc['plant']} | {doc['scenario']} | {doc['formulation']} | {doc['lateral_offset_m']:+g} m | {doc['seeds']} | "
+            f"{cell(r['nl'])} | {cell(r['lpv'])} | {cell(r['lti'])} | {order} | {fails} | {coll} |"
+        )
     print("| paper (AGX Dynamics) | | | +0.5 m | | 0.103 | 0.120 | 0.246 | yes | | |")
     return 0
 

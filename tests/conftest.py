@@ -37,8 +37,13 @@ test of that module that uses the fixture, directly or through another fixture, 
 
 
 def pytest_addoption(parser):
-    parser.addoption("--cpu-durations", type=int, default=None, metavar="N",
-                     help="list the N tests that used the most CPU time, and the CPU time per module")
+    parser.addoption(
+        "--cpu-durations",
+        type=int,
+        default=None,
+        metavar="N",
+        help="list the N tests that used the most CPU time, and the CPU time per module",
+    )
 
 
 _CPU = defaultdict(lambda: [0.0, 0.0])

@@ -25,8 +25,14 @@ MAX_MODULE_LINES = 400
 def _lint_imports(cwd: Path, extra_path: Path | None = None) -> subprocess.CompletedProcess:
     env = None if extra_path is None else {**os.environ, "PYTHONPATH": str(extra_path)}
     exe = Path(sys.executable).with_name("lint-imports")
-    return subprocess.run([str(exe), "--config", str(cwd / "pyproject.toml"), "--no-cache"], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=1800)
+    return subprocess.run(
+        [str(exe), "--config", str(cwd / "pyproject.toml"), "--no-cache"],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
 
 
 def test_layers_contract_is_kept():
@@ -77,7 +83,7 @@ def test_imports_are_at_module_top(path):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             for sub in ast.walk(node):
                 if isinstance(sub, (ast.Import, ast.ImportFrom)):
-                    said = " ".join(lines[max(sub.lineno - 2, 0):sub.lineno]).lower()
+                    said = " ".join(lines[max(sub.lineno - 2, 0) : sub.lineno]).lower()
                     if "# deferred:" not in said:
                         inner.append(sub.lineno)
     assert not inner, f"{path.relative_to(ROOT)}: imports inside functions at lines {inner}"
@@ -86,8 +92,22 @@ def test_imports_are_at_module_top(path):
 @pytest.mark.slow  # pylint over the package: 12 s of CPU (--cpu-durations, 2026-12-23)
 def test_no_repeated_logic():
     """pylint's duplicate-code check over the package (imports, docstrings and comments aside)."""
-    r = subprocess.run([sys.executable, "-m", "pylint", "--disable=all", "--enable=duplicate-code",
-                        "--min-similarity-lines=6", "--ignore-imports=yes", "--ignore-docstrings=yes",
-                        "--ignore-comments=yes", "--score=no", str(PACKAGE)],
-                       capture_output=True, text=True, timeout=1800)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pylint",
+            "--disable=all",
+            "--enable=duplicate-code",
+            "--min-similarity-lines=6",
+            "--ignore-imports=yes",
+            "--ignore-docstrings=yes",
+            "--ignore-comments=yes",
+            "--score=no",
+            str(PACKAGE),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert r.returncode == 0, r.stdout

@@ -54,8 +54,22 @@ def test_profile_step_prints_every_stage():
 
 @pytest.mark.slow  # 7 s
 def test_burden_command_writes_well_formed_json_and_figure(tmp_path):
-    _run(["-m", "wl_drake", "burden", "--horizons", "3", "6", "--controllers", "lpv", "lti", "--out", str(tmp_path),
-          "--quiet"])
+    _run(
+        [
+            "-m",
+            "wl_drake",
+            "burden",
+            "--horizons",
+            "3",
+            "6",
+            "--controllers",
+            "lpv",
+            "lti",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
     doc = json.loads((tmp_path / "burden.json").read_text())
     assert doc["horizons"] == [3, 6]
     for c in ("lpv", "lti"):

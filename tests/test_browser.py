@@ -45,11 +45,23 @@ def _screenshots(browser: str, jobs: list[tuple[Path, Path, int]]) -> None:
     procs = []
     with tempfile.TemporaryDirectory() as profiles:
         for k, (page, png, budget) in enumerate(jobs):
-            cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                   "--host-resolver-rules=MAP * ~NOTFOUND",  # offline: no host name resolves
-                   f"--user-data-dir={profiles}/{k}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
-                   f"--virtual-time-budget={budget}", f"--screenshot={png}", page.resolve().as_uri()]
+            cmd = [
+                browser,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--host-resolver-rules=MAP * ~NOTFOUND",  # offline: no host name resolves
+                f"--user-data-dir={profiles}/{k}",
+                f"--window-size={WINDOW[0]},{WINDOW[1]}",
+                f"--virtual-time-budget={budget}",
+                f"--screenshot={png}",
+                page.resolve().as_uri(),
+            ]
             procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
         for p, (_, png, _) in zip(procs, jobs):
             out, _ = p.communicate(timeout=1800)
@@ -83,14 +95,29 @@ def _scene(tmp_path: Path) -> tuple[Path, Path]:
     xs = -3.0 * np.sin(np.linspace(0.0, np.pi / 2, n + 1))
     x = np.column_stack([xs, np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)])
     v = np.gradient(xs, t)
-    halves = [PlanHalf("pile_to_truck", t, x, np.column_stack([v, 0 * v]), driving_direction(v)),
-              PlanHalf("truck_to_pile", t, x[::-1].copy(), np.column_stack([-v[::-1], 0 * v]), driving_direction(-v))]
+    halves = [
+        PlanHalf("pile_to_truck", t, x, np.column_stack([v, 0 * v]), driving_direction(v)),
+        PlanHalf("truck_to_pile", t, x[::-1].copy(), np.column_stack([-v[::-1], 0 * v]), driving_direction(-v)),
+    ]
     plan = Plan("default", "0" * 64, ts, n, VehicleParams().__dict__.copy(), halves)
     tl = np.arange(0.0, 2 * plan.half_duration + 1e-9, 0.05)
     xl = np.column_stack([np.interp(tl, t, xs), np.zeros_like(tl), np.zeros_like(tl), 0.3 * np.sin(tl)])
     z = np.zeros(0)
-    run = RunResult(tl, xl, 0 * tl, np.zeros((len(tl), 2)), xl.copy(), z, z.astype(bool), [], z.astype(bool), z,
-                    np.zeros((0, 2)), 0.0, float(tl[-1]))
+    run = RunResult(
+        tl,
+        xl,
+        0 * tl,
+        np.zeros((len(tl), 2)),
+        xl.copy(),
+        z,
+        z.astype(bool),
+        [],
+        z.astype(bool),
+        z,
+        np.zeros((0, 2)),
+        0.0,
+        float(tl[-1]),
+    )
     meshcat = vis.make_meshcat()
     page = vis.record_cycle_html(scenario, plan, {"lpv": run}, tmp_path / "cycle.html", meshcat=meshcat)
     empty = tmp_path / "empty.html"

@@ -29,15 +29,18 @@ def test_several_misspelt_options_are_each_named(capsys):
     assert "--seeed (did you mean --seed?)" in line and "--plnat (did you mean --plant?)" in line
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["run", "--horizon", "0", "--out", "x"], ["wl-drake run: error: argument --horizon:", "positive"]),
-    (["run", "--controller", "mpc", "--out", "x"], ["wl-drake run: error: argument --controller:", "'lpv'"]),
-    (["sweep", "--n", "0", "--out", "x"], ["wl-drake sweep: error: argument --n:", "[1, "]),
-    (["plot"], ["wl-drake plot: error:", "RUN_DIR"]),
-    (["validate", "extra"], ["wl-drake validate: error: unexpected argument extra"]),
-    (["rn"], ["wl-drake: error: argument COMMAND: invalid choice: 'rn'"]),
-    (["--bogus", "validate"], ["wl-drake: error: unrecognized argument --bogus"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["run", "--horizon", "0", "--out", "x"], ["wl-drake run: error: argument --horizon:", "positive"]),
+        (["run", "--controller", "mpc", "--out", "x"], ["wl-drake run: error: argument --controller:", "'lpv'"]),
+        (["sweep", "--n", "0", "--out", "x"], ["wl-drake sweep: error: argument --n:", "[1, "]),
+        (["plot"], ["wl-drake plot: error:", "RUN_DIR"]),
+        (["validate", "extra"], ["wl-drake validate: error: unexpected argument extra"]),
+        (["rn"], ["wl-drake: error: argument COMMAND: invalid choice: 'rn'"]),
+        (["--bogus", "validate"], ["wl-drake: error: unrecognized argument --bogus"]),
+    ],
+)
 def test_a_bad_value_is_one_line_naming_the_option(capsys, argv, words):
     line = _refused(capsys, *argv)
     for w in words:

@@ -25,14 +25,7 @@ import numpy as np
 import pytest
 
 from wl_drake import cli
-from wl_drake.analysis import (
-    burden_table,
-    comparison,
-    jobs,
-    plan_summary,
-    run_summary,
-    table3,
-)
+from wl_drake.analysis import burden_table, comparison, jobs, plan_summary, run_summary, table3
 from wl_drake.analysis.comparison import _mean_metrics
 from wl_drake.analysis.sweep import rows as sweep_rows
 from wl_drake.cli import commands
@@ -79,6 +72,7 @@ def _no_staging_left(folder: Path) -> None:
 @pytest.fixture
 def no_planning(monkeypatch):
     """Fail the test if the command starts planning (the first work of a command without --plan)."""
+
     def plan_cycle(*args, **kwargs):
         raise AssertionError("the command started planning before checking its targets")
 
@@ -137,9 +131,11 @@ CORRUPT_RUNS = {
     "metrics.json binary": ("metrics.json", lambda p: b"\xff\xfe\x00\x81binary", ("metrics.json", "not a text file")),
     "metrics.json truncated": ("metrics.json", lambda p: p.read_bytes()[:100], ("metrics.json",)),
     "metrics.json a list": ("metrics.json", lambda p: b"[1, 2]", ("metrics.json", "not an object")),
-    "metrics.json controller": ("metrics.json", lambda p: p.read_bytes().replace(b'"controller": "lpv"',
-                                                                                 b'"controller": "pid"'),
-                                ("metrics.json", "controller", "pid")),
+    "metrics.json controller": (
+        "metrics.json",
+        lambda p: p.read_bytes().replace(b'"controller": "lpv"', b'"controller": "pid"'),
+        ("metrics.json", "controller", "pid"),
+    ),
     "plan.json binary": ("plan.json", lambda p: b"\x89PNG\r\n\x1a\n\x00\x00", ("plan.json",)),
     "plan.json truncated": ("plan.json", lambda p: p.read_bytes()[:500], ("plan.json",)),
 }
@@ -163,8 +159,11 @@ def test_plot_of_a_corrupt_run_folder_is_one_line(capsys, run_copy, case):
 
 def test_plot_of_a_folder_that_is_not_a_run_is_one_line(capsys, tmp_path):
     (tmp_path / "a_file").write_text("x")
-    for target, words in ((tmp_path / "absent", ("not a folder",)), (tmp_path / "a_file", ("not a folder",)),
-                          (tmp_path, ("missing metrics.json",))):
+    for target, words in (
+        (tmp_path / "absent", ("not a folder",)),
+        (tmp_path / "a_file", ("not a folder",)),
+        (tmp_path, ("missing metrics.json",)),
+    ):
         code, _, err = _main(capsys, "plot", target)
         assert code == 2
         _one_error_line(err, target, *words)
@@ -232,8 +231,10 @@ COMMANDS = {
 def _targets(tmp_path: Path) -> dict[str, tuple[Path, str]]:
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
-    return {"under a file": (blocker / "sub" / "out", f"{blocker} is a file, not a folder"),
-            "an existing file": (blocker, "it exists and is not a folder")}
+    return {
+        "under a file": (blocker / "sub" / "out", f"{blocker} is a file, not a folder"),
+        "an existing file": (blocker, "it exists and is not a folder"),
+    }
 
 
 @pytest.mark.parametrize("target", ["under a file", "an existing file"])
@@ -311,8 +312,9 @@ def _earlier_compare(folder: Path) -> dict[str, bytes]:
 
 
 @pytest.mark.parametrize("failure", [KeyboardInterrupt, SimulationError])
-def test_an_interrupted_or_failed_command_leaves_the_earlier_set_intact(capsys, tmp_path, default_plan_file,
-                                                                        monkeypatch, failure):
+def test_an_interrupted_or_failed_command_leaves_the_earlier_set_intact(
+    capsys, tmp_path, default_plan_file, monkeypatch, failure
+):
     """Item 8: a compare cut short after its first tracker (Ctrl-C, or a run that stops early) leaves
     the earlier comparison byte for byte, and no staging folder."""
     folder = tmp_path / "cmp"
@@ -327,8 +329,9 @@ def test_an_interrupted_or_failed_command_leaves_the_earlier_set_intact(capsys, 
         return real(*args, **kwargs)
 
     monkeypatch.setattr(comparison, "run_cycle", run_cycle)
-    code, out, err = _main(capsys, "compare", "--plant", "kinematic", "--plan", default_plan_file, "--out", folder,
-                           "--quiet")
+    code, out, err = _main(
+        capsys, "compare", "--plant", "kinematic", "--plan", default_plan_file, "--out", folder, "--quiet"
+    )
     assert code == (130 if failure is KeyboardInterrupt else 5) and out == ""
     _one_error_line(err, "interrupted" if failure is KeyboardInterrupt else "cut short")
     assert _snapshot(folder) == before
@@ -355,6 +358,7 @@ def test_a_failed_command_leaves_no_folder(capsys, tmp_path, default_plan_file, 
     elif case == "planning fails":
         argv, code = ["plan", "--max-iterations", "1"], 3
     elif case == "simulation stops":
+
         def stops(*args, **kwargs):
             raise SimulationError("the plant's integrator gave up at t = 3.2 s")
 
@@ -380,8 +384,22 @@ def test_a_sweep_marks_its_log_unfinished_until_it_ends(capsys, tmp_path, defaul
         return real(*args, **kwargs)
 
     monkeypatch.setattr(sweep_rows, "run_cycle", run_cycle)  # where run_task looks it up
-    argv = ["sweep", "--n", "1", "--controllers", "lpv", "--plant", "kinematic", "--workers", "0",
-            "--plan", default_plan_file, "--out", out, "--quiet"]
+    argv = [
+        "sweep",
+        "--n",
+        "1",
+        "--controllers",
+        "lpv",
+        "--plant",
+        "kinematic",
+        "--workers",
+        "0",
+        "--plan",
+        default_plan_file,
+        "--out",
+        out,
+        "--quiet",
+    ]
     assert _main(capsys, *argv)[0] == 0
     assert seen and seen[0]["complete"] is False and "sweep.csv" in seen[0]["unfinished"]
     doc = json.loads((out / MANIFEST_NAME).read_text())
@@ -418,10 +436,9 @@ def test_a_ctrl_c_during_the_commit_is_held_until_the_set_is_whole(tmp_path, mon
         real(src, dst)
 
     monkeypatch.setattr(outputs.os, "replace", replace)
-    with pytest.raises(KeyboardInterrupt):
-        with OutputDir(folder, command_line=["test"]) as out:
-            for name in ("a.txt", "b.txt"):
-                (out.staging / name).write_text(name)
+    with pytest.raises(KeyboardInterrupt), OutputDir(folder, command_line=["test"]) as out:
+        for name in ("a.txt", "b.txt"):
+            (out.staging / name).write_text(name)
     assert {"a.txt", "b.txt", MANIFEST_NAME} <= set(moved)
     doc = json.loads((folder / MANIFEST_NAME).read_text())
     assert doc["complete"] is True and doc["files"] == ["a.txt", "b.txt"]
@@ -476,10 +493,15 @@ def _group_alive(pgid: int) -> bool:
 
 
 @pytest.mark.slow  # ~5 s each: a local Dask cluster of 2 workers
-@pytest.mark.parametrize("when, to, sig", [("after the first row", "the process group", signal.SIGINT),
-                                           ("while the workers start", "the process group", signal.SIGINT),
-                                           ("after the first row", "the main process", signal.SIGINT),
-                                           ("after the first row", "the process group", signal.SIGTERM)])
+@pytest.mark.parametrize(
+    "when, to, sig",
+    [
+        ("after the first row", "the process group", signal.SIGINT),
+        ("while the workers start", "the process group", signal.SIGINT),
+        ("after the first row", "the main process", signal.SIGINT),
+        ("after the first row", "the process group", signal.SIGTERM),
+    ],
+)
 def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, when, to, sig):
     """Item 5: SIGINT to the terminal's process group (the workers get it too) or to the main
     process: exit 130, the one line ``wl-drake: error: interrupted``, no Dask traceback or
@@ -487,10 +509,33 @@ def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, w
     group (``timeout``; issue 28 item 8): the same with exit 143 and ``terminated (SIGTERM)``."""
     pytest.importorskip("distributed")
     out = tmp_path / "sweep"
-    argv = [sys.executable, "-m", "wl_drake", "sweep", "--n", "40", "--controllers", "lpv", "--plant", "kinematic",
-            "--workers", "2", "--plan", default_plan_file, "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            preexec_fn=_default_dispositions)
+    argv = [
+        sys.executable,
+        "-m",
+        "wl_drake",
+        "sweep",
+        "--n",
+        "40",
+        "--controllers",
+        "lpv",
+        "--plant",
+        "kinematic",
+        "--workers",
+        "2",
+        "--plan",
+        default_plan_file,
+        "--out",
+        str(out),
+        "--quiet",
+    ]
+    proc = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_default_dispositions,
+    )
     try:
         if when == "after the first row":
             _wait_for(lambda: _rows(out / "sweep.csv") >= 1, 600, "no row written")
@@ -534,9 +579,13 @@ def test_burden_refuses_horizon_beside_horizons(capsys, tmp_path, no_planning):
 
 def _burden_doc(controllers) -> dict:
     cell = {"median_s": 2e-3, "p5_s": 1e-3, "p95_s": 3e-3}
-    return {"plant": "kinematic", "horizons": [5, 10],
-            "controllers": {c: {"5": dict(cell), "10": dict(cell, median_s=4e-3 if c == "lpv" else 2e-3)}
-                            for c in controllers}}
+    return {
+        "plant": "kinematic",
+        "horizons": [5, 10],
+        "controllers": {
+            c: {"5": dict(cell), "10": dict(cell, median_s=4e-3 if c == "lpv" else 2e-3)} for c in controllers
+        },
+    }
 
 
 def test_burden_table_shows_the_ratio_only_when_lpv_and_lti_ran():
@@ -549,8 +598,9 @@ def test_burden_table_shows_the_ratio_only_when_lpv_and_lti_ran():
 
 
 def _options(subparser):
-    return [a for a in subparser._actions if a.option_strings and a.dest != "help"] + \
-        [a for a in subparser._actions if not a.option_strings]
+    return [a for a in subparser._actions if a.option_strings and a.dest != "help"] + [
+        a for a in subparser._actions if not a.option_strings
+    ]
 
 
 @pytest.mark.parametrize("command", ["validate", "plan", "run", "compare", "diagram", "plot", "burden", "sweep"])
@@ -567,18 +617,39 @@ def test_every_option_has_a_help_text(command):
 
 
 def _metrics(**changes) -> dict:
-    m = {"controller": "lpv", "plant": "highfidelity", "mean_abs_tracking_error_m": 0.12,
-         "max_tracking_error_m": 0.4, "solver_failures": 0, "solver_failure_statuses": {},
-         "injected_failures": 13, "sensor_dropouts": 0, "collisions": 0, "speed_sign_changes": 3,
-         "solve_time_s": {"median": 1e-3, "p5": 1e-3, "p95": 2e-3, "max": 3e-3, "count": 200},
-         "finite": True, "diverged": False, "seed": 0, "horizon": 10, "wall_time_s": 1.0}
+    m = {
+        "controller": "lpv",
+        "plant": "highfidelity",
+        "mean_abs_tracking_error_m": 0.12,
+        "max_tracking_error_m": 0.4,
+        "solver_failures": 0,
+        "solver_failure_statuses": {},
+        "injected_failures": 13,
+        "sensor_dropouts": 0,
+        "collisions": 0,
+        "speed_sign_changes": 3,
+        "solve_time_s": {"median": 1e-3, "p5": 1e-3, "p95": 2e-3, "max": 3e-3, "count": 200},
+        "finite": True,
+        "diverged": False,
+        "seed": 0,
+        "horizon": 10,
+        "wall_time_s": 1.0,
+    }
     m.update(changes)
     return m
 
 
 def _compare_doc(seeds: int, results: dict) -> dict:
-    return {"plant": "highfidelity", "scenario": "default", "formulation": "physical", "horizon": 10,
-            "lateral_offset_m": 0.5, "seeds": seeds, "results": results, "paper": {"lpv": 0.12, "lti": 0.246}}
+    return {
+        "plant": "highfidelity",
+        "scenario": "default",
+        "formulation": "physical",
+        "horizon": 10,
+        "lateral_offset_m": 0.5,
+        "seeds": seeds,
+        "results": results,
+        "paper": {"lpv": 0.12, "lti": 0.246},
+    }
 
 
 def test_compare_table_has_collisions_and_injected_failures_columns():
@@ -593,10 +664,19 @@ def test_compare_table_has_collisions_and_injected_failures_columns():
 def test_multi_seed_counts_are_means_and_labelled_so():
     """Item 17: failures, collisions, sign changes over K seeds are means like the errors, and the
     table says "mean over K seeds"."""
-    per_seed = [_metrics(solver_failures=1, collisions=0, speed_sign_changes=3, seed=0,
-                         solver_failure_statuses={"max_iter": 1}),
-                _metrics(solver_failures=2, collisions=3, speed_sign_changes=4, seed=1, diverged=True,
-                         solver_failure_statuses={"infeasible": 2})]
+    per_seed = [
+        _metrics(
+            solver_failures=1, collisions=0, speed_sign_changes=3, seed=0, solver_failure_statuses={"max_iter": 1}
+        ),
+        _metrics(
+            solver_failures=2,
+            collisions=3,
+            speed_sign_changes=4,
+            seed=1,
+            diverged=True,
+            solver_failure_statuses={"infeasible": 2},
+        ),
+    ]
     m = _mean_metrics(per_seed)
     assert m["solver_failures"] == 1.5 and m["collisions"] == 1.5 and m["speed_sign_changes"] == 3.5
     assert m["injected_failures"] == 13.0
@@ -641,9 +721,24 @@ def test_plan_prints_its_summary_on_stdout_only(capsys, tmp_path):
 def test_quiet_html_prints_no_meshcat_line(tmp_path, default_plan_file):
     """Item 14: ``--quiet --html`` leaves stderr empty (Drake's "Meshcat listening ..." INFO is silenced)."""
     html = tmp_path / "cycle.html"
-    r = subprocess.run([sys.executable, "-m", "wl_drake", "run", "--plan", default_plan_file, "--out",
-                        str(tmp_path / "run"), "--quiet", "--html", str(html)], capture_output=True, text=True,
-                       timeout=1800)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wl_drake",
+            "run",
+            "--plan",
+            default_plan_file,
+            "--out",
+            str(tmp_path / "run"),
+            "--quiet",
+            "--html",
+            str(html),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     assert html.stat().st_size > 100_000

@@ -39,8 +39,9 @@ def _start(diagram, systems, scenario, settings):
 @pytest.mark.parametrize("controller", ["lpv", pytest.param("nl", marks=pytest.mark.slow)])  # NL-MPC: 14 s of CPU
 def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario, default_plan):
     settings = _settings(controller)
-    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller=controller,
-                                           plant="highfidelity", settings=settings)
+    diagram, systems = build_loading_cycle(
+        default_scenario, default_plan, controller=controller, plant="highfidelity", settings=settings
+    )
     simulator = _start(diagram, systems, default_scenario, settings)
     initial = simulator.get_context().Clone()
     simulator.Initialize()
@@ -60,16 +61,19 @@ def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario
 def test_two_diagrams_side_by_side_share_nothing(default_scenario, default_plan):
     """Interleaving two loops of the same trackers gives each the run it has alone."""
     settings = _settings("lpv")
-    pairs = [build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="highfidelity",
-                                 settings=settings) for _ in range(2)]
+    pairs = [
+        build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="highfidelity", settings=settings)
+        for _ in range(2)
+    ]
     sims = [_start(d, s, default_scenario, settings) for d, s in pairs]
     for sim in sims:
         sim.Initialize()
     for t in np.arange(1.0, T_END + 1e-9, 1.0):
         for sim in sims:
             sim.AdvanceTo(t)
-    alone_d, alone_s = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="highfidelity",
-                                           settings=settings)
+    alone_d, alone_s = build_loading_cycle(
+        default_scenario, default_plan, controller="lpv", plant="highfidelity", settings=settings
+    )
     alone = _start(alone_d, alone_s, default_scenario, settings)
     alone.Initialize()
     alone.AdvanceTo(T_END)
@@ -85,8 +89,9 @@ def test_a_replanning_run_repeats_with_its_replans(default_scenario, default_pla
     """The plan source's state, replans included, is the same from a copy of the initial context: no wall
     time is kept in it (the replans' wall times are on the source's side log)."""
     settings = CycleSettings(lateral_offset=1.0, replan=ReplanSettings(policy="deviation", deviation_m=0.3))
-    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
-                                           settings=settings)
+    diagram, systems = build_loading_cycle(
+        default_scenario, default_plan, controller="lpv", plant="kinematic", settings=settings
+    )
     simulator = _start(diagram, systems, default_scenario, settings)
     initial = simulator.get_context().Clone()
     runs = []

@@ -45,8 +45,10 @@ def _straight_plan(n: int = 20, ts: float = 0.2) -> Plan:
     xs = -3.0 * np.sin(np.linspace(0.0, np.pi / 2, n + 1))
     x = np.column_stack([xs, np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)])
     v = np.gradient(xs, t)
-    halves = [PlanHalf("pile_to_truck", t, x, np.column_stack([v, 0 * v]), driving_direction(v)),
-              PlanHalf("truck_to_pile", t, x[::-1].copy(), np.column_stack([-v[::-1], 0 * v]), driving_direction(-v))]
+    halves = [
+        PlanHalf("pile_to_truck", t, x, np.column_stack([v, 0 * v]), driving_direction(v)),
+        PlanHalf("truck_to_pile", t, x[::-1].copy(), np.column_stack([-v[::-1], 0 * v]), driving_direction(-v)),
+    ]
     return Plan("default", "0" * 64, ts, n, VEHICLE.__dict__.copy(), halves)
 
 
@@ -80,7 +82,7 @@ def test_table_has_every_plant_pair_and_the_plan():
     plan = _straight_plan()
     short = cc.Inputs(*plan_inputs(plan), 2 * plan.half_duration)
     runs = {name: _run(name, short) for name in PLANTS}
-    responses = {"speed_step": {p: runs for p in cc.PAYLOADS}, "cycle": {"cycle": runs}}
+    responses = {"speed_step": dict.fromkeys(cc.PAYLOADS, runs), "cycle": {"cycle": runs}}
     rows = cc.pair_rows(responses, plan)
     pairs = {(r["case"], r["payload"], r["pair"]) for r in rows}
     for a, b in itertools.combinations(PLANTS, 2):
@@ -118,8 +120,12 @@ def test_crosscheck_of_the_default_cycle(default_plan):
     check = cc.run_crosscheck(default_plan)
     rows = check.step_rows
     assert {(r["plant"], r["payload"]) for r in rows} == {
-        ("kinematic", "none"), ("highfidelity", "loaded"), ("multibody", "loaded"),
-        ("highfidelity", "empty"), ("multibody", "empty")}
+        ("kinematic", "none"),
+        ("highfidelity", "loaded"),
+        ("multibody", "loaded"),
+        ("highfidelity", "empty"),
+        ("multibody", "empty"),
+    }
     # Speed steady states of all three plants agree within 2 % (the PI loop's integral removes
     # each plant's load), forward and after the reversal.
     for key in ("fwd_steady_error_pct", "rev_steady_error_pct"):
@@ -141,8 +147,21 @@ def test_crosscheck_of_the_default_cycle(default_plan):
 
 def _synthetic_result(t: np.ndarray, x: np.ndarray) -> RunResult:
     z = np.zeros(0)
-    return RunResult(t, x, np.gradient(x[:, 0], t), np.zeros((len(t), 2)), x.copy(), z, z.astype(bool), [],
-                     z.astype(bool), z, np.zeros((0, 2)), 0.0, float(t[-1]))
+    return RunResult(
+        t,
+        x,
+        np.gradient(x[:, 0], t),
+        np.zeros((len(t), 2)),
+        x.copy(),
+        z,
+        z.astype(bool),
+        [],
+        z.astype(bool),
+        z,
+        np.zeros((0, 2)),
+        0.0,
+        float(t[-1]),
+    )
 
 
 def test_wheels_roll_their_centres_travel():
@@ -156,8 +175,14 @@ def test_wheels_roll_their_centres_travel():
     # Turning left on a circle at gamma = 0.3: the right (outer) wheels roll further than the left.
     gamma, L_r, L_f = 0.3, VEHICLE.L_r, VEHICLE.L_f
     curvature = np.sin(gamma) / (L_r * np.cos(gamma) + L_f)
-    turn = np.column_stack([np.sin(curvature * s) / curvature, (1 - np.cos(curvature * s)) / curvature,
-                            curvature * s, np.full_like(s, gamma)])
+    turn = np.column_stack(
+        [
+            np.sin(curvature * s) / curvature,
+            (1 - np.cos(curvature * s)) / curvature,
+            curvature * s,
+            np.full_like(s, gamma),
+        ]
+    )
     left_rear, right_rear, left_front, right_front = replay.wheel_angles(turn)[-1]
     assert right_rear > 2.0 / radii[0] > left_rear and right_front > left_front
     assert (right_rear - left_rear) * radii[0] == pytest.approx(replay.params.wheels.track * curvature * 2.0, rel=1e-3)
@@ -177,17 +202,27 @@ def test_payload_is_hidden_once_dumped(default_scenario):
     t = np.arange(18.0, 23.0 + 1e-9, 0.05)
     x = np.column_stack([0.5 * (t - 18.0), 0 * t, 0 * t, 0 * t])
     meshcat = make_meshcat()
-    replay = record_body_replay(meshcat, default_scenario, plan, _synthetic_result(t, x),
-                                plant_replay("multibody", default_scenario, plan, CycleSettings()))
+    replay = record_body_replay(
+        meshcat,
+        default_scenario,
+        plan,
+        _synthetic_result(t, x),
+        plant_replay("multibody", default_scenario, plan, CycleSettings()),
+    )
     emptied = replay.emptied_at()
     assert emptied == pytest.approx(20.9)
-    visible = [a for a in _animations(meshcat.StaticHtml()) if a["path"] == PAYLOAD_PATH
-               and any(tr["name"] == ".visible" for tr in a["clip"]["tracks"])]
+    visible = [
+        a
+        for a in _animations(meshcat.StaticHtml())
+        if a["path"] == PAYLOAD_PATH and any(tr["name"] == ".visible" for tr in a["clip"]["tracks"])
+    ]
     assert len(visible) == 1
     keys = visible[0]["clip"]["tracks"][0]["keys"]
     fps = visible[0]["clip"]["fps"]
-    assert [(k["time"] / fps, k["value"]) for k in keys] == [(pytest.approx(18.0), True),
-                                                             (pytest.approx(emptied, abs=0.05), False)]
+    assert [(k["time"] / fps, k["value"]) for k in keys] == [
+        (pytest.approx(18.0), True),
+        (pytest.approx(emptied, abs=0.05), False),
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -195,9 +230,13 @@ def multibody_page(default_scenario, default_plan, tmp_path_factory) -> Path:
     """The first 4 s of ``wl-drake run --plant multibody`` (LPV-MPC) replayed on the multibody geometry."""
     diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="multibody")
     result = simulate_cycle(diagram, systems, default_scenario, default_plan, t_final=4.0)
-    return record_body_html(default_scenario, default_plan, result,
-                            tmp_path_factory.mktemp("multibody") / "multibody.html",
-                            plant_replay("multibody", default_scenario, default_plan, CycleSettings()))
+    return record_body_html(
+        default_scenario,
+        default_plan,
+        result,
+        tmp_path_factory.mktemp("multibody") / "multibody.html",
+        plant_replay("multibody", default_scenario, default_plan, CycleSettings()),
+    )
 
 
 def test_multibody_html_is_self_contained_and_draws_the_bodies(multibody_page):
@@ -206,8 +245,10 @@ def test_multibody_html_is_self_contained_and_draws_the_bodies(multibody_page):
     paths = scene_paths(html)
     assert set(BODY_PATHS) <= paths
     for wheel in ("rear_left", "front_right"):
-        assert {f"/drake/multibody/wheels/{wheel}_wheel/wheels/tyre",
-                f"/drake/multibody/wheels/{wheel}_wheel/wheels/spoke"} <= paths
+        assert {
+            f"/drake/multibody/wheels/{wheel}_wheel/wheels/tyre",
+            f"/drake/multibody/wheels/{wheel}_wheel/wheels/spoke",
+        } <= paths
     assert "/drake/site/obstacles/pile" in paths and "/drake/site/obstacles/truck" in paths
     assert "/drake/multibody/ground" not in paths  # the site's ground replaces the plant's
     animated = {a["path"] for a in _animations(html)}
@@ -238,12 +279,29 @@ def test_multibody_recording_plays_offline_in_chromium(multibody_page):
         # The 4 s recording loops: 1.5 s and 3.5 s of virtual time are two different frames.
         for k, budget in enumerate((1500, 3500)):
             png = Path(folder) / f"{k}.png"
-            procs.append(subprocess.Popen(
-                [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--host-resolver-rules=MAP * ~NOTFOUND", f"--user-data-dir={folder}/profile{k}",
-                 "--window-size=1024,768", f"--virtual-time-budget={budget}", f"--screenshot={png}",
-                 multibody_page.resolve().as_uri()], stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
+            procs.append(
+                subprocess.Popen(
+                    [
+                        browser,
+                        "--headless",
+                        "--no-sandbox",
+                        "--disable-gpu",
+                        "--disable-quic",
+                        "--no-first-run",
+                        "--disable-background-networking",
+                        "--disable-component-update",
+                        "--disable-sync",
+                        "--host-resolver-rules=MAP * ~NOTFOUND",
+                        f"--user-data-dir={folder}/profile{k}",
+                        "--window-size=1024,768",
+                        f"--virtual-time-budget={budget}",
+                        f"--screenshot={png}",
+                        multibody_page.resolve().as_uri(),
+                    ],
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT,
+                )
+            )
             shots.append(png)
         for proc, png in zip(procs, shots):
             out, _ = proc.communicate(timeout=1800)

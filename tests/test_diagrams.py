@@ -49,8 +49,10 @@ def _normalised(dot: str) -> list[str]:
 def test_committed_diagrams_are_current(tmp_path, path, default_scenario, default_plan):
     """Issue 15, item 18: `wl-drake diagram` rewrote the committed graphs with a 20-line diff."""
     _, controller, plant = path.stem.rsplit("_", 2)
-    fresh = export_diagram(default_scenario, default_plan, controller=controller, plant=plant,
-                           settings=CycleSettings(), out=tmp_path)[0]
+    fresh = export_diagram(
+        default_scenario, default_plan, controller=controller, plant=plant, settings=CycleSettings(), out=tmp_path
+    )[0]
     assert _normalised(fresh.read_text()) == _normalised(path.read_text()), (
         f"{path.name} is stale: regenerate with `wl-drake diagram --controller {controller} --plant {plant} "
-        f"--out diagrams`")
+        f"--out diagrams`"
+    )

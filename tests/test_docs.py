@@ -71,10 +71,15 @@ STEPS_NOT_RUN = [
     (r"^pip3? install\b", "installs the package the suite runs from (network, minutes)"),
     (r"^(sudo )?apt(-get)? install\b", "installs system packages (root, network)"),
     (r"^python3? -m pytest\b", "the test suite itself: it would run this test again"),
-    (r"^bash \.ci/run\b", "CI on a fresh clone: a new virtual environment and the whole suite (minutes; "
-                          "it would run this test again)"),
-    (r"(^|\s)--meshcat\b", "live Meshcat: serves a page and replays the cycle in real time; "
-                           "tests/test_visualizer.py runs --meshcat with the replay stubbed"),
+    (
+        r"^bash \.ci/run\b",
+        "CI on a fresh clone: a new virtual environment and the whole suite (minutes; it would run this test again)",
+    ),
+    (
+        r"(^|\s)--meshcat\b",
+        "live Meshcat: serves a page and replays the cycle in real time; "
+        "tests/test_visualizer.py runs --meshcat with the replay stubbed",
+    ),
 ]
 """(regex searched in one ``&&``-separated step of a command, reason): steps never run. The rest
 of the command runs (the README's ``python3 -m venv ... && pip install -e . && wl-drake compare``
@@ -154,8 +159,12 @@ def _blocks(doc: str, text: str):
         i += 1
         while i < len(lines):
             close = FENCE.match(lines[i])
-            if close and close.group("fence")[0] == fence[0] and len(close.group("fence")) >= len(fence) \
-                    and not close.group("info").strip():
+            if (
+                close
+                and close.group("fence")[0] == fence[0]
+                and len(close.group("fence")) >= len(fence)
+                and not close.group("info").strip()
+            ):
                 break
             body.append(lines[i][indent:] if lines[i][:indent].strip() == "" else lines[i])
             i += 1
@@ -296,8 +305,15 @@ def _run(argv: list[str], folder: Path) -> tuple[subprocess.CompletedProcess | N
     """(the finished process or None after COMMAND_TIMEOUT_S, wall seconds, CPU seconds of the command)."""
     start, cpu = time.perf_counter(), _children_cpu_s()
     try:
-        r = subprocess.run(argv, cwd=folder, env=_environment(), stdin=subprocess.DEVNULL, capture_output=True,
-                           text=True, timeout=COMMAND_TIMEOUT_S)
+        r = subprocess.run(
+            argv,
+            cwd=folder,
+            env=_environment(),
+            stdin=subprocess.DEVNULL,
+            capture_output=True,
+            text=True,
+            timeout=COMMAND_TIMEOUT_S,
+        )
     except subprocess.TimeoutExpired:
         r = None
     return r, time.perf_counter() - start, _children_cpu_s() - cpu
@@ -326,8 +342,10 @@ def run_item(item: DocCommand | DocSnippet, folder: Path) -> str | None:
         written = "" if isinstance(item, DocSnippet) or not item.reduced else f" (reduced form of `{item.text}`)"
         return f"{item.where}: `{shown}`{written} exited {r.returncode} after {seconds:.1f} s:\n{_tail(r)}"
     if cpu > COMMAND_CPU_S:
-        return (f"{item.where}: `{shown}` used {cpu:.0f} s of CPU, more than {COMMAND_CPU_S:g} s: give it a "
-                f"`# test:` reduced form in the doc or list it in NOT_RUN")
+        return (
+            f"{item.where}: `{shown}` used {cpu:.0f} s of CPU, more than {COMMAND_CPU_S:g} s: give it a "
+            f"`# test:` reduced form in the doc or list it in NOT_RUN"
+        )
     return None
 
 
@@ -342,8 +360,11 @@ def test_doc_code_blocks_follow_the_conventions(doc):
     items = extract(doc)
     commands = [c for c in items if isinstance(c, DocCommand)]
     assert commands, f"{doc}: no shell commands found (a fence the parser does not know?)"
-    wrong = [f"{c.where}: `{c.reduced}` is not a reduced form of `{c.text}` (program and subcommand differ)"
-             for c in commands if c.reduced and _program(c.reduced) != _program(c.text)]
+    wrong = [
+        f"{c.where}: `{c.reduced}` is not a reduced form of `{c.text}` (program and subcommand differ)"
+        for c in commands
+        if c.reduced and _program(c.reduced) != _program(c.text)
+    ]
     assert not wrong, "\n".join(wrong)
 
 
@@ -353,8 +374,11 @@ def test_the_docs_hold_a_python_example():
 
 
 def test_not_run_entries_still_match_the_docs():
-    stale = [f"{doc}: {pattern!r}" for doc, pattern, _ in NOT_RUN
-             if not any(re.search(pattern, i.code if isinstance(i, DocSnippet) else i.text) for i in extract(doc))]
+    stale = [
+        f"{doc}: {pattern!r}"
+        for doc, pattern, _ in NOT_RUN
+        if not any(re.search(pattern, i.code if isinstance(i, DocSnippet) else i.text) for i in extract(doc))
+    ]
     assert not stale, "NOT_RUN entries that match nothing any more (remove them):\n" + "\n".join(stale)
 
 
@@ -384,5 +408,7 @@ def test_doc_cli_commands_parse_as_written(doc):
 def test_doc_runs(doc, tmp_path):
     """Every command and snippet of ``doc`` runs, in order, in a fresh folder; all failures reported."""
     failures = [f for f in (run_item(item, tmp_path) for item in extract(doc)) if f]
-    assert not failures, (f"{len(failures)} of {len(extract(doc))} commands/snippets of {doc} failed "
-                          f"(a later one may fail because an earlier one did):\n\n" + "\n\n".join(failures))
+    assert not failures, (
+        f"{len(failures)} of {len(extract(doc))} commands/snippets of {doc} failed "
+        f"(a later one may fail because an earlier one did):\n\n" + "\n\n".join(failures)
+    )

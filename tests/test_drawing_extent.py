@@ -57,12 +57,18 @@ def test_the_shift_s_ground_reaches_every_truck_and_no_unused_pose_is_drawn(monk
 
 def _burden(nl_max_at_5_s: float) -> dict:
     horizons = [5, 10, 20, 40]
+
     def cell(median, spread, top):
         return {"median_s": median, "p5_s": median / spread, "p95_s": median * spread, "max_s": top}
-    return {"horizons": horizons, "controllers": {
-        "nl": {str(h): cell(3e-3 * h / 5, 1.5, nl_max_at_5_s if h == 5 else 2e-2 * h / 5) for h in horizons},
-        "lpv": {str(h): cell(3e-4 * h / 5, 1.3, 1e-3 * h / 5) for h in horizons},
-        "lti": {str(h): cell(3.2e-4 * h / 5, 1.3, 1.1e-3 * h / 5) for h in horizons}}}
+
+    return {
+        "horizons": horizons,
+        "controllers": {
+            "nl": {str(h): cell(3e-3 * h / 5, 1.5, nl_max_at_5_s if h == 5 else 2e-2 * h / 5) for h in horizons},
+            "lpv": {str(h): cell(3e-4 * h / 5, 1.3, 1e-3 * h / 5) for h in horizons},
+            "lti": {str(h): cell(3.2e-4 * h / 5, 1.3, 1.1e-3 * h / 5) for h in horizons},
+        },
+    }
 
 
 def test_the_burden_legend_hides_no_marker():

@@ -40,8 +40,12 @@ def _run(estimator: str, disturbance: KinematicDisturbance, t_final: float = 18.
     scenario = load_scenario("default")
     plan = _straight_plan()
     # The straight test path runs through the default site's pile: no supervisor (it would stop there).
-    settings = CycleSettings(disturbance=disturbance, estimator=EstimatorSettings(kind=estimator),
-                             mpc=MpcSettings(obstacle_rows=False), supervisor=SupervisorSettings(enabled=False))
+    settings = CycleSettings(
+        disturbance=disturbance,
+        estimator=EstimatorSettings(kind=estimator),
+        mpc=MpcSettings(obstacle_rows=False),
+        supervisor=SupervisorSettings(enabled=False),
+    )
     diagram, systems = build_loading_cycle(scenario, plan, controller="lpv", plant="kinematic", settings=settings)
     sim = Simulator(diagram)
     root = sim.get_mutable_context()
@@ -102,10 +106,18 @@ def test_estimator_ports_and_no_feedthrough_from_nothing(name):
     from wl_drake.control import shipped_model
 
     p = VehicleParams()
-    model = (ActuatorModel.lag(0.5, TS),) * 2 if name == "lag" else tuple(
-        ActuatorModel.identified(shipped_model().state(loaded), TS) for loaded in (True, False))
+    model = (
+        (ActuatorModel.lag(0.5, TS),) * 2
+        if name == "lag"
+        else tuple(ActuatorModel.identified(shipped_model().state(loaded), TS) for loaded in (True, False))
+    )
     est = DisturbanceEstimator(model, p, TS, 20.0)
-    assert [est.get_input_port(i).get_name() for i in range(est.num_input_ports())] == ["state", "speed", "u_cmd", "plan"]
+    assert [est.get_input_port(i).get_name() for i in range(est.num_input_ports())] == [
+        "state",
+        "speed",
+        "u_cmd",
+        "plan",
+    ]
     assert est.GetOutputPort("estimate").size() == model[0].m + 3
 
 
@@ -116,17 +128,33 @@ def test_estimator_settings_are_validated():
         EstimatorSettings(measurement_std=[0.02, 0.02, 0.0, 0.005, 0.05]).validate()
 
 
-@pytest.mark.parametrize("value,message", [
-    ("foo", "mpc.prediction_model: must be one of auto, lag, none, identified or a path to a model.json, got 'foo'"),
-    ("{tmp}/missing.json", "missing.json: identified model not found"),
-    ("{tmp}/bad.json", "empty.speed.damping: must be > 0, got -1.0"),
-])
+@pytest.mark.parametrize(
+    "value,message",
+    [
+        (
+            "foo",
+            "mpc.prediction_model: must be one of auto, lag, none, identified or a path to a model.json, got 'foo'",
+        ),
+        ("{tmp}/missing.json", "missing.json: identified model not found"),
+        ("{tmp}/bad.json", "empty.speed.damping: must be > 0, got -1.0"),
+    ],
+)
 def test_cli_refuses_a_bad_prediction_model(value, message, tmp_path, default_plan_file, capsys):
     from wl_drake.cli import main
 
     (tmp_path / "bad.json").write_text('{"empty": {"speed": {"damping": -1}}}')
-    code = main(["run", "--plan", default_plan_file, "--prediction-model", value.format(tmp=tmp_path),
-                 "--out", str(tmp_path / "out"), "--quiet"])
+    code = main(
+        [
+            "run",
+            "--plan",
+            default_plan_file,
+            "--prediction-model",
+            value.format(tmp=tmp_path),
+            "--out",
+            str(tmp_path / "out"),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2
     assert message in err and "Traceback" not in err
@@ -140,8 +168,23 @@ def test_cli_runs_with_a_model_json_of_identify(tmp_path, default_plan_file, cap
     model = tmp_path / "model.json"
     model.write_text(SHIPPED_MODEL.read_text())
     out = tmp_path / "out"
-    assert main(["run", "--plan", default_plan_file, "--prediction-model", str(model), "--estimator", "kf",
-                 "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--plan",
+                default_plan_file,
+                "--prediction-model",
+                str(model),
+                "--estimator",
+                "kf",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     import json
 
     metrics = json.loads((out / "metrics.json").read_text())

@@ -21,8 +21,9 @@ def _drawn(fig):
 
 @pytest.fixture(scope="module")
 def lpv_run(default_scenario, default_plan):
-    result, _ = run_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
-                          settings=CycleSettings(), quiet=True)
+    result, _ = run_cycle(
+        default_scenario, default_plan, controller="lpv", plant="kinematic", settings=CycleSettings(), quiet=True
+    )
     return result
 
 
@@ -36,8 +37,11 @@ def test_commands_legends_cover_no_data(lpv_run, default_plan):
         for line in ax.get_lines():
             xy = ax.transData.transform(np.column_stack(line.get_data()).astype(float))
             xy = xy[np.all(np.isfinite(xy), axis=1)]
-            inside += int(np.count_nonzero((xy[:, 0] >= box.x0) & (xy[:, 0] <= box.x1)
-                                           & (xy[:, 1] >= box.y0) & (xy[:, 1] <= box.y1)))
+            inside += int(
+                np.count_nonzero(
+                    (xy[:, 0] >= box.x0) & (xy[:, 0] <= box.x1) & (xy[:, 1] >= box.y0) & (xy[:, 1] <= box.y1)
+                )
+            )
         assert inside == 0, f"{ax.get_title()}: {inside} data points under the legend"
 
 
@@ -46,8 +50,15 @@ def _rows(rng):
     for c in ("lpv", "lti", "nl"):
         for i in range(30):
             mean = float(rng.uniform(0.05, 0.4))
-            rows.append({"controller": c, "run": i, "status": "completed", "mean_abs_tracking_error_m": mean,
-                         "max_tracking_error_m": float(rng.uniform(0.2, 3.0))})
+            rows.append(
+                {
+                    "controller": c,
+                    "run": i,
+                    "status": "completed",
+                    "mean_abs_tracking_error_m": mean,
+                    "max_tracking_error_m": float(rng.uniform(0.2, 3.0)),
+                }
+            )
     return rows
 
 

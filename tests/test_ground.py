@@ -77,17 +77,20 @@ def test_the_section_loads_and_is_described(tmp_path):
     assert edge.ground.gradient() == (-0.3, 0.3)
 
 
-@pytest.mark.parametrize("ground, where, problem", [
-    ({"slope_x": 0.31}, "ground.slope_x", "must be in [-0.3, 0.3], got 0.31"),
-    ({"slope_y": -1.0}, "ground.slope_y", "must be in [-0.3, 0.3], got -1.0"),
-    ({"slope_x": "5 %"}, "ground.slope_x", "expected a number, got string '5 %'"),
-    ({"slope_x": True}, "ground.slope_x", "expected a number, got boolean true"),
-    ({"slope_x": float("nan")}, "ground.slope_x", "expected a finite number"),
-    ({"slope_x": [0.1]}, "ground.slope_x", "expected a number"),
-    ({"slope_z": 0.1}, "ground.slope_z", "unknown field; did you mean 'slope_y'?"),
-    ({"grade": 0.1}, "ground.grade", "unknown field; allowed: slope_x, slope_y"),
-    (0.05, "ground", "expected a mapping, got float 0.05"),
-])
+@pytest.mark.parametrize(
+    "ground, where, problem",
+    [
+        ({"slope_x": 0.31}, "ground.slope_x", "must be in [-0.3, 0.3], got 0.31"),
+        ({"slope_y": -1.0}, "ground.slope_y", "must be in [-0.3, 0.3], got -1.0"),
+        ({"slope_x": "5 %"}, "ground.slope_x", "expected a number, got string '5 %'"),
+        ({"slope_x": True}, "ground.slope_x", "expected a number, got boolean true"),
+        ({"slope_x": float("nan")}, "ground.slope_x", "expected a finite number"),
+        ({"slope_x": [0.1]}, "ground.slope_x", "expected a number"),
+        ({"slope_z": 0.1}, "ground.slope_z", "unknown field; did you mean 'slope_y'?"),
+        ({"grade": 0.1}, "ground.grade", "unknown field; allowed: slope_x, slope_y"),
+        (0.05, "ground", "expected a mapping, got float 0.05"),
+    ],
+)
 def test_bad_ground_values_are_refused_naming_the_field(tmp_path, ground, where, problem):
     path = _site(tmp_path, ground)
     with pytest.raises(ScenarioError) as e:

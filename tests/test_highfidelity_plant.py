@@ -81,9 +81,7 @@ def test_ports_are_named_with_the_documented_sizes():
 
 
 def test_params_load_from_yaml():
-    params = yaml_load_typed(
-        schema=HighFidelityParams, data="{slip: false, seed: 3, mass: {payload_mass: 5000.0}}"
-    )
+    params = yaml_load_typed(schema=HighFidelityParams, data="{slip: false, seed: 3, mass: {payload_mass: 5000.0}}")
     assert params.slip is False and params.seed == 3 and params.mass.payload_mass == 5000.0
     assert params.tire.friction_coefficient == HighFidelityParams().tire.friction_coefficient
 
@@ -98,22 +96,44 @@ def _with(group: str, **changes) -> HighFidelityParams:
 
 # (case id, parameters, expected message regex): validate_tree names the whole field path.
 BAD_PARAMS = [
-    pytest.param(_with("steering", time_constant=-1.0), r"^settings: steering\.time_constant: must be > 0",
-                 id="steering-time-constant-negative"),
-    pytest.param(_with("mass", rear_body_mass=0.0), r"^settings: mass\.rear_body_mass: must be > 0, got 0\.0$",
-                 id="mass-rear-body-zero"),
-    pytest.param(_with("mass", payload_mass=-30000.0), r"^settings: mass\.payload_mass: must be >= 0, got -30000\.0$",
-                 id="mass-payload-negative"),
-    pytest.param(_with("tire", friction_coefficient=float("inf")),
-                 r"^settings: tire\.friction_coefficient: must be a finite number, got inf$", id="tire-friction-inf"),
-    pytest.param(_with("drivetrain", wheel_power=1e-9), r"^settings: drivetrain\.wheel_power: must be >= 1e-06",
-                 id="drivetrain-power-subnormal"),
-    pytest.param(_with("ground", slope_wavelength_max=5.0),
-                 r"^settings: ground\.slope_wavelength_max: must be >= slope_wavelength_min$",
-                 id="ground-wavelengths-crossed"),
-    pytest.param(_with("ground", slope_modes=-1), r"^settings: ground\.slope_modes: must be >= 0, got -1$",
-                 id="ground-slope-modes-negative"),
-    pytest.param(_with("noise", period=0.0), r"^settings: noise\.period: must be > 0, got 0\.0$", id="noise-period-zero"),
+    pytest.param(
+        _with("steering", time_constant=-1.0),
+        r"^settings: steering\.time_constant: must be > 0",
+        id="steering-time-constant-negative",
+    ),
+    pytest.param(
+        _with("mass", rear_body_mass=0.0),
+        r"^settings: mass\.rear_body_mass: must be > 0, got 0\.0$",
+        id="mass-rear-body-zero",
+    ),
+    pytest.param(
+        _with("mass", payload_mass=-30000.0),
+        r"^settings: mass\.payload_mass: must be >= 0, got -30000\.0$",
+        id="mass-payload-negative",
+    ),
+    pytest.param(
+        _with("tire", friction_coefficient=float("inf")),
+        r"^settings: tire\.friction_coefficient: must be a finite number, got inf$",
+        id="tire-friction-inf",
+    ),
+    pytest.param(
+        _with("drivetrain", wheel_power=1e-9),
+        r"^settings: drivetrain\.wheel_power: must be >= 1e-06",
+        id="drivetrain-power-subnormal",
+    ),
+    pytest.param(
+        _with("ground", slope_wavelength_max=5.0),
+        r"^settings: ground\.slope_wavelength_max: must be >= slope_wavelength_min$",
+        id="ground-wavelengths-crossed",
+    ),
+    pytest.param(
+        _with("ground", slope_modes=-1),
+        r"^settings: ground\.slope_modes: must be >= 0, got -1$",
+        id="ground-slope-modes-negative",
+    ),
+    pytest.param(
+        _with("noise", period=0.0), r"^settings: noise\.period: must be > 0, got 0\.0$", id="noise-period-zero"
+    ),
     pytest.param(_with("", seed=-1), r"^settings: seed: must be >= 0, got -1$", id="seed-negative"),
 ]
 
@@ -223,8 +243,10 @@ def test_steady_cornering_slip_matches_the_tire_law():
     plant = HighFidelityWheelLoader(vehicle=VEHICLE, params=params, payload_until_s=EMPTY)
     N_r, _ = plant.normal_loads(10.0)
     tire = params.tire
-    C = tire.cornering_coefficient * tire.cornering_reference_load * (N_r / tire.cornering_reference_load) ** (
-        tire.cornering_load_exponent
+    C = (
+        tire.cornering_coefficient
+        * tire.cornering_reference_load
+        * (N_r / tire.cornering_reference_load) ** (tire.cornering_load_exponent)
     )
     mu_N = tire.friction_coefficient * N_r
     expected = -v * (mu_N / C) * math.atanh(N_r / GRAVITY * a_y / mu_N)
@@ -240,8 +262,10 @@ def test_payload_slows_the_speed_response_by_the_mass_ratio():
     # a = (F - c_rr m g) / M with M = m + m_rot, below every traction limit.
     params = ideal()
     force = 30_000.0
-    runs = {name: run(params, [0.0], [[force, 0.0]], 4.0, payload_until_s=until, log_period=0.01)
-            for name, until in (("empty", EMPTY), ("loaded", LOADED))}
+    runs = {
+        name: run(params, [0.0], [[force, 0.0]], 4.0, payload_until_s=until, log_period=0.01)
+        for name, until in (("empty", EMPTY), ("loaded", LOADED))
+    }
     for name, payload in (("empty", 0.0), ("loaded", params.mass.payload_mass)):
         r = runs[name]
         i3, i4 = np.searchsorted(r.time, [3.0, 4.0])
@@ -278,8 +302,16 @@ def saturating_run():
 
 def test_saturating_commands_stay_finite(saturating_run):
     _, r = saturating_run
-    for name in ("true_state", "state", "true_speed", "speed", "articulation_rate", "traction_force",
-                 "brake_force", "slip_velocities"):
+    for name in (
+        "true_state",
+        "state",
+        "true_speed",
+        "speed",
+        "articulation_rate",
+        "traction_force",
+        "brake_force",
+        "slip_velocities",
+    ):
         assert np.all(np.isfinite(getattr(r, name))), name
     assert np.max(np.abs(r.true_speed)) > 3.0  # it did drive hard both ways
 
@@ -291,11 +323,13 @@ def test_actuator_limits_hold_under_saturating_commands(saturating_run):
     assert np.max(np.abs(r.articulation_rate)) > 0.99 * steer.max_rate
     assert np.max(np.abs(r.true_state[:, 3])) <= steer.stop_angle + 1e-9
     weight = GRAVITY * (params.mass.operating_mass + r.payload_mass)
-    limit = np.minimum.reduce([
-        np.full_like(weight, drive.max_traction_force),
-        mu * weight,
-        drive.wheel_power / np.maximum(np.abs(r.true_speed), drive.power_speed_floor),
-    ])
+    limit = np.minimum.reduce(
+        [
+            np.full_like(weight, drive.max_traction_force),
+            mu * weight,
+            drive.wheel_power / np.maximum(np.abs(r.true_speed), drive.power_speed_floor),
+        ]
+    )
     assert np.all(np.abs(r.traction_force) <= limit * (1 + 1e-12))
     # The friction limit and the power limit each bound the force somewhere in the run.
     assert np.any(np.abs(r.traction_force) > 0.999 * mu * weight)
@@ -342,8 +376,15 @@ def test_measurement_noise_has_the_configured_spread_and_true_outputs_none():
     params = HighFidelityParams(measurement_noise=True)
     r = run(params, [0.0], [[0.0, 0.0]], 20.0, log_period=params.noise.period)
     error = np.column_stack([r.state - r.true_state, r.speed - r.true_speed])
-    sigma = np.array([params.noise.position, params.noise.position, params.noise.heading,
-                      params.noise.articulation, params.noise.speed])
+    sigma = np.array(
+        [
+            params.noise.position,
+            params.noise.position,
+            params.noise.heading,
+            params.noise.articulation,
+            params.noise.speed,
+        ]
+    )
     # ~2000 independent samples: the sample std is within ~2 % (1 / sqrt(2 n)) of sigma; 10 % is safe.
     assert np.std(error, axis=0) == pytest.approx(sigma, rel=0.1)
     assert np.abs(np.mean(error, axis=0)) == pytest.approx(np.zeros(5), abs=0.15 * sigma.max())

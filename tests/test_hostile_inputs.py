@@ -44,37 +44,86 @@ pytestmark = pytest.mark.system
 
 DEFAULT_DOC = json.loads(default_scenario_path().read_text())
 
-EXTREME_FLOATS = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1.7976931348623157e308, -0.0, 0.0,
-                  5e-324, -5e-324, 1e-300, 2.0**53 + 1, 0.1]
+EXTREME_FLOATS = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    1e308,
+    -1e308,
+    1.7976931348623157e308,
+    -0.0,
+    0.0,
+    5e-324,
+    -5e-324,
+    1e-300,
+    2.0**53 + 1,
+    0.1,
+]
 """Floats that break naive arithmetic: non-finite, overflow on the next operation, signed
 zero, subnormals, beyond exact integers."""
 
 # Field names seen in the schema, so that "added" keys are often plausible typos or misplaced fields.
-SCHEMA_KEYS = ["name", "vehicle", "loading_pose", "unloading_pose", "obstacles", "safety_distance", "planner",
-               "L_f", "L_r", "v_max", "gdot_max", "gamma_max", "a_max", "gddot_max", "width", "rear_overhang",
-               "front_overhang", "center", "size", "yaw", "N", "Ts", "l_f", "Name", "obstacle", ""]
+SCHEMA_KEYS = [
+    "name",
+    "vehicle",
+    "loading_pose",
+    "unloading_pose",
+    "obstacles",
+    "safety_distance",
+    "planner",
+    "L_f",
+    "L_r",
+    "v_max",
+    "gdot_max",
+    "gamma_max",
+    "a_max",
+    "gddot_max",
+    "width",
+    "rear_overhang",
+    "front_overhang",
+    "center",
+    "size",
+    "yaw",
+    "N",
+    "Ts",
+    "l_f",
+    "Name",
+    "obstacle",
+    "",
+]
 
 # No lone surrogates: the documents are also written to UTF-8 files.
 _text = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12)
-_scalars = (st.none() | st.booleans() | st.integers() | st.integers(min_value=-(10**40), max_value=10**40)
-            | st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(EXTREME_FLOATS) | _text)
+_scalars = (
+    st.none()
+    | st.booleans()
+    | st.integers()
+    | st.integers(min_value=-(10**40), max_value=10**40)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.sampled_from(EXTREME_FLOATS)
+    | _text
+)
 json_values = st.recursive(
     _scalars,
-    lambda inner: st.lists(inner, max_size=6) | st.dictionaries(st.sampled_from(SCHEMA_KEYS) | _text, inner, max_size=5),
+    lambda inner: (
+        st.lists(inner, max_size=6) | st.dictionaries(st.sampled_from(SCHEMA_KEYS) | _text, inner, max_size=5)
+    ),
     max_leaves=12,
 )
 """Random JSON-like values (plus nan/inf, which JSON lacks but YAML has)."""
 
 # Factories, not values: a mutation must never alter an object shared between examples.
-huge_values = st.sampled_from([
-    lambda: [1.0] * 100_000,                          # a pose or size of 10^5 numbers
-    lambda: "x" * 1_000_000,                          # a 1 MB name
-    lambda: 10**400,                                  # an int no float can hold
-    lambda: 10**300,                                  # an int that is a float only just (1e300)
-    lambda: 2**63,                                    # just past int64 (Drake's int fields)
-    lambda: [[1e308, 1e308]] * 3,
-    lambda: {"k" * 1000: 1},
-]).map(lambda make: make())
+huge_values = st.sampled_from(
+    [
+        lambda: [1.0] * 100_000,  # a pose or size of 10^5 numbers
+        lambda: "x" * 1_000_000,  # a 1 MB name
+        lambda: 10**400,  # an int no float can hold
+        lambda: 10**300,  # an int that is a float only just (1e300)
+        lambda: 2**63,  # just past int64 (Drake's int fields)
+        lambda: [[1e308, 1e308]] * 3,
+        lambda: {"k" * 1000: 1},
+    ]
+).map(lambda make: make())
 
 
 def _paths(node, prefix=()):
@@ -111,9 +160,12 @@ def _covering_obstacle(doc, draw):
     except ScenarioError:  # pragma: no cover - the default document is valid
         point = (0.0, 0.0)
     size = draw(st.sampled_from([0.1, 1.0, 5.0, 1e308]))
-    return {"name": draw(st.sampled_from(["pile", "cover", "truck"])),
-            "center": [float(point[0]) + draw(st.floats(-0.5, 0.5)), float(point[1])],
-            "size": [size, size], "yaw": draw(st.sampled_from([0.0, 0.3, -0.0, 1e308]))}
+    return {
+        "name": draw(st.sampled_from(["pile", "cover", "truck"])),
+        "center": [float(point[0]) + draw(st.floats(-0.5, 0.5)), float(point[1])],
+        "size": [size, size],
+        "yaw": draw(st.sampled_from([0.0, 0.3, -0.0, 1e308])),
+    }
 
 
 @st.composite
@@ -130,8 +182,10 @@ def mutated_documents(draw, max_mutations=4):
         if op == "obstacles" and isinstance(doc.get("obstacles"), list):
             # Many obstacles (far away, valid) or one repeated name.
             k = draw(st.sampled_from([2, 500]))
-            doc["obstacles"] += [{"name": f"rock{i}" if k > 2 else "pile", "center": [100.0 + 3 * i, -50.0],
-                                  "size": [1.0, 1.0]} for i in range(k)]
+            doc["obstacles"] += [
+                {"name": f"rock{i}" if k > 2 else "pile", "center": [100.0 + 3 * i, -50.0], "size": [1.0, 1.0]}
+                for i in range(k)
+            ]
             continue
         if op == "add":
             containers = [()] + [p for p in paths if isinstance(_get(doc, p), dict)]
@@ -217,9 +271,29 @@ def scenario_texts(draw):
         return text[: draw(st.integers(0, len(text)))]
     if form == "splice":
         i = draw(st.integers(0, len(text)))
-        return text[:i] + draw(st.sampled_from(["\t", ": :", "- [", "{", "&a", "*a", "!!python/object:os.system",
-                                                "\x00", "\x07", "%YAML 1.1\n", "---\n", "\ufeff",
-                                                "\u00e9"])) + text[i:]
+        return (
+            text[:i]
+            + draw(
+                st.sampled_from(
+                    [
+                        "\t",
+                        ": :",
+                        "- [",
+                        "{",
+                        "&a",
+                        "*a",
+                        "!!python/object:os.system",
+                        "\x00",
+                        "\x07",
+                        "%YAML 1.1\n",
+                        "---\n",
+                        "\ufeff",
+                        "\u00e9",
+                    ]
+                )
+            )
+            + text[i:]
+        )
     return text
 
 
@@ -238,13 +312,21 @@ def test_scenario_files_load_or_fail_in_one_line(text):
 # ea2a242): float(10**400) raises OverflowError, which the validator used to let out; PyYAML's reader
 # rejects NUL when the loader is created, which used to happen outside the try.
 BAD_SCENARIOS = [
-    pytest.param(yaml.safe_dump(DEFAULT_DOC, sort_keys=False) + "safety_distance: 2.0\n",
-                 r"safety_distance: duplicate key \(line \d+ and line \d+\)", id="duplicate-key-names-both-lines"),
-    pytest.param({**copy.deepcopy(DEFAULT_DOC), "safety_distance": 10**400},
-                 r"^<dict>: safety_distance: expected a finite number, got an integer of 401 digits$",
-                 id="int-beyond-the-float-range"),
-    pytest.param(yaml.safe_dump(DEFAULT_DOC, sort_keys=False).replace("name: default", "name: de\x00fault"),
-                 r"site\.yaml: not valid YAML or JSON", id="forbidden-nul-character"),
+    pytest.param(
+        yaml.safe_dump(DEFAULT_DOC, sort_keys=False) + "safety_distance: 2.0\n",
+        r"safety_distance: duplicate key \(line \d+ and line \d+\)",
+        id="duplicate-key-names-both-lines",
+    ),
+    pytest.param(
+        {**copy.deepcopy(DEFAULT_DOC), "safety_distance": 10**400},
+        r"^<dict>: safety_distance: expected a finite number, got an integer of 401 digits$",
+        id="int-beyond-the-float-range",
+    ),
+    pytest.param(
+        yaml.safe_dump(DEFAULT_DOC, sort_keys=False).replace("name: default", "name: de\x00fault"),
+        r"site\.yaml: not valid YAML or JSON",
+        id="forbidden-nul-character",
+    ),
 ]
 
 
@@ -340,14 +422,20 @@ def _moved(doc: dict, *, shift=(0.0, 0.0), turn: float = 0.0, mirror: bool = Fal
 HOSTILE_SITES = {
     # A 3 m wall across the middle of the straight line from the loading to the unloading
     # pose, perpendicular to it; the way round is to the west (towards the pile it is too narrow).
-    "gap": _site(obstacles=DEFAULT_DOC["obstacles"] + [
-        {"name": "wall", "center": [1.85, 3.25], "size": [3.0, 0.6], "yaw": math.atan2(6.5, 3.7) - math.pi / 2},
-    ]),
+    "gap": _site(
+        obstacles=DEFAULT_DOC["obstacles"]
+        + [{"name": "wall", "center": [1.85, 3.25], "size": [3.0, 0.6], "yaw": math.atan2(6.5, 3.7) - math.pi / 2}]
+    ),
     # Three steps per half: far too few to turn around.
     "tiny_N": _site(planner={"N": 3, "Ts": 0.2}),
     # The truck 60 m up the road (the pose must keep its clearances: move the truck too).
-    "far_truck": _site(unloading_pose=[3.7, 60.0, math.pi / 2, 0.0], obstacles=[
-        DEFAULT_DOC["obstacles"][0], {"name": "truck", "center": [3.7, 65.7], "size": [9.0, 2.6], "yaw": math.pi}]),
+    "far_truck": _site(
+        unloading_pose=[3.7, 60.0, math.pi / 2, 0.0],
+        obstacles=[
+            DEFAULT_DOC["obstacles"][0],
+            {"name": "truck", "center": [3.7, 65.7], "size": [9.0, 2.6], "yaw": math.pi},
+        ],
+    ),
     # The default site mirrored: the cycle turns right instead of left.
     "mirrored": _moved(DEFAULT_DOC, mirror=True),
     # Turned by 2.5 rad: the unloading heading is 4.07 rad, beyond pi (written unwrapped).
@@ -384,10 +472,13 @@ def test_every_hostile_site_has_a_stated_outcome():
     assert PLANS in HOSTILE_SITE_OUTCOMES.values()  # some must plan, not only fail
 
 
-@pytest.mark.parametrize("name, expected", [
-    pytest.param(name, expected, id=name, marks=[pytest.mark.slow] if name in _SLOW_SITES else [])
-    for name, expected in sorted(HOSTILE_SITE_OUTCOMES.items())
-])
+@pytest.mark.parametrize(
+    "name, expected",
+    [
+        pytest.param(name, expected, id=name, marks=[pytest.mark.slow] if name in _SLOW_SITES else [])
+        for name, expected in sorted(HOSTILE_SITE_OUTCOMES.items())
+    ],
+)
 def test_hostile_site_has_its_stated_outcome(name, expected):
     """In process with a 200-iteration limit (the CLI has no flag for it), so each case is a
     few seconds: a site that must plan gives a plan that verifies against the site; one that must
@@ -481,8 +572,16 @@ def test_plan_that_is_not_a_plan_is_one_line(tmp_path, content):
 
 @pytest.mark.parametrize("command", ["run", "sweep"])
 def test_plan_of_another_scenario_is_one_line(tmp_path, default_plan_file, command):
-    r = _run_cli(*OUT_COMMANDS[command], "--scenario", "quarry", "--plan", default_plan_file,
-                 "--out", str(tmp_path / "o"), "--quiet")
+    r = _run_cli(
+        *OUT_COMMANDS[command],
+        "--scenario",
+        "quarry",
+        "--plan",
+        default_plan_file,
+        "--out",
+        str(tmp_path / "o"),
+        "--quiet",
+    )
     _assert_clean_exit_2(r)
     assert "plan was made for scenario 'default'" in r.stderr
 

@@ -60,8 +60,16 @@ def test_model_simulation_is_exact_for_a_step():
     tau = np.clip(t - 1.0 - 0.005 - speed.dead_time, 0.0, None)
     wd = speed.natural_frequency * math.sqrt(1 - speed.damping**2)
     phase = math.acos(speed.damping)
-    closed = 1.2 * 1.5 * (1 - np.exp(-speed.damping * speed.natural_frequency * tau)
-                          * np.sin(wd * tau + phase) / math.sqrt(1 - speed.damping**2))
+    closed = (
+        1.2
+        * 1.5
+        * (
+            1
+            - np.exp(-speed.damping * speed.natural_frequency * tau)
+            * np.sin(wd * tau + phase)
+            / math.sqrt(1 - speed.damping**2)
+        )
+    )
     assert np.max(np.abs(speed_response(speed, t, u) - closed)) < 1e-3
     servo = ArticulationModel(time_constant=0.2, rate_limit=1.0)  # the limit clips 1.5 to 1.0
     tau = np.clip(t - 1.005, 0.0, None)
@@ -162,7 +170,8 @@ def test_shipped_model_matches_a_reidentification(highfidelity):
         assert ours.articulation.time_constant == pytest.approx(theirs.articulation.time_constant, rel=0.02)
         assert ours.articulation.rate_limit == pytest.approx(theirs.articulation.rate_limit, rel=0.02)
         assert ours.quality.speed_variance_explained == pytest.approx(
-            theirs.quality.speed_variance_explained, abs=0.005)
+            theirs.quality.speed_variance_explained, abs=0.005
+        )
 
 
 def test_model_json_round_trips_through_the_strict_loader(highfidelity, tmp_path):

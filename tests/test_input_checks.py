@@ -60,9 +60,15 @@ def test_an_iteration_limit_beyond_int32_is_refused_by_the_parser(tmp_path, caps
     assert not (tmp_path / "p").exists()
 
 
-@pytest.mark.parametrize("argv", [["run", "--seed", "3000000000"], ["burden", "--horizons", "5", "2147483648"],
-                                  ["operate", "--cycles", "1", "--max-iterations", "2147483648"]],
-                         ids=["seed", "horizons", "shift-iterations"])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--seed", "3000000000"],
+        ["burden", "--horizons", "5", "2147483648"],
+        ["operate", "--cycles", "1", "--max-iterations", "2147483648"],
+    ],
+    ids=["seed", "horizons", "shift-iterations"],
+)
 def test_every_integer_option_is_within_int32(argv, tmp_path, capsys):
     assert "must be <= 2147483647 (a 32-bit integer)" in _parser_error([*argv, "--out", str(tmp_path / "o")], capsys)
 
@@ -94,8 +100,10 @@ def test_a_tipping_payload_is_a_one_line_error_naming_the_field(tmp_path, capsys
 
 
 def test_a_tipping_payload_is_refused_when_the_loop_is_built_too(default_scenario, default_plan):
-    for group, path in (("highfidelity", "highfidelity.mass.payload_mass"),
-                        ("multibody", "multibody.bodies.payload_mass")):
+    for group, path in (
+        ("highfidelity", "highfidelity.mass.payload_mass"),
+        ("multibody", "multibody.bodies.payload_mass"),
+    ):
         settings = CycleSettings()
         target = settings.highfidelity.mass if group == "highfidelity" else settings.multibody.bodies
         target.payload_mass = 50_000.0
@@ -135,8 +143,9 @@ def test_the_wall_time_guard_does_not_change_a_run(default_scenario, default_pla
 
 def test_the_wall_time_guard_ends_a_shift_cycle(default_scenario, default_plan, tmp_path, monkeypatch):
     # The cycle's plan is the offline plan (planning it would cost a minute): the guard is the runner's.
-    monkeypatch.setattr(shift_driver, "plan_shift_cycle",
-                        lambda scenario, *a, **k: CyclePlan(default_plan, scenario, knots=(100, 100)))
+    monkeypatch.setattr(
+        shift_driver, "plan_shift_cycle", lambda scenario, *a, **k: CyclePlan(default_plan, scenario, knots=(100, 100))
+    )
     settings = CycleSettings(wall_time_guard=WallTimeGuard(factor=0.0, floor_s=0.0))
     settings.replan.extra_knots = [25, 50]
     job = ShiftJob(default_scenario, [site_truck_pose(default_scenario)], "lpv", "kinematic", settings)
@@ -151,8 +160,24 @@ def test_the_wall_time_guard_ends_a_shift_cycle(default_scenario, default_plan, 
 def test_a_corrupt_shift_state_is_a_one_line_error_naming_it(content, tmp_path, capsys):
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / STATE_NAME).write_bytes(content)
-    code, line = run_main(["operate", "--cycles", "1", "--plant", "kinematic", "--truck-region", "2", "5", "11", "14",
-                           "--resume", "--out", tmp_path / "o"], capsys)
+    code, line = run_main(
+        [
+            "operate",
+            "--cycles",
+            "1",
+            "--plant",
+            "kinematic",
+            "--truck-region",
+            "2",
+            "5",
+            "11",
+            "14",
+            "--resume",
+            "--out",
+            tmp_path / "o",
+        ],
+        capsys,
+    )
     assert code == 2 and f"{tmp_path / 'o' / STATE_NAME}: not a shift state" in line and "truncated or corrupt" in line
 
 
@@ -172,8 +197,11 @@ def test_a_resume_with_another_setting_names_it(default_scenario, tmp_path):
     save_object(ShiftState(saved.fingerprint(1), 1, None, None, None, None, saved.identity(1)), tmp_path / STATE_NAME)
     other = dataclasses.replace(saved, settings=CycleSettings())
     other.settings.mpc.horizon = 15
-    with pytest.raises(UserError, match=r"--resume: settings mpc\.horizon differs .*\(settings\.mpc\.horizon: 10 "
-                                        r"there, 15 now\)"):
+    with pytest.raises(
+        UserError,
+        match=r"--resume: settings mpc\.horizon differs .*\(settings\.mpc\.horizon: 10 "
+        r"there, 15 now\)",
+    ):
         run_shift(other, tmp_path, resume=True)
     with pytest.raises(UserError, match=r"--resume: --controller differs .*\"lpv\" there, \"nl\" now"):
         run_shift(dataclasses.replace(saved, controller="nl"), tmp_path, resume=True)
@@ -184,16 +212,29 @@ def test_a_resume_with_another_setting_names_it(default_scenario, tmp_path):
 
 def test_a_truck_pose_beyond_the_site_cap_is_refused_at_load_and_leaves_no_folder(tmp_path, capsys):
     (tmp_path / "poses.yaml").write_text("poses: [{x: 1e300, y: 18, yaw: 3.2}]\n")
-    code, line = run_main(["operate", "--cycles", "1", "--plant", "kinematic", "--truck-poses", tmp_path / "poses.yaml",
-                           "--out", tmp_path / "o"], capsys)
+    code, line = run_main(
+        [
+            "operate",
+            "--cycles",
+            "1",
+            "--plant",
+            "kinematic",
+            "--truck-poses",
+            tmp_path / "poses.yaml",
+            "--out",
+            tmp_path / "o",
+        ],
+        capsys,
+    )
     assert code == 2 and "poses.yaml: poses[0].x: must be within +-1e+06" in line
     assert not (tmp_path / "o").exists()
 
 
 def test_a_truck_pose_out_of_reach_is_skipped_without_planning(default_scenario):
     x0 = initial_state(default_scenario, CycleSettings())
-    cp = plan_shift_cycle(default_scenario, TruckPose(1e6, 18.0, 3.2), x0, 0.0, cfg=PlannerOptions(),
-                          settings=ShiftSettings())
+    cp = plan_shift_cycle(
+        default_scenario, TruckPose(1e6, 18.0, 3.2), x0, 0.0, cfg=PlannerOptions(), settings=ShiftSettings()
+    )
     assert cp.plan is None and cp.confirmed_unreachable and cp.attempts == 0
     assert "pile_to_truck spans 1e+06 m, beyond the" in cp.reason
 
@@ -205,13 +246,17 @@ def _edit_plan(path, edit):
     return path
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda d: d.pop("scenario"), "not a plan file (scenario: missing required field)"),
-    (lambda d: d["halves"][0].pop("x"), "not a plan file (halves[0].x: missing required field)"),
-    (lambda d: d["halves"][0]["t"].__setitem__(3, 1e300), "halves[0].t[3]: must be within +-1e+06"),
-    (lambda d: d.__setitem__("N", "100"), "N: expected an integer, got string '100'"),
-    (lambda d: d["halves"][1].__setitem__("colour", "red"), "halves[1].colour: unknown field"),
-], ids=["no-scenario", "no-x", "huge-time", "string-N", "unknown-field"])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda d: d.pop("scenario"), "not a plan file (scenario: missing required field)"),
+        (lambda d: d["halves"][0].pop("x"), "not a plan file (halves[0].x: missing required field)"),
+        (lambda d: d["halves"][0]["t"].__setitem__(3, 1e300), "halves[0].t[3]: must be within +-1e+06"),
+        (lambda d: d.__setitem__("N", "100"), "N: expected an integer, got string '100'"),
+        (lambda d: d["halves"][1].__setitem__("colour", "red"), "halves[1].colour: unknown field"),
+    ],
+    ids=["no-scenario", "no-x", "huge-time", "string-N", "unknown-field"],
+)
 def test_a_damaged_plan_file_names_what_is_missing_or_wrong(edit, words, default_plan, tmp_path):
     path = _edit_plan(default_plan.save(tmp_path / "plan.json"), edit)
     with pytest.raises(UserError) as e:

@@ -50,8 +50,14 @@ def _default_dispositions() -> None:
 
 
 def _start(argv, stdout) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "wl_drake", *map(str, argv)], stdout=stdout, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, preexec_fn=_default_dispositions)
+    return subprocess.Popen(
+        [sys.executable, "-m", "wl_drake", *map(str, argv)],
+        stdout=stdout,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_default_dispositions,
+    )
 
 
 def _run_to_the_end(argv, tmp_path) -> None:
@@ -88,8 +94,11 @@ def _interrupt(argv, marker: str, sig: int, tmp_path) -> tuple[int, list[str]]:
 
 def _hashes(folder: Path) -> dict[str, str]:
     """sha256 of every file under ``folder``, hidden ones too."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def _check_ended_as_interrupted(code: int, lines: list[str], sig: int) -> None:
@@ -111,8 +120,9 @@ def earlier_run(default_plan_file, tmp_path_factory) -> Path:
 def earlier_compare(default_plan_file, tmp_path_factory) -> Path:
     """A complete ``compare`` folder (kinematic plant), made once for the module."""
     folder = tmp_path_factory.mktemp("earlier") / "compare"
-    _run_to_the_end(["compare", "--plant", "kinematic", "--plan", default_plan_file, "--out", folder, "--quiet"],
-                    folder.parent)
+    _run_to_the_end(
+        ["compare", "--plant", "kinematic", "--plan", default_plan_file, "--out", folder, "--quiet"], folder.parent
+    )
     return folder
 
 
@@ -131,14 +141,19 @@ RUNS = [pytest.param("nl", [], id="nl-snopt"), pytest.param("lpv", [], id="lpv-c
 @pytest.mark.slow  # a closed loop cut short: 5-20 s
 @pytest.mark.parametrize("sig", SIGNALS)
 @pytest.mark.parametrize("controller, extra", RUNS)
-def test_an_interrupted_run_leaves_the_earlier_run_intact(earlier_run, default_plan_file, tmp_path, controller,
-                                                          extra, sig):
+def test_an_interrupted_run_leaves_the_earlier_run_intact(
+    earlier_run, default_plan_file, tmp_path, controller, extra, sig
+):
     """Items 1 and 8: ``run`` interrupted after its first progress line (NL-MPC then spends its time in
     SNOPT and its Python constraint callback): exit 130 / 143, the one line, the earlier run's files
     unchanged byte for byte and no staging folder."""
     out, before = _copy(earlier_run, tmp_path)
-    code, lines = _interrupt(["run", "--controller", controller, "--plant", "kinematic", "--plan", default_plan_file,
-                              "--out", out, *extra], ": t = ", sig, tmp_path)
+    code, lines = _interrupt(
+        ["run", "--controller", controller, "--plant", "kinematic", "--plan", default_plan_file, "--out", out, *extra],
+        ": t = ",
+        sig,
+        tmp_path,
+    )
     _check_ended_as_interrupted(code, lines, sig)
     assert _hashes(out) == before
     assert not list(out.glob(STAGING_PREFIX + "*"))
@@ -151,8 +166,24 @@ def test_an_interrupted_nl_mpc_on_ipopt_ends_the_same_way(earlier_run, default_p
     out, before = _copy(earlier_run, tmp_path)
     settings = tmp_path / "ipopt.yaml"
     settings.write_text("mpc: {nl_solver: ipopt}\n")
-    code, lines = _interrupt(["run", "--controller", "nl", "--plant", "kinematic", "--plan", default_plan_file,
-                              "--settings", settings, "--out", out], ": t = ", sig, tmp_path)
+    code, lines = _interrupt(
+        [
+            "run",
+            "--controller",
+            "nl",
+            "--plant",
+            "kinematic",
+            "--plan",
+            default_plan_file,
+            "--settings",
+            settings,
+            "--out",
+            out,
+        ],
+        ": t = ",
+        sig,
+        tmp_path,
+    )
     _check_ended_as_interrupted(code, lines, sig)
     assert _hashes(out) == before
 
@@ -160,13 +191,18 @@ def test_an_interrupted_nl_mpc_on_ipopt_ends_the_same_way(earlier_run, default_p
 @pytest.mark.slow  # a comparison cut short in its first or second tracker: 10-40 s
 @pytest.mark.parametrize("sig", SIGNALS)
 @pytest.mark.parametrize("label", ["NL-MPC", "LPV-MPC"])
-def test_an_interrupted_compare_leaves_the_earlier_comparison_intact(earlier_compare, default_plan_file, tmp_path,
-                                                                     label, sig):
+def test_an_interrupted_compare_leaves_the_earlier_comparison_intact(
+    earlier_compare, default_plan_file, tmp_path, label, sig
+):
     """Items 1 and 8 for ``compare``: interrupted in the NL-MPC run (the first) or the LPV-MPC one (the
     second, after NL-MPC's has finished), the earlier comparison stays byte for byte."""
     out, before = _copy(earlier_compare, tmp_path)
-    code, lines = _interrupt(["compare", "--plant", "kinematic", "--plan", default_plan_file, "--out", out],
-                             f"{label} on the kinematic plant: t = ", sig, tmp_path)
+    code, lines = _interrupt(
+        ["compare", "--plant", "kinematic", "--plan", default_plan_file, "--out", out],
+        f"{label} on the kinematic plant: t = ",
+        sig,
+        tmp_path,
+    )
     _check_ended_as_interrupted(code, lines, sig)
     assert _hashes(out) == before
     assert not list(out.glob(STAGING_PREFIX + "*"))
@@ -177,8 +213,9 @@ def test_an_interrupted_compare_leaves_the_earlier_comparison_intact(earlier_com
 def test_an_interrupted_run_into_a_new_folder_leaves_no_folder(default_plan_file, tmp_path, sig):
     """Item 8: SIGTERM left a new ``--out`` holding only its staging folder; no folder now, its parents neither."""
     out = tmp_path / "new" / "out"
-    code, lines = _interrupt(["run", "--plant", "kinematic", "--plan", default_plan_file, "--out", out],
-                             ": t = ", sig, tmp_path)
+    code, lines = _interrupt(
+        ["run", "--plant", "kinematic", "--plan", default_plan_file, "--out", out], ": t = ", sig, tmp_path
+    )
     _check_ended_as_interrupted(code, lines, sig)
     assert not (tmp_path / "new").exists()
 
@@ -237,9 +274,8 @@ def test_an_interrupt_inside_snopts_callback_is_raised_by_solve(default_handlers
         with interrupts_raised():
             SnoptSolver().Solve(prog, np.ones(2), None)
     prog = _program_interrupted_in_its_callback(sig)
-    with pytest.raises(Interrupted) as raised:
-        with interrupts_raised():
-            solve(SnoptSolver(), prog, np.ones(2), None)
+    with pytest.raises(Interrupted) as raised, interrupts_raised():
+        solve(SnoptSolver(), prog, np.ones(2), None)
     assert raised.value.exit_code == 128 + sig
     assert pending_interrupt() is None  # not left behind for what runs next in this process
 
@@ -250,22 +286,18 @@ def test_an_output_folder_is_not_committed_while_an_interrupt_is_pending(default
     with OutputDir(folder, command_line=["test"]) as out:
         (out.staging / "a.txt").write_text("earlier")
     before = _hashes(folder)
-    with pytest.raises(Interrupted):
-        with interrupts_raised():
-            with OutputDir(folder, command_line=["test"]) as out:
-                (out.staging / "a.txt").write_text("cut short")
-                try:
-                    signal.raise_signal(signal.SIGTERM)
-                except KeyboardInterrupt:
-                    pass  # swallowed, as a solver's wrapper may
+    with pytest.raises(Interrupted), interrupts_raised(), OutputDir(folder, command_line=["test"]) as out:
+        (out.staging / "a.txt").write_text("cut short")
+        try:
+            signal.raise_signal(signal.SIGTERM)
+        except KeyboardInterrupt:
+            pass  # swallowed, as a solver's wrapper may
     assert _hashes(folder) == before
 
 
 def test_a_sigterm_during_the_commit_is_held_until_the_set_is_whole(default_handlers, tmp_path):
     """deferred_interrupts holds SIGTERM as it holds SIGINT; the CLI's handler then raises it."""
-    with pytest.raises(Interrupted) as raised:
-        with interrupts_raised():
-            with deferred_interrupts():
-                signal.raise_signal(signal.SIGTERM)
-                (tmp_path / "done").write_text("the block ran to its end")
+    with pytest.raises(Interrupted) as raised, interrupts_raised(), deferred_interrupts():
+        signal.raise_signal(signal.SIGTERM)
+        (tmp_path / "done").write_text("the block ran to its end")
     assert raised.value.exit_code == 143 and (tmp_path / "done").is_file()

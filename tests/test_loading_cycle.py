@@ -54,8 +54,7 @@ def test_diagram_structure(controller, scenario_plan):
     for port in PORTS:
         assert f">{port}</TD>" in g, port
     # the wiring of Fig. 3, with the safety supervisor (on by default) between the tracker and the machine
-    tr, sc, pl, src, sv = (systems.tracker, systems.speed_controller, systems.plant, systems.source,
-                           systems.supervisor)
+    tr, sc, pl, src, sv = (systems.tracker, systems.speed_controller, systems.plant, systems.source, systems.supervisor)
     assert sv is not None and diagram.GetSubsystemByName("supervisor") is sv
     connections = {
         (tr.GetInputPort("plan"), src.GetOutputPort("plan")),
@@ -69,7 +68,7 @@ def test_diagram_structure(controller, scenario_plan):
         (pl.GetInputPort("articulation_rate_cmd"), sv.GetOutputPort("articulation_rate_cmd")),
     }
     wired = diagram.connection_map()
-    for (sys_in, sys_out) in connections:
+    for sys_in, sys_out in connections:
         key = (sys_in.get_system(), sys_in.get_index())
         assert wired[key] == (sys_out.get_system(), sys_out.get_index()), sys_in.get_name()
 
@@ -111,7 +110,9 @@ def test_lpv_tracks_better_than_lti(offset, run):
     _, m_lti = run("lti", offset)
     assert m_lti["finite"]
     assert m_lpv["mean_abs_tracking_error_m"] < m_lti["mean_abs_tracking_error_m"], (
-        m_lpv["mean_abs_tracking_error_m"], m_lti["mean_abs_tracking_error_m"])
+        m_lpv["mean_abs_tracking_error_m"],
+        m_lti["mean_abs_tracking_error_m"],
+    )
 
 
 def test_full_cycle_nl(run, scenario_plan):

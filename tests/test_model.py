@@ -12,8 +12,9 @@ pytestmark = pytest.mark.unit
 
 RNG = np.random.default_rng(7)
 # Random states within the vehicle's range and inputs within (and a bit beyond) its limits.
-STATES = np.column_stack([RNG.uniform(-20, 20, 50), RNG.uniform(-20, 20, 50), RNG.uniform(-np.pi, np.pi, 50),
-                          RNG.uniform(-0.6, 0.6, 50)])
+STATES = np.column_stack(
+    [RNG.uniform(-20, 20, 50), RNG.uniform(-20, 20, 50), RNG.uniform(-np.pi, np.pi, 50), RNG.uniform(-0.6, 0.6, 50)]
+)
 INPUTS = np.column_stack([RNG.uniform(-3, 3, 50), RNG.uniform(-0.4, 0.4, 50)])
 GEOMETRIES = [VehicleParams(), VehicleParams(L_f=1.2, L_r=2.0)]
 
@@ -22,10 +23,12 @@ def _front_axle_velocity(x, u, p):
     """d/dt of the front-axle position, by the chain rule through the rear-axle dynamics."""
     xd = model.f_rear(x, u, p)
     th, ga = x[2], x[3]
-    return np.array([
-        xd[0] - p.L_r * np.sin(th) * xd[2] - p.L_f * np.sin(th + ga) * (xd[2] + xd[3]),
-        xd[1] + p.L_r * np.cos(th) * xd[2] + p.L_f * np.cos(th + ga) * (xd[2] + xd[3]),
-    ])
+    return np.array(
+        [
+            xd[0] - p.L_r * np.sin(th) * xd[2] - p.L_f * np.sin(th + ga) * (xd[2] + xd[3]),
+            xd[1] + p.L_r * np.cos(th) * xd[2] + p.L_f * np.cos(th + ga) * (xd[2] + xd[3]),
+        ]
+    )
 
 
 @pytest.mark.parametrize("p", GEOMETRIES)
@@ -117,8 +120,11 @@ def test_batched_signed_distances_are_each_rectangles_and_their_gradient_is_the_
     central differences of it wherever the distance is smooth (away from the corner bisectors inside)."""
     from wl_drake.model import Rectangle, signed_distance, signed_distances_and_gradients
 
-    rects = [Rectangle((6.3, 0.0), (4.0, 8.0), 0.0), Rectangle((3.7, 12.2), (9.0, 2.6), np.pi),
-             Rectangle((1.0, -2.0), (1.5, 1.2), 0.85)]
+    rects = [
+        Rectangle((6.3, 0.0), (4.0, 8.0), 0.0),
+        Rectangle((3.7, 12.2), (9.0, 2.6), np.pi),
+        Rectangle((1.0, -2.0), (1.5, 1.2), 0.85),
+    ]
     rng = np.random.default_rng(7)
     points = rng.uniform(-6.0, 14.0, (40, 3, 2))
     sd, grad = signed_distances_and_gradients(points, rects)
@@ -126,8 +132,13 @@ def test_batched_signed_distances_are_each_rectangles_and_their_gradient_is_the_
     h = 1e-6
     for m, rect in enumerate(rects):
         np.testing.assert_allclose(sd[..., m], signed_distance(points, rect), rtol=0.0, atol=1e-12)
-        fd = np.stack([(signed_distance(points + h * e, rect) - signed_distance(points - h * e, rect)) / (2 * h)
-                       for e in np.eye(2)], axis=-1)
+        fd = np.stack(
+            [
+                (signed_distance(points + h * e, rect) - signed_distance(points - h * e, rect)) / (2 * h)
+                for e in np.eye(2)
+            ],
+            axis=-1,
+        )
         smooth = np.linalg.norm(fd, axis=-1) > 0.999  # a kink inside gives |fd| < 1
         assert smooth.mean() > 0.9
         np.testing.assert_allclose(grad[..., m, :][smooth], fd[smooth], atol=1e-6)

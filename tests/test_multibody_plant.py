@@ -16,12 +16,7 @@ from wl_drake.control import SpeedController
 from wl_drake.model import VehicleParams, rear_to_front
 from wl_drake.plants import PLANT_INPUT_PORTS, PLANT_OUTPUT_PORTS, Plant
 from wl_drake.plants.highfidelity.physics import payload_fraction
-from wl_drake.plants.multibody import (
-    MultibodyParams,
-    make_multibody_plant,
-    rest_pose,
-    static_axle_loads,
-)
+from wl_drake.plants.multibody import MultibodyParams, make_multibody_plant, rest_pose, static_axle_loads
 from wl_drake.plants.multibody.harness import run_open_loop
 from wl_drake.plants.multibody.invariants import (
     articulation_sweep,
@@ -50,8 +45,9 @@ MODES = {"contact": {"tyres": "contact", "contact_model": "point"}, "tyre": {"ty
 
 
 def plant_with(payload_until_s: float = LOADED, **changes):
-    return make_multibody_plant(VEHICLE, dataclasses.replace(MultibodyParams(), **changes),
-                                payload_until_s=payload_until_s)
+    return make_multibody_plant(
+        VEHICLE, dataclasses.replace(MultibodyParams(), **changes), payload_until_s=payload_until_s
+    )
 
 
 def test_the_default_is_the_tyre_model():
@@ -61,19 +57,26 @@ def test_the_default_is_the_tyre_model():
     assert (params.tyres, params.contact_model, params.time_step) == ("tyre", "point", 0.005)
 
 
-@pytest.mark.parametrize("change, field", [
-    (dict(time_step=0.0), "time_step"),
-    (dict(contact_model="tyre"), "contact_model"),
-    (dict(discrete_contact_approximation="tamsi"), "discrete_contact_approximation"),
-    (dict(wheels=dataclasses.replace(MultibodyParams().wheels, radius=math.nan)), r"wheels\.radius"),
-    (dict(tyres="brush"), "tyres"),
-    (dict(tyres="tyre", contact_model="hydroelastic"), "contact_model"),
-    (dict(tyres="tyre", time_step=0.02), "time_step"),
-    (dict(tyre=dataclasses.replace(MultibodyParams().tyre, lateral_relaxation_length=0.0)),
-     r"tyre\.lateral_relaxation_length"),
-    (dict(tyre=dataclasses.replace(MultibodyParams().tyre, longitudinal_damping_ratio=2.0)),
-     r"tyre\.longitudinal_damping_ratio"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (dict(time_step=0.0), "time_step"),
+        (dict(contact_model="tyre"), "contact_model"),
+        (dict(discrete_contact_approximation="tamsi"), "discrete_contact_approximation"),
+        (dict(wheels=dataclasses.replace(MultibodyParams().wheels, radius=math.nan)), r"wheels\.radius"),
+        (dict(tyres="brush"), "tyres"),
+        (dict(tyres="tyre", contact_model="hydroelastic"), "contact_model"),
+        (dict(tyres="tyre", time_step=0.02), "time_step"),
+        (
+            dict(tyre=dataclasses.replace(MultibodyParams().tyre, lateral_relaxation_length=0.0)),
+            r"tyre\.lateral_relaxation_length",
+        ),
+        (
+            dict(tyre=dataclasses.replace(MultibodyParams().tyre, longitudinal_damping_ratio=2.0)),
+            r"tyre\.longitudinal_damping_ratio",
+        ),
+    ],
+)
 def test_bad_parameters_name_the_field(change, field):
     with pytest.raises(ValueError, match=field):
         plant_with(**change)
@@ -101,13 +104,16 @@ def test_ports_name_and_no_direct_feedthrough(mode):
     assert isinstance(plant, Plant)
     assert plant.get_name() == "plant"
     assert sorted(plant.get_input_port(i).get_name() for i in range(plant.num_input_ports())) == sorted(
-        PLANT_INPUT_PORTS)
+        PLANT_INPUT_PORTS
+    )
     for name in PLANT_OUTPUT_PORTS + ("query", "articulation_rate"):
         assert plant.HasOutputPort(name), name
     for i in range(plant.num_input_ports()):
         for o in range(plant.num_output_ports()):
-            assert not plant.HasDirectFeedthrough(i, o), (plant.get_input_port(i).get_name(),
-                                                         plant.get_output_port(o).get_name())
+            assert not plant.HasDirectFeedthrough(i, o), (
+                plant.get_input_port(i).get_name(),
+                plant.get_output_port(o).get_name(),
+            )
 
 
 def test_set_initial_state_round_trip():
@@ -189,8 +195,7 @@ def test_tyre_model_does_not_creep_articulated_at_rest():
 # Bounds on the rear axle's push, by payload: empty the issue's 0.2 m; loaded what Coulomb friction
 # gives (coulomb_articulation, 0.284 m), 10 % over it for point contact and 0.5 m for the tyre model,
 # whose brush saturates gradually, so that the light rear tyres slide early (docs/multibody_plant.md).
-SWEEP_BOUNDS = {("empty", "contact"): 0.2, ("empty", "tyre"): 0.2, ("loaded", "contact"): 0.31,
-                ("loaded", "tyre"): 0.5}
+SWEEP_BOUNDS = {("empty", "contact"): 0.2, ("empty", "tyre"): 0.2, ("loaded", "contact"): 0.31, ("loaded", "tyre"): 0.5}
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -285,18 +290,32 @@ def test_payload_change_shows_in_the_mass_and_the_speed_response(mode):
     lag = 1.0 - math.exp(-1.75 / params.drivetrain.traction_time_constant)
     # 5 %: the wheels' rolling radii, the pitch transient of the dump.
     assert response.acceleration_after / response.acceleration_before == pytest.approx(
-        predicted(0.0, 1.0) / predicted(params.bodies.payload_mass, lag), rel=0.05)
+        predicted(0.0, 1.0) / predicted(params.bodies.payload_mass, lag), rel=0.05
+    )
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_saturating_commands_never_give_nan(mode):
     """(e) Traction and articulation commands far beyond every limit, infinite and NaN, switching
     each second: the state stays finite and the articulation within its stops."""
-    commands = [[1e9, 50.0], [-1e9, -50.0], [math.inf, math.inf], [-math.inf, -math.inf], [math.nan, math.nan],
-                [2e5, 1.0], [-2e5, -1.0], [0.0, 0.0]]
+    commands = [
+        [1e9, 50.0],
+        [-1e9, -50.0],
+        [math.inf, math.inf],
+        [-math.inf, -math.inf],
+        [math.nan, math.nan],
+        [2e5, 1.0],
+        [-2e5, -1.0],
+        [0.0, 0.0],
+    ]
     plant = plant_with(3.0, **MODES[mode])
-    log = run_open_loop(plant, times=np.arange(len(commands), dtype=float), commands=commands,
-                        duration=float(len(commands)), log_period=0.05)
+    log = run_open_loop(
+        plant,
+        times=np.arange(len(commands), dtype=float),
+        commands=commands,
+        duration=float(len(commands)),
+        log_period=0.05,
+    )
     for name, values in log.signals.items():
         assert np.all(np.isfinite(values)), name
     assert np.abs(log.signals["true_state"][:, 3]).max() <= plant.params.steering.stop_angle + 0.01
@@ -305,9 +324,16 @@ def test_saturating_commands_never_give_nan(mode):
 
 def test_measurement_noise_is_seeded():
     params = dataclasses.replace(MultibodyParams(), measurement_noise=True)
-    runs = [run_open_loop(make_multibody_plant(VEHICLE, params, payload_until_s=LOADED, seed=seed),
-                          times=[0.0], commands=[[20_000.0, 0.05]], duration=1.0, log_period=0.1)
-            for seed in (3, 3, 4)]
+    runs = [
+        run_open_loop(
+            make_multibody_plant(VEHICLE, params, payload_until_s=LOADED, seed=seed),
+            times=[0.0],
+            commands=[[20_000.0, 0.05]],
+            duration=1.0,
+            log_period=0.1,
+        )
+        for seed in (3, 3, 4)
+    ]
     np.testing.assert_array_equal(runs[0].signals["state"], runs[1].signals["state"])
     assert not np.array_equal(runs[0].signals["state"], runs[2].signals["state"])
     np.testing.assert_array_equal(runs[0].signals["true_state"], runs[2].signals["true_state"])
@@ -447,9 +473,14 @@ def test_tyre_model_understeers_where_point_contact_does_not(until):
     understeer (measured 0.988) and leave the empty one, nearly balanced, neutral (0.9999)."""
     ratios = {}
     for mode, changes in MODES.items():
-        log = run_open_loop(plant_with(until, **changes), times=[0.0, 1.0, 2.0],
-                            commands=[[2.0, 0.0], [2.0, 0.3], [2.0, 0.0]], duration=8.0, log_period=0.01,
-                            speed_controller=SpeedController())
+        log = run_open_loop(
+            plant_with(until, **changes),
+            times=[0.0, 1.0, 2.0],
+            commands=[[2.0, 0.0], [2.0, 0.3], [2.0, 0.0]],
+            duration=8.0,
+            log_period=0.01,
+            speed_controller=SpeedController(),
+        )
         t, x, v = log.time, log.signals["true_state"], log.signals["true_speed"][:, 0]
         late = t > 5.0
         gamma = x[late, 3]

@@ -14,8 +14,9 @@ pytestmark = pytest.mark.system
 
 
 def wl_drake(*args, cwd, timeout=1800):
-    return subprocess.run([sys.executable, "-m", "wl_drake", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "wl_drake", *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def assert_one_line_error(r, code: int, *words: str):
@@ -60,8 +61,11 @@ EDITED_PLANS = [
     ("other-N", _set("N", 99), "not a plan file"),
     ("knot-moved", lambda d: d["halves"][0]["x"][30].__setitem__(0, 1000.0), "pile_to_truck: dynamics residual"),
     ("speed-too-high", lambda d: d["halves"][1]["u"][50].__setitem__(0, 9.0), "truck_to_pile:"),
-    ("nan-knot", lambda d: d["halves"][1]["x"][5].__setitem__(1, float("nan")),
-     "x[5][1]: expected a finite number".replace("[", r"\[")),
+    (
+        "nan-knot",
+        lambda d: d["halves"][1]["x"][5].__setitem__(1, float("nan")),
+        "x[5][1]: expected a finite number".replace("[", r"\["),
+    ),
     ("other-vehicle", _set("vehicle", "L_f", 2.0), "its vehicle differs"),
 ]
 
@@ -102,8 +106,11 @@ def test_an_absurd_horizon_is_refused_with_its_range(tmp_path, default_plan):
 
 # (id, settings file text, words): item 3, plant parameters go through the one strict loader
 BAD_SETTINGS = [
-    ("negative-payload", "highfidelity: {mass: {payload_mass: -30000}}\n",
-     "highfidelity.mass.payload_mass: must be >= 0"),
+    (
+        "negative-payload",
+        "highfidelity: {mass: {payload_mass: -30000}}\n",
+        "highfidelity.mass.payload_mass: must be >= 0",
+    ),
     ("unknown-plant-field", "highfidelity: {mass: {payload: 3}}\n", "highfidelity.mass.payload: unknown field"),
     ("duplicate-key", "mpc: {horizon: 5}\nmpc: {horizon: 6}\n", "mpc: duplicate key"),
     ("string-number", "lateral_offset: '0.5'\n", "lateral_offset: expected a number, got string"),
@@ -118,8 +125,18 @@ def test_a_bad_settings_file_is_one_line(tmp_path, default_plan, case, text, wor
     plan = default_plan.save(tmp_path / "plan.json")
     settings = tmp_path / "settings.yaml"
     settings.write_bytes(text if isinstance(text, bytes) else text.encode())
-    r = wl_drake("run", "--plant", "highfidelity", "--plan", plan, "--settings", settings, "--out", tmp_path / "run",
-                 cwd=tmp_path)
+    r = wl_drake(
+        "run",
+        "--plant",
+        "highfidelity",
+        "--plan",
+        plan,
+        "--settings",
+        settings,
+        "--out",
+        tmp_path / "run",
+        cwd=tmp_path,
+    )
     assert_one_line_error(r, 2, str(settings), words)
 
 

@@ -9,15 +9,8 @@ import pytest
 from wl_drake.analysis import run_cycle
 from wl_drake.control import MpcSettings
 from wl_drake.control.error_frame import ErrorDynamics
-from wl_drake.model import ActuatorModel
 from wl_drake.control.linear_qp import LinearMpcQp
-from wl_drake.model import (
-    Rectangle,
-    VehicleParams,
-    euler_step,
-    jacobians_rear,
-    rear_to_front,
-)
+from wl_drake.model import ActuatorModel, Rectangle, VehicleParams, euler_step, jacobians_rear, rear_to_front
 from wl_drake.optim.clearance import axle_clearances
 from wl_drake.sim import CycleSettings
 
@@ -41,8 +34,10 @@ def test_clearance_gradient_in_both_representations():
         _, grad = axle_clearances(xs, p, obstacles, front=front)
         for c in range(4):
             dx = h * np.eye(4)[c]
-            fd = (axle_clearances(xs + dx, p, obstacles, front=front)[0]
-                  - axle_clearances(xs - dx, p, obstacles, front=front)[0]) / (2 * h)
+            fd = (
+                axle_clearances(xs + dx, p, obstacles, front=front)[0]
+                - axle_clearances(xs - dx, p, obstacles, front=front)[0]
+            ) / (2 * h)
             np.testing.assert_allclose(grad[..., c], fd, atol=1e-7)
 
 
@@ -145,10 +140,15 @@ def test_rows_raise_the_closed_loop_clearance(controller, default_scenario, defa
     clearance = {}
     for rows in (False, True):
         st = CycleSettings()
-        st = replace(st, lateral_offset=1.0, mpc=replace(st.mpc, obstacle_rows=rows),
-                     supervisor=replace(st.supervisor, enabled=False))
-        _, metrics = run_cycle(default_scenario, default_plan, controller=controller, plant="kinematic",
-                               settings=st, quiet=True)
+        st = replace(
+            st,
+            lateral_offset=1.0,
+            mpc=replace(st.mpc, obstacle_rows=rows),
+            supervisor=replace(st.supervisor, enabled=False),
+        )
+        _, metrics = run_cycle(
+            default_scenario, default_plan, controller=controller, plant="kinematic", settings=st, quiet=True
+        )
         assert metrics["solver_failures"] == 0
         clearance[rows] = metrics["min_clearance_m"]
     assert clearance[True] > clearance[False] + 0.01, clearance
@@ -170,7 +170,9 @@ def test_nl_clearance_constraint_gradient_matches_finite_differences(front):
     N = 4
     con = ClearanceConstraint(N, p, obstacles, front=front)
     rng = np.random.default_rng(5)
-    x = np.column_stack([rng.uniform(-2, 6, N), rng.uniform(-1, 1.5, N), rng.uniform(-1, 1, N), rng.uniform(-0.3, 0.3, N)])
+    x = np.column_stack(
+        [rng.uniform(-2, 6, N), rng.uniform(-1, 1.5, N), rng.uniform(-1, 1, N), rng.uniform(-0.3, 0.3, N)]
+    )
     z = np.concatenate([x.ravel(), rng.uniform(0, 0.2, N)])
     J = ExtractGradient(con(InitializeAutoDiff(z)))
     h = 1e-6

@@ -70,6 +70,7 @@ def _refuse(name):
 @pytest.fixture
 def no_shift_planning(monkeypatch):
     """Fail the test if a shift starts planning a cycle."""
+
     def plan_shift_cycle(*args, **kwargs):
         raise AssertionError("the shift started planning before checking its targets")
 
@@ -91,12 +92,16 @@ def test_operate_refuses_an_unwritable_out_before_any_work(capsys, tmp_path, no_
         path, why = tmp_path / "ro" / "out", "permission denied"
         (tmp_path / "ro").mkdir(mode=0o555)
     else:
-        path, why = {"an existing file": (blocker, "it exists and is not a folder"),
-                     "under a file": (blocker / "sub", f"{blocker} is a file, not a folder")}[target]
+        path, why = {
+            "an existing file": (blocker, "it exists and is not a folder"),
+            "under a file": (blocker / "sub", f"{blocker} is a file, not a folder"),
+        }[target]
     code, out, err = _main(capsys, "operate", "--cycles", "1", *NO_CYCLE, "--out", path, "--quiet")
     assert code == 2 and out == ""
     _one_error_line(err, f"--out {path}", "cannot write there", why)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["afile"] + (["ro"] if target.startswith("a read") else []))
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["afile"] + (["ro"] if target.startswith("a read") else [])
+    )
 
 
 def test_a_shifts_folder_is_one_set_with_its_manifest(capsys, tmp_path):
@@ -200,8 +205,9 @@ def test_a_shift_in_which_no_cycle_ran_exits_3_and_names_only_what_it_wrote(caps
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("address", ["notaurl", "tcp://localhost", "http://127.0.0.1:8786", "tcp://:8786",
-                                     "tcp://127.0.0.1:99999"])
+@pytest.mark.parametrize(
+    "address", ["notaurl", "tcp://localhost", "http://127.0.0.1:8786", "tcp://:8786", "tcp://127.0.0.1:99999"]
+)
 def test_a_sweep_with_a_bad_scheduler_is_refused_before_any_work(capsys, tmp_path, monkeypatch, address):
     def plan_cycle(*args, **kwargs):
         raise AssertionError("the sweep started planning before checking its arguments")
@@ -220,11 +226,21 @@ def test_a_sweep_with_a_bad_scheduler_is_refused_before_any_work(capsys, tmp_pat
 
 
 def test_the_writer_turns_non_finite_numbers_into_null_and_keeps_finite_text():
-    doc = {"a": math.nan, "b": [math.inf, -math.inf, 1.5], "c": np.float64(2.0), "d": np.array([1.0, np.nan]),
-           "e": (np.int64(3), True, None, "x")}
+    doc = {
+        "a": math.nan,
+        "b": [math.inf, -math.inf, 1.5],
+        "c": np.float64(2.0),
+        "d": np.array([1.0, np.nan]),
+        "e": (np.int64(3), True, None, "x"),
+    }
     text = strict_json.dumps(doc)
-    assert strict_json.loads(text) == {"a": None, "b": [None, None, 1.5], "c": 2.0, "d": [1.0, None],
-                                       "e": [3, True, None, "x"]}
+    assert strict_json.loads(text) == {
+        "a": None,
+        "b": [None, None, 1.5],
+        "c": 2.0,
+        "d": [1.0, None],
+        "e": [3, True, None, "x"],
+    }
     finite = {"z": [1.0, 2, "s", {"y": 0.1}], "a": -3.25e-7}
     for kw in ({}, {"indent": 1}, {"sort_keys": True, "separators": (",", ":")}):
         assert strict_json.dumps(finite, **kw) == json.dumps(finite, **kw)  # content hashes are unchanged
@@ -237,14 +253,21 @@ def test_the_writer_turns_non_finite_numbers_into_null_and_keeps_finite_text():
 
 def test_metrics_of_a_site_without_obstacles_are_strict_json(tmp_path, default_plan):
     """``min_clearance_m`` is infinite without obstacles: null in metrics.json, with the reason."""
-    metrics = {"controller": "lpv", "min_clearance_m": math.inf, "min_footprint_clearance_m": math.inf,
-               "speed_command_variation_ratio": 1.2}
-    path = strict_json.write_json(tmp_path / "metrics.json",
-                                  strict_json.with_null_reasons(metrics, jobs.METRIC_NULL_REASONS))
+    metrics = {
+        "controller": "lpv",
+        "min_clearance_m": math.inf,
+        "min_footprint_clearance_m": math.inf,
+        "speed_command_variation_ratio": 1.2,
+    }
+    path = strict_json.write_json(
+        tmp_path / "metrics.json", strict_json.with_null_reasons(metrics, jobs.METRIC_NULL_REASONS)
+    )
     doc = _strict(path)
     assert doc["min_clearance_m"] is None
-    assert doc["null_reasons"] == {"min_clearance_m": "the site has no obstacles",
-                                   "min_footprint_clearance_m": "the site has no obstacles"}
+    assert doc["null_reasons"] == {
+        "min_clearance_m": "the site has no obstacles",
+        "min_footprint_clearance_m": "the site has no obstacles",
+    }
 
 
 @pytest.fixture
@@ -263,8 +286,9 @@ def one_cycle_plans(monkeypatch, default_scenario, default_plan):
 
 
 @pytest.mark.slow  # ~40 s: one plan, a run, a compare, a burden, a sweep run, a shift cycle, an identification
-def test_every_json_a_command_writes_is_strict_json(capsys, tmp_path, default_plan_file, default_scenario,
-                                                    one_cycle_plans):
+def test_every_json_a_command_writes_is_strict_json(
+    capsys, tmp_path, default_plan_file, default_scenario, one_cycle_plans
+):
     truck = site_truck_pose(default_scenario)
     poses = tmp_path / "poses.yaml"
     poses.write_text(f"poses:\n  - {{x: {truck.x!r}, y: {truck.y!r}, yaw: {truck.yaw!r}}}\n")
@@ -279,15 +303,32 @@ def test_every_json_a_command_writes_is_strict_json(capsys, tmp_path, default_pl
         "operate_no_cycle": ["operate", "--cycles", "1", *NO_CYCLE],
         "identify": ["identify", *kin],
     }
-    expected = {"plan": 0, "run": 0, "compare": 0, "burden": 0, "sweep": 0, "operate": 0, "operate_no_cycle": 3,
-                "identify": 0}
+    expected = {
+        "plan": 0,
+        "run": 0,
+        "compare": 0,
+        "burden": 0,
+        "sweep": 0,
+        "operate": 0,
+        "operate_no_cycle": 3,
+        "identify": 0,
+    }
     for name, argv in commands.items():
         code, _, err = _main(capsys, *argv, "--out", tmp_path / name, "--quiet")
         assert code == expected[name], (name, err)
     written = sorted(tmp_path.rglob("*.json"))
     assert {p.parent.name for p in written} == set(commands)
-    assert {"plan.json", "metrics.json", "comparison.json", "burden.json", "summary.json", "sweep_config.json",
-            "shift.json", "model.json", MANIFEST_NAME} <= {p.name for p in written}
+    assert {
+        "plan.json",
+        "metrics.json",
+        "comparison.json",
+        "burden.json",
+        "summary.json",
+        "sweep_config.json",
+        "shift.json",
+        "model.json",
+        MANIFEST_NAME,
+    } <= {p.name for p in written}
     for path in written:
         _strict(path)  # raises on NaN / Infinity
     assert _strict(tmp_path / "operate" / "shift.json")["done"] == 1
@@ -296,6 +337,9 @@ def test_every_json_a_command_writes_is_strict_json(capsys, tmp_path, default_pl
 def test_json_is_dumped_only_by_the_strict_writer():
     """The one writer: no module of the package but :mod:`wl_drake.strict_json` calls ``json.dump(s)``."""
     package = Path(strict_json.__file__).parent
-    callers = [str(p.relative_to(package)) for p in sorted(package.rglob("*.py"))
-               if p.name != "strict_json.py" and re.search(r"\bjson\.dumps?\(", p.read_text(encoding="utf-8"))]
+    callers = [
+        str(p.relative_to(package))
+        for p in sorted(package.rglob("*.py"))
+        if p.name != "strict_json.py" and re.search(r"\bjson\.dumps?\(", p.read_text(encoding="utf-8"))
+    ]
     assert callers == []

@@ -10,14 +10,7 @@ import numpy as np
 import pytest
 
 from wl_drake.errors import PlanningError
-from wl_drake.planning import (
-    PlannerOptions,
-    cusp_count,
-    load_plan,
-    plan_cycle,
-    point_clearances,
-    verify_half,
-)
+from wl_drake.planning import PlannerOptions, cusp_count, load_plan, plan_cycle, point_clearances, verify_half
 from wl_drake.site import load_scenario, shipped_scenarios
 
 pytestmark = pytest.mark.loop
@@ -54,8 +47,20 @@ def test_plan_file_round_trip_and_scenario_check(planned, tmp_path):
     path = plan.save(tmp_path / "plan.json")
     doc = json.loads(path.read_text())
     assert set(doc) >= {"scenario", "scenario_sha256", "Ts", "N", "vehicle", "halves"}
-    assert set(doc["halves"][0]) >= {"name", "t", "x", "u", "direction", "solver", "status", "solve_time_s",
-                                     "iterations", "cost", "min_clearance_m", "min_footprint_clearance_m"}
+    assert set(doc["halves"][0]) >= {
+        "name",
+        "t",
+        "x",
+        "u",
+        "direction",
+        "solver",
+        "status",
+        "solve_time_s",
+        "iterations",
+        "cost",
+        "min_clearance_m",
+        "min_footprint_clearance_m",
+    }
     again = load_plan(path, scenario)
     np.testing.assert_array_equal(again.halves[1].x, plan.halves[1].x)
     other = replace(scenario, safety_distance=scenario.safety_distance + 0.1)
@@ -68,7 +73,9 @@ def test_reduced_problem_without_obstacles_is_a_straight_reverse_and_forward():
     scenario = load_scenario()
     small = replace(scenario, obstacles=[], planner=replace(scenario.planner, N=50, Ts=0.4))
     plan = plan_cycle(small)
-    for half, (a, b) in zip(plan.halves, [(small.loading_pose, small.unloading_pose), (small.unloading_pose, small.loading_pose)]):
+    for half, (a, b) in zip(
+        plan.halves, [(small.loading_pose, small.unloading_pose), (small.unloading_pose, small.loading_pose)]
+    ):
         assert cusp_count(half.u[:, 0]) == 1
         assert verify_half(half, a, b, small.vehicle, [], small.safety_distance).violations() == []
 
@@ -83,8 +90,11 @@ def _cramped(scenario):
     cusp and a turn at the 7.9 m minimum radius. The message points at the geometry too, not only
     at the time, although the initial guess loops wide."""
     truck = scenario.obstacles[1]
-    return replace(scenario, unloading_pose=[3.7, 3.5, scenario.unloading_pose[2], 0.0],
-                   obstacles=[scenario.obstacles[0], replace(truck, center=[truck.center[0], 9.2])])
+    return replace(
+        scenario,
+        unloading_pose=[3.7, 3.5, scenario.unloading_pose[2], 0.0],
+        obstacles=[scenario.obstacles[0], replace(truck, center=[truck.center[0], 9.2])],
+    )
 
 
 # (case id, site change, planner options, expected message regex): sites that cannot be planned.
@@ -92,9 +102,13 @@ def _cramped(scenario):
 # limit first and the message (rightly) says to raise --max-iterations instead.
 UNPLANNABLE = [
     pytest.param(_short_horizon, PlannerOptions(), "raise planner.N or planner.Ts", id="horizon-too-short"),
-    pytest.param(_cramped, PlannerOptions(max_iterations=300),
-                 "no room for a reverse-then-forward path at the minimum turning radius 7.89 m",
-                 id="site-too-cramped", marks=pytest.mark.slow),  # 6 s
+    pytest.param(
+        _cramped,
+        PlannerOptions(max_iterations=300),
+        "no room for a reverse-then-forward path at the minimum turning radius 7.89 m",
+        id="site-too-cramped",
+        marks=pytest.mark.slow,
+    ),  # 6 s
 ]
 
 
@@ -106,12 +120,29 @@ def test_unplannable_site_fails_with_a_clear_message(default_scenario, change, o
 
 @pytest.mark.slow  # 4 s
 def test_cli_plan_exit_code_3_on_failure(tmp_path):
-    doc = json.loads(open(shipped_scenarios()["default"]).read())
+    with open(shipped_scenarios()["default"]) as f:
+        doc = json.load(f)
     doc["planner"]["N"] = 15
     bad = tmp_path / "short.json"
     bad.write_text(json.dumps(doc))
-    r = subprocess.run([sys.executable, "-m", "wl_drake", "plan", "--scenario", str(bad), "--out", str(tmp_path / "o"),
-                        "--quiet", "--max-iterations", "300"], capture_output=True, text=True, timeout=1800)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wl_drake",
+            "plan",
+            "--scenario",
+            str(bad),
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+            "--max-iterations",
+            "300",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert r.returncode == 3
     assert "Traceback" not in r.stderr
     assert "planning pile_to_truck failed" in r.stderr
@@ -146,8 +177,12 @@ BAD_MARGINS = [
     pytest.param(None, 0.4, re.escape("must be in [0, gamma_max = 0.4) rad"), id="margin-at-gamma-max"),
     pytest.param(None, -0.01, "must be in", id="margin-negative"),
     pytest.param(None, float("nan"), "must be in", id="margin-nan"),
-    pytest.param(_bent, 0.05, re.escape("plans |gamma| <= 0.35 rad, but loading_pose has gamma = 0.38"),
-                 id="margin-leaves-the-loading-pose-infeasible"),
+    pytest.param(
+        _bent,
+        0.05,
+        re.escape("plans |gamma| <= 0.35 rad, but loading_pose has gamma = 0.38"),
+        id="margin-leaves-the-loading-pose-infeasible",
+    ),
 ]
 
 
@@ -159,7 +194,11 @@ def test_bad_articulation_margin_is_a_clear_error(default_scenario, change, marg
 
 
 def test_cli_plan_rejects_a_bad_margin_with_exit_2(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "wl_drake", "plan", "--articulation-margin", "0.5", "--out", str(tmp_path),
-                        "--quiet"], capture_output=True, text=True, timeout=1800)
+    r = subprocess.run(
+        [sys.executable, "-m", "wl_drake", "plan", "--articulation-margin", "0.5", "--out", str(tmp_path), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert r.returncode == 2
     assert r.stderr.strip() == "wl-drake: error: --articulation-margin: must be in [0, gamma_max = 0.4) rad, got 0.5"

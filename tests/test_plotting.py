@@ -18,13 +18,7 @@ from wl_drake import viz
 from wl_drake.analysis import report as plotting
 from wl_drake.control import controller_label
 from wl_drake.model import Rectangle, VehicleParams, signed_distance
-from wl_drake.planning import (
-    Plan,
-    PlanHalf,
-    cusp_count,
-    cusp_indices,
-    driving_direction,
-)
+from wl_drake.planning import Plan, PlanHalf, cusp_count, cusp_indices, driving_direction
 from wl_drake.sim import RunResult
 from wl_drake.site import load_scenario
 
@@ -43,8 +37,15 @@ def _half(name: str, x0: np.ndarray) -> PlanHalf:
     x[0] = x0
     for i in range(N):  # eq. (3) with gamma = 0: the rear axle moves along its heading
         x[i + 1] = x[i] + TS * np.array([v[i] * np.cos(x[i, 2]), v[i] * np.sin(x[i, 2]), 0.0, 0.0])
-    return PlanHalf(name=name, t=TS * np.arange(N + 1), x=x, u=np.stack([v, gdot], axis=1),
-                    direction=driving_direction(v), solver="synthetic", cost=1.5)
+    return PlanHalf(
+        name=name,
+        t=TS * np.arange(N + 1),
+        x=x,
+        u=np.stack([v, gdot], axis=1),
+        direction=driving_direction(v),
+        solver="synthetic",
+        cost=1.5,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -56,8 +57,14 @@ def scenario():
 def plan():
     h1 = _half("pile_to_truck", np.array([0.0, 0.0, 0.0, 0.0]))
     h2 = _half("truck_to_pile", h1.x[-1].copy())
-    return Plan(scenario="default", scenario_sha256="0" * 64, Ts=TS, N=N,
-                vehicle=VehicleParams().__dict__.copy(), halves=[h1, h2])
+    return Plan(
+        scenario="default",
+        scenario_sha256="0" * 64,
+        Ts=TS,
+        N=N,
+        vehicle=VehicleParams().__dict__.copy(),
+        halves=[h1, h2],
+    )
 
 
 def _result(plan: Plan, offset: float) -> RunResult:
@@ -74,10 +81,19 @@ def _result(plan: Plan, offset: float) -> RunResult:
     u_cmd = np.stack([np.interp(t, t_knots, u_knots[:, j]) for j in range(2)], axis=1)
     steps = np.arange(0.0, 2 * T, TS)
     return RunResult(
-        t=t, x=x, speed=0.9 * u_cmd[:, 0], u_cmd=u_cmd, x_ref=x_ref,
-        step_times=np.full(len(steps), 1e-3), step_success=np.ones(len(steps), bool),
-        step_status=["ok"] * len(steps), step_injected=np.zeros(len(steps), bool), step_t=steps,
-        step_u=np.zeros((len(steps), 2)), wall_time_s=0.1, sim_time_s=2 * T,
+        t=t,
+        x=x,
+        speed=0.9 * u_cmd[:, 0],
+        u_cmd=u_cmd,
+        x_ref=x_ref,
+        step_times=np.full(len(steps), 1e-3),
+        step_success=np.ones(len(steps), bool),
+        step_status=["ok"] * len(steps),
+        step_injected=np.zeros(len(steps), bool),
+        step_t=steps,
+        step_u=np.zeros((len(steps), 2)),
+        wall_time_s=0.1,
+        sim_time_s=2 * T,
     )
 
 
@@ -89,8 +105,16 @@ def results(plan):
 BURDEN = {
     "horizons": [5, 10, 20],
     "controllers": {
-        name: {str(h): {"median_s": k * h * 1e-4, "p5_s": k * h * 0.8e-4, "p95_s": k * h * 1.4e-4,
-                        "max_s": k * h * 2e-4, "count": 100} for h in (5, 10, 20)}
+        name: {
+            str(h): {
+                "median_s": k * h * 1e-4,
+                "p5_s": k * h * 0.8e-4,
+                "p95_s": k * h * 1.4e-4,
+                "max_s": k * h * 2e-4,
+                "count": 100,
+            }
+            for h in (5, 10, 20)
+        }
         for name, k in (("lpv", 1.0), ("lti", 0.9), ("nl", 20.0))
     },
 }
@@ -235,7 +259,10 @@ def test_burden_figure(tmp_path):
     ax = fig.axes[0]
     assert ax.get_yscale() == "log"
     assert [c.get_label() for c in ax.containers] == [
-        "NL-MPC (median, p5-p95)", "LPV-MPC (median, p5-p95)", "LTI-MPC (median, p5-p95)"]
+        "NL-MPC (median, p5-p95)",
+        "LPV-MPC (median, p5-p95)",
+        "LTI-MPC (median, p5-p95)",
+    ]
     # Medians in ms: the LPV median at N = 10 is 1 ms.
     lpv = ax.containers[1].lines[0]
     np.testing.assert_allclose(lpv.get_ydata(), [0.5, 1.0, 2.0])

@@ -6,15 +6,15 @@ import os
 import subprocess
 import sys
 import textwrap
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 from pydrake.systems.analysis import Simulator
 
 from wl_drake import plugins
-from wl_drake.errors import UserError
 from wl_drake.control import controller_label, ordered, tracker_class, tracker_names
+from wl_drake.errors import UserError
 from wl_drake.sim import CycleSettings, build_loading_cycle, plant_names, plant_spec
 from wl_drake.site import ConfigError, load_typed
 from wl_drake.viz import controller_color
@@ -67,7 +67,8 @@ def write_distribution(root: Path) -> Path:
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: wl-drake-test-plugins\nVersion: 0.1.0\n")
     (dist / "entry_points.txt").write_text(
         f"[wl_drake.trackers]\n{TRACKER} = wl_drake_example_tracker:FeedbackTracker\nlegacy = legacy_tracker:LegacyLpv\nwithoptions = legacy_tracker:WithOptions\n\n"
-        f"[wl_drake.plants]\n{PLANT} = wl_drake_example_plant:SPEC\nnotaplant = not_a_plant:SPEC\n")
+        f"[wl_drake.plants]\n{PLANT} = wl_drake_example_plant:SPEC\nnotaplant = not_a_plant:SPEC\n"
+    )
     (root / "legacy_tracker.py").write_text(LEGACY_TRACKER)
     (root / "not_a_plant.py").write_text(NOT_A_PLANT)
     return root
@@ -91,8 +92,9 @@ def installed(tmp_path, monkeypatch):
 
 def wl_drake(root: Path, *argv, timeout=600) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(plugin_path(root) + [os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([sys.executable, "-m", "wl_drake", *map(str, argv)], capture_output=True, text=True,
-                          env=env, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "wl_drake", *map(str, argv)], capture_output=True, text=True, env=env, timeout=timeout
+    )
 
 
 def test_builtin_entry_points_are_those_of_pyproject():
@@ -104,17 +106,22 @@ def test_builtin_entry_points_are_those_of_pyproject():
 
 def test_the_registry_imports_a_plugin_only_when_its_name_is_resolved(tmp_path):
     root = write_distribution(tmp_path / "site")
-    code = ("import sys, wl_drake.plugins as p; before = set(sys.modules); names = p.names(p.TRACKERS); "
-            "listed = sorted(m for m in set(sys.modules) - before if m.startswith('wl_drake')); "
-            f"p.load(p.TRACKERS, {TRACKER!r}); print({TRACKER!r} in names, listed, 'wl_drake_example_tracker' in sys.modules)")
+    code = (
+        "import sys, wl_drake.plugins as p; before = set(sys.modules); names = p.names(p.TRACKERS); "
+        "listed = sorted(m for m in set(sys.modules) - before if m.startswith('wl_drake')); "
+        f"p.load(p.TRACKERS, {TRACKER!r}); print({TRACKER!r} in names, listed, 'wl_drake_example_tracker' in sys.modules)"
+    )
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(plugin_path(root)))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300,
-                         env=env).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300, env=env
+    ).stdout
     assert out.split() == ["True", "[]", "True"]
 
 
 def test_an_unknown_name_is_one_line_naming_the_installed_ones(default_scenario, default_plan):
-    with pytest.raises(plugins.UnknownName, match=r"^controller: unknown tracker 'pp'; installed trackers: lpv, lti, nl"):
+    with pytest.raises(
+        plugins.UnknownName, match=r"^controller: unknown tracker 'pp'; installed trackers: lpv, lti, nl"
+    ):
         build_loading_cycle(default_scenario, default_plan, controller="pp")
     with pytest.raises(plugins.UnknownName, match=r"^plant: unknown plant 'rover'; installed plants: kinematic, "):
         build_loading_cycle(default_scenario, default_plan, plant="rover")
@@ -166,8 +173,9 @@ def test_plugin_options_go_through_the_strict_loader(installed):
 
 def test_a_plugin_tracker_and_plant_close_the_loop(installed, default_scenario, default_plan):
     settings = CycleSettings(trackers={TRACKER: {"k_gamma": 2.0}}, plants={PLANT: {"time_constant_s": 0.4}})
-    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller=TRACKER, plant=PLANT,
-                                           settings=settings)
+    diagram, systems = build_loading_cycle(
+        default_scenario, default_plan, controller=TRACKER, plant=PLANT, settings=settings
+    )
     core = systems.tracker.core
     assert type(core).__name__ == "FeedbackTracker" and core.options.k_gamma == 2.0
     assert systems.estimator is None  # the spec's default: no estimator
@@ -184,28 +192,58 @@ def test_a_tracker_written_before_the_registry_is_built_unchanged(installed, def
     _, systems = build_loading_cycle(default_scenario, default_plan, controller="legacy")
     assert systems.tracker.core.built_with == ["actuators", "obstacles"]
     assert issubclass(tracker_class("legacy"), tracker_class("lpv"))
-    _, systems = build_loading_cycle(default_scenario, default_plan, controller="withoptions",
-                                     settings=CycleSettings(trackers={"withoptions": {"k": 2.5}}))
+    _, systems = build_loading_cycle(
+        default_scenario,
+        default_plan,
+        controller="withoptions",
+        settings=CycleSettings(trackers={"withoptions": {"k": 2.5}}),
+    )
     assert systems.tracker.core.options.k == 2.5
 
 
 def test_a_plant_without_the_contract_is_refused_naming_what_it_lacks(installed, default_scenario, default_plan):
-    with pytest.raises(UserError, match=r"plant 'notaplant': its factory returned a system without "
-                                                r"set_initial_state, set_payload_until, advance_to"):
+    with pytest.raises(
+        UserError,
+        match=r"plant 'notaplant': its factory returned a system without "
+        r"set_initial_state, set_payload_until, advance_to",
+    ):
         build_loading_cycle(default_scenario, default_plan, plant="notaplant")
 
 
 @pytest.mark.slow  # 4 closed loops in subprocesses: 1-4 min on a loaded 2-core machine
 def test_the_command_line_runs_plugins_installed_beside_it(tmp_path, default_plan_file):
     root = write_distribution(tmp_path / "site")
-    run = wl_drake(root, "run", "--controller", TRACKER, "--plant", "kinematic", "--plan", default_plan_file,
-                   "--out", tmp_path / "run", "--quiet")
+    run = wl_drake(
+        root,
+        "run",
+        "--controller",
+        TRACKER,
+        "--plant",
+        "kinematic",
+        "--plan",
+        default_plan_file,
+        "--out",
+        tmp_path / "run",
+        "--quiet",
+    )
     assert run.returncode == 0, run.stderr
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["controller"] == TRACKER
     assert run.stdout.startswith("Feedback on the kinematic plant")
 
-    compare = wl_drake(root, "compare", "--controllers", TRACKER, "lpv", "--plant", "kinematic", "--plan",
-                       default_plan_file, "--out", tmp_path / "compare", "--quiet")
+    compare = wl_drake(
+        root,
+        "compare",
+        "--controllers",
+        TRACKER,
+        "lpv",
+        "--plant",
+        "kinematic",
+        "--plan",
+        default_plan_file,
+        "--out",
+        tmp_path / "compare",
+        "--quiet",
+    )
     assert compare.returncode == 0, compare.stderr
     doc = json.loads((tmp_path / "compare" / "comparison.json").read_text())
     assert list(doc["results"]) == ["lpv", TRACKER]  # the paper's trackers first
@@ -213,13 +251,39 @@ def test_the_command_line_runs_plugins_installed_beside_it(tmp_path, default_pla
 
     settings = tmp_path / "lag.yaml"
     settings.write_text(f"plants: {{{PLANT}: {{time_constant_s: 0.3}}}}\n")
-    lagged = wl_drake(root, "run", "--plant", PLANT, "--settings", settings, "--plan", default_plan_file,
-                      "--out", tmp_path / "lagged", "--quiet")
+    lagged = wl_drake(
+        root,
+        "run",
+        "--plant",
+        PLANT,
+        "--settings",
+        settings,
+        "--plan",
+        default_plan_file,
+        "--out",
+        tmp_path / "lagged",
+        "--quiet",
+    )
     assert lagged.returncode == 0, lagged.stderr
     metrics = json.loads((tmp_path / "lagged" / "metrics.json").read_text())
     assert (metrics["plant"], metrics["prediction_model"], metrics["estimator"]) == (PLANT, "lag", "none")
 
-    sweep = wl_drake(root, "sweep", "--controllers", TRACKER, "--plant", PLANT, "--n", 1, "--workers", 0,
-                     "--plan", default_plan_file, "--out", tmp_path / "sweep", "--quiet")
+    sweep = wl_drake(
+        root,
+        "sweep",
+        "--controllers",
+        TRACKER,
+        "--plant",
+        PLANT,
+        "--n",
+        1,
+        "--workers",
+        0,
+        "--plan",
+        default_plan_file,
+        "--out",
+        tmp_path / "sweep",
+        "--quiet",
+    )
     assert sweep.returncode == 0, sweep.stderr
     assert (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()[1].startswith(f"{TRACKER},0,")

@@ -78,10 +78,12 @@ def test_replan_from_the_planned_state_reproduces_the_rest_of_the_plan(default_s
     assert cusp_count(new.u[:, 0]) == cusp_count(old.u[k:, 0])
 
 
-@pytest.mark.parametrize("half, k, lateral, heading", [(0, 10, 0.5, 0.1), (0, 20, -0.5, -0.1),
-                                                      (1, 30, 0.5, -0.1), (1, 50, -0.5, 0.1)])
-def test_replan_from_a_perturbed_state_starts_there_and_reaches_the_goal(default_scenario, default_plan,
-                                                                         half, k, lateral, heading):
+@pytest.mark.parametrize(
+    "half, k, lateral, heading", [(0, 10, 0.5, 0.1), (0, 20, -0.5, -0.1), (1, 30, 0.5, -0.1), (1, 50, -0.5, 0.1)]
+)
+def test_replan_from_a_perturbed_state_starts_there_and_reaches_the_goal(
+    default_scenario, default_plan, half, k, lateral, heading
+):
     old = default_plan.halves[half]
     x_start = _perturbed(old.x[k], lateral, heading)
     u_start = old.u[k] * np.array([1.1, 0.5])  # the command in force, not the plan's
@@ -101,12 +103,12 @@ def test_a_replan_that_needs_more_time_lengthens_the_half(default_scenario, defa
     x_start = _perturbed(old.x[k], 0.3, 0.0)
     r = replan_rest(default_plan, 0, k, x_start, old.u[k], default_scenario)
     assert r.success, r.reason
-    assert r.knots > old.N - k and r.half.N == r.knots
+    assert r.knots > old.N - k and r.knots == r.half.N
     assert "reachable" in r.reason or r.reason == ""
     _check(r.half, x_start, _goal(default_scenario, 0), default_scenario, default_scenario.safety_distance)
     # The lengthened half goes into the cycle on its own time base, and the next half starts later.
     spliced = splice_half(default_plan, 0, k, r.half)
-    assert spliced.N == k + r.knots
+    assert k + r.knots == spliced.N
     assert np.array_equal(spliced.x[:k], old.x[:k]) and np.array_equal(spliced.x[k:], r.half.x)
     assert spliced.t[k] == pytest.approx(k * default_plan.Ts)
     longer = splice(default_plan, 0, k, r.half)
@@ -173,8 +175,16 @@ def test_impossible_replans_fail_with_a_reason_and_do_not_raise(default_scenario
     r = replan_rest(default_plan, 0, k, far, np.zeros(2), default_scenario, extra_knots=0)
     assert not r.success and r.half is None and "reachable" in r.reason
     # The solver itself fails (one iteration allowed): reported, not raised.
-    r = replan_rest(default_plan, 0, 30, _perturbed(old.x[30], 0.3, 0.05), old.u[30], default_scenario,
-                    cfg=PlannerOptions(max_iterations=1), extra_knots=0)
+    r = replan_rest(
+        default_plan,
+        0,
+        30,
+        _perturbed(old.x[30], 0.3, 0.05),
+        old.u[30],
+        default_scenario,
+        cfg=PlannerOptions(max_iterations=1),
+        extra_knots=0,
+    )
     assert not r.success and r.half is None and r.attempts == 1 and r.iterations == 1
     assert "Maximum Iterations" in r.status or "Max" in r.reason
     assert r.wall_time_s > 0.0
@@ -220,8 +230,9 @@ def test_bad_arguments_raise_value_error_naming_them(default_scenario, default_p
     old = default_plan.halves[0]
     kw = {"half": 0, "k": 10, "x_start": old.x[10], "u_start": old.u[10], **change}
     with pytest.raises(ValueError, match=rf"^{name}: "):
-        replan_rest(default_plan, kw.pop("half"), kw.pop("k"), kw.pop("x_start"), kw.pop("u_start"),
-                    default_scenario, **kw)
+        replan_rest(
+            default_plan, kw.pop("half"), kw.pop("k"), kw.pop("x_start"), kw.pop("u_start"), default_scenario, **kw
+        )
 
 
 def test_replan_leaves_the_plan_in_force_untouched(default_scenario, default_plan):
@@ -234,13 +245,21 @@ def test_replan_leaves_the_plan_in_force_untouched(default_scenario, default_pla
 
 @pytest.mark.slow  # 15 s: plans the cycle and replans 8 times, half of them cold
 def test_bench_replan_prints_well_formed_figures():
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_replan.py"), "--scenario", "default",
-                        "--points", "2"], capture_output=True, text=True, timeout=1800, check=False)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "bench_replan.py"), "--scenario", "default", "--points", "2"],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        check=False,
+    )
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-2000:]
     number = r"[0-9]+(?:\.[0-9]+)?"
     for mode in ("warm", "cold"):
-        assert re.search(rf"^default\s+{mode}\s+\d+/4\s+{number}\s+{number}\s+{number}\s+{number}\s+\d+\s+\d+$",
-                         r.stdout, re.MULTILINE), r.stdout
+        assert re.search(
+            rf"^default\s+{mode}\s+\d+/4\s+{number}\s+{number}\s+{number}\s+{number}\s+\d+\s+\d+$",
+            r.stdout,
+            re.MULTILINE,
+        ), r.stdout
 
 
 def test_soft_clearance_rows_jacobian_is_the_difference_quotient(default_scenario):
@@ -253,7 +272,9 @@ def test_soft_clearance_rows_jacobian_is_the_difference_quotient(default_scenari
     p, rects, k = default_scenario.vehicle, default_scenario.rectangles(), 4
     rows = _SoftClearance(k, p, rects)
     rng = np.random.default_rng(3)
-    z = np.concatenate([(np.array([1.0, 3.0, 0.6, 0.1]) + rng.normal(0.0, 0.3, (k, 4))).ravel(), rng.uniform(0, 0.5, k)])
+    z = np.concatenate(
+        [(np.array([1.0, 3.0, 0.6, 0.1]) + rng.normal(0.0, 0.3, (k, 4))).ravel(), rng.uniform(0, 0.5, k)]
+    )
     ad = rows(InitializeAutoDiff(z).ravel())
     np.testing.assert_allclose(ExtractValue(ad).ravel(), rows(z), atol=1e-12)
     h = 1e-6

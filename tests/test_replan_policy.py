@@ -109,8 +109,9 @@ def test_cusp_policy_replans_at_a_cusp_and_at_the_start_of_a_half(src, default_p
     cusps = cusp_indices(default_plan.halves[0].u[:, 0])
     assert cusps
     c = cusps[0]
-    at_cusp = policy.decide(src, _on_plan(default_plan, _decision_time(default_plan, c - 1)),
-                            _decision_time(default_plan, c - 1))
+    at_cusp = policy.decide(
+        src, _on_plan(default_plan, _decision_time(default_plan, c - 1)), _decision_time(default_plan, c - 1)
+    )
     assert at_cusp.trigger == "cusp"
     start = policy.decide(src, _on_plan(default_plan, _decision_time(default_plan, 0)), _decision_time(default_plan, 0))
     assert start.trigger == "half start"

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
 import wl_drake.control.replan_policy as policy_module
 from wl_drake.control import ReplanSettings

@@ -14,10 +14,21 @@ LOG = 0.05
 def _result(t, v_cmd, speed, gdot_cmd=None):
     n = len(t)
     gdot_cmd = np.zeros(n) if gdot_cmd is None else gdot_cmd
-    return RunResult(t=t, x=np.zeros((n, 4)), speed=speed, u_cmd=np.column_stack([v_cmd, gdot_cmd]),
-                     x_ref=np.zeros((n, 4)), step_times=np.zeros(0), step_success=np.zeros(0, bool), step_status=[],
-                     step_injected=np.zeros(0, bool), step_t=np.zeros(0), step_u=np.zeros((0, 2)), wall_time_s=0.0,
-                     sim_time_s=float(t[-1]))
+    return RunResult(
+        t=t,
+        x=np.zeros((n, 4)),
+        speed=speed,
+        u_cmd=np.column_stack([v_cmd, gdot_cmd]),
+        x_ref=np.zeros((n, 4)),
+        step_times=np.zeros(0),
+        step_success=np.zeros(0, bool),
+        step_status=[],
+        step_injected=np.zeros(0, bool),
+        step_t=np.zeros(0),
+        step_u=np.zeros((0, 2)),
+        wall_time_s=0.0,
+        sim_time_s=float(t[-1]),
+    )
 
 
 def test_driving_the_plan_exactly_is_the_plan_s_ride(default_plan):
@@ -58,9 +69,16 @@ def test_share_at_the_articulation_rate_bound(default_plan):
     assert m["articulation_rate_limit_share"] == pytest.approx(0.25)
 
 
-@pytest.mark.parametrize("collisions, diverged, stopped, status", [
-    (1, True, True, "collided"), (0, True, True, "diverged"), (0, False, True, "safe_stopped"),
-    (0, False, False, "completed"), (3, False, False, "collided")])
+@pytest.mark.parametrize(
+    "collisions, diverged, stopped, status",
+    [
+        (1, True, True, "collided"),
+        (0, True, True, "diverged"),
+        (0, False, True, "safe_stopped"),
+        (0, False, False, "completed"),
+        (3, False, False, "collided"),
+    ],
+)
 def test_a_run_has_one_status_in_precedence(collisions, diverged, stopped, status):
     assert run_status(collisions, diverged, stopped) == status
     assert status in STATUSES

@@ -15,13 +15,7 @@ import pytest
 import yaml
 
 from wl_drake.errors import UserError
-from wl_drake.model import (
-    Rectangle,
-    VehicleParams,
-    axle_points,
-    signed_distance,
-    wrap_angle,
-)
+from wl_drake.model import Rectangle, VehicleParams, axle_points, signed_distance, wrap_angle
 from wl_drake.site.scenario import (
     Obstacle,
     PlannerConfig,
@@ -218,7 +212,9 @@ def test_edge_values_are_valid(good):
 
 def test_json_exponent_numbers_are_numbers(tmp_path, good):
     # PyYAML (YAML 1.1) would read 2e-1 and 1E0 as strings; they are valid JSON numbers.
-    text = json.dumps(good).replace('"Ts": 0.2', '"Ts": 2e-1').replace('"safety_distance": 1.0', '"safety_distance": 1E0')
+    text = (
+        json.dumps(good).replace('"Ts": 0.2', '"Ts": 2e-1').replace('"safety_distance": 1.0', '"safety_distance": 1E0')
+    )
     s = load_scenario(_write(tmp_path, text))
     assert s.planner.Ts == 0.2 and s.safety_distance == 1.0
 
@@ -273,9 +269,20 @@ BAD_DATA = [
     *[
         (f"missing-{p}", _delete(p), p, "missing required field")
         for p in (
-            "name", "vehicle", "loading_pose", "unloading_pose", "obstacles", "safety_distance", "planner",
-            "vehicle.L_f", "vehicle.L_r", "vehicle.v_max", "vehicle.gdot_max", "vehicle.gamma_max",
-            "planner.N", "planner.Ts",
+            "name",
+            "vehicle",
+            "loading_pose",
+            "unloading_pose",
+            "obstacles",
+            "safety_distance",
+            "planner",
+            "vehicle.L_f",
+            "vehicle.L_r",
+            "vehicle.v_max",
+            "vehicle.gdot_max",
+            "vehicle.gamma_max",
+            "planner.N",
+            "planner.Ts",
         )
     ],
     ("missing-obstacle-name", lambda d: d["obstacles"][1].pop("name"), "obstacles[1].name", "missing"),
@@ -313,8 +320,14 @@ BAD_DATA = [
     *[
         (f"nonpositive-{k}", _set(f"vehicle.{k}", v), f"vehicle.{k}", "must be > 0")
         for k, v in (
-            ("L_f", 0.0), ("L_r", -1.6), ("v_max", 0), ("gdot_max", -0.25), ("gamma_max", 0.0),
-            ("a_max", 0.0), ("gddot_max", -0.5), ("width", 0.0),
+            ("L_f", 0.0),
+            ("L_r", -1.6),
+            ("v_max", 0),
+            ("gdot_max", -0.25),
+            ("gamma_max", 0.0),
+            ("a_max", 0.0),
+            ("gddot_max", -0.5),
+            ("width", 0.0),
         )
     ],
     ("negative-rear-overhang", _set("vehicle.rear_overhang", -0.1), "vehicle.rear_overhang", "must be >= 0"),
@@ -335,19 +348,38 @@ BAD_DATA = [
     ("center-1", _set("obstacles[1].center", [3.7]), "obstacles[1].center", "expected 2 numbers, got 1"),
     ("size-3", _set("obstacles[0].size", [4.0, 8.0, 1.0]), "obstacles[0].size", "expected 2 numbers, got 3"),
     # cross-field checks
-    ("duplicate-obstacle-name", _set("obstacles[1].name", "pile"), "obstacles[1].name",
-     "duplicate obstacle name 'pile' (also obstacles[0])"),
+    (
+        "duplicate-obstacle-name",
+        _set("obstacles[1].name", "pile"),
+        "obstacles[1].name",
+        "duplicate obstacle name 'pile' (also obstacles[0])",
+    ),
     ("pose-gamma", _set("loading_pose[3]", 0.5), "loading_pose[3]", "exceeds vehicle.gamma_max"),
     ("pose-gamma-negative", _set("unloading_pose[3]", -0.41), "unloading_pose[3]", "exceeds vehicle.gamma_max"),
-    ("pose-front-axle-near-pile", _set("loading_pose[0]", 1.0), "loading_pose",
-     "front axle at (4.200, 0.000) is 0.100 m from obstacle 'pile'"),
-    ("pose-front-axle-near-truck", _set("unloading_pose[1]", 7.5), "unloading_pose",
-     "front axle at (3.700, 10.700) is 0.200 m from obstacle 'truck'"),
-    ("pose-rear-axle-inside", _set("loading_pose", [6.3, 0.0, 0.0, 0.0]), "loading_pose",
-     "rear axle at (6.300, 0.000) is inside obstacle 'pile' (signed distance -2.000 m"),
-    ("pose-joint-near-post", lambda d: d["obstacles"].append({"name": "post", "center": [5.0, 8.1], "size": [1.0, 1.0]}),
-     "unloading_pose",
-     "joint at (3.700, 8.100) is 0.800 m from obstacle 'post' (signed distance 0.800 m < safety_distance 1.000 m)"),
+    (
+        "pose-front-axle-near-pile",
+        _set("loading_pose[0]", 1.0),
+        "loading_pose",
+        "front axle at (4.200, 0.000) is 0.100 m from obstacle 'pile'",
+    ),
+    (
+        "pose-front-axle-near-truck",
+        _set("unloading_pose[1]", 7.5),
+        "unloading_pose",
+        "front axle at (3.700, 10.700) is 0.200 m from obstacle 'truck'",
+    ),
+    (
+        "pose-rear-axle-inside",
+        _set("loading_pose", [6.3, 0.0, 0.0, 0.0]),
+        "loading_pose",
+        "rear axle at (6.300, 0.000) is inside obstacle 'pile' (signed distance -2.000 m",
+    ),
+    (
+        "pose-joint-near-post",
+        lambda d: d["obstacles"].append({"name": "post", "center": [5.0, 8.1], "size": [1.0, 1.0]}),
+        "unloading_pose",
+        "joint at (3.700, 8.100) is 0.800 m from obstacle 'post' (signed distance 0.800 m < safety_distance 1.000 m)",
+    ),
 ]
 
 
@@ -387,18 +419,34 @@ def _yaml_with(old: str, new: str) -> str:
 BAD_TEXT = [
     ("yaml-nan", _yaml_with("v_max: 2.5", "v_max: .nan"), "vehicle.v_max", "expected a finite number, got nan"),
     ("yaml-inf", _yaml_with("Ts: 0.2", "Ts: .inf"), "planner.Ts", "expected a finite number, got inf"),
-    ("yaml-neg-inf", _yaml_with("safety_distance: 1.0", "safety_distance: -.inf"), "safety_distance",
-     "expected a finite number"),
-    ("json-NaN", json.dumps(SPEC_DEFAULT).replace('"gdot_max": 0.25', '"gdot_max": NaN'), "vehicle.gdot_max",
-     "expected a number, got string 'NaN'"),
+    (
+        "yaml-neg-inf",
+        _yaml_with("safety_distance: 1.0", "safety_distance: -.inf"),
+        "safety_distance",
+        "expected a finite number",
+    ),
+    (
+        "json-NaN",
+        json.dumps(SPEC_DEFAULT).replace('"gdot_max": 0.25', '"gdot_max": NaN'),
+        "vehicle.gdot_max",
+        "expected a number, got string 'NaN'",
+    ),
     ("quoted-number", _yaml_with("L_r: 1.6", "L_r: '1.6'"), "vehicle.L_r", "expected a number, got string"),
     ("yaml-bool", _yaml_with("gamma_max: 0.4", "gamma_max: yes"), "vehicle.gamma_max", "got boolean true"),
     ("duplicate-top-key", "name: other\n" + GOOD_YAML, "name", "duplicate key (line 1 and line 2)"),
     ("duplicate-vehicle-key", _yaml_with("  L_r: 1.6\n", "  L_r: 1.6\n  L_f: 2.0\n"), "vehicle.L_f", "duplicate key"),
-    ("duplicate-json-key", json.dumps(SPEC_DEFAULT).replace('"N": 100', '"N": 100, "N": 50'), "planner.N",
-     "duplicate key"),
-    ("duplicate-obstacle-key", json.dumps(SPEC_DEFAULT).replace('"yaw": 0.0', '"yaw": 0.0, "yaw": 1.0'),
-     "obstacles[0].yaw", "duplicate key"),
+    (
+        "duplicate-json-key",
+        json.dumps(SPEC_DEFAULT).replace('"N": 100', '"N": 100, "N": 50'),
+        "planner.N",
+        "duplicate key",
+    ),
+    (
+        "duplicate-obstacle-key",
+        json.dumps(SPEC_DEFAULT).replace('"yaw": 0.0', '"yaw": 0.0, "yaw": 1.0'),
+        "obstacles[0].yaw",
+        "duplicate key",
+    ),
     ("top-level-list", "- name: default\n", "top level", "expected a mapping, got a list of 1"),
     ("top-level-scalar", "just words\n", "top level", "expected a mapping, got string 'just words'"),
     ("empty-file", "", "", "empty file"),

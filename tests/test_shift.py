@@ -14,8 +14,8 @@ from dataclasses import asdict, replace
 import numpy as np
 import pytest
 
-from wl_drake.analysis.shift import energy_kj, run_shift
 import wl_drake.planning.shift_cycle as planning
+from wl_drake.analysis.shift import energy_kj, run_shift
 from wl_drake.analysis.shift.figure import shift_figure, shift_html
 from wl_drake.cli import main
 from wl_drake.control import ReplanSettings, SafetySupervisor
@@ -78,8 +78,13 @@ def test_the_second_cycle_starts_from_the_first_ones_end_state(shifts, default_s
     rows = read_rows(a / "cycles.csv")
     assert [r["status"] for r in rows] == ["completed", "completed"]
     # The machine's pose in the state saved after cycle 1, read through the plant's own port.
-    diagram, systems = build_loading_cycle(after_first.scenario, after_first.plan, plant="kinematic",
-                                           settings=CycleSettings(lateral_offset=0.3), log_forces=True)
+    diagram, systems = build_loading_cycle(
+        after_first.scenario,
+        after_first.plan,
+        plant="kinematic",
+        settings=CycleSettings(lateral_offset=0.3),
+        log_forces=True,
+    )
     context = diagram.CreateDefaultContext()
     restore_snapshot(context, after_first.snapshot)
     end = systems.plant.GetOutputPort("state").Eval(systems.plant.GetMyContextFromRoot(context))
@@ -101,8 +106,9 @@ def test_resume_gives_the_rows_of_an_uninterrupted_shift(shifts):
     ra, rb = read_rows(a / "cycles.csv"), read_rows(b / "cycles.csv")
     assert len(ra) == len(rb) == 2
     for x, y in zip(ra, rb):
-        assert {k: v for k, v in x.items() if k not in WALL_COLUMNS} == {k: v for k, v in y.items()
-                                                                          if k not in WALL_COLUMNS}
+        assert {k: v for k, v in x.items() if k not in WALL_COLUMNS} == {
+            k: v for k, v in y.items() if k not in WALL_COLUMNS
+        }
 
 
 def test_the_shift_figure_and_summary(shifts, default_scenario):
@@ -126,7 +132,9 @@ def multibody_shifts(default_scenario, tmp_path_factory):
     kinematic one's does (the memo's plan)."""
     a, b = tmp_path_factory.mktemp("mb_shift_a"), tmp_path_factory.mktemp("mb_shift_b")
     trucks = [NOMINAL, MOVED]
-    settings = CycleSettings(lateral_offset=0.3, replan=ReplanSettings("deviation", extra_knots=list(SHIFT_EXTRA_KNOTS)))
+    settings = CycleSettings(
+        lateral_offset=0.3, replan=ReplanSettings("deviation", extra_knots=list(SHIFT_EXTRA_KNOTS))
+    )
 
     def job(trucks):
         return ShiftJob(default_scenario, trucks, "lpv", "multibody", settings, SHIFT)
@@ -157,8 +165,9 @@ def test_a_multibody_shift_loads_dumps_and_resumes(multibody_shifts):
     assert rb[1]["traction_work_kj"] == pytest.approx(ra[1]["traction_work_kj"], rel=1e-3)
     # The shift's last event is in the saved Context: dumped at the truck of cycle 2, back at the pile empty.
     saved = load_object(a / STATE_NAME)
-    diagram, systems = build_loading_cycle(saved.scenario, saved.plan, plant="multibody", settings=settings,
-                                           log_forces=True)
+    diagram, systems = build_loading_cycle(
+        saved.scenario, saved.plan, plant="multibody", settings=settings, log_forces=True
+    )
     context = diagram.CreateDefaultContext()
     restore_snapshot(context, saved.snapshot)
     plant = systems.plant
@@ -189,8 +198,11 @@ def test_a_new_cycle_puts_the_moved_truck_in_force_for_the_supervisor(default_sc
     placed = place_truck(default_scenario, MOVED)
     before = systems.source.GetOutputPort("revision").Eval(source_ctx)[0]
     systems.source.begin_cycle(source_ctx, default_plan, placed)
-    truck = [r for r in systems.supervisor.obstacles_in_force(systems.supervisor.GetMyContextFromRoot(context))
-             if r.name == "truck"]
+    truck = [
+        r
+        for r in systems.supervisor.obstacles_in_force(systems.supervisor.GetMyContextFromRoot(context))
+        if r.name == "truck"
+    ]
     assert [tuple(truck[0].center), truck[0].yaw] == [(MOVED.x, MOVED.y), MOVED.yaw]
     assert systems.source.GetOutputPort("revision").Eval(source_ctx)[0] == before + 1  # releases a latched stop
     with pytest.raises(ValueError, match="t0"):
@@ -236,14 +248,17 @@ def test_the_point_mass_energy_of_a_speed_up_and_stop_is_its_kinetic_energy():
     assert energy_kj(t, v, forces, m)[0] == pytest.approx(1000.0 * np.trapezoid(v, t) / 1e3, rel=1e-3)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--plant", "rigid"], "invalid choice"),
-    (["--speed-margin", "0.7", "--truck-region", "0", "3", "10", "13"], "--speed-margin: speed_margin: must be in"),
-    (["--truck-region", "0", "1", "5", "4", "--truck-yaw-range", "0.5"], "--truck-region: region: must be"),
-    (["--truck-region", "0", "3", "10", "13", "--truck-yaw-range", "4"], "--truck-yaw-range"),
-    ([], "no truck_placement region"),
-    (["--resume", "--truck-region", "2", "5", "11", "14"], "holds no shift to resume"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--plant", "rigid"], "invalid choice"),
+        (["--speed-margin", "0.7", "--truck-region", "0", "3", "10", "13"], "--speed-margin: speed_margin: must be in"),
+        (["--truck-region", "0", "1", "5", "4", "--truck-yaw-range", "0.5"], "--truck-region: region: must be"),
+        (["--truck-region", "0", "3", "10", "13", "--truck-yaw-range", "4"], "--truck-yaw-range"),
+        ([], "no truck_placement region"),
+        (["--resume", "--truck-region", "2", "5", "11", "14"], "holds no shift to resume"),
+    ],
+)
 def test_operate_refuses_bad_input_naming_it(argv, message, tmp_path, capsys):
     try:
         code = main(["operate", "--cycles", "2", "--out", str(tmp_path / "o"), *argv])
@@ -294,13 +309,14 @@ def test_a_start_a_few_centimetres_inside_the_safety_distance_plans_when_it_rega
     with pytest.raises(PlanningError, match="Local infeasibility"):  # x_1 = x_0 at rest: inside D
         plan_half(*args)
     half = plan_half(*args, regain=True)
-    check = verify_half(half, start, sc.unloading_pose, sc.vehicle, sc.rectangles(), sc.safety_distance,
-                        start_clearance=c0)
+    check = verify_half(
+        half, start, sc.unloading_pose, sc.vehicle, sc.rectangles(), sc.safety_distance, start_clearance=c0
+    )
     assert check.violations() == []
     knots = point_clearances(half.x, sc.vehicle, sc.rectangles()).reshape(len(half.x), -1).min(axis=1)
     floor = regain_floor(c0, sc.safety_distance, half.N)
     assert np.all(knots >= floor - 1e-3)
-    assert np.all(knots[REGAIN_KNOTS + 1:-1] >= sc.safety_distance - 1e-3)  # D held past the ramp
+    assert np.all(knots[REGAIN_KNOTS + 1 : -1] >= sc.safety_distance - 1e-3)  # D held past the ramp
 
 
 def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default_scenario):
@@ -308,19 +324,23 @@ def test_a_snapshot_names_the_value_it_cannot_copy_and_restores_the_rest(default
     context = plant.CreateDefaultContext()
     snap = pickle.loads(pickle.dumps(take_snapshot(context)))
     assert [v.type_name for v in snap.abstract if isinstance(v, NotCopied)] == [
-        "drake::Value<drake::multibody::internal::DiscreteStepMemory>"]
+        "drake::Value<drake::multibody::internal::DiscreteStepMemory>"
+    ]
     plant.set_payload_until(context, -100.0)
     restore_snapshot(context, snap)
     assert plant.payload_until(context) == 20.0
-    assert plant.model.payload.get_mass(plant.GetSubsystemContext(plant.model.plant, context)) == \
-        plant.params.bodies.payload_mass
+    assert (
+        plant.model.payload.get_mass(plant.GetSubsystemContext(plant.model.plant, context))
+        == plant.params.bodies.payload_mass
+    )
 
 
 @pytest.mark.slow  # plans a shift cycle's two shortest halves
 def test_a_speed_margin_plans_below_the_limits(default_scenario):
     sc, m = default_scenario, 0.2
-    cp = planning.plan_shift_cycle(sc, NOMINAL, sc.loading_pose, 0.0, cfg=PlannerOptions(),
-                                   settings=replace(SHIFT, speed_margin=m))
+    cp = planning.plan_shift_cycle(
+        sc, NOMINAL, sc.loading_pose, 0.0, cfg=PlannerOptions(), settings=replace(SHIFT, speed_margin=m)
+    )
     assert cp.plan is not None and cp.plan.vehicle == asdict(sc.vehicle)  # the machine's, for the trackers
     p = sc.vehicle
     fastest = max(float(np.abs(h.u[:, 0]).max()) for h in cp.plan.halves)

@@ -45,9 +45,7 @@ def simulate_speed_loop(v_ref: float, v0: float, duration: float, params=None) -
     simulator.AdvanceTo(duration)
     context = simulator.get_context()
     speed = speed_log.FindLog(context)
-    return SpeedResponse(
-        t=speed.sample_times(), speed=speed.data()[0], force=force_log.FindLog(context).data()[0]
-    )
+    return SpeedResponse(t=speed.sample_times(), speed=speed.data()[0], force=force_log.FindLog(context).data()[0])
 
 
 def settling_time(r: SpeedResponse, v0: float, v_ref: float, band: float = 0.05) -> float:
@@ -66,13 +64,8 @@ def overshoot(r: SpeedResponse, v0: float, v_ref: float) -> float:
 
 def test_ports_are_named():
     controller = SpeedController()
-    assert [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())] == [
-        "v_ref",
-        "speed",
-    ]
-    assert [controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())] == [
-        "traction_cmd"
-    ]
+    assert [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())] == ["v_ref", "speed"]
+    assert [controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())] == ["traction_cmd"]
     assert controller.num_continuous_states() == 1  # the integrator
 
 
@@ -155,8 +148,11 @@ BAD_PARAMS = [
     pytest.param({"kp": float("nan")}, r"^kp: must be a finite number, got nan$", id="kp-nan"),
     # The inherited feed-forward model is checked too (LongitudinalParams.validate).
     pytest.param({"mass": 0.0}, r"^mass: must be > 0, got 0\.0$", id="feed-forward-mass-zero"),
-    pytest.param({"rolling_resistance": -0.04}, r"^rolling_resistance: must be >= 0, got -0\.04$",
-                 id="feed-forward-rolling-resistance-negative"),
+    pytest.param(
+        {"rolling_resistance": -0.04},
+        r"^rolling_resistance: must be >= 0, got -0\.04$",
+        id="feed-forward-rolling-resistance-negative",
+    ),
 ]
 
 

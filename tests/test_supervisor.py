@@ -51,8 +51,9 @@ def test_stops_before_an_obstacle_on_the_path(controller, default_scenario, defa
     block = _on_the_path(default_plan, 1, 60)
     scenario = replace(default_scenario, obstacles=[*default_scenario.obstacles, block])
     settings = _settings()
-    diagram, systems = build_loading_cycle(scenario, default_plan, controller=controller, plant="highfidelity",
-                                           settings=settings)
+    diagram, systems = build_loading_cycle(
+        scenario, default_plan, controller=controller, plant="highfidelity", settings=settings
+    )
     result = simulate_cycle(diagram, systems, scenario, default_plan, settings)
     assert result.safe_stopped, "the supervisor did not stop"
     assert result.safe_stop_reason == "predicted clearance below the stop margin"
@@ -66,8 +67,9 @@ def test_guards_a_tracker_whose_every_solve_fails(default_scenario, default_plan
     block = _on_the_path(default_plan, 0, 40)
     scenario = replace(default_scenario, obstacles=[*default_scenario.obstacles, block])
     settings = _settings(inject_solver_failure_rate=1.0)
-    diagram, systems = build_loading_cycle(scenario, default_plan, controller="lpv", plant="highfidelity",
-                                           settings=settings)
+    diagram, systems = build_loading_cycle(
+        scenario, default_plan, controller="lpv", plant="highfidelity", settings=settings
+    )
     result = simulate_cycle(diagram, systems, scenario, default_plan, settings)
     assert not result.step_success.any()
     assert result.safe_stopped
@@ -79,13 +81,15 @@ def test_passes_the_command_through_when_clear(default_scenario, default_plan):
     driven by the tracker's own commands: the supervisor passes them straight through, so the run is the
     run without it (to the integrator's tolerance: its check events split the integration steps)."""
     on = _settings(lateral_offset=0.0)
-    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
-                                           settings=on)
+    diagram, systems = build_loading_cycle(
+        default_scenario, default_plan, controller="lpv", plant="kinematic", settings=on
+    )
     with_supervisor = simulate_cycle(diagram, systems, default_scenario, default_plan, on)
     assert not with_supervisor.safe_stopped
     off = replace(on, supervisor=SupervisorSettings(enabled=False))
-    diagram, systems = build_loading_cycle(default_scenario, default_plan, controller="lpv", plant="kinematic",
-                                           settings=off)
+    diagram, systems = build_loading_cycle(
+        default_scenario, default_plan, controller="lpv", plant="kinematic", settings=off
+    )
     without = simulate_cycle(diagram, systems, default_scenario, default_plan, off)
     # equal but for the integrator's steps, split by the supervisor's check events
     np.testing.assert_allclose(with_supervisor.x, without.x, rtol=0, atol=1e-5)
@@ -97,9 +101,26 @@ def test_run_with_the_supervisor_exits_6_and_says_why(tmp_path, default_plan_fil
     is stopped before it moves, exit 6, the stop in metrics.json and in the summary."""
     settings = tmp_path / "settings.yaml"
     settings.write_text("supervisor: {stop_margin: 0.9}\n")  # the +0.5 m start is 0.85 m from the pile
-    r = subprocess.run([sys.executable, "-m", "wl_drake", "run", "--plan", default_plan_file, "--supervisor", "on",
-                        "--settings", str(settings), "--out", str(tmp_path / "run"), "--quiet"],
-                       capture_output=True, text=True, timeout=1800)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wl_drake",
+            "run",
+            "--plan",
+            default_plan_file,
+            "--supervisor",
+            "on",
+            "--settings",
+            str(settings),
+            "--out",
+            str(tmp_path / "run"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert r.returncode == 6, r.stderr
     assert "safe stop at t = 0.00 s" in r.stdout and "Traceback" not in r.stderr
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
@@ -114,8 +135,25 @@ def test_compare_counts_and_announces_the_stops(tmp_path, default_plan_file, cap
 
     settings = tmp_path / "settings.yaml"
     settings.write_text("supervisor: {stop_margin: 0.9}\n")  # every tracker is stopped at the start
-    assert cli.main(["compare", "--plant", "kinematic", "--plan", default_plan_file, "--supervisor", "on",
-                     "--settings", str(settings), "--out", str(tmp_path / "c"), "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "compare",
+                "--plant",
+                "kinematic",
+                "--plan",
+                default_plan_file,
+                "--supervisor",
+                "on",
+                "--settings",
+                str(settings),
+                "--out",
+                str(tmp_path / "c"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out, err = capsys.readouterr()
     header = next(line for line in out.splitlines() if line.startswith("controller"))
     assert " stops " in header
@@ -127,8 +165,7 @@ def test_compare_counts_and_announces_the_stops(tmp_path, default_plan_file, cap
 def test_vectorised_rollout_is_the_euler_loop():
     """euler_rollout (running sums) equals the step-by-step explicit Euler of eq. (1) with gamma clipped
     and the joint blocked at its limit (the step's rate is the clipped one, in theta's rate too)."""
-    from wl_drake.model import euler_rollout
-    from wl_drake.model import VehicleParams, f_rear
+    from wl_drake.model import VehicleParams, euler_rollout, f_rear
 
     p = VehicleParams()
     rng = np.random.default_rng(2)
@@ -155,8 +192,10 @@ def test_vectorised_rollout_is_the_euler_loop():
     assert np.all(past[:, 3] == 0.45)
 
 
-@pytest.mark.parametrize("v0,v_cmd,gdot", [(1.2, 1.5, 0.1), (-1.0, -1.4, -0.2), (0.0, 0.8, 0.0), (2.4, 2.5, 0.05),
-                                           (0.5, -0.5, 0.2), (0.0005, 0.0, 0.0)])
+@pytest.mark.parametrize(
+    "v0,v_cmd,gdot",
+    [(1.2, 1.5, 0.1), (-1.0, -1.4, -0.2), (0.0, 0.8, 0.0), (2.4, 2.5, 0.05), (0.5, -0.5, 0.2), (0.0005, 0.0, 0.0)],
+)
 def test_stopping_profile_is_the_step_rule(v0, v_cmd, gdot):
     """The closed-form profile equals the step rule of the module docstring, step for step."""
     from wl_drake.control.supervisor import stopping_profile
@@ -192,8 +231,9 @@ def test_the_broad_phase_changes_no_decision():
     rng = np.random.default_rng(5)
     skipped = checked = 0
     for _ in range(400):
-        x0 = np.array([rng.uniform(-4.0, 9.0), rng.uniform(-5.0, 14.0), rng.uniform(-np.pi, np.pi),
-                       rng.uniform(-0.45, 0.45)])
+        x0 = np.array(
+            [rng.uniform(-4.0, 9.0), rng.uniform(-5.0, 14.0), rng.uniform(-np.pi, np.pi), rng.uniform(-0.45, 0.45)]
+        )
         v0, u = rng.uniform(-2.0, 2.0), np.array([rng.uniform(-2.0, 2.0), rng.uniform(-0.3, 0.3)])
         course = clearance_course(x0, v0, u, obstacles, p, s)
         assert _clearance_now(x0, p, obstacles) == pytest.approx(course[0].min(), abs=1e-12)

@@ -46,8 +46,23 @@ def plan_file(default_plan_file):
 
 
 def _sweep(out, plan_file, *extra, n=2, controllers=("lpv", "lti")):
-    return cli.main(["sweep", "--n", str(n), "--controllers", *controllers, "--plant", "kinematic",
-                     "--plan", plan_file, "--out", str(out), "--quiet", *extra])
+    return cli.main(
+        [
+            "sweep",
+            "--n",
+            str(n),
+            "--controllers",
+            *controllers,
+            "--plant",
+            "kinematic",
+            "--plan",
+            plan_file,
+            "--out",
+            str(out),
+            "--quiet",
+            *extra,
+        ]
+    )
 
 
 def _check_summary(out, controllers, runs):
@@ -171,8 +186,9 @@ def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, pl
         return real(scenario, plan, settings=settings, **kw)
 
     monkeypatch.setattr(sweep_rows, "run_cycle", flaky)  # where run_task looks it up
-    doc = sweep.run_sweep(scenario, plan, out=tmp_path, n=3, controllers=["lpv"], plant="kinematic",
-                          workers=0, quiet=True)
+    doc = sweep.run_sweep(
+        scenario, plan, out=tmp_path, n=3, controllers=["lpv"], plant="kinematic", workers=0, quiet=True
+    )
     rows = sweep.read_rows(tmp_path / "sweep.csv")
     assert [(r["run"], r["status"]) for r in rows] == [(0, "completed"), (1, "crashed"), (2, "completed")]
     assert rows[1]["error"] == "RuntimeError: solver exploded second line"
@@ -182,9 +198,9 @@ def test_a_crashing_run_is_recorded_and_the_sweep_goes_on(tmp_path, scenario, pl
     json.loads((tmp_path / "summary.json").read_text())
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--controllers", "lpv", "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "--scheduler"),
-])
+@pytest.mark.parametrize(
+    "args, message", [(["--controllers", "lpv", "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "--scheduler")]
+)
 def test_sweep_argument_conflicts_exit_2(tmp_path, plan_file, capsys, args, message):
     assert cli.main(["sweep", "--n", "1", "--plan", plan_file, "--out", str(tmp_path), "--quiet", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -236,12 +252,37 @@ def dask_scheduler(tmp_path):
     logs = []
     try:
         for name, cmd in (
-            ("scheduler", [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                           "--port", str(port), "--no-dashboard"]),
-            ("worker", [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
-                        "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"]),
+            (
+                "scheduler",
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(port),
+                    "--no-dashboard",
+                ],
+            ),
+            (
+                "worker",
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                ],
+            ),
         ):
-            log = open(tmp_path / f"{name}.log", "w")
+            log = open(tmp_path / f"{name}.log", "w")  # noqa: SIM115 (closed with its process at the end)
             logs.append(log)
             procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
             if name == "scheduler":
@@ -280,8 +321,9 @@ def test_sweep_on_an_existing_scheduler(tmp_path, plan_file, dask_scheduler):
 FAULTS = CycleSettings(inject_solver_failure_rate=0.2, sensor_dropout_rate=0.1, seed=1)
 
 
-@pytest.mark.parametrize("controller", [pytest.param(c, marks=[pytest.mark.slow] if c == "nl" else [])
-                                        for c in CONTROLLERS])  # NL-MPC: 20 s of CPU
+@pytest.mark.parametrize(
+    "controller", [pytest.param(c, marks=[pytest.mark.slow] if c == "nl" else []) for c in CONTROLLERS]
+)  # NL-MPC: 20 s of CPU
 def test_every_tracker_completes_the_cycle_under_faults(scenario, plan, controller):
     """20 % of the solves failed on purpose and 10 % of the measurements lost: each tracker
     holds its shifted previous solution / the last measurement and still finishes the cycle.
@@ -290,9 +332,11 @@ def test_every_tracker_completes_the_cycle_under_faults(scenario, plan, controll
     docs/robustness.md): the test asserts the loop stays in control.
     """
     result, m = run_cycle(scenario, plan, controller=controller, plant="highfidelity", settings=FAULTS, quiet=True)
-    print(f"{controller}: mean {m['mean_abs_tracking_error_m']:.3f} m, max {m['max_tracking_error_m']:.3f} m, "
-          f"injected {m['injected_failures']}/{m['solve_time_s']['count']}, dropouts {m['sensor_dropouts']}, "
-          f"real failures {m['solver_failures']}, collisions {m['collisions']}")
+    print(
+        f"{controller}: mean {m['mean_abs_tracking_error_m']:.3f} m, max {m['max_tracking_error_m']:.3f} m, "
+        f"injected {m['injected_failures']}/{m['solve_time_s']['count']}, dropouts {m['sensor_dropouts']}, "
+        f"real failures {m['solver_failures']}, collisions {m['collisions']}"
+    )
     assert m["finite"] and not m["diverged"]
     assert m["injected_failures"] > 0 and m["sensor_dropouts"] > 0
     assert np.all(np.isfinite(result.u_cmd)) and np.all(np.isfinite(result.step_u))

@@ -28,9 +28,10 @@ def test_every_test_module_sets_one_tier():
         tiers = [m for m in _module_marks(path) if m in TIERS]
         if len(tiers) != 1:
             wrong.append(f"{path.name}: {tiers or 'no tier'}")
-    assert not wrong, ("each test module needs exactly one tier, e.g. `pytestmark = pytest.mark.unit` below its "
-                       "imports (unit, loop or system: pyproject.toml and docs/testing.md say which):\n"
-                       + "\n".join(wrong))
+    assert not wrong, (
+        "each test module needs exactly one tier, e.g. `pytestmark = pytest.mark.unit` below its "
+        "imports (unit, loop or system: pyproject.toml and docs/testing.md say which):\n" + "\n".join(wrong)
+    )
 
 
 def test_the_slow_fixtures_exist_and_mark_their_users(request):

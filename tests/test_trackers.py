@@ -1,14 +1,12 @@
 """The three MPC trackers (paper Sec. 3): port contract, the QP against closed forms,
 zero-error fixed point, representation switch, rate bounds and fault handling."""
 
-
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
 from wl_drake.control import (
-    shipped_model,
     ErrorDynamics,
     FaultInjection,
     LinearMpcQp,
@@ -18,15 +16,11 @@ from wl_drake.control import (
     error_frame,
     make_tracker,
     nominal_window,
+    shipped_model,
     use_front,
 )
-from wl_drake.model.kinematics import (
-    VehicleParams,
-    jacobians_front,
-    jacobians_rear,
-    rear_to_front,
-)
 from wl_drake.model import ActuatorModel
+from wl_drake.model.kinematics import VehicleParams, jacobians_front, jacobians_rear, rear_to_front
 from wl_drake.optim import augment
 
 pytestmark = pytest.mark.unit
@@ -85,8 +79,10 @@ def _ports(tracker):
         p = tracker.get_input_port(i)
         vec = p.get_data_type().name == "kVectorValued"
         ins.append((p.get_name(), p.size() if vec else None, vec))
-    outs = [(tracker.get_output_port(i).get_name(), tracker.get_output_port(i).size())
-            for i in range(tracker.num_output_ports())]
+    outs = [
+        (tracker.get_output_port(i).get_name(), tracker.get_output_port(i).size())
+        for i in range(tracker.num_output_ports())
+    ]
     return ins, outs
 
 
@@ -121,13 +117,14 @@ def test_port_contract_and_period(controller, scenario_plan):
     cmds = np.array(cmds)
     # the held u_cmd equals v_ref / articulation_rate_cmd
     c = sim.get_context()
-    np.testing.assert_array_equal(tracker.GetOutputPort("u_cmd").Eval(c),
-                                  [tracker.GetOutputPort("v_ref").Eval(c)[0],
-                                   tracker.GetOutputPort("articulation_rate_cmd").Eval(c)[0]])
+    np.testing.assert_array_equal(
+        tracker.GetOutputPort("u_cmd").Eval(c),
+        [tracker.GetOutputPort("v_ref").Eval(c)[0], tracker.GetOutputPort("articulation_rate_cmd").Eval(c)[0]],
+    )
     # samples sub*j .. sub*j + sub-1 lie inside period j (the last one just before the
     # next update): the command is constant over each
     for j in range(5):
-        block = cmds[sub * j: sub * (j + 1)]
+        block = cmds[sub * j : sub * (j + 1)]
         assert np.all(block == block[0]), f"command changed inside period {j}"
     changes = [j for j in range(1, len(cmds)) if np.any(cmds[j] != cmds[j - 1])]
     assert changes, "the command never changed"
@@ -420,8 +417,9 @@ def test_rate_bound_physical_vs_paper(controller, scenario_plan):
 def test_injected_failures_fall_back_within_bounds(formulation, scenario_plan):
     s, plan = scenario_plan
     p, Ts = s.vehicle, plan.Ts
-    tracker = make_tracker("lpv", MpcSettings(formulation=formulation), p, Ts,
-                           faults=FaultInjection(solver_failure_rate=1.0, seed=3))
+    tracker = make_tracker(
+        "lpv", MpcSettings(formulation=formulation), p, Ts, faults=FaultInjection(solver_failure_rate=1.0, seed=3)
+    )
     t0 = _t(plan, 0, 40)
     x_meas = nominal_window(plan, t0, 1).x[0] + np.array([0.3, -0.2, 0.1, 0.05])
     ctx = _context(tracker, plan, t0, x_meas, u_last=(0.0, 0.0))
@@ -515,8 +513,9 @@ def test_augment_drives_the_kinematics_by_the_actuator_output(name):
         assert nxt[4] == pytest.approx(Az[0, 0] * z[4] + (1.0 - Az[0, 0]) * u[0])
 
 
-@pytest.mark.parametrize("controller,kw,tol", [("lpv", {}, 1e-6), ("lti", {"lti_linearization": "nominal"}, 1e-6),
-                                               ("nl", {}, 1e-4)])
+@pytest.mark.parametrize(
+    "controller,kw,tol", [("lpv", {}, 1e-6), ("lti", {"lti_linearization": "nominal"}, 1e-6), ("nl", {}, 1e-4)]
+)
 def test_zero_error_with_speed_lag_gives_the_nominal_command(controller, kw, tol, scenario_plan):
     """Measured pose and speed on the plan: the command is v_ref* = v* + (v*(k+1) - v*(k)) / alpha.
 
@@ -628,6 +627,6 @@ def test_condensed_prediction_equals_the_rollout(N, n):
         x0, U = rng.normal(size=n), rng.normal(size=2 * N)
         xs = [x0]
         for i in range(N):
-            xs.append(A[i] @ xs[-1] + B[i] @ U[2 * i:2 * i + 2])
+            xs.append(A[i] @ xs[-1] + B[i] @ U[2 * i : 2 * i + 2])
         E = condenser(A, B, x0)
         np.testing.assert_allclose(E @ np.concatenate([[1.0], U]), np.array(xs), rtol=1e-12, atol=1e-12)

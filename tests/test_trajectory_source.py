@@ -3,12 +3,7 @@
 import numpy as np
 import pytest
 
-from wl_drake.control import (
-    PlanSource,
-    PlanPreview,
-    nominal_window,
-    reference_at,
-)
+from wl_drake.control import PlanPreview, PlanSource, nominal_window, reference_at
 from wl_drake.planning import Plan, PlanHalf, driving_direction
 
 pytestmark = pytest.mark.unit

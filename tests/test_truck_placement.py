@@ -25,20 +25,22 @@ def test_the_section_is_optional_and_leaves_the_hash():
     scenario = load_scenario()
     assert not scenario.truck_placement.given()
     data = scenario.to_dict()
-    with_section = scenario_from_dict({**data, "truck_placement": {"region": [2.2, 5.2, 11.0, 14.0],
-                                                                   "yaw_range": 0.5}})
+    with_section = scenario_from_dict({**data, "truck_placement": {"region": [2.2, 5.2, 11.0, 14.0], "yaw_range": 0.5}})
     assert with_section.truck_placement == REGION
     assert with_section.sha256() != scenario.sha256()
     assert scenario_from_dict({**data, "truck_placement": {}}).sha256() == scenario.sha256()
 
 
-@pytest.mark.parametrize("section, where, problem", [
-    ({"region": [5.0, 2.0, 11.0, 14.0]}, "truck_placement.region", "x0 < x1"),
-    ({"region": [1.0, 2.0, 3.0]}, "truck_placement.region", "expected 4 numbers"),
-    ({"region": [1.0, 2.0, 3.0, 4.0], "yaw_range": -0.1}, "truck_placement.yaw_range", "must be in"),
-    ({"region": [1.0, 2.0, 3.0, "a"]}, "truck_placement.region[3]", "expected a number"),
-    ({"regoin": [1.0, 2.0, 3.0, 4.0]}, "truck_placement.regoin", "did you mean 'region'"),
-])
+@pytest.mark.parametrize(
+    "section, where, problem",
+    [
+        ({"region": [5.0, 2.0, 11.0, 14.0]}, "truck_placement.region", "x0 < x1"),
+        ({"region": [1.0, 2.0, 3.0]}, "truck_placement.region", "expected 4 numbers"),
+        ({"region": [1.0, 2.0, 3.0, 4.0], "yaw_range": -0.1}, "truck_placement.yaw_range", "must be in"),
+        ({"region": [1.0, 2.0, 3.0, "a"]}, "truck_placement.region[3]", "expected a number"),
+        ({"regoin": [1.0, 2.0, 3.0, 4.0]}, "truck_placement.regoin", "did you mean 'region'"),
+    ],
+)
 def test_bad_sections_are_refused_naming_the_field(section, where, problem):
     with pytest.raises(ScenarioError) as e:
         scenario_from_dict({**load_scenario().to_dict(), "truck_placement": section}, source="site.yaml")
@@ -59,12 +61,14 @@ def test_the_unloading_pose_moves_rigidly_with_the_truck():
     truck = _truck(placed)
     assert truck.center == [4.1, 12.6] and truck.yaw == pytest.approx(pose.yaw)
     assert [o.name for o in placed.obstacles] == [o.name for o in scenario.obstacles]
+
     # The same placement in the truck's own frame: distance and bearing of every axle point kept.
     def local(s):
         t = _truck(s)
         c, sn = math.cos(t.yaw), math.sin(t.yaw)
         pts = np.array(axle_points(np.asarray(s.unloading_pose, float), s.vehicle)) - np.asarray(t.center)
         return pts @ np.array([[c, -sn], [sn, c]])
+
     np.testing.assert_allclose(local(placed), local(scenario), atol=1e-12)
     assert placed.unloading_pose[3] == scenario.unloading_pose[3]
     assert place_truck(scenario, site_truck_pose(scenario)).unloading_pose == pytest.approx(scenario.unloading_pose)

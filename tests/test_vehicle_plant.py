@@ -12,7 +12,7 @@ from wl_drake.plants import ArticulatedVehicle
 pytestmark = pytest.mark.unit
 
 
-def _simulate(u, x0, t_final, p=VehicleParams()):
+def _simulate(u, x0, t_final, p=VehicleParams()):  # noqa: B008 (frozen parameters, never mutated)
     b = DiagramBuilder()
     veh = b.AddSystem(ArticulatedVehicle(params=p, initial_state=x0))
     src = b.AddSystem(ConstantVectorSource(np.asarray(u, float)))

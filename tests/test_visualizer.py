@@ -42,10 +42,13 @@ def synthetic_plan(n: int = 20, ts: float = 0.2) -> Plan:
     xs = -3.0 * np.sin(np.linspace(0.0, np.pi / 2, n + 1))
     out = np.column_stack([xs, np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)])
     v = np.gradient(xs, t)
-    halves = [PlanHalf(name=name, t=t, x=x, u=np.column_stack([vv, np.zeros(n + 1)]), direction=driving_direction(vv))
-              for name, x, vv in (("pile_to_truck", out, v), ("truck_to_pile", out[::-1].copy(), -v[::-1]))]
-    return Plan(scenario="default", scenario_sha256="0" * 64, Ts=ts, N=n, vehicle=VehicleParams().__dict__.copy(),
-                halves=halves)
+    halves = [
+        PlanHalf(name=name, t=t, x=x, u=np.column_stack([vv, np.zeros(n + 1)]), direction=driving_direction(vv))
+        for name, x, vv in (("pile_to_truck", out, v), ("truck_to_pile", out[::-1].copy(), -v[::-1]))
+    ]
+    return Plan(
+        scenario="default", scenario_sha256="0" * 64, Ts=ts, N=n, vehicle=VehicleParams().__dict__.copy(), halves=halves
+    )
 
 
 def synthetic_run(plan: Plan, offset: float = 0.0, period: float = 0.05) -> RunResult:
@@ -58,10 +61,21 @@ def synthetic_run(plan: Plan, offset: float = 0.0, period: float = 0.05) -> RunR
     x[:, 1] += offset
     x[:, 3] = 0.2 * np.sin(t)
     zeros = np.zeros(0)
-    return RunResult(t=t, x=x, speed=np.zeros(len(t)), u_cmd=np.zeros((len(t), 2)), x_ref=x.copy(),
-                     step_times=zeros, step_success=zeros.astype(bool), step_status=[],
-                     step_injected=zeros.astype(bool), step_t=zeros, step_u=np.zeros((0, 2)), wall_time_s=0.0,
-                     sim_time_s=2 * T)
+    return RunResult(
+        t=t,
+        x=x,
+        speed=np.zeros(len(t)),
+        u_cmd=np.zeros((len(t), 2)),
+        x_ref=x.copy(),
+        step_times=zeros,
+        step_success=zeros.astype(bool),
+        step_status=[],
+        step_injected=zeros.astype(bool),
+        step_t=zeros,
+        step_u=np.zeros((0, 2)),
+        wall_time_s=0.0,
+        sim_time_s=2 * T,
+    )
 
 
 def packed_matrix(packed: bytes) -> np.ndarray:
@@ -72,18 +86,21 @@ def packed_matrix(packed: bytes) -> np.ndarray:
     """
     i = packed.index(b"\xa6matrix") + 7
     if packed[i] == 0xDC:
-        count, i = struct.unpack(">H", packed[i + 1:i + 3])[0], i + 3
+        count, i = struct.unpack(">H", packed[i + 1 : i + 3])[0], i + 3
     else:
         count, i = packed[i] & 0x0F, i + 1
     values = []
     for _ in range(count):
         tag = packed[i]
         if tag == 0xCB:
-            values.append(struct.unpack(">d", packed[i + 1:i + 9])[0]); i += 9
+            values.append(struct.unpack(">d", packed[i + 1 : i + 9])[0])
+            i += 9
         elif tag == 0xCA:
-            values.append(struct.unpack(">f", packed[i + 1:i + 5])[0]); i += 5
+            values.append(struct.unpack(">f", packed[i + 1 : i + 5])[0])
+            i += 5
         elif tag <= 0x7F or tag >= 0xE0:
-            values.append(float(struct.unpack(">b", bytes([tag]))[0] if tag >= 0xE0 else tag)); i += 1
+            values.append(float(struct.unpack(">b", bytes([tag]))[0] if tag >= 0xE0 else tag))
+            i += 1
         else:
             raise ValueError(f"unexpected msgpack tag {tag:#x}")
     return np.array(values).reshape(4, 4).T
@@ -134,7 +151,7 @@ def test_ribbon_is_width_wide_and_covers_the_path():
     xy = np.column_stack([np.linspace(0, 4, 9), np.zeros(9)])
     verts, faces = vis.ribbon_mesh(xy, 0.4, 0.1)
     assert verts.shape == (3, 18) and faces.shape == (3, 16)
-    np.testing.assert_allclose(verts[1, 0::2], 0.2)   # left edge
+    np.testing.assert_allclose(verts[1, 0::2], 0.2)  # left edge
     np.testing.assert_allclose(verts[1, 1::2], -0.2)  # right edge
     np.testing.assert_allclose(verts[2], 0.1)
     assert faces.max() == 17 and faces.dtype == np.int32
@@ -145,11 +162,31 @@ def test_ribbon_is_width_wide_and_covers_the_path():
 # ---------------------------------------------------------------------------
 
 
-LOADER_PATHS = ["rear_body", "rear_body/hull", "rear_body/cab", "rear_body/joint", "rear_body/wheel_left",
-                "rear_body/wheel_right", "front_body", "front_body/hull", "front_body/bucket",
-                "front_body/wheel_left", "front_body/wheel_right"]
-SITE_PATHS = ["ground", "grid", "obstacles/pile", "obstacles/truck", "margins/pile", "margins/truck",
-              "poses/loading", "poses/unloading", "plan/pile_to_truck", "plan/truck_to_pile"]
+LOADER_PATHS = [
+    "rear_body",
+    "rear_body/hull",
+    "rear_body/cab",
+    "rear_body/joint",
+    "rear_body/wheel_left",
+    "rear_body/wheel_right",
+    "front_body",
+    "front_body/hull",
+    "front_body/bucket",
+    "front_body/wheel_left",
+    "front_body/wheel_right",
+]
+SITE_PATHS = [
+    "ground",
+    "grid",
+    "obstacles/pile",
+    "obstacles/truck",
+    "margins/pile",
+    "margins/truck",
+    "poses/loading",
+    "poses/unloading",
+    "plan/pile_to_truck",
+    "plan/truck_to_pile",
+]
 
 
 def test_visualizer_system_draws_the_scene_and_poses_the_loader(scenario, meshcat):
@@ -157,8 +194,9 @@ def test_visualizer_system_draws_the_scene_and_poses_the_loader(scenario, meshca
     plan = synthetic_plan()
     builder = DiagramBuilder()
     source = builder.AddSystem(ConstantVectorSource(x))
-    visualizer = vis.add_visualizer(builder, source.get_output_port(), meshcat, scenario, plan,
-                                    prefix="unit", trace_every=2)
+    visualizer = vis.add_visualizer(
+        builder, source.get_output_port(), meshcat, scenario, plan, prefix="unit", trace_every=2
+    )
     assert visualizer.GetInputPort("state").size() == 4
     diagram = builder.Build()
     meshcat.Delete("/drake")
@@ -170,17 +208,20 @@ def test_visualizer_system_draws_the_scene_and_poses_the_loader(scenario, meshca
         assert meshcat.HasPath(f"/drake/site/{path}"), path
     assert meshcat.HasPath("/drake/unit/trace")  # redrawn every 2 publishes
     X_rear, X_front = vis.loader_frames(x, scenario.vehicle)
-    np.testing.assert_allclose(packed_matrix(meshcat._GetPackedTransform("/drake/unit/rear_body")),
-                               X_rear.GetAsMatrix4(), atol=1e-9)
-    np.testing.assert_allclose(packed_matrix(meshcat._GetPackedTransform("/drake/unit/front_body")),
-                               X_front.GetAsMatrix4(), atol=1e-9)
+    np.testing.assert_allclose(
+        packed_matrix(meshcat._GetPackedTransform("/drake/unit/rear_body")), X_rear.GetAsMatrix4(), atol=1e-9
+    )
+    np.testing.assert_allclose(
+        packed_matrix(meshcat._GetPackedTransform("/drake/unit/front_body")), X_front.GetAsMatrix4(), atol=1e-9
+    )
 
 
 def test_visualizer_skips_a_non_finite_state(scenario, meshcat):
     builder = DiagramBuilder()
     source = builder.AddSystem(ConstantVectorSource(np.full(4, np.nan)))
-    vis.add_visualizer(builder, source.get_output_port(), meshcat, scenario, None, prefix="nan_input",
-                       draw_static=False)
+    vis.add_visualizer(
+        builder, source.get_output_port(), meshcat, scenario, None, prefix="nan_input", draw_static=False
+    )
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(0.1)  # would raise in RigidTransform if NaN reached it
     assert meshcat.HasPath("/drake/nan_input/rear_body/hull")
@@ -231,14 +272,17 @@ def test_html_recording_is_self_contained(scenario, tmp_path):
     assert any(b"/drake/site/obstacles/pile" in c for c in commands)
 
 
-@pytest.mark.parametrize("tag", [
-    '<script src="https://cdn.jsdelivr.net/npm/three/build/three.min.js"></script>',
-    "<script type='module' src='//unpkg.com/meshcat.js'></script>",
-    '<link rel="stylesheet" href="http://example.com/a.css">',
-    '<img src="https://example.com/a.png">',
-    'fetch("https://example.com/scene.bin")',
-    '@import url("https://fonts.googleapis.com/css?family=Roboto");',
-])
+@pytest.mark.parametrize(
+    "tag",
+    [
+        '<script src="https://cdn.jsdelivr.net/npm/three/build/three.min.js"></script>',
+        "<script type='module' src='//unpkg.com/meshcat.js'></script>",
+        '<link rel="stylesheet" href="http://example.com/a.css">',
+        '<img src="https://example.com/a.png">',
+        'fetch("https://example.com/scene.bin")',
+        '@import url("https://fonts.googleapis.com/css?family=Roboto");',
+    ],
+)
 def test_offline_check_catches_network_references(tag):
     assert vis.external_references(f"<html><body>{tag}</body></html>")
 
@@ -251,8 +295,15 @@ def test_offline_check_accepts_data_urls_and_inline_scripts():
 def test_serve_replay_prints_a_loopback_url_and_returns_after_the_replay(scenario, meshcat):
     plan = synthetic_plan(n=4)
     messages = []
-    out = vis.serve_replay(scenario, plan, {"nl": synthetic_run(plan)}, meshcat=meshcat, realtime_rate=50.0,
-                           interactive=False, say=messages.append)
+    out = vis.serve_replay(
+        scenario,
+        plan,
+        {"nl": synthetic_run(plan)},
+        meshcat=meshcat,
+        realtime_rate=50.0,
+        interactive=False,
+        say=messages.append,
+    )
     assert out is meshcat
     assert re.search(r"http://localhost:\d+", messages[0])
     assert meshcat.HasPath("/drake/loader/rear_body")
@@ -294,8 +345,22 @@ def test_cli_run_html_writes_an_offline_recording(plan_file, tmp_path):
 def test_cli_compare_html_draws_the_three_trackers(plan_file, tmp_path):
     html = tmp_path / "compare.html"
     # N = 5 keeps NL-MPC quick; the recording does not depend on the horizon.
-    code = main(["compare", "--plant", "kinematic", "--horizon", "5", "--plan", str(plan_file),
-                 "--out", str(tmp_path / "cmp"), "--html", str(html), "--quiet"])
+    code = main(
+        [
+            "compare",
+            "--plant",
+            "kinematic",
+            "--horizon",
+            "5",
+            "--plan",
+            str(plan_file),
+            "--out",
+            str(tmp_path / "cmp"),
+            "--html",
+            str(html),
+            "--quiet",
+        ]
+    )
     assert code == 0
     (animation,) = [c for c in html_commands(html.read_text()) if b"set_animation" in c]
     for name in ("nl", "lpv", "lti"):

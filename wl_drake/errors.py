@@ -91,8 +91,9 @@ def interrupts_raised():
         yield
         return
     _pending.clear()
-    previous = {s: signal.signal(s, _record_and_raise) for s in INTERRUPT_SIGNALS
-                if signal.getsignal(s) is not signal.SIG_IGN}
+    previous = {
+        s: signal.signal(s, _record_and_raise) for s in INTERRUPT_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN
+    }
     try:
         yield
     finally:

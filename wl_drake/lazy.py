@@ -19,8 +19,9 @@ from importlib import import_module
 from importlib.util import find_spec
 
 
-def lazy_exports(package: str, exports: Mapping[str, Sequence[str]],
-                 computed: Mapping[str, tuple[str, str]] | None = None) -> tuple[Callable, Callable]:
+def lazy_exports(
+    package: str, exports: Mapping[str, Sequence[str]], computed: Mapping[str, tuple[str, str]] | None = None
+) -> tuple[Callable, Callable]:
     """``(__getattr__, __dir__)`` for the package ``package`` that re-export ``exports``.
 
     ``exports``: module (its full name, ``"wl_drake.model.kinematics"``; usually a submodule of

@@ -31,10 +31,16 @@ PLANTS = "wl_drake.plants"
 GROUP_NOUNS = {TRACKERS: "tracker", PLANTS: "plant"}
 
 BUILTIN: dict[str, dict[str, str]] = {
-    TRACKERS: {"lpv": "wl_drake.control.lpv:LpvMpc", "lti": "wl_drake.control.lti:LtiMpc",
-               "nl": "wl_drake.control.nl:NlMpc"},
-    PLANTS: {"kinematic": "wl_drake.plants.builtin:KINEMATIC", "highfidelity": "wl_drake.plants.builtin:HIGHFIDELITY",
-             "multibody": "wl_drake.plants.builtin:MULTIBODY"},
+    TRACKERS: {
+        "lpv": "wl_drake.control.lpv:LpvMpc",
+        "lti": "wl_drake.control.lti:LtiMpc",
+        "nl": "wl_drake.control.nl:NlMpc",
+    },
+    PLANTS: {
+        "kinematic": "wl_drake.plants.builtin:KINEMATIC",
+        "highfidelity": "wl_drake.plants.builtin:HIGHFIDELITY",
+        "multibody": "wl_drake.plants.builtin:MULTIBODY",
+    },
 }
 """wl-drake's own entry points, as ``pyproject.toml`` declares them (``tests/test_plugins.py`` checks
 that the two agree). Read only when the installed metadata of wl-drake lacks a group: an editable
@@ -54,8 +60,7 @@ def _entries(group: str) -> dict[str, str]:
     taken by a plugin; of two plugins with one name, the distribution first by name wins."""
     own: dict[str, str] = {}
     others: dict[str, str] = {}
-    found = sorted(metadata.entry_points(group=group),
-                   key=lambda ep: (getattr(ep.dist, "name", "") or "", ep.name))
+    found = sorted(metadata.entry_points(group=group), key=lambda ep: (getattr(ep.dist, "name", "") or "", ep.name))
     for ep in found:
         dist = (getattr(ep.dist, "name", "") or "").replace("_", "-").lower()
         target = own if dist == DISTRIBUTION else others

@@ -52,8 +52,9 @@ def _mean_metrics(per_seed: list[dict]) -> dict:
             out[k] = any(m[k] for m in per_seed) if k == "diverged" else all(m[k] for m in per_seed)
         elif isinstance(v, (int, float)):
             out[k] = float(np.mean([m[k] for m in per_seed]))
-        elif isinstance(v, dict) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                         for m in per_seed for x in m[k].values()):
+        elif isinstance(v, dict) and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for m in per_seed for x in m[k].values()
+        ):
             keys = list(dict.fromkeys(kk for m in per_seed for kk in m[k]))
             out[k] = {kk: float(np.mean([m[k].get(kk, 0) for m in per_seed])) for kk in keys}
     return out
@@ -65,8 +66,17 @@ def paper_reference(scenario) -> dict[str, float]:
     return dict(PAPER_TABLE3) if scenario.sha256() == load_scenario(default_scenario_path()).sha256() else {}
 
 
-def compare(scenario, plan: Plan, *, plant: str, settings: CycleSettings, seeds: int = 1,
-            controllers=("nl", "lpv", "lti"), out: Path, quiet: bool = False) -> tuple[dict, dict[str, RunResult]]:
+def compare(
+    scenario,
+    plan: Plan,
+    *,
+    plant: str,
+    settings: CycleSettings,
+    seeds: int = 1,
+    controllers=("nl", "lpv", "lti"),
+    out: Path,
+    quiet: bool = False,
+) -> tuple[dict, dict[str, RunResult]]:
     """All trackers on one plan; writes comparison.json and the paper's figures into ``out``.
 
     With ``seeds > 1`` each tracker's metrics are means over the seeds (:func:`_mean_metrics`),
@@ -128,10 +138,14 @@ def table3(doc: dict) -> str:
 
     paper_head = f" {'paper':>7}" if papers else ""
     lines = [
-        (f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
-         f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, {title}"),
-        (f"{'controller':<10} {'ours':>16}{paper_head} {'max (m)':>8} {'failures':>8} {'injected':>8} "
-         f"{'collisions':>10} {'stops':>5} {'v sign chg':>10} {'median step':>12}"),
+        (
+            f"Mean absolute tracking error (m), {doc['plant']} plant, scenario '{doc['scenario']}', "
+            f"formulation {doc['formulation']}, N = {doc['horizon']}, offset {doc['lateral_offset_m']:+g} m, {title}"
+        ),
+        (
+            f"{'controller':<10} {'ours':>16}{paper_head} {'max (m)':>8} {'failures':>8} {'injected':>8} "
+            f"{'collisions':>10} {'stops':>5} {'v sign chg':>10} {'median step':>12}"
+        ),
     ]
     for c, m in doc["results"].items():
         ours = f"{m['mean_abs_tracking_error_m']:.3f}"
@@ -147,6 +161,7 @@ def table3(doc: dict) -> str:
             f"{count(m['speed_sign_changes']):>10} {m['solve_time_s']['median'] * 1e3:>9.2f} ms"
         )
     if not papers:
-        lines.append("(no paper column: the paper's Table 3 is of its own site, which only the shipped default "
-                     "site reproduces)")
+        lines.append(
+            "(no paper column: the paper's Table 3 is of its own site, which only the shipped default site reproduces)"
+        )
     return "\n".join(lines)

@@ -37,8 +37,18 @@ def burden_inputs(settings: CycleSettings, horizons, controllers, repeats: int) 
     return [int(N) for N in horizons], controllers
 
 
-def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizons, controllers=("lpv", "lti", "nl"),
-           out: Path, quiet: bool = False, repeats: int = 1) -> dict:
+def burden(
+    scenario,
+    plan: Plan,
+    *,
+    plant: str,
+    settings: CycleSettings,
+    horizons,
+    controllers=("lpv", "lti", "nl"),
+    out: Path,
+    quiet: bool = False,
+    repeats: int = 1,
+) -> dict:
     """Per-step cost of each tracker's update vs the horizon (paper Fig. 8); one plan reused.
 
     Each horizon replaces ``settings.mpc.horizon``. Controllers are interleaved within each
@@ -48,8 +58,13 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
     between them.
     """
     horizons, controllers = burden_inputs(settings, horizons, controllers, repeats)
-    doc = {"plant": plant, "scenario": scenario.name, "horizons": horizons,
-           "repeats": int(repeats), "controllers": {c: {} for c in controllers}}
+    doc = {
+        "plant": plant,
+        "scenario": scenario.name,
+        "horizons": horizons,
+        "repeats": int(repeats),
+        "controllers": {c: {} for c in controllers},
+    }
     pooled = {(c, N): ([], [], []) for c in controllers for N in horizons}
     for N in horizons:
         for r in range(repeats):
@@ -64,17 +79,20 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
                 pooled[(c, N)][2].append(float(np.median(result.step_times)))
     for (c, N), (t, ms, repeat_medians) in pooled.items():
         t = np.asarray(t)
-        doc["controllers"][c][str(N)] = strict_json.with_null_reasons({
-            "median_s": float(np.median(t)),
-            "p5_s": float(np.percentile(t, 5)),
-            "p95_s": float(np.percentile(t, 95)),
-            "max_s": float(np.max(t)),
-            "mean_s": float(np.mean(t)),
-            "repeat_medians_s": repeat_medians,
-            "steps": len(t),
-            "solver_failures": int(sum(m["solver_failures"] for m in ms)),
-            "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
-        }, METRIC_NULL_REASONS)
+        doc["controllers"][c][str(N)] = strict_json.with_null_reasons(
+            {
+                "median_s": float(np.median(t)),
+                "p5_s": float(np.percentile(t, 5)),
+                "p95_s": float(np.percentile(t, 95)),
+                "max_s": float(np.max(t)),
+                "mean_s": float(np.mean(t)),
+                "repeat_medians_s": repeat_medians,
+                "steps": len(t),
+                "solver_failures": int(sum(m["solver_failures"] for m in ms)),
+                "mean_abs_tracking_error_m": float(np.mean([m["mean_abs_tracking_error_m"] for m in ms])),
+            },
+            METRIC_NULL_REASONS,
+        )
     doc["manifest"] = manifest(scenario, settings)
     strict_json.write_json(out / "burden.json", doc)
     burden_figure(doc).savefig(out / "burden.png", dpi=110)
@@ -84,9 +102,12 @@ def burden(scenario, plan: Plan, *, plant: str, settings: CycleSettings, horizon
 def burden_table(doc: dict) -> str:
     """Median [p5, p95] step time per tracker and horizon; the LPV/LTI ratio when both ran."""
     ratio = "lpv" in doc["controllers"] and "lti" in doc["controllers"]
-    lines = [f"per-step time of the tracker update, median [p5, p95] in ms ({doc['plant']} plant)",
-             f"{'N':>4} " + " ".join(f"{controller_label(c):>22}" for c in doc["controllers"])
-             + ("   LPV/LTI" if ratio else "")]
+    lines = [
+        f"per-step time of the tracker update, median [p5, p95] in ms ({doc['plant']} plant)",
+        f"{'N':>4} "
+        + " ".join(f"{controller_label(c):>22}" for c in doc["controllers"])
+        + ("   LPV/LTI" if ratio else ""),
+    ]
     for h in doc["horizons"]:
         cells = []
         for d in doc["controllers"].values():

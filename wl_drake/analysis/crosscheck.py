@@ -34,12 +34,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from wl_drake import plugins
 from wl_drake.analysis.metrics import polyline_distance
 from wl_drake.control import SpeedController
 from wl_drake.model import VehicleParams
 from wl_drake.planning import Plan
 from wl_drake.plants.multibody.harness import plan_inputs
-from wl_drake import plugins
 from wl_drake.sim import CycleSettings, make_plant, plant_spec
 
 LOG_PERIOD = 0.01
@@ -91,14 +91,18 @@ class Response:
 
 def speed_step_inputs() -> Inputs:
     """:data:`SPEED_STEP` as :class:`Inputs`."""
-    return Inputs(np.array([t for t, _ in SPEED_STEP]), np.array([[v, 0.0] for _, v in SPEED_STEP]),
-                  SPEED_STEP_DURATION_S)
+    return Inputs(
+        np.array([t for t, _ in SPEED_STEP]), np.array([[v, 0.0] for _, v in SPEED_STEP]), SPEED_STEP_DURATION_S
+    )
 
 
 def articulation_step_inputs() -> Inputs:
     """:data:`ARTICULATION_STEP` at :data:`ARTICULATION_SPEED` as :class:`Inputs`."""
-    return Inputs(np.array([t for t, _ in ARTICULATION_STEP]),
-                  np.array([[ARTICULATION_SPEED, r] for _, r in ARTICULATION_STEP]), ARTICULATION_STEP_DURATION_S)
+    return Inputs(
+        np.array([t for t, _ in ARTICULATION_STEP]),
+        np.array([[ARTICULATION_SPEED, r] for _, r in ARTICULATION_STEP]),
+        ARTICULATION_STEP_DURATION_S,
+    )
 
 
 def cycle_inputs(plan: Plan) -> Inputs:
@@ -116,11 +120,14 @@ def crosscheck_settings(settings: CycleSettings | None = None) -> CycleSettings:
 def _plant(name: str, vehicle: VehicleParams, settings: CycleSettings, payload_until_s: float):
     # make_plant reads the vehicle off a scenario and the payload instant off a plan (its half
     # duration): stand-ins carry just those, so that the cross-check builds the plants the cycle does.
-    return make_plant(name, SimpleNamespace(vehicle=vehicle), SimpleNamespace(half_end=lambda half: payload_until_s), settings)
+    return make_plant(
+        name, SimpleNamespace(vehicle=vehicle), SimpleNamespace(half_end=lambda half: payload_until_s), settings
+    )
 
 
-def simulate(name: str, inputs: Inputs, *, vehicle: VehicleParams, settings: CycleSettings,
-             payload_until_s: float) -> Response:
+def simulate(
+    name: str, inputs: Inputs, *, vehicle: VehicleParams, settings: CycleSettings, payload_until_s: float
+) -> Response:
     """Run plant ``name`` (an installed plant) on ``inputs`` from rest, the speed loop closed."""
     plant = _plant(name, vehicle, settings, payload_until_s)
     times, commands = np.asarray(inputs.times, float), np.asarray(inputs.commands, float)
@@ -136,8 +143,10 @@ def simulate(name: str, inputs: Inputs, *, vehicle: VehicleParams, settings: Cyc
     builder.Connect(plant.GetOutputPort("speed"), loop.GetInputPort("speed"))
     builder.Connect(loop.GetOutputPort("traction_cmd"), plant.GetInputPort("traction_cmd"))
     builder.Connect(split.get_output_port(1), plant.GetInputPort("articulation_rate_cmd"))
-    logs = [LogVectorOutput(port, builder, LOG_PERIOD) for port in
-            (plant.GetOutputPort("true_state"), plant.GetOutputPort("true_speed"), source.get_output_port())]
+    logs = [
+        LogVectorOutput(port, builder, LOG_PERIOD)
+        for port in (plant.GetOutputPort("true_state"), plant.GetOutputPort("true_speed"), source.get_output_port())
+    ]
     simulator = Simulator(builder.Build())
     root = simulator.get_mutable_context()
     plant.set_initial_state(plant.GetMyMutableContextFromRoot(root), inputs.initial_state, 0.0)
@@ -152,7 +161,7 @@ def _runs(name: str, inputs: Inputs, payload_until, **kw) -> dict:
     # A plant without a payload (the kinematic one): one run stands for both payload states.
     if not plant_spec(name).has_payload:
         run = simulate(name, inputs, payload_until_s=0.0, **kw)
-        return {p: run for p in payload_until}
+        return dict.fromkeys(payload_until, run)
     return {p: simulate(name, inputs, payload_until_s=until, **kw) for p, until in payload_until.items()}
 
 
@@ -170,7 +179,7 @@ class CrossCheck:
 
     def markdown(self) -> str:
         """Both tables as markdown."""
-        return (markdown_table(self.step_rows, STEP_COLUMNS) + "\n\n" + markdown_table(self.pair_rows, PAIR_COLUMNS))
+        return markdown_table(self.step_rows, STEP_COLUMNS) + "\n\n" + markdown_table(self.pair_rows, PAIR_COLUMNS)
 
 
 def run_crosscheck(plan: Plan, *, settings: CycleSettings | None = None, plants=None) -> CrossCheck:
@@ -180,15 +189,17 @@ def run_crosscheck(plan: Plan, *, settings: CycleSettings | None = None, plants=
     plants = plugins.builtin_names(plugins.PLANTS) if plants is None else plants
     kw = dict(vehicle=plan.vehicle_params(), settings=settings)
     steps = {"loaded": LOADED_UNTIL_S, "empty": EMPTY_UNTIL_S}
-    responses = {"speed_step": {p: {} for p in PAYLOADS}, "articulation_step": {p: {} for p in PAYLOADS},
-                 "cycle": {"cycle": {}}}
+    responses = {
+        "speed_step": {p: {} for p in PAYLOADS},
+        "articulation_step": {p: {} for p in PAYLOADS},
+        "cycle": {"cycle": {}},
+    }
     for name in plants:
         for case, inputs in (("speed_step", speed_step_inputs()), ("articulation_step", articulation_step_inputs())):
             for payload, run in _runs(name, inputs, steps, **kw).items():
                 responses[case][payload][name] = run
         # The cycle's payload is on board for the first half (the cycle builder's payload_until_s).
-        responses["cycle"]["cycle"][name] = simulate(name, cycle_inputs(plan), payload_until_s=plan.half_end(0),
-                                                     **kw)
+        responses["cycle"]["cycle"][name] = simulate(name, cycle_inputs(plan), payload_until_s=plan.half_end(0), **kw)
     return CrossCheck(responses, plan, step_rows(responses), pair_rows(responses, plan))
 
 
@@ -205,9 +216,12 @@ def step_metrics(time, v, *, start: float, end: float, before: float, after: flo
     rise = t[np.argmax(frac >= 0.9)] - t[np.argmax(frac >= 0.1)] if frac.max() >= 0.9 else np.nan
     steady = v[seg & (time >= end - STEADY_WINDOW_S)].mean()
     later = np.interp(start + TRANSIENT_AFTER_S, time, v)
-    return {"rise_s": float(rise), "overshoot_pct": float(100.0 * max(0.0, frac.max() - 1.0)),
-            "later_error_pct": float(100.0 * (later - after) / abs(after)),
-            "steady_error_pct": float(100.0 * (steady - after) / abs(after))}
+    return {
+        "rise_s": float(rise),
+        "overshoot_pct": float(100.0 * max(0.0, frac.max() - 1.0)),
+        "later_error_pct": float(100.0 * (later - after) / abs(after)),
+        "steady_error_pct": float(100.0 * (steady - after) / abs(after)),
+    }
 
 
 def articulation_lag(response: Response) -> float:
@@ -216,8 +230,10 @@ def articulation_lag(response: Response) -> float:
     ideal = response.x[0, 3] + np.concatenate([[0.0], np.cumsum(rate[:-1] * np.diff(t))])
     half = 0.5 * ARTICULATION_STEP[1][1] * (ARTICULATION_STEP[2][0] - ARTICULATION_STEP[1][0])
     gamma = response.x[:, 3]
-    return float(np.interp(half, gamma[t < ARTICULATION_STEP[2][0] + 1.0], t[t < ARTICULATION_STEP[2][0] + 1.0])
-                 - np.interp(half, ideal[t < ARTICULATION_STEP[2][0]], t[t < ARTICULATION_STEP[2][0]]))
+    return float(
+        np.interp(half, gamma[t < ARTICULATION_STEP[2][0] + 1.0], t[t < ARTICULATION_STEP[2][0] + 1.0])
+        - np.interp(half, ideal[t < ARTICULATION_STEP[2][0]], t[t < ARTICULATION_STEP[2][0]])
+    )
 
 
 def step_rows(responses: dict) -> list[dict]:
@@ -232,12 +248,18 @@ def step_rows(responses: dict) -> list[dict]:
             art = responses["articulation_step"][payload][name]
             forward = step_metrics(run.time, run.speed, start=t1, end=t2, before=0.0, after=v1)
             reverse = step_metrics(run.time, run.speed, start=t2, end=SPEED_STEP_DURATION_S, before=v1, after=v2)
-            rows.append({"plant": name, "payload": "none" if without else payload,
-                         **{f"fwd_{k}": val for k, val in forward.items()},
-                         **{f"rev_{k}": val for k, val in reverse.items()},
-                         "art_lag_s": articulation_lag(art), "art_gamma_max": float(art.x[:, 3].max()),
-                         "art_heading_change": float(art.x[-1, 2] - art.x[0, 2]),
-                         "art_distance_m": float(travelled(art)[-1])})
+            rows.append(
+                {
+                    "plant": name,
+                    "payload": "none" if without else payload,
+                    **{f"fwd_{k}": val for k, val in forward.items()},
+                    **{f"rev_{k}": val for k, val in reverse.items()},
+                    "art_lag_s": articulation_lag(art),
+                    "art_gamma_max": float(art.x[:, 3].max()),
+                    "art_heading_change": float(art.x[-1, 2] - art.x[0, 2]),
+                    "art_distance_m": float(travelled(art)[-1]),
+                }
+            )
     return rows
 
 
@@ -270,12 +292,17 @@ def differences(a: Response, b: Response) -> dict:
     """Largest differences of two runs at equal times, at equal distance travelled, and at the end."""
     t = a.time[a.time <= min(a.time[-1], b.time[-1]) + 1e-9]
     xb = np.column_stack([np.interp(t, b.time, b.x[:, i]) for i in range(4)])
-    xa, va, vb = a.x[:len(t)], a.speed[:len(t)], np.interp(t, b.time, b.speed)
+    xa, va, vb = a.x[: len(t)], a.speed[: len(t)], np.interp(t, b.time, b.speed)
     gap = np.hypot(xa[:, 0] - xb[:, 0], xa[:, 1] - xb[:, 1])
-    return {"max_dv": float(np.abs(va - vb).max()), "max_dgamma": float(np.abs(xa[:, 3] - xb[:, 3]).max()),
-            "max_gap_m": float(gap.max()), "path_deviation_m": path_deviation(a, b), "final_gap_m": float(gap[-1]),
-            "final_dtheta": float(np.angle(np.exp(1j * (xa[-1, 2] - xb[-1, 2])))),
-            "travelled_diff_m": float(travelled(a)[-1] - travelled(b)[-1])}
+    return {
+        "max_dv": float(np.abs(va - vb).max()),
+        "max_dgamma": float(np.abs(xa[:, 3] - xb[:, 3]).max()),
+        "max_gap_m": float(gap.max()),
+        "path_deviation_m": path_deviation(a, b),
+        "final_gap_m": float(gap[-1]),
+        "final_dtheta": float(np.angle(np.exp(1j * (xa[-1, 2] - xb[-1, 2])))),
+        "travelled_diff_m": float(travelled(a)[-1] - travelled(b)[-1]),
+    }
 
 
 def pair_rows(responses: dict, plan: Plan | None = None) -> list[dict]:
@@ -289,26 +316,43 @@ def pair_rows(responses: dict, plan: Plan | None = None) -> list[dict]:
                 candidates["plan"] = plan_response(plan, next(iter(runs.values())).time)
                 pairs += [(name, "plan") for name in runs]
             for a, b in pairs:
-                rows.append({"case": case, "payload": payload, "pair": f"{a} / {b}",
-                             **differences(candidates[a], candidates[b])})
+                rows.append(
+                    {
+                        "case": case,
+                        "payload": payload,
+                        "pair": f"{a} / {b}",
+                        **differences(candidates[a], candidates[b]),
+                    }
+                )
     return rows
 
 
 STEP_COLUMNS = (
-    ("plant", "plant", "{}"), ("payload", "payload", "{}"),
-    ("fwd_rise_s", "0->1.2 rise s", "{:.2f}"), ("fwd_overshoot_pct", "overshoot %", "{:.1f}"),
-    ("fwd_later_error_pct", "err at +5 s %", "{:+.1f}"), ("fwd_steady_error_pct", "steady err %", "{:+.2f}"),
-    ("rev_rise_s", "1.2->-1.2 rise s", "{:.2f}"), ("rev_overshoot_pct", "overshoot %", "{:.1f}"),
+    ("plant", "plant", "{}"),
+    ("payload", "payload", "{}"),
+    ("fwd_rise_s", "0->1.2 rise s", "{:.2f}"),
+    ("fwd_overshoot_pct", "overshoot %", "{:.1f}"),
+    ("fwd_later_error_pct", "err at +5 s %", "{:+.1f}"),
+    ("fwd_steady_error_pct", "steady err %", "{:+.2f}"),
+    ("rev_rise_s", "1.2->-1.2 rise s", "{:.2f}"),
+    ("rev_overshoot_pct", "overshoot %", "{:.1f}"),
     ("rev_steady_error_pct", "steady err %", "{:+.2f}"),
-    ("art_lag_s", "gamma lag s", "{:.3f}"), ("art_gamma_max", "gamma max rad", "{:.4f}"),
-    ("art_heading_change", "d theta rad", "{:+.4f}"), ("art_distance_m", "travelled m", "{:.2f}"),
+    ("art_lag_s", "gamma lag s", "{:.3f}"),
+    ("art_gamma_max", "gamma max rad", "{:.4f}"),
+    ("art_heading_change", "d theta rad", "{:+.4f}"),
+    ("art_distance_m", "travelled m", "{:.2f}"),
 )
 """(key, header, format) of the step-response table."""
 PAIR_COLUMNS = (
-    ("case", "case", "{}"), ("payload", "payload", "{}"), ("pair", "pair", "{}"),
-    ("max_dv", "max abs dv m/s", "{:.3f}"), ("max_dgamma", "max abs dgamma rad", "{:.4f}"),
-    ("max_gap_m", "max gap m", "{:.3f}"), ("path_deviation_m", "path dev m", "{:.3f}"),
-    ("final_gap_m", "final gap m", "{:.3f}"), ("final_dtheta", "final dtheta rad", "{:+.4f}"),
+    ("case", "case", "{}"),
+    ("payload", "payload", "{}"),
+    ("pair", "pair", "{}"),
+    ("max_dv", "max abs dv m/s", "{:.3f}"),
+    ("max_dgamma", "max abs dgamma rad", "{:.4f}"),
+    ("max_gap_m", "max gap m", "{:.3f}"),
+    ("path_deviation_m", "path dev m", "{:.3f}"),
+    ("final_gap_m", "final gap m", "{:.3f}"),
+    ("final_dtheta", "final dtheta rad", "{:+.4f}"),
     ("travelled_diff_m", "d travelled m", "{:+.2f}"),
 )
 """(key, header, format) of the pairwise table: gaps are rear-axle distances at equal times, the path

@@ -31,6 +31,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter, lfilter_zi
 
+from wl_drake import strict_json
 from wl_drake.analysis.identification_runs import (
     PAYLOAD_STATES,
     ExperimentRun,
@@ -40,18 +41,17 @@ from wl_drake.analysis.identification_runs import (
     residual_figure,
     run_experiment,
 )
-from wl_drake.store.outputs import write_text_atomic
-from wl_drake import strict_json
 from wl_drake.model import (
-    expm,
     ArticulationModel,
     FitQuality,
     IdentifiedModel,
     PayloadStateModel,
     SpeedLoopModel,
     VehicleParams,
+    expm,
 )
 from wl_drake.sim import CycleSettings
+from wl_drake.store.outputs import write_text_atomic
 
 MODEL_NAME = "model.json"
 FIGURE_NAME = "identification.png"
@@ -96,8 +96,9 @@ def _filter(a_c: np.ndarray, b_c: np.ndarray, c_c: np.ndarray, time: np.ndarray,
         num = d_d * den + np.array([0.0, c_c[0] * b_d[0]])
     else:  # C adj(zI - phi) b_d / det(zI - phi) + d_d
         den = np.array([1.0, -np.trace(phi), phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]])
-        constant = (c_c[0] * (-phi[1, 1] * b_d[0] + phi[0, 1] * b_d[1])
-                    + c_c[1] * (phi[1, 0] * b_d[0] - phi[0, 0] * b_d[1]))
+        constant = c_c[0] * (-phi[1, 1] * b_d[0] + phi[0, 1] * b_d[1]) + c_c[1] * (
+            phi[1, 0] * b_d[0] - phi[0, 0] * b_d[1]
+        )
         num = d_d * den + np.array([0.0, c_c @ b_d, constant])
     return lfilter(num, den, u, zi=lfilter_zi(num, den) * u[0])[0]
 
@@ -155,8 +156,16 @@ def _best_fit(residuals, starts, lower, upper) -> np.ndarray:
     """The least-squares solution of ``residuals`` from the best of ``starts`` (bounded, deterministic)."""
     best = None
     for x0 in starts:
-        result = least_squares(residuals, np.clip(x0, lower, upper), bounds=(lower, upper), x_scale="jac",
-                               diff_step=1e-6, xtol=1e-10, ftol=1e-10, gtol=1e-10)
+        result = least_squares(
+            residuals,
+            np.clip(x0, lower, upper),
+            bounds=(lower, upper),
+            x_scale="jac",
+            diff_step=1e-6,
+            xtol=1e-10,
+            ftol=1e-10,
+            gtol=1e-10,
+        )
         if best is None or result.cost < best.cost:
             best = result
     return best.x
@@ -195,8 +204,9 @@ def fit_articulation(run: ExperimentRun) -> ArticulationModel:
     return model_of([float(v) for v in _best_fit(residuals, starts, lower, upper)])
 
 
-def run_identification(plant: str, vehicle: VehicleParams, *, seed: int = 0, settings: CycleSettings | None = None,
-                       progress=None) -> Identification:
+def run_identification(
+    plant: str, vehicle: VehicleParams, *, seed: int = 0, settings: CycleSettings | None = None, progress=None
+) -> Identification:
     """Run the experiments on ``plant`` (an installed plant, :func:`wl_drake.sim.plant_names`) and fit the models.
 
     ``settings`` supply the plant's parameters and the speed controller's (default: the defaults);
@@ -220,8 +230,9 @@ def run_identification(plant: str, vehicle: VehicleParams, *, seed: int = 0, set
     return Identification(model=model, fit_runs=fit_runs, test_runs=test_runs)
 
 
-def identify(plant: str, vehicle: VehicleParams, *, seed: int = 0, settings: CycleSettings | None = None,
-             progress=None) -> IdentifiedModel:
+def identify(
+    plant: str, vehicle: VehicleParams, *, seed: int = 0, settings: CycleSettings | None = None, progress=None
+) -> IdentifiedModel:
     """The identified model of ``plant`` (see :func:`run_identification`)."""
     return run_identification(plant, vehicle, seed=seed, settings=settings, progress=progress).model
 
@@ -261,10 +272,12 @@ def write_identification(folder, identification: Identification) -> list[Path]:
     """Write ``model.json`` and the residual figure ``identification.png`` into ``folder``."""
     folder = Path(folder)
     model = identification.model
-    predictions = {state: predict(model.state(state == "loaded"), run.signal.time, run.signal.v_ref,
-                                  run.signal.rate_cmd)
-                   for state, run in identification.test_runs.items()}
-    figure = residual_figure(identification.test_runs, predictions,
-                             title=f"identified model of the {model.plant} plant (seed {model.seed})")
+    predictions = {
+        state: predict(model.state(state == "loaded"), run.signal.time, run.signal.v_ref, run.signal.rate_cmd)
+        for state, run in identification.test_runs.items()
+    }
+    figure = residual_figure(
+        identification.test_runs, predictions, title=f"identified model of the {model.plant} plant (seed {model.seed})"
+    )
     figure.savefig(folder / FIGURE_NAME, dpi=110)
     return [save_model(model, folder / MODEL_NAME), folder / FIGURE_NAME]

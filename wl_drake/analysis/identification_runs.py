@@ -81,8 +81,9 @@ def _steps(t: np.ndarray, steps) -> np.ndarray:
 
 def _pulses(t: np.ndarray, start: float, amplitude: float, width: float) -> np.ndarray:
     """+a for ``width``, -a for 2 ``width``, +a for ``width``: the articulation returns to where it was."""
-    return _steps(t, ((start, amplitude), (start + width, -amplitude), (start + 3 * width, amplitude),
-                      (start + 4 * width, 0.0)))
+    return _steps(
+        t, ((start, amplitude), (start + width, -amplitude), (start + 3 * width, amplitude), (start + 4 * width, 0.0))
+    )
 
 
 def _chirp(t: np.ndarray, start: float, end: float, f0: float, f1: float) -> np.ndarray:
@@ -112,8 +113,7 @@ def held_out_signal() -> CommandSignal:
     return CommandSignal(time=t, v_ref=v_ref, rate_cmd=rate)
 
 
-def make_identification_plant(plant: str, vehicle: VehicleParams, settings: CycleSettings, *, loaded: bool,
-                              seed: int):
+def make_identification_plant(plant: str, vehicle: VehicleParams, settings: CycleSettings, *, loaded: bool, seed: int):
     """The plant named ``plant`` (any installed one) with the payload on board throughout (``loaded``) or never.
 
     A plant without a payload (its spec's ``has_payload``, the kinematic one) is the same machine in both.
@@ -127,7 +127,9 @@ def run_experiment(plant, signal: CommandSignal, *, speed_params: SpeedControlle
     builder = DiagramBuilder()
     builder.AddSystem(plant)
     commands = np.vstack([signal.v_ref, signal.rate_cmd])
-    source = builder.AddNamedSystem("commands", TrajectorySource(PiecewisePolynomial.FirstOrderHold(signal.time, commands)))
+    source = builder.AddNamedSystem(
+        "commands", TrajectorySource(PiecewisePolynomial.FirstOrderHold(signal.time, commands))
+    )
     demux = builder.AddNamedSystem("command_demux", Demultiplexer(2))
     speed = builder.AddNamedSystem("speed_controller", SpeedController(params=speed_params))
     builder.Connect(source.get_output_port(), demux.get_input_port())
@@ -154,8 +156,9 @@ def run_experiment(plant, signal: CommandSignal, *, speed_params: SpeedControlle
     return ExperimentRun(signal=signal, speed=logged("true_speed")[:, 0], articulation_rate=rate, articulation=gamma)
 
 
-def residual_figure(runs: dict[str, ExperimentRun], predictions: dict[str, tuple[np.ndarray, np.ndarray]],
-                    *, title: str = "") -> Figure:
+def residual_figure(
+    runs: dict[str, ExperimentRun], predictions: dict[str, tuple[np.ndarray, np.ndarray]], *, title: str = ""
+) -> Figure:
     """Measured and predicted responses on the held-out signal, and their residual, per payload state.
 
     ``runs[state]``: the test run; ``predictions[state]``: (speed, articulation rate) of the fitted model.
@@ -165,10 +168,12 @@ def residual_figure(runs: dict[str, ExperimentRun], predictions: dict[str, tuple
     for col, (state, run) in enumerate(runs.items()):
         t = run.signal.time
         speed, rate = predictions[state]
-        for row, (measured, predicted, command, unit, name) in enumerate((
-            (run.speed, speed, run.signal.v_ref, "m/s", "speed"),
-            (run.articulation_rate, rate, run.signal.rate_cmd, "rad/s", "articulation rate"),
-        )):
+        for row, (measured, predicted, command, unit, name) in enumerate(
+            (
+                (run.speed, speed, run.signal.v_ref, "m/s", "speed"),
+                (run.articulation_rate, rate, run.signal.rate_cmd, "rad/s", "articulation rate"),
+            )
+        ):
             ax = axes[row, col]
             ax.plot(t, command, color="0.6", lw=1.0, ls="--", label="command")
             ax.plot(t, measured, color="C0", lw=1.5, label="plant")
@@ -198,13 +203,18 @@ def identification_table(model) -> str:
         ("speed: variance explained, held out", lambda m: 100 * m.quality.speed_variance_explained, "{:.2f} %"),
         ("speed: RMS error, held out (m/s)", lambda m: m.quality.speed_rms_error, "{:.4f}"),
         ("speed: max error, held out (m/s)", lambda m: m.quality.speed_max_error, "{:.4f}"),
-        ("articulation: variance explained, held out",
-         lambda m: 100 * m.quality.articulation_variance_explained, "{:.2f} %"),
+        (
+            "articulation: variance explained, held out",
+            lambda m: 100 * m.quality.articulation_variance_explained,
+            "{:.2f} %",
+        ),
         ("articulation: RMS error, held out (rad/s)", lambda m: m.quality.articulation_rms_error, "{:.4f}"),
     ]
     width = max(len(r[0]) for r in rows)
-    lines = [f"identified model of the {model.plant} plant (seed {model.seed})",
-             f"{'':<{width}}  {'empty':>10}  {'loaded':>10}"]
+    lines = [
+        f"identified model of the {model.plant} plant (seed {model.seed})",
+        f"{'':<{width}}  {'empty':>10}  {'loaded':>10}",
+    ]
     for label, value, fmt in rows:
         lines.append(f"{label:<{width}}  {fmt.format(value(model.empty)):>10}  {fmt.format(value(model.loaded)):>10}")
     return "\n".join(lines)

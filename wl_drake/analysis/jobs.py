@@ -46,17 +46,22 @@ def save_plan_outputs(scenario, plan: Plan, out: Path) -> None:
 
 def plan_summary(plan: Plan, scenario) -> str:
     """One line per half (status, iterations, time, cost, clearances) and what the clearances mean."""
-    lines = [f"{h.name}: {h.status}, {h.iterations} iterations, {h.solve_time_s:.2f} s, cost {h.cost:.2f}, "
-             f"min clearance {h.min_clearance_m:.3f} m, footprint {h.min_footprint_clearance_m:.3f} m"
-             for h in plan.halves]
-    lines.append(f"(min clearance: of the axle points (rear axle, joint, front axle), which the planner keeps "
-                 f">= the safety distance {scenario.safety_distance:g} m; footprint: of the machine's outline, "
-                 f"bucket excluded, reported only: it may reach into the pile and over the truck by design)")
+    lines = [
+        f"{h.name}: {h.status}, {h.iterations} iterations, {h.solve_time_s:.2f} s, cost {h.cost:.2f}, "
+        f"min clearance {h.min_clearance_m:.3f} m, footprint {h.min_footprint_clearance_m:.3f} m"
+        for h in plan.halves
+    ]
+    lines.append(
+        f"(min clearance: of the axle points (rear axle, joint, front axle), which the planner keeps "
+        f">= the safety distance {scenario.safety_distance:g} m; footprint: of the machine's outline, "
+        f"bucket excluded, reported only: it may reach into the pile and over the truck by design)"
+    )
     return "\n".join(lines)
 
 
-def run_cycle(scenario, plan: Plan, *, controller: str, plant: str, settings: CycleSettings,
-              quiet: bool = False) -> tuple[RunResult, dict]:
+def run_cycle(
+    scenario, plan: Plan, *, controller: str, plant: str, settings: CycleSettings, quiet: bool = False
+) -> tuple[RunResult, dict]:
     """Build and simulate one closed loop; returns the logs and the metrics."""
     diagram, systems = build_loading_cycle(scenario, plan, controller=controller, plant=plant, settings=settings)
     label = f"{controller_label(controller)} on the {plant} plant"
@@ -89,17 +94,21 @@ def run_cycle(scenario, plan: Plan, *, controller: str, plant: str, settings: Cy
 
 def run_summary(metrics: dict) -> str:
     """The one summary line of ``wl-drake run``: errors, solver failures (real and injected), collisions."""
-    line = (f"{controller_label(metrics['controller'])} on the {metrics['plant']} plant: "
-            f"mean |e| = {metrics['mean_abs_tracking_error_m']:.3f} m, max {metrics['max_tracking_error_m']:.3f} m, "
-            f"solver failures {metrics['solver_failures']} real + {metrics.get('injected_failures', 0)} injected, ")
+    line = (
+        f"{controller_label(metrics['controller'])} on the {metrics['plant']} plant: "
+        f"mean |e| = {metrics['mean_abs_tracking_error_m']:.3f} m, max {metrics['max_tracking_error_m']:.3f} m, "
+        f"solver failures {metrics['solver_failures']} real + {metrics.get('injected_failures', 0)} injected, "
+    )
     if metrics.get("sensor_dropouts"):
         line += f"sensor dropouts {metrics['sensor_dropouts']} (injected), "
     status = metrics.get("status", "completed")
     line += f"collisions {metrics['collisions']}, wall time {metrics['wall_time_s']:.2f} s; {status}"
     for stop in metrics.get("safe_stops", []):
         x, y = stop["pose"][:2]
-        line += (f"\nsafe stop at t = {stop['t_s']:.2f} s, rear axle ({x:.2f}, {y:.2f}) m: {stop['reason']} "
-                 f"(predicted {stop['predicted_clearance_m']:.2f} m); the errors are taken up to the stop")
+        line += (
+            f"\nsafe stop at t = {stop['t_s']:.2f} s, rear axle ({x:.2f}, {y:.2f}) m: {stop['reason']} "
+            f"(predicted {stop['predicted_clearance_m']:.2f} m); the errors are taken up to the stop"
+        )
     return line
 
 
@@ -127,7 +136,9 @@ def draw_run(out: Path, scenario, plan: Plan, result: RunResult, controller: str
     return paths
 
 
-def export_diagram(scenario, plan: Plan, *, controller: str, plant: str, settings: CycleSettings, out: Path) -> list[Path]:
+def export_diagram(
+    scenario, plan: Plan, *, controller: str, plant: str, settings: CycleSettings, out: Path
+) -> list[Path]:
     """Graphviz of the loading-cycle diagram; .svg too when `dot` is installed."""
     diagram, _ = build_loading_cycle(scenario, plan, controller=controller, plant=plant, settings=settings)
     stem = out / f"loading_cycle_{controller}_{plant}"
@@ -136,11 +147,14 @@ def export_diagram(scenario, plan: Plan, *, controller: str, plant: str, setting
     paths = [dot_path]
     dot = shutil.which("dot")
     if not dot:
-        say("note: Graphviz's `dot` is not installed, so only the .dot file was written "
-            "(install graphviz, e.g. `apt-get install graphviz`, for .svg)")
+        say(
+            "note: Graphviz's `dot` is not installed, so only the .dot file was written "
+            "(install graphviz, e.g. `apt-get install graphviz`, for .svg)"
+        )
         return paths
-    r = subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(stem.with_suffix(".svg"))],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [dot, "-Tsvg", str(dot_path), "-o", str(stem.with_suffix(".svg"))], capture_output=True, text=True
+    )
     if r.returncode == 0:
         paths.append(stem.with_suffix(".svg"))
     else:

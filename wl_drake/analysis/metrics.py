@@ -38,9 +38,12 @@ DIVERGENCE_M = 2.0
 _NOT_FINITE = "the run's state or command became non-finite (diverged)"
 _NO_OBSTACLES = "the site has no obstacles"
 NULL_REASONS = {
-    "mean_abs_tracking_error_m": _NOT_FINITE, "max_tracking_error_m": _NOT_FINITE,
-    "mean_abs_tracking_error_front_m": _NOT_FINITE, "max_tracking_error_front_m": _NOT_FINITE,
-    "min_clearance_m": _NO_OBSTACLES, "min_footprint_clearance_m": _NO_OBSTACLES,
+    "mean_abs_tracking_error_m": _NOT_FINITE,
+    "max_tracking_error_m": _NOT_FINITE,
+    "mean_abs_tracking_error_front_m": _NOT_FINITE,
+    "max_tracking_error_front_m": _NOT_FINITE,
+    "min_clearance_m": _NO_OBSTACLES,
+    "min_footprint_clearance_m": _NO_OBSTACLES,
     "speed_command_variation_ratio": "the plan's speeds do not vary (a ratio to zero)",
 }
 """Why a metric is undefined (infinite in Python, null in metrics.json, beside the reason)."""
@@ -162,10 +165,23 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
     diverged = bool(not finite or max_err > DIVERGENCE_M)
     stops = getattr(result, "safe_stops", None) or []
     if stopped and not stops:  # a result saved before stops were logged
-        stops = [SafeStop(float(result.safe_stop_t), tuple(result.safe_stop_pose), float(result.safe_stop_clearance_m),
-                          result.safe_stop_reason)]
-    safe_stops = [{"t_s": float(s.t), "pose": [float(a) for a in s.pose],
-                   "predicted_clearance_m": float(s.predicted_clearance_m), "reason": s.reason} for s in stops]
+        stops = [
+            SafeStop(
+                float(result.safe_stop_t),
+                tuple(result.safe_stop_pose),
+                float(result.safe_stop_clearance_m),
+                result.safe_stop_reason,
+            )
+        ]
+    safe_stops = [
+        {
+            "t_s": float(s.t),
+            "pose": [float(a) for a in s.pose],
+            "predicted_clearance_m": float(s.predicted_clearance_m),
+            "reason": s.reason,
+        }
+        for s in stops
+    ]
     replans = getattr(result, "replans", None) or []
     final = (getattr(result, "plan_revisions", None) or [(0.0, plan)])[-1][1]  # its halves' ends: where it stops
     return {
@@ -195,9 +211,20 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         "diverged": diverged,
         "safe_stops": safe_stops,
         "safe_stop_count": len(safe_stops),
-        "replans": [{"t_s": r.t, "t_swap_s": r.t_swap, "reason": r.reason, "success": r.success,
-                     "wall_time_s": r.wall_time_s, "iterations": r.iterations, "half": r.half, "knot": r.knot,
-                     "status": r.status} for r in replans],
+        "replans": [
+            {
+                "t_s": r.t,
+                "t_swap_s": r.t_swap,
+                "reason": r.reason,
+                "success": r.success,
+                "wall_time_s": r.wall_time_s,
+                "iterations": r.iterations,
+                "half": r.half,
+                "knot": r.knot,
+                "status": r.status,
+            }
+            for r in replans
+        ],
         "replan_count": sum(1 for r in replans if r.success),
         "replan_failures": sum(1 for r in replans if not r.success),
         "sim_time_s": float(result.sim_time_s),

@@ -60,6 +60,7 @@ from wl_drake.site import load_scenario, shipped_scenarios
 from wl_drake.store import OutputDir, check_file_target, check_run_site, load_run, staged_file
 from wl_drake.viz import record_body_html, record_cycle_html, serve_body_replay, serve_replay
 
+
 def _inputs(args: argparse.Namespace):
     """The site, the settings and the ``--plan`` of a closed-loop command (None: plan it), checked."""
     scenario = scenario_from_args(args)
@@ -70,8 +71,13 @@ def _inputs(args: argparse.Namespace):
 
 def _output(args: argparse.Namespace, scenario, *, path=None, option: str = "--out", add: bool = False) -> OutputDir:
     """The command's output folder, checked now and created on ``with``."""
-    return OutputDir(args.out if path is None else path, option=option,
-                     command_line=getattr(args, "command_line", None), scenario=scenario, add=add)
+    return OutputDir(
+        args.out if path is None else path,
+        option=option,
+        command_line=getattr(args, "command_line", None),
+        scenario=scenario,
+        add=add,
+    )
 
 
 def _html_target(args: argparse.Namespace) -> Path | None:
@@ -92,7 +98,7 @@ def _view(args: argparse.Namespace, html: Path | None, scenario, plan, results, 
     # How Meshcat draws the plant is its spec's (PlantSpec.replay): its own geometry, or the machine from its state.
     plant = getattr(args, "plant", None)
     replay = plant_replay(plant, scenario, plan, settings or CycleSettings()) if plant and len(results) == 1 else None
-    (name, result), = results.items() if replay else ((None, None),)
+    ((name, result),) = results.items() if replay else ((None, None),)
     if html is not None:
         try:
             with staged_file(html, "--html") as tmp:
@@ -119,14 +125,18 @@ def _planner_starts(message: str) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
-    options = PlannerOptions(solver=args.planner_solver, max_iterations=args.max_iterations,
-                             articulation_margin=args.articulation_margin)
+    options = PlannerOptions(
+        solver=args.planner_solver, max_iterations=args.max_iterations, articulation_margin=args.articulation_margin
+    )
     try:
         options.validate_for(scenario)
     except ValueError as e:
         field, _, problem = str(e).partition(": ")
-        flag = {"articulation_margin": "--articulation-margin", "max_iterations": "--max-iterations",
-                "solver": "--planner-solver"}.get(field, field)
+        flag = {
+            "articulation_margin": "--articulation-margin",
+            "max_iterations": "--max-iterations",
+            "solver": "--planner-solver",
+        }.get(field, field)
         raise UserError(f"{flag}: {problem}") from None
     out = _output(args, scenario)
     with out:
@@ -146,16 +156,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     out, html = _output(args, scenario), _html_target(args)
     with out:
         plan = _planned(args, scenario, plan)
-        result, metrics = run_cycle(scenario, plan, controller=args.controller, plant=args.plant,
-                                    settings=settings, quiet=args.quiet)
+        result, metrics = run_cycle(
+            scenario, plan, controller=args.controller, plant=args.plant, settings=settings, quiet=args.quiet
+        )
         write_run(out.staging, scenario, plan, result, metrics, settings)
     print(run_summary(metrics))
     print(f"wrote {out.path}/metrics.json, log.csv, result.npz, plan.json, figures and manifest.json")
     _view(args, html, scenario, plan, {args.controller: result}, settings)
     if not run_ok(metrics):
         why = "diverged" if metrics["diverged"] else "collided"
-        error(f"the run {why} (max tracking error {metrics['max_tracking_error_m']:.2f} m, "
-              f"{metrics['collisions']} samples in collision); its files are written")
+        error(
+            f"the run {why} (max tracking error {metrics['max_tracking_error_m']:.2f} m, "
+            f"{metrics['collisions']} samples in collision); its files are written"
+        )
         return 4
     if metrics["status"] == "safe_stopped":
         error("the safety supervisor stopped the machine (see 'safe_stops' in metrics.json); its files are written")
@@ -169,21 +182,34 @@ def cmd_compare(args: argparse.Namespace) -> int:
     out, html = _output(args, scenario), _html_target(args)
     with out:
         plan = _planned(args, scenario, plan)
-        doc, runs = compare(scenario, plan, plant=args.plant, settings=settings, seeds=args.seeds, out=out.staging,
-                            controllers=ordered(checked_trackers(args.controllers)), quiet=args.quiet)
+        doc, runs = compare(
+            scenario,
+            plan,
+            plant=args.plant,
+            settings=settings,
+            seeds=args.seeds,
+            out=out.staging,
+            controllers=ordered(checked_trackers(args.controllers)),
+            quiet=args.quiet,
+        )
     print(table3(doc))
     fig7 = "fig7_lpv_commands.png, " if "lpv" in runs else ""
     print(f"wrote {out.path}/comparison.json, fig5_tracking.png, fig6_angles.png, {fig7}plan.json and manifest.json")
     _view(args, html, scenario, plan, runs)  # the ghosts: each tracker's run of the first seed
     stopped = [c for c, m in doc["results"].items() if m.get("safe_stop_count", 0)]
     if stopped:
-        print(f"{PROG}: warning: the safety supervisor stopped {', '.join(controller_label(c) for c in stopped)} "
-              f"(see 'safe_stops' in comparison.json; errors are taken up to the stop)", file=sys.stderr)
+        print(
+            f"{PROG}: warning: the safety supervisor stopped {', '.join(controller_label(c) for c in stopped)} "
+            f"(see 'safe_stops' in comparison.json; errors are taken up to the stop)",
+            file=sys.stderr,
+        )
     bad = [c for c, m in doc["results"].items() if not run_ok(m)]
     if bad:
         # A baseline that fails is a result of the comparison, not a failure of the command.
-        msg = (f"{', '.join(controller_label(c) for c in bad)} diverged or collided "
-               f"(see metrics 'diverged' and 'collisions' in comparison.json)")
+        msg = (
+            f"{', '.join(controller_label(c) for c in bad)} diverged or collided "
+            f"(see metrics 'diverged' and 'collisions' in comparison.json)"
+        )
         if args.strict:
             error(msg)
             return 4
@@ -196,8 +222,9 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     out = _output(args, scenario, add=True)  # a folder of diagrams: one command adds one
     with out:
         plan = _planned(args, scenario, plan)
-        paths = export_diagram(scenario, plan, controller=args.controller, plant=args.plant, settings=settings,
-                               out=out.staging)
+        paths = export_diagram(
+            scenario, plan, controller=args.controller, plant=args.plant, settings=settings, out=out.staging
+        )
     for p in paths:
         print(f"wrote {out.final(p)}")
     return 0
@@ -227,15 +254,26 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_burden(args: argparse.Namespace) -> int:
     if args.horizon is not None:
-        raise UserError(f"--horizon {args.horizon}: burden runs every horizon of --horizons (now "
-                        f"{' '.join(map(str, args.horizons))}); pass --horizons {args.horizon} instead")
+        raise UserError(
+            f"--horizon {args.horizon}: burden runs every horizon of --horizons (now "
+            f"{' '.join(map(str, args.horizons))}); pass --horizons {args.horizon} instead"
+        )
     scenario, settings, plan = _inputs(args)
     horizons, controllers = burden_inputs(settings, args.horizons, args.controllers, args.repeats)
     out = _output(args, scenario)
     with out:
         plan = _planned(args, scenario, plan)
-        doc = burden(scenario, plan, plant=args.plant, settings=settings, horizons=horizons,
-                     controllers=controllers, out=out.staging, quiet=args.quiet, repeats=args.repeats)
+        doc = burden(
+            scenario,
+            plan,
+            plant=args.plant,
+            settings=settings,
+            horizons=horizons,
+            controllers=controllers,
+            out=out.staging,
+            quiet=args.quiet,
+            repeats=args.repeats,
+        )
     print(burden_table(doc))
     print(f"wrote {out.path}/burden.json, burden.png and manifest.json")
     return 0
@@ -243,8 +281,11 @@ def cmd_burden(args: argparse.Namespace) -> int:
 
 def sweep_ranges(args: argparse.Namespace) -> SweepRanges:
     """The draws' half-widths: the defaults, with ``--lateral-range`` / ``--heading-range`` on top."""
-    given = {name: value for name, value in (("lateral_offset_m", args.lateral_range),
-                                              ("heading_offset_rad", args.heading_range)) if value is not None}
+    given = {
+        name: value
+        for name, value in (("lateral_offset_m", args.lateral_range), ("heading_offset_rad", args.heading_range))
+        if value is not None
+    }
     for name, value in given.items():
         limit = MAX_OFFSET_M if name == "lateral_offset_m" else math.pi
         if not 0.0 <= value <= limit:
@@ -265,9 +306,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_sweep_folder(out.path, args.resume)
     with out:
         plan = _planned(args, scenario, plan)
-        doc = run_sweep(scenario, plan, out=out, n=args.n, controllers=args.controllers, plant=args.plant,
-                        settings=settings, seed=args.sweep_seed, ranges=ranges, workers=args.workers,
-                        scheduler=args.scheduler, resume=args.resume, quiet=args.quiet)
+        doc = run_sweep(
+            scenario,
+            plan,
+            out=out,
+            n=args.n,
+            controllers=args.controllers,
+            plant=args.plant,
+            settings=settings,
+            seed=args.sweep_seed,
+            ranges=ranges,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            quiet=args.quiet,
+        )
     print(summary_table(doc))
     print(f"wrote {out.path}/sweep.csv, summary.json, sweep.png and manifest.json")
     return 0
@@ -279,12 +332,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
     out = _output(args, scenario) if args.out else None
     progress = None if args.quiet else say
     if out is None:
-        identification = run_identification(args.plant, scenario.vehicle, seed=args.seed, settings=settings,
-                                            progress=progress)
+        identification = run_identification(
+            args.plant, scenario.vehicle, seed=args.seed, settings=settings, progress=progress
+        )
     else:
         with out:
-            identification = run_identification(args.plant, scenario.vehicle, seed=args.seed, settings=settings,
-                                                progress=progress)
+            identification = run_identification(
+                args.plant, scenario.vehicle, seed=args.seed, settings=settings, progress=progress
+            )
             write_identification(out.staging, identification)
     print(identification_table(identification.model))
     if out is not None:

@@ -63,8 +63,8 @@ class OneLineParser(argparse.ArgumentParser):
         is about --contoller, not the missing --out), with the option meant."""
         args = sys.argv[1:] if args is None else list(args)
         at, command = self._command(args)
-        words = args[at + 1:]
-        words = words[:words.index("--")] if "--" in words else words
+        words = args[at + 1 :]
+        words = words[: words.index("--")] if "--" in words else words
         if command is not None and any(w.startswith("-") and not _known(command, w) for w in words):
             command.error(unrecognized(command, words))
         parsed, extras = self.parse_known_args(args, namespace)

@@ -58,6 +58,7 @@ def nonneg_int(text: str) -> int:
 
 def int_in(low: int, high: int):
     """Argument type: an integer in [low, high] (absurd values are refused with the range)."""
+
     def parse(text: str) -> int:
         v = _integer(text)
         if not low <= v <= high:
@@ -104,15 +105,22 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 def add_plan_arg(parser: argparse.ArgumentParser) -> None:
     """``--plan FILE``: a saved plan to track instead of planning again."""
-    parser.add_argument("--plan", metavar="FILE", default=None,
-                        help="reuse a saved plan.json (from `wl-drake plan`) instead of planning again")
+    parser.add_argument(
+        "--plan",
+        metavar="FILE",
+        default=None,
+        help="reuse a saved plan.json (from `wl-drake plan`) instead of planning again",
+    )
 
 
 def add_out_arg(parser: argparse.ArgumentParser, *, files: str) -> None:
     """``--out DIR`` (required): the output folder, holding ``files`` and a manifest.json."""
-    parser.add_argument("--out", required=True, metavar="DIR",
-                        help=f"output folder (created if missing): {files} and manifest.json, moved into "
-                             f"place when complete")
+    parser.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help=f"output folder (created if missing): {files} and manifest.json, moved into place when complete",
+    )
 
 
 def add_quiet_arg(parser: argparse.ArgumentParser) -> None:
@@ -132,8 +140,14 @@ def add_controller_arg(parser: argparse.ArgumentParser, *, help: str) -> None:
 def add_controllers_arg(parser: argparse.ArgumentParser, *, help: str, default=None) -> None:
     """``--controllers``: the trackers of a study (any installed tracker; default: wl-drake's three)."""
     default = plugins.builtin_names(plugins.TRACKERS) if default is None else default
-    parser.add_argument("--controllers", choices=tracker_names(), nargs="+", default=list(default),
-                        metavar="NAME", help=f"{help}; installed: {', '.join(tracker_names())}")
+    parser.add_argument(
+        "--controllers",
+        choices=tracker_names(),
+        nargs="+",
+        default=list(default),
+        metavar="NAME",
+        help=f"{help}; installed: {', '.join(tracker_names())}",
+    )
 
 
 def add_plant_arg(parser: argparse.ArgumentParser, *, default: str) -> None:
@@ -145,34 +159,68 @@ def add_mpc_args(parser: argparse.ArgumentParser, *, horizon_help: str = "MPC ho
     """The tracker's settings: ``--horizon``, ``--solver``, ``--formulation``, and ``--settings FILE``."""
     parser.add_argument("--horizon", type=positive_int, default=None, help=horizon_help)
     parser.add_argument("--solver", choices=SOLVERS, default=None, help="QP solver of LPV-/LTI-MPC (default: clarabel)")
-    parser.add_argument("--formulation", choices=FORMULATIONS, default=None,
-                        help="'physical' keeps the input-rate bounds (default), 'paper' drops them")
-    parser.add_argument("--weights", choices=WEIGHT_PRESETS, default=None,
-                        help="'smooth' adds the input-rate weight to Table 2's weights (default), 'paper' is Table 2 alone")
-    parser.add_argument("--prediction-model", metavar="MODEL", default=None,
-                        help="the trackers' model of the speed loop and articulation servo: auto (default: the "
-                             "identified model on the high-fidelity plant, else lag), lag, none, identified, or a "
-                             "model.json of 'wl-drake identify'")
-    parser.add_argument("--estimator", choices=ESTIMATORS, default=None,
-                        help="disturbance estimator for offset-free tracking: kf, none, or auto (default: kf on the "
-                             "high-fidelity plant, none on the kinematic plant)")
+    parser.add_argument(
+        "--formulation",
+        choices=FORMULATIONS,
+        default=None,
+        help="'physical' keeps the input-rate bounds (default), 'paper' drops them",
+    )
+    parser.add_argument(
+        "--weights",
+        choices=WEIGHT_PRESETS,
+        default=None,
+        help="'smooth' adds the input-rate weight to Table 2's weights (default), 'paper' is Table 2 alone",
+    )
+    parser.add_argument(
+        "--prediction-model",
+        metavar="MODEL",
+        default=None,
+        help="the trackers' model of the speed loop and articulation servo: auto (default: the "
+        "identified model on the high-fidelity plant, else lag), lag, none, identified, or a "
+        "model.json of 'wl-drake identify'",
+    )
+    parser.add_argument(
+        "--estimator",
+        choices=ESTIMATORS,
+        default=None,
+        help="disturbance estimator for offset-free tracking: kf, none, or auto (default: kf on the "
+        "high-fidelity plant, none on the kinematic plant)",
+    )
     parser.add_argument("--settings", metavar="FILE", default=None, help="YAML/JSON file of CycleSettings overrides")
 
 
 def add_fault_args(parser: argparse.ArgumentParser) -> None:
     """Fault injection (``--inject-solver-failure-rate``, ``--sensor-dropout-rate``) and the safety
     supervisor that guards against its consequences (``--supervisor on|off``)."""
-    parser.add_argument("--supervisor", choices=("on", "off"), default=None,
-                        help="the safety supervisor between tracker and plant: stops the machine before an axle "
-                             "point comes within its stop margin of an obstacle (default: on)")
-    parser.add_argument("--replan", choices=REPLAN_POLICIES, default=None,
-                        help="replanning from the measured state: never (default: the one offline plan), start (the "
-                             "first half from the measured pose), deviation (when the tracking error exceeds 0.3 m, "
-                             "and after a safe stop), cusp (at each planned cusp and half start)")
-    parser.add_argument("--inject-solver-failure-rate", type=probability, default=None, metavar="P",
-                        help="treat each tracker solve as failed with probability P (fault injection)")
-    parser.add_argument("--sensor-dropout-rate", type=probability, default=None, metavar="P",
-                        help="lose each measurement sample with probability P, holding the last (fault injection)")
+    parser.add_argument(
+        "--supervisor",
+        choices=("on", "off"),
+        default=None,
+        help="the safety supervisor between tracker and plant: stops the machine before an axle "
+        "point comes within its stop margin of an obstacle (default: on)",
+    )
+    parser.add_argument(
+        "--replan",
+        choices=REPLAN_POLICIES,
+        default=None,
+        help="replanning from the measured state: never (default: the one offline plan), start (the "
+        "first half from the measured pose), deviation (when the tracking error exceeds 0.3 m, "
+        "and after a safe stop), cusp (at each planned cusp and half start)",
+    )
+    parser.add_argument(
+        "--inject-solver-failure-rate",
+        type=probability,
+        default=None,
+        metavar="P",
+        help="treat each tracker solve as failed with probability P (fault injection)",
+    )
+    parser.add_argument(
+        "--sensor-dropout-rate",
+        type=probability,
+        default=None,
+        metavar="P",
+        help="lose each measurement sample with probability P, holding the last (fault injection)",
+    )
 
 
 def add_loop_args(parser: argparse.ArgumentParser, *, plant_default: str = "kinematic", **mpc) -> None:
@@ -183,8 +231,13 @@ def add_loop_args(parser: argparse.ArgumentParser, *, plant_default: str = "kine
     """
     add_plant_arg(parser, default=plant_default)
     add_mpc_args(parser, **mpc)
-    parser.add_argument("--lateral-offset", type=finite_float, default=None, metavar="M",
-                        help="initial lateral offset of the rear axle, + to the left (default: 0.5)")
+    parser.add_argument(
+        "--lateral-offset",
+        type=finite_float,
+        default=None,
+        metavar="M",
+        help="initial lateral offset of the rear axle, + to the left (default: 0.5)",
+    )
     parser.add_argument("--seed", type=nonneg_int, default=None, help="disturbance/noise/fault seed (default: 0)")
     add_fault_args(parser)
     add_quiet_arg(parser)
@@ -192,19 +245,34 @@ def add_loop_args(parser: argparse.ArgumentParser, *, plant_default: str = "kine
 
 def add_view_args(parser: argparse.ArgumentParser) -> None:
     """``--meshcat`` and ``--html FILE``: replay the logged runs (see ``commands._view``)."""
-    parser.add_argument("--meshcat", action="store_true",
-                        help="replay the cycle live in Meshcat after the run (prints the URL on stderr; "
-                             "on a terminal, Enter starts the replay and Enter quits)")
-    parser.add_argument("--html", metavar="FILE", default=None,
-                        help="save the cycle as a self-contained Meshcat HTML recording that plays offline")
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="replay the cycle live in Meshcat after the run (prints the URL on stderr; "
+        "on a terminal, Enter starts the replay and Enter quits)",
+    )
+    parser.add_argument(
+        "--html",
+        metavar="FILE",
+        default=None,
+        help="save the cycle as a self-contained Meshcat HTML recording that plays offline",
+    )
 
 
-_SETTING_FLAGS = {"horizon": ("mpc", "horizon"), "solver": ("mpc", "solver"), "formulation": ("mpc", "formulation"),
-                  "weights": ("mpc", "weights"), "prediction_model": ("mpc", "prediction_model"),
-                  "estimator": ("estimator", "kind"), "replan": ("replan", "policy"),
-                  "lateral_offset": ("lateral_offset",), "seed": ("seed",),
-                  "inject_solver_failure_rate": ("inject_solver_failure_rate",),
-                  "sensor_dropout_rate": ("sensor_dropout_rate",), "supervisor": ("supervisor", "enabled")}
+_SETTING_FLAGS = {
+    "horizon": ("mpc", "horizon"),
+    "solver": ("mpc", "solver"),
+    "formulation": ("mpc", "formulation"),
+    "weights": ("mpc", "weights"),
+    "prediction_model": ("mpc", "prediction_model"),
+    "estimator": ("estimator", "kind"),
+    "replan": ("replan", "policy"),
+    "lateral_offset": ("lateral_offset",),
+    "seed": ("seed",),
+    "inject_solver_failure_rate": ("inject_solver_failure_rate",),
+    "sensor_dropout_rate": ("sensor_dropout_rate",),
+    "supervisor": ("supervisor", "enabled"),
+}
 """Command-line flags that set a field of CycleSettings (flag dest -> field path)."""
 
 

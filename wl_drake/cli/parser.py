@@ -53,7 +53,14 @@ from wl_drake.cli.options import (
     positive_int,
 )
 from wl_drake.control import PAPER_ORDER
-from wl_drake.errors import Interrupted, PlanningError, SimulationError, UserError, interrupts_raised, raise_if_interrupted
+from wl_drake.errors import (
+    Interrupted,
+    PlanningError,
+    SimulationError,
+    UserError,
+    interrupts_raised,
+    raise_if_interrupted,
+)
 from wl_drake.model.checks import MAX_ITERATIONS
 from wl_drake.planning.shift_settings import ShiftSettings
 from wl_drake.version import __version__
@@ -67,6 +74,7 @@ COMMANDS = "wl_drake.cli.commands"
 def _handler(module: str, name: str):
     """The handler ``module.name``, imported when the command runs: building the parser imports no
     command's modules (figures, Dask, the simulator), so ``validate`` or ``--help`` starts at once."""
+
     def handler(args: argparse.Namespace) -> int:
         return getattr(import_module(module), name)(args)
 
@@ -85,23 +93,40 @@ def _add_validate(subparsers) -> None:
 
 
 def _add_plan(subparsers) -> None:
-    parser = subparsers.add_parser("plan", help="plan the loading cycle", description=(
-        "Plan both halves of the loading cycle with the NL-MPC planner (IPOPT)."))
+    parser = subparsers.add_parser(
+        "plan",
+        help="plan the loading cycle",
+        description=("Plan both halves of the loading cycle with the NL-MPC planner (IPOPT)."),
+    )
     add_scenario_arg(parser)
     add_out_arg(parser, files="plan.json, plan.png")
-    parser.add_argument("--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)")
-    parser.add_argument("--max-iterations", type=int_in(1, MAX_ITERATIONS), default=3000,
-                        help="solver iteration limit per half; a plan not found within it exits 3 (default: 3000)")
-    parser.add_argument("--articulation-margin", type=float, default=0.0, metavar="RAD",
-                        help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "
-                             "(default: 0, the paper's planner; docs/results.md measures 0.03)")
+    parser.add_argument(
+        "--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)"
+    )
+    parser.add_argument(
+        "--max-iterations",
+        type=int_in(1, MAX_ITERATIONS),
+        default=3000,
+        help="solver iteration limit per half; a plan not found within it exits 3 (default: 3000)",
+    )
+    parser.add_argument(
+        "--articulation-margin",
+        type=float,
+        default=0.0,
+        metavar="RAD",
+        help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "
+        "(default: 0, the paper's planner; docs/results.md measures 0.03)",
+    )
     add_quiet_arg(parser)
     parser.set_defaults(handler=_handler(COMMANDS, "cmd_plan"))
 
 
 def _add_run(subparsers) -> None:
-    parser = subparsers.add_parser("run", help="track the loading cycle with one controller",
-                                   description="Plan (or load a plan) and run the closed-loop loading cycle.")
+    parser = subparsers.add_parser(
+        "run",
+        help="track the loading cycle with one controller",
+        description="Plan (or load a plan) and run the closed-loop loading cycle.",
+    )
     add_scenario_arg(parser)
     add_plan_arg(parser)
     add_controller_arg(parser, help="tracker (default: lpv)")
@@ -112,28 +137,39 @@ def _add_run(subparsers) -> None:
 
 
 def _add_compare(subparsers) -> None:
-    parser = subparsers.add_parser("compare", help="compare NL-, LPV- and LTI-MPC on one plan (Table 3)",
-                                   description="Run the trackers (default: the paper's three) on one plan; print "
-                                               "Table 3 beside the paper's.")
+    parser = subparsers.add_parser(
+        "compare",
+        help="compare NL-, LPV- and LTI-MPC on one plan (Table 3)",
+        description="Run the trackers (default: the paper's three) on one plan; print Table 3 beside the paper's.",
+    )
     add_scenario_arg(parser)
     add_plan_arg(parser)
-    add_controllers_arg(parser, default=PAPER_ORDER,
-                        help="trackers to compare, tabled in the paper's order (NL, LPV, LTI), others after them "
-                             "(default: nl lpv lti)")
+    add_controllers_arg(
+        parser,
+        default=PAPER_ORDER,
+        help="trackers to compare, tabled in the paper's order (NL, LPV, LTI), others after them (default: nl lpv lti)",
+    )
     add_out_arg(parser, files="comparison.json, fig5-7, plan.json")
-    parser.add_argument("--seeds", type=int_in(1, MAX_SEEDS), default=1,
-                        help="disturbance seeds per controller, seed .. seed + K - 1; the table shows means over "
-                             "them (default: 1)")
-    parser.add_argument("--strict", action="store_true",
-                        help="exit 4 when any tracker's run diverged or collided (default: a warning)")
+    parser.add_argument(
+        "--seeds",
+        type=int_in(1, MAX_SEEDS),
+        default=1,
+        help="disturbance seeds per controller, seed .. seed + K - 1; the table shows means over them (default: 1)",
+    )
+    parser.add_argument(
+        "--strict", action="store_true", help="exit 4 when any tracker's run diverged or collided (default: a warning)"
+    )
     add_loop_args(parser, plant_default="highfidelity")
     add_view_args(parser)
     parser.set_defaults(handler=_handler(COMMANDS, "cmd_compare"))
 
 
 def _add_diagram(subparsers) -> None:
-    parser = subparsers.add_parser("diagram", help="export the diagram as Graphviz",
-                                   description="Write the loading-cycle diagram as .dot (and .svg with Graphviz).")
+    parser = subparsers.add_parser(
+        "diagram",
+        help="export the diagram as Graphviz",
+        description="Write the loading-cycle diagram as .dot (and .svg with Graphviz).",
+    )
     add_scenario_arg(parser)
     add_plan_arg(parser)
     add_controller_arg(parser, help="tracker whose loop is drawn (default: lpv)")
@@ -143,25 +179,41 @@ def _add_diagram(subparsers) -> None:
 
 
 def _add_plot(subparsers) -> None:
-    parser = subparsers.add_parser("plot", help="redraw the figures of a saved run",
-                                   description="Redraw the figures of a run directory without simulating.")
+    parser = subparsers.add_parser(
+        "plot",
+        help="redraw the figures of a saved run",
+        description="Redraw the figures of a run directory without simulating.",
+    )
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by `wl-drake run`")
     add_scenario_arg(parser)
     parser.set_defaults(handler=_handler(COMMANDS, "cmd_plot"))
 
 
 def _add_burden(subparsers) -> None:
-    parser = subparsers.add_parser("burden", help="per-step cost of each tracker vs the horizon (Fig. 8)",
-                                   description="Closed loop for each tracker and horizon on one plan; "
-                                               "per-step time of the tracker update (median, p5, p95, max).")
+    parser = subparsers.add_parser(
+        "burden",
+        help="per-step cost of each tracker vs the horizon (Fig. 8)",
+        description="Closed loop for each tracker and horizon on one plan; "
+        "per-step time of the tracker update (median, p5, p95, max).",
+    )
     add_scenario_arg(parser)
     add_plan_arg(parser)
-    parser.add_argument("--horizons", type=positive_int, nargs="+", default=DEFAULT_HORIZONS, metavar="N",
-                        help="MPC horizons to time, one closed loop per tracker and horizon; each replaces "
-                             "--settings' mpc.horizon (default: 5 10 15 20 30 40)")
+    parser.add_argument(
+        "--horizons",
+        type=positive_int,
+        nargs="+",
+        default=DEFAULT_HORIZONS,
+        metavar="N",
+        help="MPC horizons to time, one closed loop per tracker and horizon; each replaces "
+        "--settings' mpc.horizon (default: 5 10 15 20 30 40)",
+    )
     add_controllers_arg(parser, help="trackers to time (default: lpv lti nl; the LPV/LTI ratio needs lpv and lti)")
-    parser.add_argument("--repeats", type=int_in(1, MAX_REPEATS), default=1,
-                        help="cycles per tracker and horizon, interleaved, step times pooled (default: 1)")
+    parser.add_argument(
+        "--repeats",
+        type=int_in(1, MAX_REPEATS),
+        default=1,
+        help="cycles per tracker and horizon, interleaved, step times pooled (default: 1)",
+    )
     add_out_arg(parser, files="burden.json, burden.png")
     # --horizon stays an option so that it is refused (cmd_burden), not taken for an abbreviation of --horizons.
     add_loop_args(parser, horizon_help="not for burden, which times each of --horizons (an error here)")
@@ -170,30 +222,53 @@ def _add_burden(subparsers) -> None:
 
 def _add_sweep(subparsers) -> None:
     parser = subparsers.add_parser(
-        "sweep", help="Monte Carlo sweep over random offsets, payload, actuator lags and seeds",
+        "sweep",
+        help="Monte Carlo sweep over random offsets, payload, actuator lags and seeds",
         description="Run each controller on n random draws (lateral offset +-1 m, heading +-0.1 rad, payload "
-                    "+-30 %, actuator lags +-50 %, disturbance seed), in parallel with dask.distributed; "
-                    "writes sweep.csv (row by row), summary.json and sweep.png.")
+        "+-30 %, actuator lags +-50 %, disturbance seed), in parallel with dask.distributed; "
+        "writes sweep.csv (row by row), summary.json and sweep.png.",
+    )
     add_scenario_arg(parser)
     add_plan_arg(parser)
     parser.add_argument("--n", type=int_in(1, MAX_RUNS), default=500, help="runs per controller (default: 500)")
     add_controllers_arg(parser, help="trackers to sweep (default: lpv lti nl)")
     add_plant_arg(parser, default="highfidelity")
     # The draws' seed, not the closed loop's: each run's disturbance seed is one of the draws.
-    parser.add_argument("--seed", dest="sweep_seed", type=nonneg_int, default=0,
-                        help="seed of the random draws (default: 0)")
-    parser.add_argument("--workers", type=int_in(0, max_workers()), default=None,
-                        help="worker processes of the local Dask cluster (default: one per core; 0: serial)")
-    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
-                        help="use this existing Dask scheduler instead of a local cluster")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the sweep in --out, skipping the runs already in sweep.csv")
-    parser.add_argument("--lateral-range", type=finite_float, default=None, metavar="M",
-                        help="half-width of the uniform initial lateral offset (default: 1.0 m)")
-    parser.add_argument("--heading-range", type=finite_float, default=None, metavar="RAD",
-                        help="half-width of the uniform initial heading offset (default: 0.1 rad)")
-    add_out_arg(parser, files="sweep.csv (written row by row, resumable), sweep_config.json, plan.json, "
-                              "summary.json, sweep.png")
+    parser.add_argument(
+        "--seed", dest="sweep_seed", type=nonneg_int, default=0, help="seed of the random draws (default: 0)"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int_in(0, max_workers()),
+        default=None,
+        help="worker processes of the local Dask cluster (default: one per core; 0: serial)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        default=None,
+        help="use this existing Dask scheduler instead of a local cluster",
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the sweep in --out, skipping the runs already in sweep.csv"
+    )
+    parser.add_argument(
+        "--lateral-range",
+        type=finite_float,
+        default=None,
+        metavar="M",
+        help="half-width of the uniform initial lateral offset (default: 1.0 m)",
+    )
+    parser.add_argument(
+        "--heading-range",
+        type=finite_float,
+        default=None,
+        metavar="RAD",
+        help="half-width of the uniform initial heading offset (default: 0.1 rad)",
+    )
+    add_out_arg(
+        parser, files="sweep.csv (written row by row, resumable), sweep_config.json, plan.json, summary.json, sweep.png"
+    )
     add_mpc_args(parser)
     add_fault_args(parser)
     add_quiet_arg(parser)
@@ -202,21 +277,34 @@ def _add_sweep(subparsers) -> None:
 
 def _add_identify(subparsers) -> None:
     parser = subparsers.add_parser(
-        "identify", help="identify the plant's speed loop and articulation servo, empty and loaded",
+        "identify",
+        help="identify the plant's speed loop and articulation servo, empty and loaded",
         description="Step and chirp tests through the trackers' ports (v_ref through the speed controller, the "
-                    "articulation-rate command), empty and loaded; fits a second-order model with dead time to "
-                    "the speed loop and a first-order lag with rate limit to the articulation; prints the fit "
-                    "on a held-out signal and, with --out, writes model.json and identification.png.")
+        "articulation-rate command), empty and loaded; fits a second-order model with dead time to "
+        "the speed loop and a first-order lag with rate limit to the articulation; prints the fit "
+        "on a held-out signal and, with --out, writes model.json and identification.png.",
+    )
     add_scenario_arg(parser)
     add_plant_arg(parser, default="highfidelity")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help="output folder (created if missing): model.json, identification.png and "
-                             "manifest.json, moved into place when complete (default: print only)")
-    parser.add_argument("--seed", type=nonneg_int, default=0,
-                        help="the plant's seed (ground field and noise of the high-fidelity plant; default: 0)")
-    parser.add_argument("--settings", metavar="FILE", default=None,
-                        help="YAML/JSON file of CycleSettings overrides (the plant's and the speed controller's "
-                             "parameters are read)")
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="output folder (created if missing): model.json, identification.png and "
+        "manifest.json, moved into place when complete (default: print only)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=nonneg_int,
+        default=0,
+        help="the plant's seed (ground field and noise of the high-fidelity plant; default: 0)",
+    )
+    parser.add_argument(
+        "--settings",
+        metavar="FILE",
+        default=None,
+        help="YAML/JSON file of CycleSettings overrides (the plant's and the speed controller's parameters are read)",
+    )
     add_quiet_arg(parser)
     parser.set_defaults(handler=_handler(COMMANDS, "cmd_identify"))
 
@@ -227,55 +315,97 @@ MAX_CYCLES = 10_000
 
 def _add_operate(subparsers) -> None:
     parser = subparsers.add_parser(
-        "operate", help="a working shift: many loading cycles in a row, the truck placed anew each cycle",
+        "operate",
+        help="a working shift: many loading cycles in a row, the truck placed anew each cycle",
         description="Run K loading cycles in one diagram and one Simulator: each cycle is planned from the "
-                    "machine's measured pose to this cycle's truck and back to the pile, the halves as short as "
-                    "they plan; replanning 'deviation' and the supervisor on. Writes cycles.csv (row by row), "
-                    "paths.csv, shift.json, shift.png and shift_state.pkl (for --resume), and manifest.json (the "
-                    "folder is one set: complete when the shift ends). A shift in which no cycle ran (every truck "
-                    "pose skipped) exits 3.")
+        "machine's measured pose to this cycle's truck and back to the pile, the halves as short as "
+        "they plan; replanning 'deviation' and the supervisor on. Writes cycles.csv (row by row), "
+        "paths.csv, shift.json, shift.png and shift_state.pkl (for --resume), and manifest.json (the "
+        "folder is one set: complete when the shift ends). A shift in which no cycle ran (every truck "
+        "pose skipped) exits 3.",
+    )
     add_scenario_arg(parser)
     parser.add_argument("--cycles", type=int_in(1, MAX_CYCLES), required=True, help="loading cycles to run")
     add_controller_arg(parser, help="tracker (default: lpv)")
     add_plant_arg(parser, default="highfidelity")
-    parser.add_argument("--truck-region", type=finite_float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"), default=None,
-                        help="box the truck's centre is drawn in, uniformly, per cycle (default: the site file's "
-                             "truck_placement)")
-    parser.add_argument("--truck-yaw-range", type=finite_float, default=None, metavar="RAD",
-                        help="half-width of the truck's yaw draw about its site-file yaw (default: the site file's)")
-    parser.add_argument("--truck-poses", metavar="FILE", default=None,
-                        help="one truck pose per cycle, {poses: [{x, y, yaw}, ...]} (instead of the draw)")
-    parser.add_argument("--seed", type=nonneg_int, default=None,
-                        help="seed of the truck draws and of the plant's disturbances (default: 0)")
-    parser.add_argument("--lateral-offset", type=finite_float, default=None, metavar="M",
-                        help="the first cycle's start, left of the loading pose (default: 0 m)")
-    parser.add_argument("--replan", choices=("never", "deviation", "cusp"), default=None,
-                        help="replanning within a cycle (default: deviation)")
+    parser.add_argument(
+        "--truck-region",
+        type=finite_float,
+        nargs=4,
+        metavar=("X0", "X1", "Y0", "Y1"),
+        default=None,
+        help="box the truck's centre is drawn in, uniformly, per cycle (default: the site file's truck_placement)",
+    )
+    parser.add_argument(
+        "--truck-yaw-range",
+        type=finite_float,
+        default=None,
+        metavar="RAD",
+        help="half-width of the truck's yaw draw about its site-file yaw (default: the site file's)",
+    )
+    parser.add_argument(
+        "--truck-poses",
+        metavar="FILE",
+        default=None,
+        help="one truck pose per cycle, {poses: [{x, y, yaw}, ...]} (instead of the draw)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=nonneg_int,
+        default=None,
+        help="seed of the truck draws and of the plant's disturbances (default: 0)",
+    )
+    parser.add_argument(
+        "--lateral-offset",
+        type=finite_float,
+        default=None,
+        metavar="M",
+        help="the first cycle's start, left of the loading pose (default: 0 m)",
+    )
+    parser.add_argument(
+        "--replan",
+        choices=("never", "deviation", "cusp"),
+        default=None,
+        help="replanning within a cycle (default: deviation)",
+    )
     parser.add_argument("--supervisor", choices=("on", "off"), default=None, help="the safety supervisor (default: on)")
-    parser.add_argument("--max-iterations", type=positive_int, default=None,
-                        help=f"IPOPT's limit per try of the shortest-half search (default: "
-                             f"{ShiftSettings().search_iterations})")
-    parser.add_argument("--speed-margin", type=finite_float, default=None, metavar="F",
-                        help="fraction of the top speed and speed rate held back when planning each cycle, in "
-                             f"[0, 0.5] (default: {ShiftSettings().speed_margin:g}; 0 plans at the limits; the "
-                             "trackers keep them)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the shift in --out from its last finished cycle (same options)")
+    parser.add_argument(
+        "--max-iterations",
+        type=positive_int,
+        default=None,
+        help=f"IPOPT's limit per try of the shortest-half search (default: {ShiftSettings().search_iterations})",
+    )
+    parser.add_argument(
+        "--speed-margin",
+        type=finite_float,
+        default=None,
+        metavar="F",
+        help="fraction of the top speed and speed rate held back when planning each cycle, in "
+        f"[0, 0.5] (default: {ShiftSettings().speed_margin:g}; 0 plans at the limits; the "
+        "trackers keep them)",
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the shift in --out from its last finished cycle (same options)"
+    )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
-    parser.add_argument("--html", metavar="FILE", default=None,
-                        help="also save the whole shift as a self-contained Meshcat HTML recording (the trucks "
-                             "where they stood, the loader driving every cycle)")
+    parser.add_argument(
+        "--html",
+        metavar="FILE",
+        default=None,
+        help="also save the whole shift as a self-contained Meshcat HTML recording (the trucks "
+        "where they stood, the loader driving every cycle)",
+    )
     add_mpc_args(parser)
     add_quiet_arg(parser)
-    parser.set_defaults(handler=_handler("wl_drake.cli.shift", "cmd_operate"), inject_solver_failure_rate=None,
-                        sensor_dropout_rate=None)
+    parser.set_defaults(
+        handler=_handler("wl_drake.cli.shift", "cmd_operate"), inject_solver_failure_rate=None, sensor_dropout_rate=None
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = OneLineParser(
-        prog=PROG,
-        description="Plan and track the Y-shaped loading cycle of an articulated wheel loader (wl_drake).",
+        prog=PROG, description="Plan and track the Y-shaped loading cycle of an articulated wheel loader (wl_drake)."
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)

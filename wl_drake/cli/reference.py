@@ -52,8 +52,7 @@ def _synopsis(action: argparse.Action) -> str:
 
 def options(parser: argparse.ArgumentParser) -> list[argparse.Action]:
     """The options and arguments of a command as its ``--help`` lists them, without ``--help``."""
-    return [a for a in parser._actions
-            if a.help != argparse.SUPPRESS and not isinstance(a, argparse._HelpAction)]
+    return [a for a in parser._actions if a.help != argparse.SUPPRESS and not isinstance(a, argparse._HelpAction)]
 
 
 def options_table(parser: argparse.ArgumentParser) -> str:

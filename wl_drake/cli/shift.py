@@ -28,15 +28,18 @@ def _trucks(args, scenario) -> list:
         raise UserError(f"{e}: a shift places the truck anew each cycle") from None
     if args.truck_poses:
         if args.truck_region or args.truck_yaw_range is not None:
-            raise UserError("--truck-poses gives every pose: it cannot be combined with --truck-region or "
-                            "--truck-yaw-range")
+            raise UserError(
+                "--truck-poses gives every pose: it cannot be combined with --truck-region or --truck-yaw-range"
+            )
         poses = load_truck_poses(args.truck_poses)
         if len(poses) < args.cycles:
             raise UserError(f"--truck-poses {args.truck_poses}: {len(poses)} poses for --cycles {args.cycles}")
-        return poses[:args.cycles]
+        return poses[: args.cycles]
     site = scenario.truck_placement
-    placement = TruckPlacement(list(args.truck_region) if args.truck_region else list(site.region),
-                               site.yaw_range if args.truck_yaw_range is None else args.truck_yaw_range)
+    placement = TruckPlacement(
+        list(args.truck_region) if args.truck_region else list(site.region),
+        site.yaw_range if args.truck_yaw_range is None else args.truck_yaw_range,
+    )
     try:
         placement.validate()
     except ValueError as e:
@@ -68,8 +71,7 @@ def cmd_operate(args: argparse.Namespace) -> int:
     except ValueError as e:
         flag = "--speed-margin" if str(e).startswith("speed_margin") else "--max-iterations"
         raise UserError(f"{flag}: {e}") from None
-    output = OutputDir(args.out, command_line=getattr(args, "command_line", None), scenario=scenario,
-                       kind=SHIFT_KIND)
+    output = OutputDir(args.out, command_line=getattr(args, "command_line", None), scenario=scenario, kind=SHIFT_KIND)
     check_shift_folder(output.path, args.resume)
     if args.html:
         check_file_target(args.html, "--html")
@@ -100,11 +102,13 @@ def shift_summary(s: dict) -> str:
         f"productivity: {s['cycles_per_hour']:.1f} cycles/h, {s['tonnes_per_hour']:.0f} t/h over "
         f"{s['simulated_time_h'] * 60:.1f} min simulated; mean cycle {s['mean_cycle_time_s']:.1f} s",
         f"energy: traction {per_tonne:.1f} kJ/t, braking {s['braking_energy_per_tonne_kj']:.1f} kJ/t"
-        if not math.isnan(per_tonne) else "energy: no payload moved",
+        if not math.isnan(per_tonne)
+        else "energy: no payload moved",
         f"tracking: mean error {s['mean_tracking_error_m']:.3f} m, min clearance {s['min_clearance_m']:.2f} m, "
         f"{s['safe_stops']} safe stops, {s['replans']} replans ({s['replan_failures']} failed), "
         f"{s['direction_changes_per_cycle']:.1f} direction changes per cycle"
-        if s["cycles"] > s["skipped"] else "tracking: no cycle ran (every truck pose was skipped: cycles.csv says why)",
+        if s["cycles"] > s["skipped"]
+        else "tracking: no cycle ran (every truck pose was skipped: cycles.csv says why)",
     ]
     return "\n".join(lines)
 

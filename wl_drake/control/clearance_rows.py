@@ -25,8 +25,9 @@ from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim.clearance import axle_clearances, axle_positions
 
 
-def input_reach(u_nom: np.ndarray, u_last: np.ndarray, u_max: np.ndarray,
-                rate_reach: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def input_reach(
+    u_nom: np.ndarray, u_last: np.ndarray, u_max: np.ndarray, rate_reach: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """Bounds (2N each) on U = u - u* under the hard box |u(i)| <= u_max (``u_max`` tiled, 2N) and,
     with ``rate_reach`` (2N: (i + 1) [a_max, gddot_max] Ts), the reach u(-1) +- rate_reach."""
     lo, hi = -u_max, u_max.copy()
@@ -38,8 +39,15 @@ def input_reach(u_nom: np.ndarray, u_last: np.ndarray, u_max: np.ndarray,
     return lo - un, hi - un
 
 
-def _obstacles_within_reach(E: np.ndarray, x_nom: np.ndarray, front: bool, obstacles: list[Rectangle],
-                            p: VehicleParams, margin: float, u_abs: np.ndarray) -> list[Rectangle]:
+def _obstacles_within_reach(
+    E: np.ndarray,
+    x_nom: np.ndarray,
+    front: bool,
+    obstacles: list[Rectangle],
+    p: VehicleParams,
+    margin: float,
+    u_abs: np.ndarray,
+) -> list[Rectangle]:
     """The obstacles that some row may come within the margin of: a cheap, conservative pre-pass of
     the exact presolve (which needs the signed distances and gradients).
 
@@ -52,14 +60,30 @@ def _obstacles_within_reach(E: np.ndarray, x_nom: np.ndarray, front: bool, obsta
     Ei = E[1:, :4, :]
     reach = (np.abs(Ei[..., 0]) + np.abs(Ei[..., 1:]) @ u_abs) @ w  # (N,)
     pts = axle_positions(x_nom[1:], p, front=front)  # (N, 3, 2)
-    return [r for r in obstacles
-            if np.any(np.linalg.norm(pts - np.asarray(r.center, float), axis=-1)
-                      - float(np.linalg.norm(r.half_extents)) - reach[:, None] < margin)]
+    return [
+        r
+        for r in obstacles
+        if np.any(
+            np.linalg.norm(pts - np.asarray(r.center, float), axis=-1)
+            - float(np.linalg.norm(r.half_extents))
+            - reach[:, None]
+            < margin
+        )
+    ]
 
 
-def clearance_rows(E: np.ndarray, x_nom: np.ndarray, front: bool, obstacles: list[Rectangle],
-                   p: VehicleParams, margin: float, u_lo: np.ndarray, u_hi: np.ndarray, *,
-                   presolve: bool = True) -> tuple[np.ndarray, np.ndarray] | None:
+def clearance_rows(
+    E: np.ndarray,
+    x_nom: np.ndarray,
+    front: bool,
+    obstacles: list[Rectangle],
+    p: VehicleParams,
+    margin: float,
+    u_lo: np.ndarray,
+    u_hi: np.ndarray,
+    *,
+    presolve: bool = True,
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The rows kept by the presolve, ``(C, lower)`` with ``C z >= lower`` over the variables
     z = [U (2N), s (N, articulation slacks), c (N, clearance slacks)]; None when none can be active.
 
@@ -90,6 +114,6 @@ def clearance_rows(E: np.ndarray, x_nom: np.ndarray, front: bool, obstacles: lis
         return None
     step, _ = np.nonzero(keep)
     rows = np.zeros((len(step), 4 * N))
-    rows[:, :2 * N] = CU[keep]
+    rows[:, : 2 * N] = CU[keep]
     rows[np.arange(len(step)), 3 * N + step] = 1.0
     return rows, margin - d0[keep]

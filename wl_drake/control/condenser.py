@@ -18,7 +18,7 @@ class Condenser:
     def __init__(self, N: int, n: int, m: int = 2):
         self.E = np.zeros((N + 1, n, 1 + N * m))
         self._x0 = self.E[0, :, 0]
-        self._steps = [(self.E[i, :, :1 + i * m], self.E[i + 1, :, :1 + i * m]) for i in range(N)]
+        self._steps = [(self.E[i, :, : 1 + i * m], self.E[i + 1, :, : 1 + i * m]) for i in range(N)]
         # B_i sits at row block i + 1, columns 1 + i m .. 1 + (i + 1) m: all placed in one
         # assignment (the recursion never writes those columns of that row block).
         self._b_rows = np.repeat(np.arange(1, N + 1), m).reshape(N, m)

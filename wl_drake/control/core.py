@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wl_drake.control.preview import NominalWindow
-from wl_drake.control.settings import MpcSettings
 from wl_drake.control.disturbance import ND
 from wl_drake.control.prediction_model import actuator_models
+from wl_drake.control.preview import NominalWindow
+from wl_drake.control.settings import MpcSettings
 from wl_drake.model import ActuatorModel, Rectangle, VehicleParams
 
 
@@ -62,8 +62,15 @@ class TrackerCore(ABC):
         """Settings of this tracker that its metrics record beside the shared ones (none by default)."""
         return {}
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
-                 obstacles: list[Rectangle] = (), actuators: tuple[ActuatorModel, ActuatorModel] | None = None):
+    def __init__(
+        self,
+        settings: MpcSettings,
+        vehicle: VehicleParams,
+        Ts: float,
+        *,
+        obstacles: list[Rectangle] = (),
+        actuators: tuple[ActuatorModel, ActuatorModel] | None = None,
+    ):
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
         self.obstacles = list(obstacles)
         """The site's obstacle rectangles, for the clearance rows (``MpcSettings.obstacle_rows``)."""
@@ -80,18 +87,26 @@ class TrackerCore(ABC):
         the actuator states, then the disturbances."""
         return self.actuators[0].m + ND
 
-    def split_estimate(self, estimate: np.ndarray | None, actuator: ActuatorModel
-                       ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    def split_estimate(
+        self, estimate: np.ndarray | None, actuator: ActuatorModel
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """(actuator states, disturbances) of an estimate, or (None, None) without one."""
         if estimate is None:
             return None, None
         m = actuator.m
-        return estimate[:m], estimate[m:m + ND]
+        return estimate[:m], estimate[m : m + ND]
 
     @abstractmethod
-    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
-             v_meas: float | None = None, *, warm_start: np.ndarray | None = None,
-             estimate: np.ndarray | None = None) -> StepOutcome:
+    def step(
+        self,
+        window: NominalWindow,
+        x_meas: np.ndarray,
+        u_last: np.ndarray,
+        v_meas: float | None = None,
+        *,
+        warm_start: np.ndarray | None = None,
+        estimate: np.ndarray | None = None,
+    ) -> StepOutcome:
         """One receding-horizon step from the measured rear-axle state (and speed).
 
         ``u_last``: the command in force; ``warm_start``: the input sequence (N, 2) of the

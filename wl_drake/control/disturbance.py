@@ -39,8 +39,9 @@ def rear_disturbance_rates(theta: np.ndarray, d: np.ndarray) -> np.ndarray:
     return rates
 
 
-def affine_terms(offset: np.ndarray | None, d: np.ndarray | None, frame, dfdu: np.ndarray, p, Ts: float
-                 ) -> np.ndarray | None:
+def affine_terms(
+    offset: np.ndarray | None, d: np.ndarray | None, frame, dfdu: np.ndarray, p, Ts: float
+) -> np.ndarray | None:
     """The affine term c (N, 4 + m) of the error dynamics: the model's input offset (``offset``, (N, 4))
     plus the disturbances ``d`` (``DISTURBANCE_NAMES``) over the frame's nominal knots; None if both are absent.
 
@@ -60,7 +61,6 @@ def affine_terms(offset: np.ndarray | None, d: np.ndarray | None, frame, dfdu: n
         c[:, :4] += Ts * rates
         c[:, :4] += Ts * d[2] * np.broadcast_to(dfdu[:, :, 0], (N, 4))
     return c
-
 
 
 def steady_targets(d: np.ndarray | None, frame, dfdx: np.ndarray) -> np.ndarray | None:

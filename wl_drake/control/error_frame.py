@@ -122,9 +122,16 @@ def _wrap(a: float) -> float:
     return math.pi if w == -math.pi else w
 
 
-def error_frame(window: NominalWindow, x_meas_rear: np.ndarray, settings: MpcSettings, p: VehicleParams,
-                Ts: float = 0.2, v_meas: float | None = None, actuator: ActuatorModel | None = None,
-                z_est: np.ndarray | None = None) -> ErrorFrame:
+def error_frame(
+    window: NominalWindow,
+    x_meas_rear: np.ndarray,
+    settings: MpcSettings,
+    p: VehicleParams,
+    Ts: float = 0.2,
+    v_meas: float | None = None,
+    actuator: ActuatorModel | None = None,
+    z_est: np.ndarray | None = None,
+) -> ErrorFrame:
     """The window in the representation of :func:`use_front`, and the initial error.
 
     The actuator states start from ``z_est`` (an estimator's) when given, else from the nominal

@@ -48,15 +48,15 @@ class EstimatorSettings:
 
     kind: str = "auto"
     """'kf', 'none', or 'auto': 'kf' on the high-fidelity and multibody plants, 'none' on the kinematic plant."""
-    process_std: list[float] = field(default_factory=lambda: [0.01, 0.01, 0.003, 0.003],
-                                     metadata={"length": 4})
+    process_std: list[float] = field(default_factory=lambda: [0.01, 0.01, 0.003, 0.003], metadata={"length": 4})
     """Per-step process noise of the pose [x_r (m), y_r (m), theta (rad), gamma (rad)]."""
     actuator_std: float = 0.05
     """Per-step process noise of each actuator state (its units: m/s, m/s^2, rad/s)."""
     disturbance_std: list[float] = field(default_factory=lambda: [0.01, 0.003, 0.02], metadata={"length": 3})
     """Per-step random walk of [d_lat (m/s), d_theta (rad/s), d_v (m/s)]: how fast they may change."""
-    measurement_std: list[float] = field(default_factory=lambda: [0.02, 0.02, 0.005, 0.005, 0.05],
-                                         metadata={"length": 5})
+    measurement_std: list[float] = field(
+        default_factory=lambda: [0.02, 0.02, 0.005, 0.005, 0.05], metadata={"length": 5}
+    )
     """Measurement noise of [x_r (m), y_r (m), theta (rad), gamma (rad), v (m/s)]."""
     initial_disturbance_std: list[float] = field(default_factory=lambda: [0.05, 0.02, 0.1], metadata={"length": 3})
     """Prior standard deviation of the disturbances at the start (their prior mean is zero)."""
@@ -90,8 +90,14 @@ class DisturbanceEstimator(LeafSystem):
     second half (empty machine) starts, the plan's ``half_end(0)``.
     """
 
-    def __init__(self, actuators: tuple[ActuatorModel, ActuatorModel], vehicle: VehicleParams, Ts: float,
-                 half_duration: float, settings: EstimatorSettings | None = None):
+    def __init__(
+        self,
+        actuators: tuple[ActuatorModel, ActuatorModel],
+        vehicle: VehicleParams,
+        Ts: float,
+        half_duration: float,
+        settings: EstimatorSettings | None = None,
+    ):
         super().__init__()
         s = self.settings = settings or EstimatorSettings()
         self.actuators, self.vehicle, self.Ts, self.half_duration = actuators, vehicle, Ts, half_duration
@@ -99,8 +105,9 @@ class DisturbanceEstimator(LeafSystem):
         n = self.n = 4 + m + ND
         self._Q = np.diag(np.concatenate([s.process_std, np.full(m, s.actuator_std), s.disturbance_std]) ** 2)
         self._R = np.diag(np.asarray(s.measurement_std, float) ** 2)
-        self._P0 = np.diag(np.concatenate([s.measurement_std[:4], np.full(m, s.actuator_std),
-                                           s.initial_disturbance_std]) ** 2)
+        self._P0 = np.diag(
+            np.concatenate([s.measurement_std[:4], np.full(m, s.actuator_std), s.initial_disturbance_std]) ** 2
+        )
         self._state = self.DeclareVectorInputPort("state", 4)
         self._speed = self.DeclareVectorInputPort("speed", 1)
         self._u = self.DeclareVectorInputPort("u_cmd", 2)
@@ -109,8 +116,10 @@ class DisturbanceEstimator(LeafSystem):
         # [xi (n), P (n x n), initialised (1)]
         self._filter = self.DeclareDiscreteState(BasicVector(np.zeros(n + n * n + 1)))
         self._corrected = self.DeclareCacheEntry(
-            "corrected filter", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(0)), calc=self._calc),
-            {self.all_sources_ticket()})
+            "corrected filter",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(0)), calc=self._calc),
+            {self.all_sources_ticket()},
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(Ts, 0.0, self._update)
         self.DeclareVectorOutputPort("estimate", m + ND, self._output)
 
@@ -138,7 +147,7 @@ class DisturbanceEstimator(LeafSystem):
             if model.speed_index is not None:
                 xi[4 + model.speed_index] = y[4]
             return np.concatenate([xi, self._P0.ravel(), [1.0]])
-        xi, P = store[:n], store[n:n + n * n].reshape(n, n)
+        xi, P = store[:n], store[n : n + n * n].reshape(n, n)
         xi, P = self._predict(xi, P, u, model)
         if np.all(np.isfinite(y)):
             xi, P = self._correct(xi, P, y, u, model)
@@ -147,7 +156,7 @@ class DisturbanceEstimator(LeafSystem):
     def _predict(self, xi, P, u, model: ActuatorModel):
         m, Ts, p = self.m, self.Ts, self.vehicle
         A, B, C, D = model.matrices
-        pose, z, d = xi[:4], xi[4:4 + m], xi[4 + m:]
+        pose, z, d = xi[:4], xi[4 : 4 + m], xi[4 + m :]
         w = C @ z + D @ u
         w_eff = np.array([w[0] + d[2], w[1]])
         f = f_rear_batch(pose[None], w_eff[None], p)[0]
@@ -155,17 +164,17 @@ class DisturbanceEstimator(LeafSystem):
         th = pose[2]
         nxt = np.empty_like(xi)
         nxt[:4] = pose + Ts * (f + rear_disturbance_rates(np.array([th]), d)[0])
-        nxt[4:4 + m] = A @ z + B @ u
-        nxt[4 + m:] = d
+        nxt[4 : 4 + m] = A @ z + B @ u
+        nxt[4 + m :] = d
         F = np.eye(self.n)
         F[:4, :4] += Ts * fx
         F[0, 2] -= Ts * math.cos(th) * d[0]
         F[1, 2] -= Ts * math.sin(th) * d[0]
-        F[:4, 4:4 + m] = Ts * fw @ C
+        F[:4, 4 : 4 + m] = Ts * fw @ C
         F[:4, 4 + m] = Ts * np.array([-math.sin(th), math.cos(th), 0.0, 0.0])
         F[2, 4 + m + 1] += Ts
         F[:4, 4 + m + 2] = Ts * fw[:, 0]
-        F[4:4 + m, 4:4 + m] = A
+        F[4 : 4 + m, 4 : 4 + m] = A
         return nxt, F @ P @ F.T + self._Q
 
     def _correct(self, xi, P, y, u, model: ActuatorModel):
@@ -173,8 +182,8 @@ class DisturbanceEstimator(LeafSystem):
         _, _, C, D = model.matrices
         H = np.zeros((5, n))
         H[:4, :4] = np.eye(4)
-        H[4, 4:4 + m] = C[0]
-        y_hat = np.append(xi[:4], C[0] @ xi[4:4 + m] + D[0] @ u)
+        H[4, 4 : 4 + m] = C[0]
+        y_hat = np.append(xi[:4], C[0] @ xi[4 : 4 + m] + D[0] @ u)
         r = y - y_hat
         r[2] = wrap_angle(r[2])
         S = H @ P @ H.T + self._R
@@ -189,8 +198,8 @@ class DisturbanceEstimator(LeafSystem):
 
     def _output(self, context, output) -> None:
         filt = self._corrected.Eval(context)
-        output.SetFromVector(filt[4:self.n])
+        output.SetFromVector(filt[4 : self.n])
 
     def disturbance(self, context) -> np.ndarray:
         """The current estimate [d_lat, d_theta, d_v]."""
-        return self._corrected.Eval(context)[4 + self.m:self.n]
+        return self._corrected.Eval(context)[4 + self.m : self.n]

@@ -17,8 +17,16 @@ from wl_drake.control.preview import NominalWindow
 from wl_drake.model import VehicleParams
 
 
-def fallback_sequence(u_last: np.ndarray, prev_seq: np.ndarray | None, window: NominalWindow, gamma_meas: float,
-                      p: VehicleParams, Ts: float, *, rate_limited: bool) -> np.ndarray:
+def fallback_sequence(
+    u_last: np.ndarray,
+    prev_seq: np.ndarray | None,
+    window: NominalWindow,
+    gamma_meas: float,
+    p: VehicleParams,
+    Ts: float,
+    *,
+    rate_limited: bool,
+) -> np.ndarray:
     """The sequence (N, 2) to apply after a failed step.
 
     ``u_last``: the command in force; ``prev_seq``: the previous step's sequence, or None;
@@ -27,8 +35,9 @@ def fallback_sequence(u_last: np.ndarray, prev_seq: np.ndarray | None, window: N
     """
     seq = np.vstack([prev_seq[1:], window.u[-1:]]) if prev_seq is not None else window.u.copy()
     if math.isfinite(gamma_meas):
-        seq[0, 1] = articulation_guard(seq[0, 1], gamma_meas, float(u_last[1]), p, Ts,
-                                       p.gddot_max * Ts if rate_limited else math.inf)
+        seq[0, 1] = articulation_guard(
+            seq[0, 1], gamma_meas, float(u_last[1]), p, Ts, p.gddot_max * Ts if rate_limited else math.inf
+        )
     seq = np.clip(seq, -p.input_max, p.input_max)
     if rate_limited:
         step = p.input_rate_max * Ts
@@ -39,8 +48,7 @@ def fallback_sequence(u_last: np.ndarray, prev_seq: np.ndarray | None, window: N
     return seq
 
 
-def articulation_guard(gdot: float, gamma: float, gdot_last: float, p: VehicleParams, Ts: float,
-                       step: float) -> float:
+def articulation_guard(gdot: float, gamma: float, gdot_last: float, p: VehicleParams, Ts: float, step: float) -> float:
     """``gdot``, or a braked rate when holding ``gdot`` one period and then braking at ``step``
     per period would carry |gamma| past gamma_max.
 

@@ -22,8 +22,15 @@ from wl_drake.model import Rectangle, VehicleParams, jacobians_front, jacobians_
 class LinearMpc(TrackerCore):
     """A tracker that solves :class:`LinearMpcQp`; subclasses choose where to linearise."""
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
-                 obstacles: list[Rectangle] = (), actuators=None):
+    def __init__(
+        self,
+        settings: MpcSettings,
+        vehicle: VehicleParams,
+        Ts: float,
+        *,
+        obstacles: list[Rectangle] = (),
+        actuators=None,
+    ):
         super().__init__(settings, vehicle, Ts, obstacles=obstacles, actuators=actuators)
         self.qp = LinearMpcQp(settings, vehicle, Ts, self.obstacles)
         self._dynamics = {}  # (front, K, half) -> ErrorDynamics
@@ -33,9 +40,16 @@ class LinearMpc(TrackerCore):
         point held over the horizon."""
         raise NotImplementedError
 
-    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
-             v_meas: float | None = None, *, warm_start: np.ndarray | None = None,
-             estimate: np.ndarray | None = None) -> StepOutcome:
+    def step(
+        self,
+        window: NominalWindow,
+        x_meas: np.ndarray,
+        u_last: np.ndarray,
+        v_meas: float | None = None,
+        *,
+        warm_start: np.ndarray | None = None,
+        estimate: np.ndarray | None = None,
+    ) -> StepOutcome:
         # A convex QP needs no warm start: ``warm_start`` is ignored.
         actuator = self.actuators[window.half]
         z_est, dist = self.split_estimate(estimate, actuator)
@@ -52,6 +66,16 @@ class LinearMpc(TrackerCore):
         target = steady_targets(dist, frame, dynamics.dfdx)
         if len(A) != N:  # one point held over the horizon
             A, B = np.broadcast_to(A, (N,) + A.shape[1:]), np.broadcast_to(B, (N,) + B.shape[1:])
-        sol = self.qp.solve(frame.x_e0, A, B, frame.u_nom, window.x[:, 3], u_last,
-                            x_nom=frame.x_nom, front=frame.front, c=c, target=target)
+        sol = self.qp.solve(
+            frame.x_e0,
+            A,
+            B,
+            frame.u_nom,
+            window.x[:, 3],
+            u_last,
+            x_nom=frame.x_nom,
+            front=frame.front,
+            c=c,
+            target=target,
+        )
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)

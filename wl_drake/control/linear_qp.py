@@ -30,12 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.solvers import (
-    ClarabelSolver,
-    MathematicalProgram,
-    OsqpSolver,
-    SolverOptions,
-)
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 
 from wl_drake.control.clearance_rows import clearance_rows, input_reach
 from wl_drake.control.condenser import Condenser
@@ -103,8 +98,7 @@ class LinearMpcQp:
     zero, and the smaller program (2N variables instead of 3N) is solved.
     """
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float,
-                 obstacles: list[Rectangle] = ()):
+    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, obstacles: list[Rectangle] = ()):
         self.settings, self.vehicle, self.Ts = settings, vehicle, Ts
         self.obstacles = list(obstacles) if settings.obstacle_rows else []
         # Drop rows that cannot be active (exact; switched off only to test that).
@@ -125,7 +119,7 @@ class LinearMpcQp:
         # gamma_e(i) = gamma_e(0) + Ts sum_{j<i} gdot_e(j), i = 1..N
         self._Gg = np.zeros((N, 2 * N))
         for i in range(1, N + 1):
-            self._Gg[i - 1, 1:2 * i:2] = Ts
+            self._Gg[i - 1, 1 : 2 * i : 2] = Ts
         self.soft = self._build(slack=True)
         self.plain = self._build(slack=False)
         # With obstacles: the soft program plus the clearance slacks and rows, used when a row is kept.
@@ -146,8 +140,9 @@ class LinearMpcQp:
         if settings.solver == "clarabel":
             self.solver = ClarabelSolver()
             self.options = SolverOptions()
-            self.options.SetOption(ClarabelSolver.id(), "iterative_refinement_enable",
-                                   bool(settings.clarabel_iterative_refinement))
+            self.options.SetOption(
+                ClarabelSolver.id(), "iterative_refinement_enable", bool(settings.clarabel_iterative_refinement)
+            )
             # Drake passes no row with an infinite bound, so Clarabel's own presolve finds nothing.
             self.options.SetOption(ClarabelSolver.id(), "presolve_enable", False)
         else:
@@ -183,8 +178,8 @@ class LinearMpcQp:
         if slack:
             s = prog.NewContinuousVariables(N, "s")
             z = np.concatenate([U, s])
-            H[2 * N:3 * N, 2 * N:3 * N] = 2.0 * st.gamma_slack_quadratic * np.eye(N)
-            g[2 * N:3 * N] = st.gamma_slack_linear
+            H[2 * N : 3 * N, 2 * N : 3 * N] = 2.0 * st.gamma_slack_quadratic * np.eye(N)
+            g[2 * N : 3 * N] = st.gamma_slack_linear
             prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), s)
             I = np.eye(N)
             pad = np.zeros((N, nc))
@@ -197,8 +192,8 @@ class LinearMpcQp:
         if clearance:
             c = prog.NewContinuousVariables(N, "c")
             z = np.concatenate([z, c])
-            H[3 * N:, 3 * N:] = 2.0 * st.obstacle_slack_quadratic * np.eye(N)
-            g[3 * N:] = st.obstacle_slack_linear
+            H[3 * N :, 3 * N :] = 2.0 * st.obstacle_slack_quadratic * np.eye(N)
+            g[3 * N :] = st.obstacle_slack_linear
             prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), c)
             # A placeholder row; set_bounds replaces the coefficients (and the number of rows) per step.
             rows_clearance = prog.AddLinearConstraint(np.zeros((1, nz)), [-np.inf], [np.inf], z)
@@ -235,9 +230,20 @@ class LinearMpcQp:
             self._w_states[n] = w
         return w
 
-    def solve(self, x_e0: np.ndarray, A: np.ndarray, B: np.ndarray, u_nom: np.ndarray,
-              gamma_nom: np.ndarray, u_last: np.ndarray, *, x_nom: np.ndarray | None = None,
-              front: bool = False, c: np.ndarray | None = None, target: np.ndarray | None = None) -> QpSolution:
+    def solve(
+        self,
+        x_e0: np.ndarray,
+        A: np.ndarray,
+        B: np.ndarray,
+        u_nom: np.ndarray,
+        gamma_nom: np.ndarray,
+        u_last: np.ndarray,
+        *,
+        x_nom: np.ndarray | None = None,
+        front: bool = False,
+        c: np.ndarray | None = None,
+        target: np.ndarray | None = None,
+    ) -> QpSolution:
         """Solve for the corrections.
 
         ``A`` (N,n,n), ``B`` (N,n,2): discrete error dynamics (n = 4, or 5 with the speed lag); ``u_nom`` (N,2): u*(k..k+N-1);
@@ -251,8 +257,17 @@ class LinearMpcQp:
         rows = None
         if self.with_clearance is not None and x_nom is not None:
             lo, hi = input_reach(u_nom, u_last, self._umax, self._rate_reach if self.rate_limited else None)
-            rows = clearance_rows(E, x_nom, front, self.obstacles, self.vehicle, self.settings.obstacle_margin,
-                                  lo, hi, presolve=self.presolve)
+            rows = clearance_rows(
+                E,
+                x_nom,
+                front,
+                self.obstacles,
+                self.vehicle,
+                self.settings.obstacle_margin,
+                lo,
+                hi,
+                presolve=self.presolve,
+            )
         self.set_bounds(x_e0, u_nom, gamma_nom, u_last, clearance=rows)
         if target is not None:  # after the clearance rows, which need the predicted error itself
             E[1:, :, 0] -= target
@@ -263,8 +278,9 @@ class LinearMpcQp:
         self._push_cost()
         return self.solve_current()
 
-    def condensed_cost(self, x_e0, A, B, out: tuple[np.ndarray, np.ndarray] | None = None
-                       ) -> tuple[np.ndarray, np.ndarray]:
+    def condensed_cost(
+        self, x_e0, A, B, out: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """H (2N x 2N) and g (2N) of the cost in U: 0.5 U' H U + g' U (+ const).
 
         With ``E = [Phi x_e(0) | Gamma]`` and ``M = E' W E``: ``H = 2 (M[1:, 1:] + R)``,
@@ -369,6 +385,11 @@ class LinearMpcQp:
         sol = result.get_x_val()
         if not math.isfinite(sol.sum()):  # NaN and inf propagate into the sum
             return QpSolution(np.full((N, 2), np.nan), False, "non-finite solution")
-        slack, clear = sol[2 * N:3 * N], sol[3 * N:]
-        return QpSolution(sol[:2 * N].reshape(N, 2), True, "Success", float(slack.max()) if len(slack) else 0.0,
-                          float(clear.max()) if len(clear) else 0.0)
+        slack, clear = sol[2 * N : 3 * N], sol[3 * N :]
+        return QpSolution(
+            sol[: 2 * N].reshape(N, 2),
+            True,
+            "Success",
+            float(slack.max()) if len(slack) else 0.0,
+            float(clear.max()) if len(clear) else 0.0,
+        )

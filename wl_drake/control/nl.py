@@ -34,13 +34,7 @@ from wl_drake.control.error_frame import error_frame
 from wl_drake.control.nl_clearance import ClearanceConstraint
 from wl_drake.control.preview import NominalWindow
 from wl_drake.control.settings import MpcSettings
-from wl_drake.model import (
-    ActuatorModel,
-    Rectangle,
-    VehicleParams,
-    jacobians_front,
-    jacobians_rear,
-)
+from wl_drake.model import ActuatorModel, Rectangle, VehicleParams, jacobians_front, jacobians_rear
 from wl_drake.optim import EulerDefects, ipopt_options, snopt_options, solve
 from wl_drake.optim.clearance import axle_clearances
 
@@ -48,8 +42,15 @@ from wl_drake.optim.clearance import axle_clearances
 class _Program:
     """The NLP of one representation, built once."""
 
-    def __init__(self, s: MpcSettings, p: VehicleParams, Ts: float, front: bool, actuator: ActuatorModel,
-                 obstacles: list[Rectangle] = ()):
+    def __init__(
+        self,
+        s: MpcSettings,
+        p: VehicleParams,
+        Ts: float,
+        front: bool,
+        actuator: ActuatorModel,
+        obstacles: list[Rectangle] = (),
+    ):
         N = s.horizon
         n = 4 + actuator.m
         prog = self.prog = MathematicalProgram()
@@ -61,11 +62,20 @@ class _Program:
             # The clearance constraints and their slacks (nl_clearance.py): the same margin and penalty as the QP's.
             self.C = prog.NewContinuousVariables(N, "c")
             prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), self.C)
-            prog.AddQuadraticCost(2.0 * s.obstacle_slack_quadratic * np.eye(N), np.full(N, s.obstacle_slack_linear),
-                                  self.C, is_convex=True)
+            prog.AddQuadraticCost(
+                2.0 * s.obstacle_slack_quadratic * np.eye(N),
+                np.full(N, s.obstacle_slack_linear),
+                self.C,
+                is_convex=True,
+            )
             clear = ClearanceConstraint(N, p, obstacles, front=front)
-            b = prog.AddConstraint(clear, np.full(clear.nout, s.obstacle_margin), np.full(clear.nout, np.inf),
-                                   np.concatenate([self.X[1:, :4].ravel(), self.C]), description="clearance")
+            b = prog.AddConstraint(
+                clear,
+                np.full(clear.nout, s.obstacle_margin),
+                np.full(clear.nout, np.inf),
+                np.concatenate([self.X[1:, :4].ravel(), self.C]),
+                description="clearance",
+            )
             b.evaluator().SetGradientSparsityPattern(clear.sparsity)
         w = np.tile(s.state_weight(actuator.m), N)
         w[-n:] = s.terminal_weight(actuator.m)
@@ -83,8 +93,9 @@ class _Program:
         if np.any(self.w_rate):
             self.D = prog.NewContinuousVariables(N, 2, "d")
             Dm = np.eye(2 * N) - np.eye(2 * N, k=-2)
-            self.lift = prog.AddLinearEqualityConstraint(np.hstack([np.eye(2 * N), -Dm]), np.zeros(2 * N),
-                                                         np.concatenate([self.D.ravel(), self.U.ravel()]))
+            self.lift = prog.AddLinearEqualityConstraint(
+                np.hstack([np.eye(2 * N), -Dm]), np.zeros(2 * N), np.concatenate([self.D.ravel(), self.U.ravel()])
+            )
             w_d = np.tile(self.w_rate, N)
             prog.AddQuadraticCost(np.diag(2.0 * w_d), np.zeros(2 * N), self.D.ravel(), is_convex=True)
             for var, wt in zip(self.D.ravel(), w_d):
@@ -94,8 +105,12 @@ class _Program:
         prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, np.inf), self.S)
         g = self.X[1:, 3]
         I = np.eye(N)
-        prog.AddLinearConstraint(np.hstack([I, -I]), np.full(N, -np.inf), np.full(N, p.gamma_max), np.concatenate([g, self.S]))
-        prog.AddLinearConstraint(np.hstack([I, I]), np.full(N, -p.gamma_max), np.full(N, np.inf), np.concatenate([g, self.S]))
+        prog.AddLinearConstraint(
+            np.hstack([I, -I]), np.full(N, -np.inf), np.full(N, p.gamma_max), np.concatenate([g, self.S])
+        )
+        prog.AddLinearConstraint(
+            np.hstack([I, I]), np.full(N, -p.gamma_max), np.full(N, np.inf), np.concatenate([g, self.S])
+        )
         self.rate = None
         if s.formulation == "physical":
             Dm = np.eye(2 * N) - np.eye(2 * N, k=-2)
@@ -108,16 +123,27 @@ class _Program:
         for var, wt in zip(self.cost_vars, diag / 2.0):
             prog.SetVariableScaling(var, float(1.0 / np.sqrt(wt)) if wt > 0 else 1.0)
         self.defects = EulerDefects(N, Ts, p, front=front, actuator=actuator)
-        self.dynamics = b = prog.AddConstraint(self.defects, np.zeros(n * N), np.zeros(n * N),
-                                               np.concatenate([self.X.ravel(), self.U.ravel()]), description="dynamics")
+        self.dynamics = b = prog.AddConstraint(
+            self.defects,
+            np.zeros(n * N),
+            np.zeros(n * N),
+            np.concatenate([self.X.ravel(), self.U.ravel()]),
+            description="dynamics",
+        )
         b.evaluator().SetGradientSparsityPattern(self.defects.sparsity)
         self.disturbed = False  # the defects' bounds carry a disturbance
         if s.nl_solver == "snopt":
-            self.options = snopt_options(**{"Major optimality tolerance": 1e-5,
-                                            "Major iterations limit": int(s.nl_max_iterations)})
+            self.options = snopt_options(
+                **{"Major optimality tolerance": 1e-5, "Major iterations limit": int(s.nl_max_iterations)}
+            )
         else:
-            self.options = ipopt_options(tol=1e-4, acceptable_tol=1e-3, acceptable_iter=3,
-                                         max_iter=int(s.nl_max_iterations), mu_strategy="adaptive")
+            self.options = ipopt_options(
+                tol=1e-4,
+                acceptable_tol=1e-3,
+                acceptable_iter=3,
+                max_iter=int(s.nl_max_iterations),
+                mu_strategy="adaptive",
+            )
 
 
 class NlMpc(TrackerCore):
@@ -130,18 +156,35 @@ class NlMpc(TrackerCore):
     def solver_name(cls, settings: MpcSettings) -> str:
         return settings.nl_solver
 
-    def __init__(self, settings: MpcSettings, vehicle: VehicleParams, Ts: float, *,
-                 obstacles: list[Rectangle] = (), actuators=None):
+    def __init__(
+        self,
+        settings: MpcSettings,
+        vehicle: VehicleParams,
+        Ts: float,
+        *,
+        obstacles: list[Rectangle] = (),
+        actuators=None,
+    ):
         super().__init__(settings, vehicle, Ts, obstacles=obstacles, actuators=actuators)
         rows = self.obstacles if settings.obstacle_rows else []
         # One program per representation and half (the halves' prediction models differ).
-        self.programs = {(front, half): _Program(settings, vehicle, Ts, front, self.actuators[half], rows)
-                         for front in (False, True) for half in (0, 1)}
+        self.programs = {
+            (front, half): _Program(settings, vehicle, Ts, front, self.actuators[half], rows)
+            for front in (False, True)
+            for half in (0, 1)
+        }
         self.solver = SnoptSolver() if settings.nl_solver == "snopt" else IpoptSolver()
 
-    def step(self, window: NominalWindow, x_meas: np.ndarray, u_last: np.ndarray,
-             v_meas: float | None = None, *, warm_start: np.ndarray | None = None,
-             estimate: np.ndarray | None = None) -> StepOutcome:
+    def step(
+        self,
+        window: NominalWindow,
+        x_meas: np.ndarray,
+        u_last: np.ndarray,
+        v_meas: float | None = None,
+        *,
+        warm_start: np.ndarray | None = None,
+        estimate: np.ndarray | None = None,
+    ) -> StepOutcome:
         s, p, N = self.settings, self.vehicle, self.settings.horizon
         actuator = self.actuators[window.half]
         n = 4 + actuator.m
@@ -168,8 +211,8 @@ class NlMpc(TrackerCore):
             P.disturbed = False
         # Linear cost term -2 W x* (and -2 R u*, -2 R_rate u_last on u_0), slack term fixed.
         b = P._b.copy()
-        b[:n * N] = -2.0 * P.w_x * (x_nom[1:] if target is None else x_nom[1:] + target).ravel()
-        b[n * N:(n + 2) * N] = -2.0 * P.w_u * frame.u_nom.ravel()
+        b[: n * N] = -2.0 * P.w_x * (x_nom[1:] if target is None else x_nom[1:] + target).ravel()
+        b[n * N : (n + 2) * N] = -2.0 * P.w_u * frame.u_nom.ravel()
         if P.lift is not None:  # d_0 = u_0 - u_last
             rhs = np.zeros(2 * N)
             rhs[:2] = -np.asarray(u_last, float)
@@ -190,9 +233,9 @@ class NlMpc(TrackerCore):
         x_guess = np.empty((N + 1, n))
         x_guess[0] = x_start
         for i in range(N):
-            x_guess[i + 1] = P.defects.step(x_guess[i:i + 1], u_guess[i:i + 1])[0]
+            x_guess[i + 1] = P.defects.step(x_guess[i : i + 1], u_guess[i : i + 1])[0]
             if P.disturbed:
-                x_guess[i + 1] += c[n * i:n * (i + 1)]
+                x_guess[i + 1] += c[n * i : n * (i + 1)]
         # By variable, not by position: Drake orders a matrix of variables column-major.
         guess = np.zeros(P.prog.num_vars())
         P.prog.SetDecisionVariableValueInVector(P.X, x_guess, guess)
@@ -202,7 +245,9 @@ class NlMpc(TrackerCore):
             P.prog.SetDecisionVariableValueInVector(P.D, np.diff(np.vstack([u_last, u_guess]), axis=0), guess)
         if P.C is not None:
             sd, _ = axle_clearances(x_guess[1:, :4], p, self.obstacles, front=frame.front, gradient=False)
-            P.prog.SetDecisionVariableValueInVector(P.C, np.maximum(s.obstacle_margin - sd.min(axis=(1, 2)), 0.0), guess)
+            P.prog.SetDecisionVariableValueInVector(
+                P.C, np.maximum(s.obstacle_margin - sd.min(axis=(1, 2)), 0.0), guess
+            )
         # The solve ends on its iteration cap (``nl_max_iterations``), never on the wall clock: a step's
         # outcome is a function of its inputs, whatever the machine's load.
         result = solve(self.solver, P.prog, guess, P.options)

@@ -29,14 +29,18 @@ class ClearanceConstraint:
         self.nout = N * self.rows_per_step
         self.nvar = 4 * N + N
         r = self.rows_per_step
-        self.sparsity = [(i * r + k, c) for i in range(N) for k in range(r)
-                         for c in [4 * i, 4 * i + 1, 4 * i + 2, 4 * i + 3, 4 * N + i]]
+        self.sparsity = [
+            (i * r + k, c)
+            for i in range(N)
+            for k in range(r)
+            for c in [4 * i, 4 * i + 1, 4 * i + 2, 4 * i + 3, 4 * N + i]
+        ]
 
     def __call__(self, z):
         zv = values(z)
         N, r = self.N, self.rows_per_step
-        x = zv[:4 * N].reshape(N, 4)
-        c = zv[4 * N:]
+        x = zv[: 4 * N].reshape(N, 4)
+        c = zv[4 * N :]
         sd, grad = axle_clearances(x, self.p, self.obstacles, front=self.front, gradient=z.dtype == object)
         value = (sd.reshape(N, r) + c[:, None]).ravel()
         if z.dtype != object:
@@ -44,6 +48,6 @@ class ClearanceConstraint:
         J = np.zeros((self.nout, self.nvar))
         g = grad.reshape(N, r, 4)
         for i in range(N):
-            J[i * r:(i + 1) * r, 4 * i:4 * i + 4] = g[i]
-            J[i * r:(i + 1) * r, 4 * N + i] = 1.0
+            J[i * r : (i + 1) * r, 4 * i : 4 * i + 4] = g[i]
+            J[i * r : (i + 1) * r, 4 * N + i] = 1.0
         return chain(z, value, J)

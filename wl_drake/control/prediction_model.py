@@ -47,8 +47,9 @@ def resolved_prediction_model(settings: MpcSettings, identified: Path | None = N
     return "identified" if identified is not None else "lag"
 
 
-def actuator_models(settings: MpcSettings, Ts: float, identified: Path | None = None
-                    ) -> tuple[ActuatorModel, ActuatorModel]:
+def actuator_models(
+    settings: MpcSettings, Ts: float, identified: Path | None = None
+) -> tuple[ActuatorModel, ActuatorModel]:
     """The prediction model of each half (:data:`HALF_LOADED`); ``identified``: the plant's identified
     model, if it has one (the 'identified' setting on a plant without one uses :data:`SHIPPED_MODEL`)."""
     kind = resolved_prediction_model(settings, identified)

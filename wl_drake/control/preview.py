@@ -68,8 +68,14 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
     h = plan.halves[half]
     N = h.N
     if k + horizon < N:  # the common case, inside the half: views of the plan
-        return NominalWindow(half=half, knot=k, x=h.x[k:k + horizon + 1], u=h.u[k:k + horizon],
-                             direction=h.direction[k:k + horizon], u_end=h.u[k + horizon])
+        return NominalWindow(
+            half=half,
+            knot=k,
+            x=h.x[k : k + horizon + 1],
+            u=h.u[k : k + horizon],
+            direction=h.direction[k : k + horizon],
+            u_end=h.u[k + horizon],
+        )
     idx = np.minimum(np.arange(k, k + horizon + 1), N)
     x = h.x[idx]
     u = h.u[idx[:-1]].copy()
@@ -96,9 +102,9 @@ class PlanPreview:
         self._halves = []
         for h in plan.halves:
             N = h.N
-            x = np.vstack([h.x, np.repeat(h.x[N:N + 1], H, axis=0)])
+            x = np.vstack([h.x, np.repeat(h.x[N : N + 1], H, axis=0)])
             u = np.vstack([h.u[:N], np.zeros((H + 1, 2))])
-            d = np.concatenate([h.direction, np.repeat(h.direction[N:N + 1], H)])
+            d = np.concatenate([h.direction, np.repeat(h.direction[N : N + 1], H)])
             xf = rear_to_front(x.T, vehicle).T.copy() if vehicle is not None else None
             model = actuators[len(self._halves)] if actuators is not None else None
             ur = z = offset = None
@@ -115,9 +121,15 @@ class PlanPreview:
         mine = self.plan
         if plan is mine:
             return True
-        return (plan.t0 == mine.t0 and plan.Ts == mine.Ts and len(plan.halves) == len(mine.halves)
-                and all(np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and np.array_equal(a.direction, b.direction)
-                        for a, b in zip(plan.halves, mine.halves)))
+        return (
+            plan.t0 == mine.t0
+            and plan.Ts == mine.Ts
+            and len(plan.halves) == len(mine.halves)
+            and all(
+                np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and np.array_equal(a.direction, b.direction)
+                for a, b in zip(plan.halves, mine.halves)
+            )
+        )
 
     def window(self, t: float) -> NominalWindow:
         """The window at time ``t`` (equal to ``nominal_window(plan, t, horizon)``)."""
@@ -125,11 +137,18 @@ class PlanPreview:
         k = min(k, self.plan.halves[half].N)
         x, u, d, xf, ur, z, offset = self._halves[half]
         H = self.horizon
-        return NominalWindow(half=half, knot=k, x=x[k:k + H + 1], u=u[k:k + H], direction=d[k:k + H],
-                             u_end=u[k + H], x_front=None if xf is None else xf[k:k + H + 1],
-                             u_ref=None if ur is None else ur[k:k + H],
-                             z_nom=None if z is None else z[k:k + H + 1],
-                             w_offset=None if offset is None else offset[k:k + H])
+        return NominalWindow(
+            half=half,
+            knot=k,
+            x=x[k : k + H + 1],
+            u=u[k : k + H],
+            direction=d[k : k + H],
+            u_end=u[k + H],
+            x_front=None if xf is None else xf[k : k + H + 1],
+            u_ref=None if ur is None else ur[k : k + H],
+            z_nom=None if z is None else z[k : k + H + 1],
+            w_offset=None if offset is None else offset[k : k + H],
+        )
 
 
 def reference_at(plan: Plan, t: float) -> tuple[np.ndarray, np.ndarray]:

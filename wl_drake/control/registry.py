@@ -39,7 +39,9 @@ def tracker_class(name: str, what: str | None = "controller") -> type[TrackerCor
     one-line :class:`~wl_drake.plugins.UnknownName` naming the installed trackers."""
     core = plugins.load(plugins.TRACKERS, name, what)
     if not (isinstance(core, type) and issubclass(core, TrackerCore)):
-        raise plugins.UnknownName(f"{what or 'controller'}: {name!r} is registered as {core!r}, not a TrackerCore subclass")
+        raise plugins.UnknownName(
+            f"{what or 'controller'}: {name!r} is registered as {core!r}, not a TrackerCore subclass"
+        )
     return core
 
 
@@ -73,7 +75,9 @@ def checked_trackers(names, what: str = "--controllers") -> list[str]:
     """``names`` without repeats, each an installed tracker; else one line naming the installed ones."""
     names = list(dict.fromkeys(names))
     if not names:
-        raise plugins.UnknownName(f"{what}: give at least one tracker; installed trackers: {', '.join(tracker_names())}")
+        raise plugins.UnknownName(
+            f"{what}: give at least one tracker; installed trackers: {', '.join(tracker_names())}"
+        )
     for name in names:
         plugins.check(plugins.TRACKERS, name, what)
     return names
@@ -128,9 +132,17 @@ def _accepted(core: type, extras: dict) -> dict:
     return {k: v for k, v in extras.items() if k in names}
 
 
-def make_tracker(controller: str, settings: MpcSettings, vehicle: VehicleParams, Ts: float,
-                 *, faults: FaultInjection | None = None, obstacles: list[Rectangle] = (),
-                 identified_model: Path | None = None, options=None) -> MpcTracker:
+def make_tracker(
+    controller: str,
+    settings: MpcSettings,
+    vehicle: VehicleParams,
+    Ts: float,
+    *,
+    faults: FaultInjection | None = None,
+    obstacles: list[Rectangle] = (),
+    identified_model: Path | None = None,
+    options=None,
+) -> MpcTracker:
     """The one dispatch point: an installed tracker's name -> an :class:`MpcTracker` named 'tracker'.
 
     The core is built as ``Core(settings, vehicle, Ts, **extras)``, the extras being those of

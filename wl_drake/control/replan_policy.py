@@ -189,8 +189,16 @@ class ReplanPolicy:
         keep = Decision(t, src.stop_handled, src.last_deviation_t)
         if not np.all(np.isfinite(m.x)):
             return keep
-        return replace(keep, trigger="start", t_swap=0.0, half=0, knot=0, x_swap=np.asarray(m.x, float).copy(),
-                       u_swap=np.zeros(2), immediate=True)
+        return replace(
+            keep,
+            trigger="start",
+            t_swap=0.0,
+            half=0,
+            knot=0,
+            x_swap=np.asarray(m.x, float).copy(),
+            u_swap=np.zeros(2),
+            immediate=True,
+        )
 
     def decide(self, src: SourceState, m: Measurement, t: float) -> Decision:
         """The decision of the periodic update at ``t`` (s); none while a swap is pending."""
@@ -229,7 +237,7 @@ class ReplanPolicy:
             return keep
         h = plan.halves[half]
         lo, hi = max(0, k - DEVIATION_WINDOW_KNOTS), min(h.N, k + DEVIATION_WINDOW_KNOTS)
-        error = float(np.min(np.hypot(h.x[lo:hi + 1, 0] - m.x[0], h.x[lo:hi + 1, 1] - m.x[1])))
+        error = float(np.min(np.hypot(h.x[lo : hi + 1, 0] - m.x[0], h.x[lo : hi + 1, 1] - m.x[1])))
         if error > s.deviation_m:
             return replace(keep, trigger="deviation", last_deviation_t=t)
         return keep
@@ -240,10 +248,20 @@ def replan(src: SourceState, decision: Decision, extra_knots=()) -> Replanned:
     if not decision.replans:
         raise ValueError("decision: it asks for no replan")
     half, k = decision.half, decision.knot
-    result = replan_rest(src.plan, half, k, decision.x_swap, decision.u_swap, src.scenario,
-                         extra_knots=tuple(extra_knots))
-    record = ReplanRecord(decision.t, decision.t_swap, decision.trigger, result.success, None, result.iterations,
-                          k, half, result.status if result.success else result.reason)
+    result = replan_rest(
+        src.plan, half, k, decision.x_swap, decision.u_swap, src.scenario, extra_knots=tuple(extra_knots)
+    )
+    record = ReplanRecord(
+        decision.t,
+        decision.t_swap,
+        decision.trigger,
+        result.success,
+        None,
+        result.iterations,
+        k,
+        half,
+        result.status if result.success else result.reason,
+    )
     new = None
     if result.success:
         # The half's solve time is the machine's, reported as ``wall_time_s``: the plan put in the Context
@@ -255,8 +273,13 @@ def replan(src: SourceState, decision: Decision, extra_knots=()) -> Replanned:
 def after_decision(src: SourceState, decision: Decision, replanned: Replanned | None = None) -> SourceState:
     """The source state after ``decision`` (its memory) and, when it replanned, ``replanned`` (logged;
     on success put in force at once or left pending until its swap). ``src`` is not changed."""
-    new = replace(src, revisions=list(src.revisions), log=list(src.log), stop_handled=decision.stop_handled,
-                  last_deviation_t=decision.last_deviation_t)
+    new = replace(
+        src,
+        revisions=list(src.revisions),
+        log=list(src.log),
+        stop_handled=decision.stop_handled,
+        last_deviation_t=decision.last_deviation_t,
+    )
     if replanned is None:
         return new
     new.log.append(replanned.record)
@@ -276,5 +299,6 @@ def swap_due(src: SourceState, t: float) -> SourceState:
     the tracker's step at its swap time (``src`` itself when none is due)."""
     if src.pending is None or t < src.pending.t_swap - src.plan.Ts:
         return src
-    return replace(src, plan=src.pending.plan, revisions=[*src.revisions, (src.pending.t_swap, src.pending.plan)],
-                   pending=None)
+    return replace(
+        src, plan=src.pending.plan, revisions=[*src.revisions, (src.pending.t_swap, src.pending.plan)], pending=None
+    )

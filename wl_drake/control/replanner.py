@@ -58,17 +58,20 @@ class PlanSource(LeafSystem):
         self._speed = self.DeclareVectorInputPort("speed", 1)
         self._u = self.DeclareVectorInputPort("u_cmd", 2)
         self._stop = self.DeclareVectorInputPort("stop", 8)
-        self._index = self.DeclareAbstractState(AbstractValue.Make(SourceState(plan, [(plan.t0, plan)],
-                                                                               scenario=scenario)))
+        self._index = self.DeclareAbstractState(
+            AbstractValue.Make(SourceState(plan, [(plan.t0, plan)], scenario=scenario))
+        )
         self._revision = self.DeclareDiscreteState(BasicVector([0.0]))
         deps = {self.abstract_state_ticket(self._index)}
-        self.DeclareAbstractOutputPort("plan", lambda: AbstractValue.Make(plan), self._calc_plan,
-                                       prerequisites_of_calc=deps)
+        self.DeclareAbstractOutputPort(
+            "plan", lambda: AbstractValue.Make(plan), self._calc_plan, prerequisites_of_calc=deps
+        )
         self.DeclareVectorOutputPort("x_ref", 4, self._calc_x, prerequisites_of_calc=deps | {self.time_ticket()})
         self.DeclareVectorOutputPort("u_ref", 2, self._calc_u, prerequisites_of_calc=deps | {self.time_ticket()})
         self.DeclareStateOutputPort("revision", self._revision)
-        self.DeclareAbstractOutputPort("obstacles", lambda: AbstractValue.Make([]), self._calc_obstacles,
-                                       prerequisites_of_calc=deps)
+        self.DeclareAbstractOutputPort(
+            "obstacles", lambda: AbstractValue.Make([]), self._calc_obstacles, prerequisites_of_calc=deps
+        )
         if s.policy != "never":
             if s.policy == "start":
                 self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
@@ -106,7 +109,9 @@ class PlanSource(LeafSystem):
 
     def _start(self, context, state):
         src = self.source_state(context)
-        self._commit(state, self._decided(src, self.policy.decide_start(src, self._measured(context), context.get_time())))
+        self._commit(
+            state, self._decided(src, self.policy.decide_start(src, self._measured(context), context.get_time()))
+        )
 
     def _update(self, context, state):
         t = context.get_time()
@@ -135,8 +140,17 @@ class PlanSource(LeafSystem):
             raise ValueError(f"begin_cycle: the plan starts at t0 = {plan.t0:g} s, the context is at {t:g} s")
         src = self.source_state(context)
         # The cycle's timeline starts with its own plan; the policy's memory starts afresh.
-        src = replace(src, plan=plan, scenario=scenario, pending=None, revisions=[(plan.t0, plan)], log=list(src.log),
-                      stop_handled=False, last_deviation_t=-math.inf, revision=src.revision + 1)
+        src = replace(
+            src,
+            plan=plan,
+            scenario=scenario,
+            pending=None,
+            revisions=[(plan.t0, plan)],
+            log=list(src.log),
+            stop_handled=False,
+            last_deviation_t=-math.inf,
+            revision=src.revision + 1,
+        )
         context.SetAbstractState(int(self._index), src)
         context.SetDiscreteState(int(self._revision), [float(src.revision)])
 

@@ -117,11 +117,21 @@ class MpcSettings:
                 raise ValueError(f"{name}: weights must be finite and >= 0, got {getattr(self, name)!r}")
         checks.one_of(self, "weights", WEIGHT_PRESETS)
         if self.prediction_model not in PREDICTION_MODELS and not self.prediction_model.endswith(".json"):
-            raise ValueError(f"prediction_model: must be one of {', '.join(PREDICTION_MODELS)} or a path to a "
-                             f"model.json, got {self.prediction_model!r}")
+            raise ValueError(
+                f"prediction_model: must be one of {', '.join(PREDICTION_MODELS)} or a path to a "
+                f"model.json, got {self.prediction_model!r}"
+            )
         checks.nonnegative(self, "lag_time_constant_s", "obstacle_margin")
-        checks.positive(self, "Qf_factor", "Qf_smooth", "gamma_slack_quadratic", "gamma_slack_linear",
-                        "obstacle_slack_quadratic", "obstacle_slack_linear", "osqp_eps")
+        checks.positive(
+            self,
+            "Qf_factor",
+            "Qf_smooth",
+            "gamma_slack_quadratic",
+            "gamma_slack_linear",
+            "obstacle_slack_quadratic",
+            "obstacle_slack_linear",
+            "osqp_eps",
+        )
         checks.integer_in(self, "nl_max_iterations", 1, 100_000)
 
     def state_weight(self, m: int = 0) -> np.ndarray:

@@ -45,7 +45,6 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from wl_drake.model import LongitudinalParams, checks
 
-
 SPEED_LOOP_PERIOD_S = 0.01
 """Period of the machine's drivetrain controller that would run this loop (s): 100 Hz, the usual rate
 of a drivetrain ECU. It bounds the gains (:data:`MAX_KP`, :data:`MAX_KI`)."""
@@ -85,8 +84,10 @@ class SpeedControllerParams(LongitudinalParams):
         checks.positive(self, "kp", "ki", "force_max", "windup_band")
         for name, bound, unit in (("kp", MAX_KP, "1/s"), ("ki", MAX_KI, "1/s^2")):
             if getattr(self, name) > bound:
-                raise ValueError(f"{name}: must be <= {bound:g} {unit}, got {getattr(self, name)!r}: a speed loop run "
-                                 f"at {SPEED_LOOP_PERIOD_S:g} s is unstable beyond it (the simulation would crawl)")
+                raise ValueError(
+                    f"{name}: must be <= {bound:g} {unit}, got {getattr(self, name)!r}: a speed loop run "
+                    f"at {SPEED_LOOP_PERIOD_S:g} s is unstable beyond it (the simulation would crawl)"
+                )
 
     def feed_forward(self, v_ref):
         """Rolling-resistance feed-forward ``F_ff = c_rr m_ff g tanh(v_ref / v_s)`` (N)."""

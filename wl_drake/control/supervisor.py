@@ -72,8 +72,10 @@ class SupervisorSettings:
         checks.positive(self, "brake_time_constant_s", "brake_deceleration", "prediction_step_s", "check_delay_s")
         checks.in_range(self, "closing_tolerance", 0.0, 1.0)
         if self.brake_time_constant_s <= self.prediction_step_s:
-            raise ValueError(f"brake_time_constant_s: must exceed prediction_step_s ({self.prediction_step_s:g} s), "
-                             f"got {self.brake_time_constant_s!r}")
+            raise ValueError(
+                f"brake_time_constant_s: must exceed prediction_step_s ({self.prediction_step_s:g} s), "
+                f"got {self.brake_time_constant_s!r}"
+            )
 
 
 @dataclass
@@ -89,14 +91,16 @@ class SafeStop:
     reason: str
 
 
-def predicted_clearance(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams,
-                        s: SupervisorSettings) -> float:
+def predicted_clearance(
+    x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s: SupervisorSettings
+) -> float:
     """Smallest clearance (m) of the axle points over the stopping manoeuvre from ``x0``, ``v0``."""
     return float(clearance_course(x0, v0, u_cmd, obstacles, p, s).min())
 
 
-def clearance_course(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams,
-                     s: SupervisorSettings) -> np.ndarray:
+def clearance_course(
+    x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s: SupervisorSettings
+) -> np.ndarray:
     """Clearances (m) of the axle points over the stopping manoeuvre, (K, 3): row 0 is now."""
     if not obstacles:
         return np.full((1, 3), math.inf)
@@ -104,14 +108,21 @@ def clearance_course(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: Vehicl
     return _course(np.asarray(x0, float), speeds, rates, obstacles, p, s)
 
 
-def _course(x0: np.ndarray, speeds: np.ndarray, rates: np.ndarray, obstacles: list[Rectangle], p: VehicleParams,
-            s: SupervisorSettings) -> np.ndarray:
+def _course(
+    x0: np.ndarray,
+    speeds: np.ndarray,
+    rates: np.ndarray,
+    obstacles: list[Rectangle],
+    p: VehicleParams,
+    s: SupervisorSettings,
+) -> np.ndarray:
     """The axle points' clearances (K, 3) along the rollout of ``speeds``, ``rates`` from ``x0``."""
     return point_clearances(euler_rollout(x0, speeds, rates, s.prediction_step_s, p), p, obstacles)
 
 
-def stopping_profile(v0: float, v_cmd: float, gdot_cmd: float, p: VehicleParams, s: SupervisorSettings
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def stopping_profile(
+    v0: float, v_cmd: float, gdot_cmd: float, p: VehicleParams, s: SupervisorSettings
+) -> tuple[np.ndarray, np.ndarray]:
     """Speeds and articulation rates (K,) of the stopping manoeuvre at the prediction step dt, in closed form.
 
     Reaction (k dt < reaction_s): ``v_k = v0 + sign(d) min(|d|, k a_max dt)``, ``d = v_cmd - v0``, gdot = gdot_cmd.
@@ -171,8 +182,9 @@ def _clearance_now(x, p: VehicleParams, obstacles: list[Rectangle]) -> float:
     return min(point_signed_distance(px, py, r) for r in obstacles for px, py in points)
 
 
-def decide(x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s: SupervisorSettings
-           ) -> tuple[bool, float]:
+def decide(
+    x0, v0: float, u_cmd, obstacles: list[Rectangle], p: VehicleParams, s: SupervisorSettings
+) -> tuple[bool, float]:
     """The supervisor's decision at one check: (stop, predicted clearance (m)) by :func:`must_stop`.
 
     A broad phase first: when every axle point's clearance now, less :func:`reach_bound`, is at or above
@@ -206,8 +218,13 @@ class SafetySupervisor(LeafSystem):
     ``u_cmd``, ``v_ref`` and ``articulation_rate_cmd`` (the approved command, as the tracker's ports)
     and ``stop`` (:data:`STOP_FIELDS`)."""
 
-    def __init__(self, obstacles: list[Rectangle], vehicle: VehicleParams, period: float,
-                 settings: SupervisorSettings | None = None):
+    def __init__(
+        self,
+        obstacles: list[Rectangle],
+        vehicle: VehicleParams,
+        period: float,
+        settings: SupervisorSettings | None = None,
+    ):
         super().__init__()
         self.obstacles, self.vehicle = list(obstacles), vehicle
         self.settings = s = settings or SupervisorSettings()
@@ -261,5 +278,6 @@ class SafetySupervisor(LeafSystem):
             reason = 1 if stop_now else 0
         if reason:
             discrete_state.get_mutable_vector(self._stop).SetFromVector(
-                [1.0, context.get_time(), *x, clearance, float(reason)])
+                [1.0, context.get_time(), *x, clearance, float(reason)]
+            )
             discrete_state.get_mutable_vector(self._latch_revision).SetFromVector([revision])

@@ -42,8 +42,13 @@ from wl_drake.control.fallback import fallback_sequence
 from wl_drake.control.preview import PlanPreview
 from wl_drake.errors import raise_if_interrupted
 
-STEP_STATUSES = ("Success", "injected failure", "non-finite measurement", "non-finite solution",
-                 "solver error") + tuple(r.name for r in SolutionResult.__members__.values())
+STEP_STATUSES = (
+    "Success",
+    "injected failure",
+    "non-finite measurement",
+    "non-finite solution",
+    "solver error",
+) + tuple(r.name for r in SolutionResult.__members__.values())
 """Every status a step may end with: the tracker's own, then Drake's ``SolutionResult`` names."""
 _STATUS_CODE = {name: float(i) for i, name in enumerate(STEP_STATUSES)}
 STEP_INFO_FIELDS = ("t", "success", "status", "front", "injected", "v_ref", "gdot_cmd")
@@ -67,7 +72,7 @@ class StepRecord:
     """The command applied from this step on, [v_ref, gdot_cmd]."""
 
     @staticmethod
-    def from_vector(v) -> "StepRecord":
+    def from_vector(v) -> StepRecord:
         t, ok, status, front, injected, v_ref, gdot = (float(x) for x in v)
         return StepRecord(t, ok > 0.5, STEP_STATUSES[int(status)], front > 0.5, injected > 0.5, (v_ref, gdot))
 
@@ -132,16 +137,21 @@ class MpcTracker(LeafSystem):
         # Optional: a disturbance estimator's actuator states and disturbances (unconnected: none).
         self._estimate_port = self.DeclareVectorInputPort("estimate", core.estimate_dim)
         self._preview = self.DeclareCacheEntry(
-            "plan preview", ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_preview),
-            {self.input_port_ticket(self._plan_port.get_index())})
+            "plan preview",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_preview),
+            {self.input_port_ticket(self._plan_port.get_index())},
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(core.Ts, 0.0, self._update)
         held = {self.discrete_state_ticket(self._command)}
-        self.DeclareVectorOutputPort("u_cmd", 2, lambda c, o: o.SetFromVector(self._held(c)),
-                                     prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]),
-                                     prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[1]),
-                                     prerequisites_of_calc=held)
+        self.DeclareVectorOutputPort(
+            "u_cmd", 2, lambda c, o: o.SetFromVector(self._held(c)), prerequisites_of_calc=held
+        )
+        self.DeclareVectorOutputPort(
+            "v_ref", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[0]), prerequisites_of_calc=held
+        )
+        self.DeclareVectorOutputPort(
+            "articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._held(c)[1]), prerequisites_of_calc=held
+        )
         self.DeclareStateOutputPort("step_info", self._step)
 
     def _calc_preview(self, context, out) -> None:
@@ -177,7 +187,7 @@ class MpcTracker(LeafSystem):
         N, core = self._N, self.core
         xd = context.get_discrete_state(self._command).get_value()
         u_last = xd[:2]
-        prev_seq = xd[2:2 + 2 * N].reshape(N, 2) if xd[-2] > 0.5 else None
+        prev_seq = xd[2 : 2 + 2 * N].reshape(N, 2) if xd[-2] > 0.5 else None
         warm = prev_seq if xd[-1] > 0.5 else None
         x_meas = self._state_port.Eval(context)
         window = self._preview.Eval(context).window(t)
@@ -199,11 +209,26 @@ class MpcTracker(LeafSystem):
         ok = outcome.success and math.isfinite(seq.sum())  # NaN and inf propagate into the sum
         status = outcome.status if ok or not outcome.success else "non-finite solution"
         if not ok:
-            seq = fallback_sequence(u_last, prev_seq, window, float(x_meas[3]), core.vehicle, core.Ts,
-                                    rate_limited=core.settings.formulation == "physical")
+            seq = fallback_sequence(
+                u_last,
+                prev_seq,
+                window,
+                float(x_meas[3]),
+                core.vehicle,
+                core.Ts,
+                rate_limited=core.settings.formulation == "physical",
+            )
         new = discrete_state.get_mutable_vector(self._command)
         new.SetFromVector(np.concatenate([seq[0], seq.reshape(-1), [1.0, 1.0 if ok else 0.0]]))
-        discrete_state.get_mutable_vector(self._step).SetFromVector([
-            t, float(ok), _STATUS_CODE.get(status, _STATUS_CODE["solver error"]),
-            float(outcome.front), float(injected), seq[0, 0], seq[0, 1]])
+        discrete_state.get_mutable_vector(self._step).SetFromVector(
+            [
+                t,
+                float(ok),
+                _STATUS_CODE.get(status, _STATUS_CODE["solver error"]),
+                float(outcome.front),
+                float(injected),
+                seq[0, 0],
+                seq[0, 1],
+            ]
+        )
         self._wall_times[t] = time.perf_counter() - t0

@@ -76,18 +76,18 @@ class Channel:
         return len(self.b)
 
     @staticmethod
-    def direct() -> "Channel":
+    def direct() -> Channel:
         return Channel(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0)
 
     @staticmethod
-    def first_order(tau: float, Ts: float) -> "Channel":
+    def first_order(tau: float, Ts: float) -> Channel:
         if tau <= 0.0:
             return Channel.direct()
         alpha = 1.0 - math.exp(-Ts / tau)
         return Channel(np.array([[1.0 - alpha]]), np.array([alpha]), np.array([1.0]), 0.0, lag=True)
 
     @staticmethod
-    def second_order(model: SpeedLoopModel, Ts: float) -> "Channel":
+    def second_order(model: SpeedLoopModel, Ts: float) -> Channel:
         wn, zeta, K = model.natural_frequency, model.damping, model.gain
         Ac = np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]])
         Bc = np.array([0.0, K * wn * wn])
@@ -140,21 +140,23 @@ class ActuatorModel:
     name: str = "none"
 
     @staticmethod
-    def direct() -> "ActuatorModel":
+    def direct() -> ActuatorModel:
         """The paper's model: the kinematics driven by the commands themselves."""
         return ActuatorModel(Channel.direct(), Channel.direct(), "none")
 
     @staticmethod
-    def lag(speed_tau: float, Ts: float, articulation_tau: float = 0.0) -> "ActuatorModel":
+    def lag(speed_tau: float, Ts: float, articulation_tau: float = 0.0) -> ActuatorModel:
         """First-order lags (s; 0: none) on the speed and the articulation rate."""
-        return ActuatorModel(Channel.first_order(speed_tau, Ts), Channel.first_order(articulation_tau, Ts),
-                             f"lag {speed_tau:g} s")
+        return ActuatorModel(
+            Channel.first_order(speed_tau, Ts), Channel.first_order(articulation_tau, Ts), f"lag {speed_tau:g} s"
+        )
 
     @staticmethod
-    def identified(model: PayloadStateModel, Ts: float, name: str = "identified") -> "ActuatorModel":
+    def identified(model: PayloadStateModel, Ts: float, name: str = "identified") -> ActuatorModel:
         """The identified second-order speed loop and first-order articulation servo of one payload state."""
-        return ActuatorModel(Channel.second_order(model.speed, Ts),
-                             Channel.first_order(model.articulation.time_constant, Ts), name)
+        return ActuatorModel(
+            Channel.second_order(model.speed, Ts), Channel.first_order(model.articulation.time_constant, Ts), name
+        )
 
     @property
     def m(self) -> int:

@@ -163,8 +163,14 @@ def rear_to_front_point(x, p: VehicleParams) -> np.ndarray:
     dominates on four numbers, and this runs at every tracker step (docs/performance.md)."""
     x_r, y_r, theta, gamma = (float(c) for c in x)
     a = theta + gamma
-    return np.array([x_r + p.L_r * math.cos(theta) + p.L_f * math.cos(a),
-                     y_r + p.L_r * math.sin(theta) + p.L_f * math.sin(a), theta, gamma])
+    return np.array(
+        [
+            x_r + p.L_r * math.cos(theta) + p.L_f * math.cos(a),
+            y_r + p.L_r * math.sin(theta) + p.L_f * math.sin(a),
+            theta,
+            gamma,
+        ]
+    )
 
 
 def front_to_rear(x_front, p: VehicleParams) -> np.ndarray:
@@ -243,8 +249,9 @@ def _as_knots(x, u) -> tuple[np.ndarray, np.ndarray, bool]:
     return (x[None] if single else x), (u[None] if u.ndim == 1 else u), single
 
 
-def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams,
-                  out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def jacobians_rear(
+    x: np.ndarray, u: np.ndarray, p: VehicleParams, out: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_rear` at K knots.
 
     ``x`` is (K, 4) or (4,), ``u`` is (K, 2) or (2,); a single knot returns 2-D arrays.
@@ -272,8 +279,9 @@ def jacobians_rear(x: np.ndarray, u: np.ndarray, p: VehicleParams,
     return (A[0], B[0]) if single else (A, B)
 
 
-def jacobians_front(x_front: np.ndarray, u: np.ndarray, p: VehicleParams,
-                   out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def jacobians_front(
+    x_front: np.ndarray, u: np.ndarray, p: VehicleParams, out: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """``df/dx`` (K x 4 x 4) and ``df/du`` (K x 4 x 2) of :func:`f_front` at K knots (``out``: as
     in :func:`jacobians_rear`)."""
     x_front, u, single = _as_knots(x_front, u)
@@ -315,9 +323,7 @@ def f_rear_batch(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
     """:func:`f_rear` for K knots at once: x (K, 4), u (K, 2) -> (K, 4) floats."""
     theta, gamma = x[:, 2], x[:, 3]
     v, gdot = u[:, 0], u[:, 1]
-    return np.stack(
-        [v * np.cos(theta), v * np.sin(theta), _heading_rate(gamma, v, gdot, p), gdot], axis=1
-    )
+    return np.stack([v * np.cos(theta), v * np.sin(theta), _heading_rate(gamma, v, gdot, p), gdot], axis=1)
 
 
 def wrap_angle(a):

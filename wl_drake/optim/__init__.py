@@ -4,13 +4,40 @@ from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
 # costs nothing, and a command loads only what it uses.
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "wl_drake.optim.autodiff": ("chain", "values"),
-    "wl_drake.optim.clearance": ("ClearanceChunk", "axle_clearances", "axle_positions"),
-    "wl_drake.optim.defects": ("EulerDefects", "augment", "offset_jacobian"),
-    "wl_drake.optim.solvers": ("MAX_ITERATIONS", "TUNED_IPOPT", "drake_warnings_silenced", "ipopt_options", "snopt_options", "solve",
-                               "solver_options", "status_text"),
-})
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "wl_drake.optim.autodiff": ("chain", "values"),
+        "wl_drake.optim.clearance": ("ClearanceChunk", "axle_clearances", "axle_positions"),
+        "wl_drake.optim.defects": ("EulerDefects", "augment", "offset_jacobian"),
+        "wl_drake.optim.solvers": (
+            "MAX_ITERATIONS",
+            "TUNED_IPOPT",
+            "drake_warnings_silenced",
+            "ipopt_options",
+            "snopt_options",
+            "solve",
+            "solver_options",
+            "status_text",
+        ),
+    },
+)
 
-__all__ = ["ClearanceChunk", "EulerDefects", "MAX_ITERATIONS", "TUNED_IPOPT", "augment", "axle_clearances", "axle_positions", "chain", "drake_warnings_silenced", "ipopt_options",
-           "offset_jacobian", "snopt_options", "solve", "solver_options", "status_text", "values"]
+__all__ = [
+    "ClearanceChunk",
+    "EulerDefects",
+    "MAX_ITERATIONS",
+    "TUNED_IPOPT",
+    "augment",
+    "axle_clearances",
+    "axle_positions",
+    "chain",
+    "drake_warnings_silenced",
+    "ipopt_options",
+    "offset_jacobian",
+    "snopt_options",
+    "solve",
+    "solver_options",
+    "status_text",
+    "values",
+]

@@ -51,8 +51,9 @@ def axle_positions(x: np.ndarray, p: VehicleParams, *, front: bool = False) -> n
     return _axle_points_and_derivatives(x, p, front)[0]
 
 
-def axle_clearances(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle], *, front: bool = False,
-                    gradient: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+def axle_clearances(
+    x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle], *, front: bool = False, gradient: bool = True
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Signed distances of rear axle, joint and front axle to every obstacle, and their state gradients.
 
     Args:
@@ -68,8 +69,14 @@ def axle_clearances(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle],
     sd, g = signed_distances_and_gradients(pts, obstacles)  # (k, 3, M), (k, 3, M, 2): d sd / d point
     if not gradient:
         return sd, None
-    grad = np.concatenate([g, np.sum(g * dth[:, :, None, :], axis=-1, keepdims=True),
-                           np.sum(g * dga[:, :, None, :], axis=-1, keepdims=True)], axis=-1)
+    grad = np.concatenate(
+        [
+            g,
+            np.sum(g * dth[:, :, None, :], axis=-1, keepdims=True),
+            np.sum(g * dga[:, :, None, :], axis=-1, keepdims=True),
+        ],
+        axis=-1,
+    )
     return sd, grad
 
 

@@ -20,14 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wl_drake.model import (
-    ActuatorModel,
-    VehicleParams,
-    f_rear_batch,
-    front_to_rear,
-    jacobians_rear,
-    rear_to_front,
-)
+from wl_drake.model import ActuatorModel, VehicleParams, f_rear_batch, front_to_rear, jacobians_rear, rear_to_front
 from wl_drake.optim.autodiff import chain, values
 
 
@@ -63,8 +56,9 @@ class EulerDefects:
     AutoDiffXd; :attr:`sparsity` is its gradient sparsity pattern (declare it to the solver).
     """
 
-    def __init__(self, K: int, Ts: float, p: VehicleParams, *, front: bool = False,
-                 actuator: ActuatorModel | None = None):
+    def __init__(
+        self, K: int, Ts: float, p: VehicleParams, *, front: bool = False, actuator: ActuatorModel | None = None
+    ):
         self.K, self.Ts, self.p, self.front = K, Ts, p, front
         self.actuator = actuator = actuator if actuator is not None and actuator.m > 0 else None
         n = self.n = 4 + (actuator.m if actuator is not None else 0)
@@ -79,7 +73,7 @@ class EulerDefects:
         ]
         J = np.zeros((n * K, self.nvar))
         for i in range(K):
-            J[n * i:n * i + n, n * (i + 1):n * (i + 2)] = np.eye(n)
+            J[n * i : n * i + n, n * (i + 1) : n * (i + 2)] = np.eye(n)
         self._J0 = J
 
     def _kinematic_input(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -100,8 +94,8 @@ class EulerDefects:
     def __call__(self, z):
         zv = values(z)
         K, Ts, p, n = self.K, self.Ts, self.p, self.n
-        x = zv[:n * (K + 1)].reshape(K + 1, n)
-        u = zv[n * (K + 1):].reshape(K, 2)
+        x = zv[: n * (K + 1)].reshape(K + 1, n)
+        u = zv[n * (K + 1) :].reshape(K, 2)
         if self.front or self.actuator is not None:
             value = (x[1:] - self.step(x[:-1], u)).ravel()
         else:
@@ -125,6 +119,6 @@ class EulerDefects:
         J = self._J0.copy()
         nx = n * (K + 1)
         for i in range(K):
-            J[n * i:n * i + n, n * i:n * i + n] = -Gx[i]
-            J[n * i:n * i + n, nx + 2 * i:nx + 2 * i + 2] = -Gu[i]
+            J[n * i : n * i + n, n * i : n * i + n] = -Gx[i]
+            J[n * i : n * i + n, nx + 2 * i : nx + 2 * i + 2] = -Gu[i]
         return chain(z, value, J)

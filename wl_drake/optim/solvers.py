@@ -11,12 +11,7 @@ from __future__ import annotations
 import contextlib
 import logging
 
-from pydrake.solvers import (
-    IpoptSolver,
-    MathematicalProgramResult,
-    SnoptSolver,
-    SolverOptions,
-)
+from pydrake.solvers import IpoptSolver, MathematicalProgramResult, SnoptSolver, SolverOptions
 
 from wl_drake.errors import raise_if_interrupted
 from wl_drake.model.checks import INT32_MAX, MAX_ITERATIONS  # noqa: F401 - MAX_ITERATIONS: exported here too

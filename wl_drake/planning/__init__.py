@@ -5,16 +5,66 @@ from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
 # costs nothing, and a command loads only what it uses.
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "wl_drake.planning.initial_guess": ("GuessConfig", "initial_guess"),
-    "wl_drake.planning.plan": ("MOVING_SPEED", "HalfCheck", "Plan", "PlanHalf", "cusp_count", "cusp_indices",
-                               "driving_direction", "load_plan", "min_footprint_clearance", "point_clearances",
-                               "verify_half", "verify_plan"),
-    "wl_drake.planning.planner": ("HALF_NAMES", "HalfProblem", "PlannerOptions", "build_half_program", "plan_cycle",
-                                  "plan_half"),
-    "wl_drake.planning.replan": ("ReplanResult", "replan_rest", "splice", "splice_half"),
-    "wl_drake.planning.shift_cycle": ("CyclePlan", "plan_shift_cycle", "start_pose"),
-    "wl_drake.planning.shift_settings": ("SHIFT_EXTRA_KNOTS", "ShiftSettings"),
-})
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "wl_drake.planning.initial_guess": ("GuessConfig", "initial_guess"),
+        "wl_drake.planning.plan": (
+            "MOVING_SPEED",
+            "HalfCheck",
+            "Plan",
+            "PlanHalf",
+            "cusp_count",
+            "cusp_indices",
+            "driving_direction",
+            "load_plan",
+            "min_footprint_clearance",
+            "point_clearances",
+            "verify_half",
+            "verify_plan",
+        ),
+        "wl_drake.planning.planner": (
+            "HALF_NAMES",
+            "HalfProblem",
+            "PlannerOptions",
+            "build_half_program",
+            "plan_cycle",
+            "plan_half",
+        ),
+        "wl_drake.planning.replan": ("ReplanResult", "replan_rest", "splice", "splice_half"),
+        "wl_drake.planning.shift_cycle": ("CyclePlan", "plan_shift_cycle", "start_pose"),
+        "wl_drake.planning.shift_settings": ("SHIFT_EXTRA_KNOTS", "ShiftSettings"),
+    },
+)
 
-__all__ = ["HALF_NAMES", "MOVING_SPEED", "SHIFT_EXTRA_KNOTS", "CyclePlan", "GuessConfig", "HalfCheck", "HalfProblem", "Plan", "PlanHalf", "PlannerOptions", "ReplanResult", "ShiftSettings", "build_half_program", "cusp_count", "cusp_indices", "driving_direction", "initial_guess", "load_plan", "min_footprint_clearance", "plan_cycle", "plan_half", "plan_shift_cycle", "point_clearances", "replan_rest", "splice", "splice_half", "start_pose", "verify_half", "verify_plan"]
+__all__ = [
+    "HALF_NAMES",
+    "MOVING_SPEED",
+    "SHIFT_EXTRA_KNOTS",
+    "CyclePlan",
+    "GuessConfig",
+    "HalfCheck",
+    "HalfProblem",
+    "Plan",
+    "PlanHalf",
+    "PlannerOptions",
+    "ReplanResult",
+    "ShiftSettings",
+    "build_half_program",
+    "cusp_count",
+    "cusp_indices",
+    "driving_direction",
+    "initial_guess",
+    "load_plan",
+    "min_footprint_clearance",
+    "plan_cycle",
+    "plan_half",
+    "plan_shift_cycle",
+    "point_clearances",
+    "replan_rest",
+    "splice",
+    "splice_half",
+    "start_pose",
+    "verify_half",
+    "verify_plan",
+]

@@ -20,13 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wl_drake.model import (
-    Rectangle,
-    VehicleParams,
-    articulation_for_curvature,
-    axle_points,
-    signed_distance,
-)
+from wl_drake.model import Rectangle, VehicleParams, articulation_for_curvature, axle_points, signed_distance
 
 
 @dataclass
@@ -83,7 +77,9 @@ def _score(legs, p: VehicleParams, obstacles, safety, cfg: GuessConfig) -> float
         total += cfg.curvature_weight * np.sum(np.maximum(np.abs(kappa) - kappa_max, 0.0) * ds)
         if obstacles:
             theta = heading + (np.pi if reverse else 0.0)
-            gamma = np.clip(articulation_for_curvature(kappa * (-1.0 if reverse else 1.0), p), -p.gamma_max, p.gamma_max)
+            gamma = np.clip(
+                articulation_for_curvature(kappa * (-1.0 if reverse else 1.0), p), -p.gamma_max, p.gamma_max
+            )
             x = np.column_stack([pts, theta, gamma])
             axle = np.stack(axle_points(x, p), axis=1)
             clear = np.min(np.stack([signed_distance(axle, r) for r in obstacles]), axis=0).min(axis=1)
@@ -122,10 +118,7 @@ def initial_guess(
             pT = p0 - dist * np.array([np.cos(th0 + ang), np.sin(th0 + ang)])
             for dth in np.radians(cfg.turn_headings_deg):
                 thT = th0 + dth
-                legs = [
-                    (*_leg(p0, th0, pT, thT, True, n), True),
-                    (*_leg(pT, thT, pg, thg, False, n), False),
-                ]
+                legs = [(*_leg(p0, th0, pT, thT, True, n), True), (*_leg(pT, thT, pg, thg, False, n), False)]
                 sc = _score(legs, p, obstacles, safety_distance, cfg)
                 if best is None or sc < best[0]:
                     best = (sc, pT, thT, legs)
@@ -139,11 +132,15 @@ def initial_guess(
         s_cum = np.concatenate([[0.0], np.cumsum(0.5 * (ds[1:] + ds[:-1]))])
         frac = _profile(m + 1) * s_cum[-1]
         theta = heading + (np.pi if reverse else 0.0)
-        gamma = np.clip(
-            articulation_for_curvature(kappa * (-1.0 if reverse else 1.0), p), -p.gamma_max, p.gamma_max
+        gamma = np.clip(articulation_for_curvature(kappa * (-1.0 if reverse else 1.0), p), -p.gamma_max, p.gamma_max)
+        x = np.column_stack(
+            [
+                np.interp(frac, s_cum, pts[:, 0]),
+                np.interp(frac, s_cum, pts[:, 1]),
+                np.interp(frac, s_cum, theta),
+                np.interp(frac, s_cum, gamma),
+            ]
         )
-        x = np.column_stack([np.interp(frac, s_cum, pts[:, 0]), np.interp(frac, s_cum, pts[:, 1]),
-                             np.interp(frac, s_cum, theta), np.interp(frac, s_cum, gamma)])
         speed = np.diff(frac) / Ts * (-1.0 if reverse else 1.0)
         xs.append(x)
         vs.append(speed)
@@ -158,5 +155,9 @@ def initial_guess(
     u = np.column_stack([np.clip(v, -p.v_max, p.v_max), np.clip(gdot, -p.gdot_max, p.gdot_max)])
     u[0] = 0.0
     u[-1] = 0.0
-    info = {"turning_pose": [float(pT[0]), float(pT[1]), float(thT)], "path_length_m": float(sum(lengths)), "score": score}
+    info = {
+        "turning_pose": [float(pT[0]), float(pT[1]), float(thT)],
+        "path_length_m": float(sum(lengths)),
+        "score": score,
+    }
     return x, u, info

@@ -19,14 +19,7 @@ import numpy as np
 
 from wl_drake import strict_json
 from wl_drake.errors import UserError
-from wl_drake.model import (
-    Rectangle,
-    VehicleParams,
-    axle_points,
-    f_rear_batch,
-    footprint_clearance,
-    signed_distance,
-)
+from wl_drake.model import Rectangle, VehicleParams, axle_points, f_rear_batch, footprint_clearance, signed_distance
 from wl_drake.planning.plan_file import check_plan_document
 from wl_drake.site import ConfigError, read_text
 
@@ -72,7 +65,7 @@ class PlanHalf:
         return d
 
     @staticmethod
-    def from_dict(d: dict) -> "PlanHalf":
+    def from_dict(d: dict) -> PlanHalf:
         kw = dict(d)
         kw["t"] = np.asarray(d["t"], dtype=float)
         kw["x"] = np.asarray(d["x"], dtype=float).reshape(-1, 4)
@@ -125,8 +118,10 @@ class Plan:
         :meth:`half_start` / :meth:`half_end`, which hold for every plan.
         """
         if any(h.N != self.N for h in self.halves):
-            raise ValueError(f"half_duration: the halves have {[h.N for h in self.halves]} knots, not N = {self.N} "
-                             f"each: use half_start/half_end")
+            raise ValueError(
+                f"half_duration: the halves have {[h.N for h in self.halves]} knots, not N = {self.N} "
+                f"each: use half_start/half_end"
+            )
         return self.N * self.Ts
 
     def vehicle_params(self) -> VehicleParams:
@@ -151,7 +146,7 @@ class Plan:
         return path
 
     @staticmethod
-    def from_dict(d: dict) -> "Plan":
+    def from_dict(d: dict) -> Plan:
         return Plan(
             scenario=d["scenario"],
             scenario_sha256=d["scenario_sha256"],
@@ -181,8 +176,9 @@ def load_plan(path: str | os.PathLike, scenario=None) -> Plan:
         plan = Plan.from_dict(data)
     except (KeyError, TypeError, ValueError, AttributeError) as e:  # pragma: no cover - checked above
         raise UserError(f"{path}: not a plan file ({e})") from None
-    if len(plan.halves) != 2 or any(h.x.shape != (plan.N + 1, 4) or h.u.shape != (plan.N + 1, 2)
-                                    or h.t.shape != (plan.N + 1,) for h in plan.halves):
+    if len(plan.halves) != 2 or any(
+        h.x.shape != (plan.N + 1, 4) or h.u.shape != (plan.N + 1, 2) or h.t.shape != (plan.N + 1,) for h in plan.halves
+    ):
         raise UserError(f"{path}: not a plan file (expected two halves of N+1 = {plan.N + 1} knots)")
     if scenario is not None:
         if plan.scenario_sha256 != scenario.sha256():
@@ -192,8 +188,10 @@ def load_plan(path: str | os.PathLike, scenario=None) -> Plan:
             )
         problems = verify_plan(plan, scenario)
         if problems:
-            raise UserError(f"{path}: the plan fails its re-verification against site '{scenario.name}': "
-                            f"{problems[0]}; plan again with `wl-drake plan`")
+            raise UserError(
+                f"{path}: the plan fails its re-verification against site '{scenario.name}': "
+                f"{problems[0]}; plan again with `wl-drake plan`"
+            )
     return plan
 
 
@@ -253,8 +251,11 @@ def cusp_indices(v: np.ndarray, threshold: float = MOVING_SPEED) -> list[int]:
     """
     v = np.asarray(v, dtype=float)
     moving = np.flatnonzero(np.abs(v) >= threshold)
-    return [int(a + np.argmin(np.abs(v[a : b + 1])))
-            for a, b in zip(moving[:-1], moving[1:]) if np.sign(v[a]) != np.sign(v[b])]
+    return [
+        int(a + np.argmin(np.abs(v[a : b + 1])))
+        for a, b in zip(moving[:-1], moving[1:])
+        if np.sign(v[a]) != np.sign(v[b])
+    ]
 
 
 def cusp_count(v: np.ndarray, threshold: float = MOVING_SPEED) -> int:
@@ -309,8 +310,10 @@ class HalfCheck:
         if self.start_clearance is None and self.min_clearance < self.safety_distance - tol_clear:
             out.append(f"clearance {self.min_clearance:.3f} m < safety distance {self.safety_distance:g} m")
         if self.start_clearance is not None and self.clearance_shortfall > tol_clear:
-            out.append(f"clearance {self.clearance_shortfall:.3f} m below the ramp from the start's "
-                       f"{self.start_clearance:.3f} m to the safety distance {self.safety_distance:g} m")
+            out.append(
+                f"clearance {self.clearance_shortfall:.3f} m below the ramp from the start's "
+                f"{self.start_clearance:.3f} m to the safety distance {self.safety_distance:g} m"
+            )
         if self.cusps != 1:
             out.append(f"{self.cusps} cusps (expected exactly one)")
         if not self.reverse_first:
@@ -332,8 +335,16 @@ def regain_floor(start_clearance: float, safety_distance: float, N: int, knots: 
     return np.minimum(D, (c0 - 1e-3) + (D - c0 + 1e-3) * ramp) if c0 < D else np.full(N + 1, D)
 
 
-def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[Rectangle], safety_distance: float,
-                *, start_clearance: float | None = None) -> HalfCheck:
+def verify_half(
+    half: PlanHalf,
+    start,
+    goal,
+    p: VehicleParams,
+    obstacles: list[Rectangle],
+    safety_distance: float,
+    *,
+    start_clearance: float | None = None,
+) -> HalfCheck:
     """Re-verify a planned half against the model and the site (no solver involved).
 
     ``start_clearance``: the half regains the safety distance from a start this close to an obstacle
@@ -347,15 +358,18 @@ def verify_half(half: PlanHalf, start, goal, p: VehicleParams, obstacles: list[R
         np.abs(u[-1]).max(),
     )
     bound = max(
-        (np.abs(u[:, 0]) - p.v_max).max(),
-        (np.abs(u[:, 1]) - p.gdot_max).max(),
-        (np.abs(x[:, 3]) - p.gamma_max).max(),
+        (np.abs(u[:, 0]) - p.v_max).max(), (np.abs(u[:, 1]) - p.gdot_max).max(), (np.abs(x[:, 3]) - p.gamma_max).max()
     )
     rate = (np.abs(np.diff(u, axis=0)) - p.input_rate_max * Ts).max()
-    per_knot = point_clearances(x, p, obstacles).reshape(len(x), -1).min(axis=1) if obstacles else np.full(len(x), np.inf)
+    per_knot = (
+        point_clearances(x, p, obstacles).reshape(len(x), -1).min(axis=1) if obstacles else np.full(len(x), np.inf)
+    )
     clear = float(per_knot.min())
-    floor = (regain_floor(start_clearance, safety_distance, len(x) - 1) if start_clearance is not None
-             else np.full(len(x), safety_distance))
+    floor = (
+        regain_floor(start_clearance, safety_distance, len(x) - 1)
+        if start_clearance is not None
+        else np.full(len(x), safety_distance)
+    )
     return HalfCheck(
         dynamics_residual=float(np.abs(defects).max()),
         endpoint_error=float(end),

@@ -13,8 +13,15 @@ from dataclasses import dataclass, field
 
 from wl_drake.site import MAX_MAGNITUDE, ConfigError, check_document
 
-_REPORT_FIELDS = ("solver", "status", "solve_time_s", "iterations", "cost", "min_clearance_m",
-                  "min_footprint_clearance_m")
+_REPORT_FIELDS = (
+    "solver",
+    "status",
+    "solve_time_s",
+    "iterations",
+    "cost",
+    "min_clearance_m",
+    "min_footprint_clearance_m",
+)
 """Fields of a half written for the reader; the plan is built without them."""
 
 

@@ -45,19 +45,10 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-from pydrake.solvers import (
-    IpoptSolver,
-    MathematicalProgram,
-    SnoptSolver,
-    SolutionResult,
-)
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolutionResult
 
 from wl_drake.errors import PlanningError
-from wl_drake.model import (
-    Rectangle,
-    VehicleParams,
-    checks,
-)
+from wl_drake.model import Rectangle, VehicleParams, checks
 from wl_drake.optim import (
     MAX_ITERATIONS,
     ClearanceChunk,
@@ -115,8 +106,9 @@ class PlannerOptions:
 
     def validate_for(self, scenario) -> None:
         """:meth:`validate` against a scenario's vehicle and its two poses."""
-        self.validate(scenario.vehicle, {"loading_pose": scenario.loading_pose,
-                                         "unloading_pose": scenario.unloading_pose})
+        self.validate(
+            scenario.vehicle, {"loading_pose": scenario.loading_pose, "unloading_pose": scenario.unloading_pose}
+        )
 
     def validate(self, p: VehicleParams, poses: dict | None = None) -> None:
         """Raise ValueError naming the offending option; ``poses``: name -> fixed pose of a half."""
@@ -130,8 +122,10 @@ class PlannerOptions:
         limit = p.gamma_max - m
         for name, pose in (poses or {}).items():
             if abs(pose[3]) > limit + 1e-12:
-                raise ValueError(f"articulation_margin: {m:g} rad plans |gamma| <= {limit:g} rad, "
-                                 f"but {name} has gamma = {pose[3]:g} rad")
+                raise ValueError(
+                    f"articulation_margin: {m:g} rad plans |gamma| <= {limit:g} rad, "
+                    f"but {name} has gamma = {pose[3]:g} rad"
+                )
 
 
 # ---------------------------------------------------------------------------
@@ -149,9 +143,19 @@ class HalfProblem:
     D: np.ndarray
 
 
-def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-                       safety_distance: float, cfg: PlannerOptions, *, u_start=None,
-                       clearance_floor: np.ndarray | None = None) -> HalfProblem:
+def build_half_program(
+    start,
+    goal,
+    N: int,
+    Ts: float,
+    p: VehicleParams,
+    obstacles: list[Rectangle],
+    safety_distance: float,
+    cfg: PlannerOptions,
+    *,
+    u_start=None,
+    clearance_floor: np.ndarray | None = None,
+) -> HalfProblem:
     """The NLP (4) of one half, N steps of Ts (s) from ``start`` to ``goal`` (rear-axle states).
 
     ``u_start``: the fixed first input u_0 = [v (m/s), gdot (rad/s)]; None (default) is at rest,
@@ -189,9 +193,12 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
 
     # Bounds (one binding each so IPOPT sees plain variable bounds).
     big = np.inf
-    prog.AddBoundingBoxConstraint(np.tile([-p.v_max, -p.gdot_max], N + 1), np.tile([p.v_max, p.gdot_max], N + 1), U.ravel())
-    prog.AddBoundingBoxConstraint(np.tile([-big, -big, -big, -p.gamma_max], N + 1),
-                                  np.tile([big, big, big, p.gamma_max], N + 1), X.ravel())
+    prog.AddBoundingBoxConstraint(
+        np.tile([-p.v_max, -p.gdot_max], N + 1), np.tile([p.v_max, p.gdot_max], N + 1), U.ravel()
+    )
+    prog.AddBoundingBoxConstraint(
+        np.tile([-big, -big, -big, -p.gamma_max], N + 1), np.tile([big, big, big, p.gamma_max], N + 1), X.ravel()
+    )
     if cfg.enforce_rate_limits:
         dmax = Rd * p.input_rate_max * Ts
         prog.AddBoundingBoxConstraint(np.tile(-dmax, N), np.tile(dmax, N), D.ravel())
@@ -206,8 +213,10 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
     for i0 in range(0, N, k):
         kk = min(k, N - i0)
         chunk = EulerDefects(kk, Ts, p)
-        vars_ = np.concatenate([X[i0: i0 + kk + 1].ravel(), U[i0: i0 + kk].ravel()])
-        b = prog.AddConstraint(chunk, np.zeros(4 * kk), np.zeros(4 * kk), vars_, description=f"dynamics[{i0}:{i0 + kk}]")
+        vars_ = np.concatenate([X[i0 : i0 + kk + 1].ravel(), U[i0 : i0 + kk].ravel()])
+        b = prog.AddConstraint(
+            chunk, np.zeros(4 * kk), np.zeros(4 * kk), vars_, description=f"dynamics[{i0}:{i0 + kk}]"
+        )
         if cfg.declare_sparsity:
             b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
 
@@ -216,10 +225,18 @@ def build_half_program(start, goal, N: int, Ts: float, p: VehicleParams, obstacl
         for i0 in range(1, N, k):
             kk = min(k, N - i0)
             chunk = ClearanceChunk(kk, p, obstacles)
-            lower = (np.full(chunk.nout, safety_distance) if clearance_floor is None
-                     else np.repeat(np.asarray(clearance_floor, float)[i0: i0 + kk], 3 * len(obstacles)))
-            b = prog.AddConstraint(chunk, lower, np.full(chunk.nout, np.inf),
-                                   X[i0: i0 + kk].ravel(), description=f"clearance[{i0}:{i0 + kk}]")
+            lower = (
+                np.full(chunk.nout, safety_distance)
+                if clearance_floor is None
+                else np.repeat(np.asarray(clearance_floor, float)[i0 : i0 + kk], 3 * len(obstacles))
+            )
+            b = prog.AddConstraint(
+                chunk,
+                lower,
+                np.full(chunk.nout, np.inf),
+                X[i0 : i0 + kk].ravel(),
+                description=f"clearance[{i0}:{i0 + kk}]",
+            )
             if cfg.declare_sparsity:
                 b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
     return HalfProblem(prog, X, U, D)
@@ -237,8 +254,19 @@ def _iterations_from(output_file: str) -> int | None:
     return int(m[-1]) if m else None
 
 
-def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-              safety_distance: float, cfg: PlannerOptions | None = None, *, regain: bool = False) -> PlanHalf:
+def plan_half(
+    name: str,
+    start,
+    goal,
+    N: int,
+    Ts: float,
+    p: VehicleParams,
+    obstacles: list[Rectangle],
+    safety_distance: float,
+    cfg: PlannerOptions | None = None,
+    *,
+    regain: bool = False,
+) -> PlanHalf:
     """Plan one half; raises :class:`PlanningError` when the solver fails.
 
     ``regain``: a start inside the safety distance (a machine that stopped a few centimetres inside it)
@@ -266,8 +294,13 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
     with tempfile.TemporaryDirectory() as tmp:
         if cfg.solver == "ipopt":
             solver, out_file = IpoptSolver(), os.path.join(tmp, "ipopt.out")
-            options = ipopt_options(tol=cfg.tol, max_iter=int(cfg.max_iterations), output_file=out_file,
-                                    file_print_level=3, **cfg.ipopt_overrides)
+            options = ipopt_options(
+                tol=cfg.tol,
+                max_iter=int(cfg.max_iterations),
+                output_file=out_file,
+                file_print_level=3,
+                **cfg.ipopt_overrides,
+            )
         elif cfg.solver == "snopt":
             solver, out_file = SnoptSolver(), None
             options = snopt_options(**{"Major iterations limit": int(cfg.max_iterations)})
@@ -306,13 +339,17 @@ def plan_half(name: str, start, goal, N: int, Ts: float, p: VehicleParams, obsta
         if acceptable:
             hint = ""
         elif result.get_solution_result() == SolutionResult.kIterationLimit:
-            hint = (f"; the solver stopped at its iteration limit ({cfg.max_iterations}): raise it "
-                    f"(`wl-drake plan --max-iterations`, default {PlannerOptions().max_iterations})")
+            hint = (
+                f"; the solver stopped at its iteration limit ({cfg.max_iterations}): raise it "
+                f"(`wl-drake plan --max-iterations`, default {PlannerOptions().max_iterations})"
+            )
         else:
             hint = _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
         if cfg.articulation_margin > 0:
-            hint += (f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
-                     f"one may plan this site")
+            hint += (
+                f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
+                f"one may plan this site"
+            )
         raise PlanningError(
             f"planning {name} failed: solver {half.solver} status '{status}' after "
             f"{iterations if iterations is not None else '?'} iterations; most violated: {worst}{hint}"
@@ -327,16 +364,22 @@ def _failure_hint(start, goal, guess_length_m: float, duration_s: float, p: Vehi
     guess estimates it (in a cramped site the guess loops wide, so its length alone would
     blame the time for what the geometry does).
     """
-    geometry = (f"the poses and obstacles may leave no room for a reverse-then-forward path at the "
-                f"minimum turning radius {p.min_turning_radius():.2f} m: move the poses apart or the obstacles away")
+    geometry = (
+        f"the poses and obstacles may leave no room for a reverse-then-forward path at the "
+        f"minimum turning radius {p.min_turning_radius():.2f} m: move the poses apart or the obstacles away"
+    )
     straight = float(np.hypot(*(np.asarray(goal[:2]) - np.asarray(start[:2]))))
     if straight / duration_s > 0.5 * p.v_max:
-        return (f"; N Ts = {duration_s:g} s is too short: even the straight line ({straight:.1f} m) needs a mean "
-                f"speed of {straight / duration_s:.2f} m/s: raise planner.N or planner.Ts")
+        return (
+            f"; N Ts = {duration_s:g} s is too short: even the straight line ({straight:.1f} m) needs a mean "
+            f"speed of {straight / duration_s:.2f} m/s: raise planner.N or planner.Ts"
+        )
     if guess_length_m / duration_s > 0.5 * p.v_max:
-        return (f"; the site may be too large for N Ts = {duration_s:g} s (the initial guess, ~{guess_length_m:.1f} m, "
-                f"needs a mean speed of {guess_length_m / duration_s:.2f} m/s): raise planner.N or planner.Ts; "
-                f"if that does not help, {geometry}")
+        return (
+            f"; the site may be too large for N Ts = {duration_s:g} s (the initial guess, ~{guess_length_m:.1f} m, "
+            f"needs a mean speed of {guess_length_m / duration_s:.2f} m/s): raise planner.N or planner.Ts; "
+            f"if that does not help, {geometry}"
+        )
     return f"; the time is not short, so {geometry}"
 
 
@@ -357,8 +400,10 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None) ->
             progress(f"planning {name} (N = {N}, Ts = {Ts:g} s) with {cfg.solver.upper()} ...")
         half = plan_half(name, a, b, N, Ts, p, rects, scenario.safety_distance, cfg)
         if progress:
-            progress(f"  {half.status}: {half.iterations} iterations, {half.solve_time_s:.2f} s, cost {half.cost:.2f}, "
-                     f"min clearance {half.min_clearance_m:.3f} m")
+            progress(
+                f"  {half.status}: {half.iterations} iterations, {half.solve_time_s:.2f} s, cost {half.cost:.2f}, "
+                f"min clearance {half.min_clearance_m:.3f} m"
+            )
         halves.append(half)
     return Plan(
         scenario=scenario.name,

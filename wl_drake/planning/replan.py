@@ -54,8 +54,11 @@ re-approaches cut 0.12 m into D near the goal, local optima; 15 failed recoverie
 BLEND_KNOTS = 10
 """Knots over which the warm start's offset from the old tail fades to zero (2 s at Ts = 0.2)."""
 
-REAPPROACH_GUESS = GuessConfig(back_distances=(3.0, 5.0, 7.0, 9.0, 12.0), back_angles_deg=tuple(range(-60, 61, 30)),
-                               turn_headings_deg=tuple(range(-90, 91, 30)))
+REAPPROACH_GUESS = GuessConfig(
+    back_distances=(3.0, 5.0, 7.0, 9.0, 12.0),
+    back_angles_deg=tuple(range(-60, 61, 30)),
+    turn_headings_deg=tuple(range(-90, 91, 30)),
+)
 """The re-approach's grid: 175 candidates, the planner's 1309 (its search counts: 0.13 s, not 1 s)."""
 
 REPLAN_IPOPT = {"constr_viol_tol": 1e-8, "nlp_scaling_max_gradient": 1e4}
@@ -102,9 +105,19 @@ class ReplanResult:
     > 0 only when D cannot be held from the start (inside it, or heading into it)."""
 
 
-def replan_rest(plan: Plan, half: int, k: int, x_start, u_start, scenario, *, cfg: PlannerOptions | None = None,
-                extra_knots: int | Sequence[int] = DEFAULT_EXTRA_KNOTS, warm: bool = True,
-                floor: float = 0.0) -> ReplanResult:
+def replan_rest(
+    plan: Plan,
+    half: int,
+    k: int,
+    x_start,
+    u_start,
+    scenario,
+    *,
+    cfg: PlannerOptions | None = None,
+    extra_knots: int | Sequence[int] = DEFAULT_EXTRA_KNOTS,
+    warm: bool = True,
+    floor: float = 0.0,
+) -> ReplanResult:
     """Plan the rest of half ``half`` of ``plan`` from its knot ``k``, at ``x_start`` with ``u_start`` in force.
 
     Args:
@@ -142,8 +155,9 @@ def replan_rest(plan: Plan, half: int, k: int, x_start, u_start, scenario, *, cf
     D = float(scenario.safety_distance)
     if not (isinstance(floor, (int, float)) and math.isfinite(floor) and 0.0 <= floor <= D):
         raise ValueError(f"floor: must be in [0, safety_distance = {D:g}] m, got {floor!r}")
-    cfg = cfg or PlannerOptions(max_iterations=REPLAN_MAX_ITERATIONS, tol=REPLAN_TOL,
-                                articulation_margin=plan.articulation_margin)
+    cfg = cfg or PlannerOptions(
+        max_iterations=REPLAN_MAX_ITERATIONS, tol=REPLAN_TOL, articulation_margin=plan.articulation_margin
+    )
     if cfg.solver != "ipopt":
         raise ValueError(f"cfg.solver: replanning uses 'ipopt' only, got {cfg.solver!r}")
     # theta on the plan's branch: the goal's heading is absolute, 2 pi off would be a full turn.
@@ -166,8 +180,16 @@ def replan_rest(plan: Plan, half: int, k: int, x_start, u_start, scenario, *, cf
         if result.success:
             return replace(result, wall_time_s=time.perf_counter() - t_begin, attempts=attempts)
         reasons.append(f"{n} knots: {result.reason}")
-    return ReplanResult(False, None, status, iterations, time.perf_counter() - t_begin, n if attempts else None,
-                        "; ".join(reasons), attempts)
+    return ReplanResult(
+        False,
+        None,
+        status,
+        iterations,
+        time.perf_counter() - t_begin,
+        n if attempts else None,
+        "; ".join(reasons),
+        attempts,
+    )
 
 
 def _check_knot(k, N: int) -> None:
@@ -233,7 +255,7 @@ class _SoftClearance(ClearanceChunk):
         k, rows = self.k, self.nout // self.k
         zv = values(z)
         sd, J = self.evaluate(zv[: 4 * k], z.dtype == object)
-        value = sd + np.repeat(zv[4 * k:], rows)
+        value = sd + np.repeat(zv[4 * k :], rows)
         if J is None:
             return value
         slack = np.repeat(np.eye(k), rows, axis=0)  # row r of knot i: + s_i
@@ -254,8 +276,9 @@ def _guess(kind: str, old: PlanHalf, k: int, n: int, x_start, u_start, goal, Ts,
         for i in range(m):
             us.append(np.array([u_start[0] * (1.0 - i / m), 0.0]))
             xs.append(xs[-1] + Ts * f_rear_batch(xs[-1][None], us[-1][None], p)[0])
-        xr, ur = _guess("cold", old, k, n - m, xs[-1], np.zeros(2), goal, Ts, p, rects, D,
-                        replace(cfg, guess=REAPPROACH_GUESS))
+        xr, ur = _guess(
+            "cold", old, k, n - m, xs[-1], np.zeros(2), goal, Ts, p, rects, D, replace(cfg, guess=REAPPROACH_GUESS)
+        )
         x, u = np.vstack([np.reshape(xs[:-1], (-1, 4)), xr]), np.vstack([np.reshape(us, (-1, 2)), ur])
     elif n >= 4:
         x, u, _ = initial_guess(x_start, goal, n, Ts, p, rects, D, cfg.guess)
@@ -283,13 +306,22 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
         per_obstacle = np.stack([point_clearances(x0, p_plan, [r]).min(axis=1) for r in rects])  # (M, n+1)
         for i0 in range(1, n, step):
             kk = min(step, n - i0)
-            if not (near := [r for r, c in zip(rects, per_obstacle[:, i0: i0 + kk].min(axis=1), strict=True)
-                             if c < D + SCREEN_DISTANCE]):
+            if not (
+                near := [
+                    r
+                    for r, c in zip(rects, per_obstacle[:, i0 : i0 + kk].min(axis=1), strict=True)
+                    if c < D + SCREEN_DISTANCE
+                ]
+            ):
                 continue
             chunk = _SoftClearance(kk, p_plan, near)
-            b = prog.AddConstraint(chunk, np.full(chunk.nout, D), np.full(chunk.nout, np.inf),
-                                   np.concatenate([problem.X[i0: i0 + kk].ravel(), S[i0 - 1: i0 - 1 + kk]]),
-                                   description=f"clearance[{i0}:{i0 + kk}]")
+            b = prog.AddConstraint(
+                chunk,
+                np.full(chunk.nout, D),
+                np.full(chunk.nout, np.inf),
+                np.concatenate([problem.X[i0 : i0 + kk].ravel(), S[i0 - 1 : i0 - 1 + kk]]),
+                description=f"clearance[{i0}:{i0 + kk}]",
+            )
             if cfg.declare_sparsity:
                 b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
     guess, short = np.zeros(prog.num_vars()), D - per_obstacle[:, 1:n].min(axis=0) if len(S) else np.zeros(0)
@@ -301,8 +333,13 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
 
     with tempfile.TemporaryDirectory() as tmp:
         out_file = os.path.join(tmp, "ipopt.out")
-        options = ipopt_options(tol=cfg.tol, max_iter=int(cfg.max_iterations), output_file=out_file,
-                                file_print_level=3, **{**REPLAN_IPOPT, **extra, **cfg.ipopt_overrides})
+        options = ipopt_options(
+            tol=cfg.tol,
+            max_iter=int(cfg.max_iterations),
+            output_file=out_file,
+            file_print_level=3,
+            **{**REPLAN_IPOPT, **extra, **cfg.ipopt_overrides},
+        )
         t0 = time.perf_counter()
         with drake_warnings_silenced():  # a failure is reported once, in the result
             result = solve(IpoptSolver(), prog, guess, options)
@@ -312,16 +349,34 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
     x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
     rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
     clear = point_clearances(x, p, rects).min(axis=1) if rects else np.full(n + 1, np.inf)
-    new = PlanHalf(name=name, t=np.arange(n + 1) * Ts, x=x, u=u, direction=driving_direction(u[:, 0]),
-                   solver=result.get_solver_id().name(), status=status, solve_time_s=solve_time,
-                   iterations=iterations, cost=float(rates @ rates), min_clearance_m=float(clear.min()),
-                   min_footprint_clearance_m=float("nan"))  # reported only, and 90 ms of a replan: not computed
+    new = PlanHalf(
+        name=name,
+        t=np.arange(n + 1) * Ts,
+        x=x,
+        u=u,
+        direction=driving_direction(u[:, 0]),
+        solver=result.get_solver_id().name(),
+        status=status,
+        solve_time_s=solve_time,
+        iterations=iterations,
+        cost=float(rates @ rates),
+        min_clearance_m=float(clear.min()),
+        min_footprint_clearance_m=float("nan"),
+    )  # reported only, and 90 ms of a replan: not computed
     problems = _violations(new, x_start, u_start, goal, p, rects, D, floor)
     if not result.is_success() or problems:
-        return ReplanResult(False, None, status, iterations, solve_time, n,
-                            f"solver {status}" + (f", {problems[0]}" if problems else ""))
-    return ReplanResult(True, new, status, iterations, solve_time, n,
-                        recovery_knots=int(np.sum(clear < D - _TOL_CLEAR)))
+        return ReplanResult(
+            False,
+            None,
+            status,
+            iterations,
+            solve_time,
+            n,
+            f"solver {status}" + (f", {problems[0]}" if problems else ""),
+        )
+    return ReplanResult(
+        True, new, status, iterations, solve_time, n, recovery_knots=int(np.sum(clear < D - _TOL_CLEAR))
+    )
 
 
 def _unbound(prog, variables) -> None:
@@ -340,8 +395,12 @@ def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float
     checked: u_0 = 0 (it is u_start), one cusp reversing first (the rest may be past its cusp), D in
     the first RECOVERY_KNOTS (there the floor (m): the plan may be regaining D)."""
     check = verify_half(new, x_start, goal, p, rects, D)
-    end = max(np.abs(new.x[0] - x_start).max(), np.abs(new.x[-1] - goal).max(),
-              np.abs(new.u[0] - u_start).max(), np.abs(new.u[-1]).max())
+    end = max(
+        np.abs(new.x[0] - x_start).max(),
+        np.abs(new.x[-1] - goal).max(),
+        np.abs(new.u[0] - u_start).max(),
+        np.abs(new.u[-1]).max(),
+    )
     out = []
     if check.dynamics_residual > _TOL:
         out.append(f"dynamics residual {check.dynamics_residual:.2e} > {_TOL:g}")
@@ -352,8 +411,8 @@ def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float
     clear = point_clearances(new.x, p, rects).min(axis=1) if rects else np.full(len(new.x), np.inf)
     if clear.min() < floor - _TOL_CLEAR:
         out.append(f"clearance {clear.min():.3f} m < floor {floor:g} m")
-    if clear[RECOVERY_KNOTS + 1:].min(initial=np.inf) < D - _TOL_CLEAR:
-        out.append(f"clearance {clear[RECOVERY_KNOTS + 1:].min():.3f} m < {D:g} m after the recovery")
+    if clear[RECOVERY_KNOTS + 1 :].min(initial=np.inf) < D - _TOL_CLEAR:
+        out.append(f"clearance {clear[RECOVERY_KNOTS + 1 :].min():.3f} m < {D:g} m after the recovery")
     return out
 
 
@@ -391,5 +450,11 @@ def splice_half(plan: Plan, half: int, k: int, new_half: PlanHalf) -> PlanHalf:
     if abs(new_half.Ts - plan.Ts) > 1e-9 * plan.Ts:
         raise ValueError(f"new_half: its Ts = {new_half.Ts:g} s differs from the plan's {plan.Ts:g} s")
     x, u = np.vstack([old.x[:k], new_half.x]), np.vstack([old.u[:k], new_half.u])
-    return replace(new_half, t=np.arange(len(x)) * plan.Ts, x=x, u=u, direction=driving_direction(u[:, 0]),
-                   status=f"spliced at knot {k}: {new_half.status}")
+    return replace(
+        new_half,
+        t=np.arange(len(x)) * plan.Ts,
+        x=x,
+        u=u,
+        direction=driving_direction(u[:, 0]),
+        status=f"spliced at knot {k}: {new_half.status}",
+    )

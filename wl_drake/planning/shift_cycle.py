@@ -50,8 +50,16 @@ def start_pose(x, scenario, cfg: PlannerOptions) -> np.ndarray:
     return x
 
 
-def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: PlannerOptions, settings: ShiftSettings,
-                     n_start: tuple | None = None) -> CyclePlan:
+def plan_shift_cycle(
+    scenario,
+    truck: TruckPose,
+    start,
+    t0: float,
+    *,
+    cfg: PlannerOptions,
+    settings: ShiftSettings,
+    n_start: tuple | None = None,
+) -> CyclePlan:
     """Plan the cycle to ``truck`` from ``start`` with its timeline at ``t0`` (module docstring).
 
     ``n_start``: the knot counts of the last cycle, where the search starts (the halves change little).
@@ -60,44 +68,69 @@ def plan_shift_cycle(scenario, truck: TruckPose, start, t0: float, *, cfg: Plann
     try:
         placed = place_truck(scenario, truck)
     except ValueError as e:
-        return CyclePlan(None, None, f"the truck cannot stand at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}): {e}",
-                         True, time.perf_counter() - wall0)
+        return CyclePlan(
+            None,
+            None,
+            f"the truck cannot stand at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}): {e}",
+            True,
+            time.perf_counter() - wall0,
+        )
     p, Ts, D = placed.vehicle, placed.planner.Ts, placed.safety_distance
     rects = placed.rectangles()
     n_max = int(round(settings.n_max_factor * placed.planner.N))
     search = replace(cfg, max_iterations=settings.search_iterations)
-    ends = [(start_pose(start, placed, cfg), np.asarray(placed.unloading_pose, float)),
-            (np.asarray(placed.unloading_pose, float), np.asarray(placed.loading_pose, float))]
+    ends = [
+        (start_pose(start, placed, cfg), np.asarray(placed.unloading_pose, float)),
+        (np.asarray(placed.unloading_pose, float), np.asarray(placed.loading_pose, float)),
+    ]
     reach = p.v_max * n_max * Ts
     for name, (a, b) in zip(HALF_NAMES, ends):
         # No path is shorter than the straight line, and no half is faster than v_max over its
         # longest duration: a truck beyond that reach is unreachable without asking the planner.
         gap = float(np.hypot(*(b[:2] - a[:2])))
         if not gap <= reach:
-            return CyclePlan(None, placed, f"truck at ({truck.x:.6g}, {truck.y:.6g}, yaw {truck.yaw:.3f}): {name} "
-                                           f"spans {gap:.6g} m, beyond the {reach:.1f} m the machine covers at v_max "
-                                           f"in the longest half ({n_max} knots of {Ts:g} s)",
-                             True, time.perf_counter() - wall0)
+            return CyclePlan(
+                None,
+                placed,
+                f"truck at ({truck.x:.6g}, {truck.y:.6g}, yaw {truck.yaw:.3f}): {name} "
+                f"spans {gap:.6g} m, beyond the {reach:.1f} m the machine covers at v_max "
+                f"in the longest half ({n_max} knots of {Ts:g} s)",
+                True,
+                time.perf_counter() - wall0,
+            )
     m = settings.speed_margin
     # The margin's limits first, then the machine's (a half that plans only at the limits still runs).
     limits = [replace(p, v_max=(1.0 - m) * p.v_max, a_max=(1.0 - m) * p.a_max), p] if m > 0.0 else [p]
     halves, attempts = [], 0
     for h, (name, (a, b)) in enumerate(zip(HALF_NAMES, ends)):
         try:
-            found = _shortest(name, a, b, Ts, limits, rects, D, search, n_max, n_start[h] if n_start else None,
-                              regain=h == 0)
+            found = _shortest(
+                name, a, b, Ts, limits, rects, D, search, n_max, n_start[h] if n_start else None, regain=h == 0
+            )
         except PlanningError as e:
             raise_if_interrupted()  # an interrupt is not a truck pose that cannot be planned
             attempts += 1
-            confirmed = not _plans_from_nominal(placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations))
+            confirmed = not _plans_from_nominal(
+                placed, h, n_max, replace(cfg, max_iterations=settings.confirm_iterations)
+            )
             u = placed.unloading_pose
-            where = (f"truck at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}), unloading pose ({u[0]:.2f}, "
-                     f"{u[1]:.2f}, theta {u[2]:.3f})")
+            where = (
+                f"truck at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}), unloading pose ({u[0]:.2f}, "
+                f"{u[1]:.2f}, theta {u[2]:.3f})"
+            )
             return CyclePlan(None, placed, f"{where}: {e}", confirmed, time.perf_counter() - wall0, attempts)
         attempts += len(found.attempts)
         halves.append(found.half)
-    plan = Plan(scenario=placed.name, scenario_sha256=placed.sha256(), Ts=Ts, N=placed.planner.N, vehicle=asdict(p),
-                halves=halves, articulation_margin=float(cfg.articulation_margin), t0=float(t0))
+    plan = Plan(
+        scenario=placed.name,
+        scenario_sha256=placed.sha256(),
+        Ts=Ts,
+        N=placed.planner.N,
+        vehicle=asdict(p),
+        halves=halves,
+        articulation_margin=float(cfg.articulation_margin),
+        t0=float(t0),
+    )
     return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in halves))
 
 
@@ -117,8 +150,17 @@ def _plans_from_nominal(placed, half: int, n_max: int, cfg: PlannerOptions) -> b
     """Whether half ``half`` of the placed site plans from the nominal poses at the longest N."""
     a, b = ((placed.loading_pose, placed.unloading_pose), (placed.unloading_pose, placed.loading_pose))[half]
     try:
-        plan_half(HALF_NAMES[half], a, b, n_max, placed.planner.Ts, placed.vehicle, placed.rectangles(),
-                  placed.safety_distance, cfg)
+        plan_half(
+            HALF_NAMES[half],
+            a,
+            b,
+            n_max,
+            placed.planner.Ts,
+            placed.vehicle,
+            placed.rectangles(),
+            placed.safety_distance,
+            cfg,
+        )
         return True
     except PlanningError:
         raise_if_interrupted()

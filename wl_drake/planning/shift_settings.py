@@ -5,7 +5,6 @@ from dataclasses import dataclass
 
 from wl_drake.model import checks
 
-
 SHIFT_EXTRA_KNOTS = (25, 50)
 """Knots a shift's replan may add to a half, in turn (5 s, 10 s at Ts = 0.2 s): a shift's halves are as
 short as they plan, so a deviation late in a half leaves too little time to plan the rest in its own knots."""

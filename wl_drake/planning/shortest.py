@@ -63,10 +63,24 @@ def straight_line_bound(start, goal, Ts: float, p: VehicleParams) -> int:
     return max(2, math.ceil(distance / (p.v_max * Ts)))
 
 
-def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obstacles: list[Rectangle],
-                       safety_distance: float, cfg: PlannerOptions | None = None, *, n_max: int,
-                       n_min: int = 10, n_start: int | None = None, start_speed: float = 0.6, growth: float = 1.25,
-                       resolution: int = 4, regain: bool = False) -> ShortestHalf:
+def plan_half_shortest(
+    name: str,
+    start,
+    goal,
+    Ts: float,
+    p: VehicleParams,
+    obstacles: list[Rectangle],
+    safety_distance: float,
+    cfg: PlannerOptions | None = None,
+    *,
+    n_max: int,
+    n_min: int = 10,
+    n_start: int | None = None,
+    start_speed: float = 0.6,
+    growth: float = 1.25,
+    resolution: int = 4,
+    regain: bool = False,
+) -> ShortestHalf:
     """Plan ``name`` from ``start`` to ``goal`` with the smallest N found (module docstring).
 
     Args:
@@ -78,9 +92,11 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
         regain: as for :func:`~wl_drake.planning.planner.plan_half` (a start inside the safety distance).
     """
     if not (growth > 1.0 and resolution >= 1 and 2 <= n_min <= n_max and 0.0 < start_speed <= 1.0):
-        raise ValueError(f"plan_half_shortest: need growth > 1, resolution >= 1, 2 <= n_min <= n_max and "
-                         f"0 < start_speed <= 1, got growth={growth!r}, resolution={resolution!r}, n_min={n_min!r}, "
-                         f"n_max={n_max!r}, start_speed={start_speed!r}")
+        raise ValueError(
+            f"plan_half_shortest: need growth > 1, resolution >= 1, 2 <= n_min <= n_max and "
+            f"0 < start_speed <= 1, got growth={growth!r}, resolution={resolution!r}, n_min={n_min!r}, "
+            f"n_max={n_max!r}, start_speed={start_speed!r}"
+        )
     attempts: list[Attempt] = []
     found: dict[int, PlanHalf] = {}
 
@@ -99,8 +115,16 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
     failed = floor - 1  # below the floor nothing is tried
     hinted = n_start is not None
     if n_start is None:
-        _, _, info = initial_guess(np.asarray(start, float), np.asarray(goal, float), n_max, Ts, p, obstacles,
-                                   safety_distance, (cfg or PlannerOptions()).guess)
+        _, _, info = initial_guess(
+            np.asarray(start, float),
+            np.asarray(goal, float),
+            n_max,
+            Ts,
+            p,
+            obstacles,
+            safety_distance,
+            (cfg or PlannerOptions()).guess,
+        )
         n_start = math.ceil(info["path_length_m"] / (start_speed * p.v_max * Ts))
     N = min(max(int(n_start), floor), n_max)
     if attempt(N):
@@ -114,9 +138,11 @@ def plan_half_shortest(name: str, start, goal, Ts: float, p: VehicleParams, obst
     else:
         failed = N
         while True:  # up until it plans
-            if N >= n_max:
-                raise PlanningError(f"planning {name}: no plan up to N = {n_max} ({n_max * Ts:g} s); last failure: "
-                                    f"{attempts[-1].reason}")
+            if n_max <= N:
+                raise PlanningError(
+                    f"planning {name}: no plan up to N = {n_max} ({n_max * Ts:g} s); last failure: "
+                    f"{attempts[-1].reason}"
+                )
             N = min(n_max, max(N + resolution, math.ceil(N * growth)))
             if attempt(N):
                 success = N

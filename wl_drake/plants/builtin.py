@@ -20,13 +20,15 @@ def _kinematic(r: PlantRequest):
 
 
 def _highfidelity(r: PlantRequest):
-    return make_highfidelity_plant(r.vehicle, r.settings.highfidelity, payload_until_s=r.payload_until_s,
-                                   seed=r.seed, site_slope=r.site_slope)
+    return make_highfidelity_plant(
+        r.vehicle, r.settings.highfidelity, payload_until_s=r.payload_until_s, seed=r.seed, site_slope=r.site_slope
+    )
 
 
 def _multibody(r: PlantRequest):
-    return make_multibody_plant(r.vehicle, r.settings.multibody, payload_until_s=r.payload_until_s,
-                                seed=r.seed, site_slope=r.site_slope)
+    return make_multibody_plant(
+        r.vehicle, r.settings.multibody, payload_until_s=r.payload_until_s, seed=r.seed, site_slope=r.site_slope
+    )
 
 
 def _multibody_replay(r: PlantRequest, meshcat):
@@ -36,7 +38,13 @@ def _multibody_replay(r: PlantRequest, meshcat):
 
 KINEMATIC = PlantSpec(factory=_kinematic, label="kinematic", has_payload=False)
 """Eq. 1 driven by a point mass; no disturbance by default, so no estimator."""
-HIGHFIDELITY = PlantSpec(factory=_highfidelity, label="high-fidelity",
-                         identified_model=_DATA / "highfidelity_model.json", estimator="kf")
-MULTIBODY = PlantSpec(factory=_multibody, label="multibody", identified_model=_DATA / "multibody_model.json",
-                      estimator="kf", replay=_multibody_replay)
+HIGHFIDELITY = PlantSpec(
+    factory=_highfidelity, label="high-fidelity", identified_model=_DATA / "highfidelity_model.json", estimator="kf"
+)
+MULTIBODY = PlantSpec(
+    factory=_multibody,
+    label="multibody",
+    identified_model=_DATA / "multibody_model.json",
+    estimator="kf",
+    replay=_multibody_replay,
+)

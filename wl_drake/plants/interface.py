@@ -79,5 +79,15 @@ class PlantBase:
 
 def missing_methods(system) -> list[str]:
     """The methods of :class:`Plant` that ``system`` lacks (empty for a plant that keeps the contract)."""
-    return [name for name in ("get_name", "GetInputPort", "GetOutputPort", "set_initial_state",
-                              "set_payload_until", "advance_to") if not callable(getattr(system, name, None))]
+    return [
+        name
+        for name in (
+            "get_name",
+            "GetInputPort",
+            "GetOutputPort",
+            "set_initial_state",
+            "set_payload_until",
+            "advance_to",
+        )
+        if not callable(getattr(system, name, None))
+    ]

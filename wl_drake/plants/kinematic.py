@@ -52,8 +52,13 @@ class ArticulatedVehicle(LeafSystem):
     """Kinematic articulated vehicle (paper eq. 1), input ``u``, outputs ``state`` and ``front_state``
     (with an optional :class:`KinematicDisturbance`)."""
 
-    def __init__(self, *, params: VehicleParams | None = None, initial_state=(0.0, 0.0, 0.0, 0.0),
-                 disturbance: KinematicDisturbance | None = None):
+    def __init__(
+        self,
+        *,
+        params: VehicleParams | None = None,
+        initial_state=(0.0, 0.0, 0.0, 0.0),
+        disturbance: KinematicDisturbance | None = None,
+    ):
         super().__init__()
         self.params = params or VehicleParams()
         self.disturbance = disturbance or KinematicDisturbance()
@@ -127,8 +132,12 @@ class KinematicPlant(Diagram, PlantBase):
     :mod:`wl_drake.plants.interface`, in the order of its tuples.
     """
 
-    def __init__(self, vehicle: VehicleParams, params: LongitudinalParams | None = None,
-                 disturbance: KinematicDisturbance | None = None):
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        params: LongitudinalParams | None = None,
+        disturbance: KinematicDisturbance | None = None,
+    ):
         super().__init__()
         builder = DiagramBuilder()
         self._vehicle = builder.AddNamedSystem("vehicle", ArticulatedVehicle(params=vehicle, disturbance=disturbance))
@@ -163,7 +172,8 @@ class KinematicPlant(Diagram, PlantBase):
         self._longitudinal.set_speed(self.GetMutableSubsystemContext(self._longitudinal, context), v)
 
 
-def make_kinematic_plant(vehicle: VehicleParams, params: LongitudinalParams | None = None,
-                         disturbance: KinematicDisturbance | None = None) -> KinematicPlant:
+def make_kinematic_plant(
+    vehicle: VehicleParams, params: LongitudinalParams | None = None, disturbance: KinematicDisturbance | None = None
+) -> KinematicPlant:
     """The kinematic plant named ``plant`` (see :class:`KinematicPlant`)."""
     return KinematicPlant(vehicle, params, disturbance)

@@ -14,6 +14,7 @@ from typing import Any
 
 from wl_drake.model import VehicleParams
 
+
 @dataclass(frozen=True)
 class PlantRequest:
     """Everything a plant factory may read: the machine, the payload event, the site, the settings."""

@@ -5,15 +5,51 @@ from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
 # costs nothing, and a command loads only what it uses. The registry's names are read at each read.
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "wl_drake.sim.builder": ("CycleSystems", "build_loading_cycle", "initial_state"),
-    "wl_drake.sim.plants": ("build_plant", "make_plant", "plant_label", "plant_names", "plant_options",
-                            "plant_replay", "plant_spec"),
-    "wl_drake.sim.settings": ("MAX_OFFSET_M", "CycleSettings", "WallTimeGuard", "check_settings_for_site"),
-    "wl_drake.sim.simulate": ("ClosedLoop", "RunResult", "WallClockWatch", "advance", "collect_result", "simulate_cycle"),
-}, computed={"PLANTS": ("wl_drake.sim.plants", "plant_names")})
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "wl_drake.sim.builder": ("CycleSystems", "build_loading_cycle", "initial_state"),
+        "wl_drake.sim.plants": (
+            "build_plant",
+            "make_plant",
+            "plant_label",
+            "plant_names",
+            "plant_options",
+            "plant_replay",
+            "plant_spec",
+        ),
+        "wl_drake.sim.settings": ("MAX_OFFSET_M", "CycleSettings", "WallTimeGuard", "check_settings_for_site"),
+        "wl_drake.sim.simulate": (
+            "ClosedLoop",
+            "RunResult",
+            "WallClockWatch",
+            "advance",
+            "collect_result",
+            "simulate_cycle",
+        ),
+    },
+    computed={"PLANTS": ("wl_drake.sim.plants", "plant_names")},
+)
 
-__all__ = ["ClosedLoop", "CycleSettings", "CycleSystems", "MAX_OFFSET_M", "RunResult", "WallClockWatch", "WallTimeGuard", "advance",
-           "check_settings_for_site", "build_loading_cycle", "build_plant",
-           "collect_result", "initial_state", "make_plant", "plant_label", "plant_names", "plant_options", "plant_replay", "plant_spec",
-           "simulate_cycle"]
+__all__ = [
+    "ClosedLoop",
+    "CycleSettings",
+    "CycleSystems",
+    "MAX_OFFSET_M",
+    "RunResult",
+    "WallClockWatch",
+    "WallTimeGuard",
+    "advance",
+    "check_settings_for_site",
+    "build_loading_cycle",
+    "build_plant",
+    "collect_result",
+    "initial_state",
+    "make_plant",
+    "plant_label",
+    "plant_names",
+    "plant_options",
+    "plant_replay",
+    "plant_spec",
+    "simulate_cycle",
+]

@@ -80,9 +80,15 @@ def initial_state(scenario, settings: CycleSettings) -> np.ndarray:
     return x0
 
 
-def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant: str = "kinematic",
-                        settings: CycleSettings | None = None, log_forces: bool = False
-                        ) -> tuple[Diagram, CycleSystems]:
+def build_loading_cycle(
+    scenario,
+    plan: Plan,
+    *,
+    controller: str = "lpv",
+    plant: str = "kinematic",
+    settings: CycleSettings | None = None,
+    log_forces: bool = False,
+) -> tuple[Diagram, CycleSystems]:
     """Build the closed loop; returns the diagram and handles to its subsystems.
 
     ``log_forces``: also log the plant's traction and brake forces (the high-fidelity plant has them).
@@ -98,10 +104,16 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     builder = DiagramBuilder()
     source = builder.AddNamedSystem("trajectory_source", PlanSource(plan, scenario, settings.replan))
     tracker = builder.AddSystem(
-        make_tracker(controller, settings.mpc, scenario.vehicle, plan.Ts,
-                     faults=FaultInjection(settings.inject_solver_failure_rate, settings.seed),
-                     obstacles=scenario.rectangles(), identified_model=spec.identified_model,
-                     options=tracker_options(controller, settings.trackers.get(controller)))
+        make_tracker(
+            controller,
+            settings.mpc,
+            scenario.vehicle,
+            plan.Ts,
+            faults=FaultInjection(settings.inject_solver_failure_rate, settings.seed),
+            obstacles=scenario.rectangles(),
+            identified_model=spec.identified_model,
+            options=tracker_options(controller, settings.trackers.get(controller)),
+        )
     )
     speed = builder.AddNamedSystem("speed_controller", SpeedController(params=settings.speed_controller))
     plant_sys = make_plant(plant, scenario, plan, settings)
@@ -112,7 +124,8 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     dropout = None
     if settings.sensor_dropout_rate > 0.0:
         dropout = builder.AddNamedSystem(
-            "sensor_dropout", SensorDropout(rate=settings.sensor_dropout_rate, period=plan.Ts, seed=settings.seed))
+            "sensor_dropout", SensorDropout(rate=settings.sensor_dropout_rate, period=plan.Ts, seed=settings.seed)
+        )
         c(measured_state, dropout.GetInputPort("state_in"))
         c(measured_speed, dropout.GetInputPort("speed_in"))
         measured_state, measured_speed = dropout.GetOutputPort("state"), dropout.GetOutputPort("speed")
@@ -122,8 +135,9 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     commands = tracker
     supervisor = None
     if settings.supervisor.enabled:
-        supervisor = builder.AddNamedSystem("supervisor", SafetySupervisor(
-            scenario.rectangles(), scenario.vehicle, plan.Ts, settings.supervisor))
+        supervisor = builder.AddNamedSystem(
+            "supervisor", SafetySupervisor(scenario.rectangles(), scenario.vehicle, plan.Ts, settings.supervisor)
+        )
         c(measured_state, supervisor.GetInputPort("state"))
         c(measured_speed, supervisor.GetInputPort("speed"))
         c(tracker.GetOutputPort("u_cmd"), supervisor.GetInputPort("u_cmd"))
@@ -139,8 +153,10 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
     estimator = None
     if settings.estimator.resolved(spec.estimator) == "kf":
         core = tracker.core
-        estimator = builder.AddNamedSystem("estimator", DisturbanceEstimator(
-            core.actuators, scenario.vehicle, plan.Ts, plan.half_end(0), settings.estimator))
+        estimator = builder.AddNamedSystem(
+            "estimator",
+            DisturbanceEstimator(core.actuators, scenario.vehicle, plan.Ts, plan.half_end(0), settings.estimator),
+        )
         c(measured_state, estimator.GetInputPort("state"))
         c(measured_speed, estimator.GetInputPort("speed"))
         c(commands.GetOutputPort("u_cmd"), estimator.GetInputPort("u_cmd"))
@@ -178,7 +194,8 @@ def build_loading_cycle(scenario, plan: Plan, *, controller: str = "lpv", plant:
         supervisor=supervisor,
         estimator=estimator,
         stop_log=log("stop_logger", supervisor.GetOutputPort("stop"), len(STOP_FIELDS), plan.Ts)
-        if supervisor is not None else None,
+        if supervisor is not None
+        else None,
     )
     diagram = builder.Build()
     diagram.set_name("loading_cycle")

@@ -54,24 +54,40 @@ def _site_slope(scenario) -> tuple[float, float]:
     return (0.0, 0.0) if ground is None else ground.gradient()
 
 
-def _request(name: str, vehicle, settings, *, payload_until_s: float, seed: int | None,
-             site_slope: tuple[float, float]) -> PlantRequest:
-    return PlantRequest(vehicle=vehicle, payload_until_s=payload_until_s,
-                        seed=settings.seed if seed is None else seed, site_slope=site_slope, settings=settings,
-                        params=plant_options(name, settings.plants.get(name)))
+def _request(
+    name: str, vehicle, settings, *, payload_until_s: float, seed: int | None, site_slope: tuple[float, float]
+) -> PlantRequest:
+    return PlantRequest(
+        vehicle=vehicle,
+        payload_until_s=payload_until_s,
+        seed=settings.seed if seed is None else seed,
+        site_slope=site_slope,
+        settings=settings,
+        params=plant_options(name, settings.plants.get(name)),
+    )
 
 
-def build_plant(name: str, vehicle, settings, *, payload_until_s: float, seed: int | None = None,
-                site_slope: tuple[float, float] = (0.0, 0.0)):
+def build_plant(
+    name: str,
+    vehicle,
+    settings,
+    *,
+    payload_until_s: float,
+    seed: int | None = None,
+    site_slope: tuple[float, float] = (0.0, 0.0),
+):
     """Plant ``name`` from its spec's factory, named 'plant', checked against the plant contract
     (a plant without one of :class:`~wl_drake.plants.Plant`'s methods is refused, naming them)."""
     spec = plant_spec(name)
-    system = spec.factory(_request(name, vehicle, settings, payload_until_s=payload_until_s, seed=seed,
-                                   site_slope=site_slope))
+    system = spec.factory(
+        _request(name, vehicle, settings, payload_until_s=payload_until_s, seed=seed, site_slope=site_slope)
+    )
     missing = missing_methods(system)
     if missing:
-        raise UserError(f"plant {name!r}: its factory returned a system without {', '.join(missing)} "
-                        "(the plant contract: wl_drake.plants.Plant; PlantBase has the defaults)")
+        raise UserError(
+            f"plant {name!r}: its factory returned a system without {', '.join(missing)} "
+            "(the plant contract: wl_drake.plants.Plant; PlantBase has the defaults)"
+        )
     system.set_name("plant")
     return system
 
@@ -79,8 +95,9 @@ def build_plant(name: str, vehicle, settings, *, payload_until_s: float, seed: i
 def make_plant(plant: str, scenario, plan, settings):
     """The plant of a loading cycle: the payload on board until the end of the plan's first half; the
     site's ground slope (``scenario.ground``) for a plant that reads it."""
-    return build_plant(plant, scenario.vehicle, settings, payload_until_s=plan.half_end(0),
-                       site_slope=_site_slope(scenario))
+    return build_plant(
+        plant, scenario.vehicle, settings, payload_until_s=plan.half_end(0), site_slope=_site_slope(scenario)
+    )
 
 
 def plant_replay(plant: str, scenario, plan, settings):
@@ -92,6 +109,7 @@ def plant_replay(plant: str, scenario, plan, settings):
     spec = plant_spec(plant)
     if spec.replay is None:
         return None
-    request = _request(plant, scenario.vehicle, settings, payload_until_s=plan.half_end(0),
-                       seed=None, site_slope=_site_slope(scenario))
+    request = _request(
+        plant, scenario.vehicle, settings, payload_until_s=plan.half_end(0), seed=None, site_slope=_site_slope(scenario)
+    )
     return lambda meshcat: spec.replay(request, meshcat)

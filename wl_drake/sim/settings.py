@@ -35,6 +35,7 @@ def __getattr__(name: str):
         return plant_names()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
+
 MAX_OFFSET_M = 10.0
 """Largest initial lateral offset from the loading pose (m): beyond it the run starts off the site."""
 
@@ -120,11 +121,16 @@ class CycleSettings:
         checks.in_range(self, "sensor_dropout_rate", 0.0, 1.0)
         # Each plugin's own settings against its dataclass: a typo in a settings file fails here, where
         # the file enters, not when the tracker or the plant is built.
-        for group, names, load in (("trackers", tracker_names, tracker_options), ("plants", plant_names, plant_options)):
+        for group, names, load in (
+            ("trackers", tracker_names, tracker_options),
+            ("plants", plant_names, plant_options),
+        ):
             for name, data in getattr(self, group).items():
                 if name not in names():
                     noun = group[:-1]
-                    raise ValueError(f"{group}.{name}: unknown {noun} {name!r}; installed {group}: {', '.join(names())}")
+                    raise ValueError(
+                        f"{group}.{name}: unknown {noun} {name!r}; installed {group}: {', '.join(names())}"
+                    )
                 try:
                     load(name, data)
                 except ConfigError as e:
@@ -135,8 +141,10 @@ def check_settings_for_site(settings: CycleSettings, vehicle, source: str = "set
     """The checks of ``settings`` that need the site's ``vehicle``, where settings and site first meet:
     both plants' static axle loads positive, empty and loaded (a payload too heavy for the machine, a
     kg/t slip, tips it forward). Raises :class:`~wl_drake.site.ConfigError` naming the field."""
-    for group, check, params in (("highfidelity", check_against_vehicle, settings.highfidelity),
-                                 ("multibody", check_multibody_against_vehicle, settings.multibody)):
+    for group, check, params in (
+        ("highfidelity", check_against_vehicle, settings.highfidelity),
+        ("multibody", check_multibody_against_vehicle, settings.multibody),
+    ):
         try:
             check(params, vehicle)
         except ValueError as e:

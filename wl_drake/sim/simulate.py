@@ -67,8 +67,16 @@ class RunResult:
         return bool(self.safe_stop_reason)
 
 
-def simulate_cycle(diagram: Diagram, systems: CycleSystems, scenario, plan: Plan, settings: CycleSettings | None = None,
-                   *, t_final: float | None = None, progress=None) -> RunResult:
+def simulate_cycle(
+    diagram: Diagram,
+    systems: CycleSystems,
+    scenario,
+    plan: Plan,
+    settings: CycleSettings | None = None,
+    *,
+    t_final: float | None = None,
+    progress=None,
+) -> RunResult:
     """Run the cycle from the offset loading pose, at rest; returns the logs."""
     settings = settings or CycleSettings()
     t_final = plan.end_time if t_final is None else t_final
@@ -133,15 +141,23 @@ class WallClockWatch:
         wall = time.perf_counter() - self.wall0
         if wall <= self.guard.budget_s(simulated):
             return None
-        self.tripped = (f"it fell behind the wall clock: {wall:.3g} s of wall time for {simulated:.3g} s simulated, "
-                        f"over the budget of {self.guard.floor_s:g} s + {self.guard.factor:g} x simulated time "
-                        f"(settings wall_time_guard; a setting that makes the integrator crawl, such as a stiff "
-                        f"gain or a tiny time constant?)")
+        self.tripped = (
+            f"it fell behind the wall clock: {wall:.3g} s of wall time for {simulated:.3g} s simulated, "
+            f"over the budget of {self.guard.floor_s:g} s + {self.guard.factor:g} x simulated time "
+            f"(settings wall_time_guard; a setting that makes the integrator crawl, such as a stiff "
+            f"gain or a tiny time constant?)"
+        )
         return EventStatus.Failed(None, "wall-time budget exceeded")
 
 
-def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: float | None = None, *,
-            watch: WallClockWatch | None = None) -> None:
+def advance(
+    simulator: Simulator,
+    systems: CycleSystems,
+    t: float,
+    t_final: float | None = None,
+    *,
+    watch: WallClockWatch | None = None,
+) -> None:
     """``AdvanceTo(t)``; an integrator failure, or the ``watch``'s wall-time guard, becomes a
     :class:`SimulationError` saying where (``t_final``: the end of the run, for the message)."""
     plant = systems.plant
@@ -151,8 +167,10 @@ def advance(simulator: Simulator, systems: CycleSystems, t: float, t_final: floa
     except RuntimeError as e:
         raise_if_interrupted()  # an interrupt that a Python callback's wrapper turned into a RuntimeError
         if watch is not None and watch.tripped:
-            raise SimulationError(f"the simulation was ended at t = {simulator.get_context().get_time():.2f} s of "
-                                  f"{t if t_final is None else t_final:.1f} s: {watch.tripped}") from None
+            raise SimulationError(
+                f"the simulation was ended at t = {simulator.get_context().get_time():.2f} s of "
+                f"{t if t_final is None else t_final:.1f} s: {watch.tripped}"
+            ) from None
         # Drake's integrator gives up when the plant's state runs away; say where, and how
         # the tracker was doing, instead of a traceback from inside the Simulator.
         recs = step_records(systems.step_log.FindLog(simulator.get_context()))
@@ -178,7 +196,11 @@ def collect_result(systems: CycleSystems, ctx, *, sim_time_s: float, wall_time_s
     _, xr = data(systems.reference_log)
     recs = step_records(systems.step_log.FindLog(ctx))
     return RunResult(
-        t=t_log, x=x, speed=v[:, 0], u_cmd=u, x_ref=xr,
+        t=t_log,
+        x=x,
+        speed=v[:, 0],
+        u_cmd=u,
+        x_ref=xr,
         step_times=systems.tracker.step_wall_times([r.t for r in recs]),
         step_success=np.array([r.success for r in recs], dtype=bool),
         step_status=[r.status for r in recs],
@@ -187,8 +209,11 @@ def collect_result(systems: CycleSystems, ctx, *, sim_time_s: float, wall_time_s
         step_u=np.array([r.u for r in recs]).reshape(-1, 2),
         wall_time_s=wall_time_s,
         sim_time_s=sim_time_s,
-        sensor_dropouts=(systems.sensor_dropout.dropouts(systems.sensor_dropout.GetMyContextFromRoot(ctx))
-                         if systems.sensor_dropout is not None else 0),
+        sensor_dropouts=(
+            systems.sensor_dropout.dropouts(systems.sensor_dropout.GetMyContextFromRoot(ctx))
+            if systems.sensor_dropout is not None
+            else 0
+        ),
         **_stop_fields(systems, ctx),
     )
 
@@ -206,12 +231,19 @@ def _stop_fields(systems: CycleSystems, ctx) -> dict:
     for row in log:
         if row[0] > 0.5 and row[1] not in seen:
             seen.add(row[1])
-            stops.append(SafeStop(float(row[1]), tuple(float(a) for a in row[2:6]), float(row[6]), STOP_REASONS[int(row[7])]))
+            stops.append(
+                SafeStop(float(row[1]), tuple(float(a) for a in row[2:6]), float(row[6]), STOP_REASONS[int(row[7])])
+            )
     stop = systems.supervisor.safe_stop(systems.supervisor.GetMyContextFromRoot(ctx))
     if stop is not None and stop.t not in seen:
         stops.append(stop)
     fields["safe_stops"] = stops
     if stop is None:
         return fields
-    return {**fields, "safe_stop_t": stop.t, "safe_stop_pose": np.array(stop.pose),
-            "safe_stop_clearance_m": stop.predicted_clearance_m, "safe_stop_reason": stop.reason}
+    return {
+        **fields,
+        "safe_stop_t": stop.t,
+        "safe_stop_pose": np.array(stop.pose),
+        "safe_stop_clearance_m": stop.predicted_clearance_m,
+        "safe_stop_reason": stop.reason,
+    }

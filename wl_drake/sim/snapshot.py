@@ -59,19 +59,26 @@ def take_snapshot(context) -> ContextSnapshot:
         continuous=context.get_continuous_state_vector().CopyToVector(),
         discrete=[context.get_discrete_state(i).CopyToVector() for i in range(context.num_discrete_state_groups())],
         abstract=[_abstract_value(context, i) for i in range(context.num_abstract_states())],
-        numeric_parameters=[context.get_numeric_parameter(i).CopyToVector()
-                            for i in range(context.num_numeric_parameter_groups())],
+        numeric_parameters=[
+            context.get_numeric_parameter(i).CopyToVector() for i in range(context.num_numeric_parameter_groups())
+        ],
     )
 
 
 def restore_snapshot(context, snap: ContextSnapshot) -> None:
     """Write ``snap`` into a context of a diagram built the same way; ``ValueError`` when the shapes differ."""
-    shape = (context.num_continuous_states(), context.num_discrete_state_groups(), context.num_abstract_states(),
-             context.num_numeric_parameter_groups())
+    shape = (
+        context.num_continuous_states(),
+        context.num_discrete_state_groups(),
+        context.num_abstract_states(),
+        context.num_numeric_parameter_groups(),
+    )
     saved = (len(snap.continuous), len(snap.discrete), len(snap.abstract), len(snap.numeric_parameters))
     if shape != saved:
-        raise ValueError(f"the saved state has (continuous, discrete groups, abstract, parameter groups) = {saved}, "
-                         f"this diagram {shape}: it was saved from a different build (controller, plant, settings)")
+        raise ValueError(
+            f"the saved state has (continuous, discrete groups, abstract, parameter groups) = {saved}, "
+            f"this diagram {shape}: it was saved from a different build (controller, plant, settings)"
+        )
     context.SetTime(snap.time)
     context.SetContinuousState(snap.continuous)
     for i, v in enumerate(snap.discrete):

@@ -73,9 +73,7 @@ class _StrictLoader(yaml.SafeLoader):
 
 
 _StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789")
 )
 
 
@@ -93,8 +91,9 @@ def _check_duplicate_keys(node: yaml.Node, path: str, source: str) -> None:
             key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
             child = child_path(path, key)
             if key is not None and key in seen:
-                raise ConfigError(source, child,
-                                  f"duplicate key (line {seen[key] + 1} and line {key_node.start_mark.line + 1})")
+                raise ConfigError(
+                    source, child, f"duplicate key (line {seen[key] + 1} and line {key_node.start_mark.line + 1})"
+                )
             if key is not None:
                 seen[key] = key_node.start_mark.line
             _check_duplicate_keys(value_node, child, source)
@@ -281,8 +280,9 @@ class _Checker:
             self.value(hints[key], item, child_path(path, key), f.metadata.get("length"), f.metadata.get("item", ""))
 
 
-def check_document(cls, data, *, source: str = "<dict>", max_magnitude: float | None = None,
-                   units: str = SITE_UNITS) -> None:
+def check_document(
+    cls, data, *, source: str = "<dict>", max_magnitude: float | None = None, units: str = SITE_UNITS
+) -> None:
     """Check plain ``data`` against dataclass ``cls``'s type tree; raise :class:`ConfigError`.
 
     ``max_magnitude``: the largest |number| (None: any finite one); ``units``: what the message
@@ -323,8 +323,9 @@ def validate_tree(obj, path: str = "", *, source: str = "<dict>") -> None:
         raise ConfigError(source, ".".join(p for p in (path, rel) if p).replace(".[", "["), problem) from None
 
 
-def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitude: float | None = None,
-               units: str = SITE_UNITS):
+def load_typed(
+    cls, data, *, source: str = "<dict>", defaults=None, max_magnitude: float | None = None, units: str = SITE_UNITS
+):
     """A validated ``cls`` from plain ``data`` (fields it leaves out keep ``defaults``' values)."""
     check_document(cls, data, source=source, max_magnitude=max_magnitude, units=units)
     # Top-level fields marked ``metadata={"free": True}`` (a ``dict`` of plain data, such as the plugins'
@@ -335,7 +336,9 @@ def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitud
     # The checked document holds only finite numbers, so JSON text (valid YAML) carries it
     # to yaml_load_typed exactly.
     try:
-        obj = yaml_load_typed(schema=cls, data=strict_json.dumps(typed), defaults=defaults, allow_schema_with_no_yaml=True)
+        obj = yaml_load_typed(
+            schema=cls, data=strict_json.dumps(typed), defaults=defaults, allow_schema_with_no_yaml=True
+        )
     except (RuntimeError, ValueError, TypeError) as e:  # pragma: no cover - the check comes first
         raise ConfigError(source, "", f"cannot build {cls.__name__} ({e})") from None
     for name in free & set(data if isinstance(data, dict) else ()):
@@ -344,8 +347,16 @@ def load_typed(cls, data, *, source: str = "<dict>", defaults=None, max_magnitud
     return obj
 
 
-def load_file(cls, path: str | os.PathLike, *, defaults=None, max_magnitude: float | None = None,
-              what: str = "file", empty=None, units: str = SITE_UNITS):
+def load_file(
+    cls,
+    path: str | os.PathLike,
+    *,
+    defaults=None,
+    max_magnitude: float | None = None,
+    what: str = "file",
+    empty=None,
+    units: str = SITE_UNITS,
+):
     """:func:`load_typed` of the YAML/JSON file ``path``; ``empty``: the data of an empty file."""
     source = str(path)
     data = parse_document(read_text(path, what), source, empty=empty)

@@ -36,13 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wl_drake import strict_json
-from wl_drake.model import (
-    Rectangle,
-    VehicleParams,
-    axle_points,
-    checks,
-    signed_distance,
-)
+from wl_drake.model import Rectangle, VehicleParams, axle_points, checks, signed_distance
 from wl_drake.site.loader import ConfigError, load_file, load_typed
 
 # No ``from __future__ import annotations`` here: yaml_load_typed reads the field types
@@ -197,8 +191,10 @@ class Scenario:
         first_index: dict[str, int] = {}
         for i, obstacle in enumerate(self.obstacles):
             if obstacle.name in first_index:
-                raise ValueError(f"obstacles[{i}].name: duplicate obstacle name {obstacle.name!r} "
-                                 f"(also obstacles[{first_index[obstacle.name]}])")
+                raise ValueError(
+                    f"obstacles[{i}].name: duplicate obstacle name {obstacle.name!r} "
+                    f"(also obstacles[{first_index[obstacle.name]}])"
+                )
             first_index[obstacle.name] = i
         checks.positive(self, "safety_distance")
         if self.truck_placement.given() and "truck" not in first_index:
@@ -211,8 +207,10 @@ class Scenario:
         for pose_name in ("loading_pose", "unloading_pose"):
             pose = np.asarray(getattr(self, pose_name), dtype=float)
             if abs(pose[3]) > p.gamma_max:
-                raise ValueError(f"{pose_name}[3]: |gamma| = {abs(pose[3]):.4g} rad exceeds "
-                                 f"vehicle.gamma_max = {p.gamma_max:.4g} rad")
+                raise ValueError(
+                    f"{pose_name}[3]: |gamma| = {abs(pose[3]):.4g} rad exceeds "
+                    f"vehicle.gamma_max = {p.gamma_max:.4g} rad"
+                )
             for point_name, point in zip(("rear axle", "joint", "front axle"), axle_points(pose, p)):
                 for obstacle, rect in zip(self.obstacles, rects):
                     d = float(signed_distance(point, rect))
@@ -221,7 +219,8 @@ class Scenario:
                         raise ValueError(
                             f"{pose_name}: {point_name} at ({point[0]:.3f}, {point[1]:.3f}) is {where} obstacle "
                             f"'{obstacle.name}' (signed distance {d:.3f} m < safety_distance "
-                            f"{self.safety_distance:.3f} m)")
+                            f"{self.safety_distance:.3f} m)"
+                        )
 
     def rectangles(self) -> list[Rectangle]:
         """The obstacles as rectangles, in file order."""
@@ -279,11 +278,7 @@ def default_scenario_path() -> pathlib.Path:
 
 def shipped_scenarios() -> dict[str, pathlib.Path]:
     """Name (file stem) -> path of every scenario file shipped in ``wl_drake/scenarios``."""
-    return {
-        p.stem: p
-        for p in sorted(SCENARIO_DIR.iterdir())
-        if p.is_file() and p.suffix in _SCENARIO_SUFFIXES
-    }
+    return {p.stem: p for p in sorted(SCENARIO_DIR.iterdir()) if p.is_file() and p.suffix in _SCENARIO_SUFFIXES}
 
 
 # ---------------------------------------------------------------------------
@@ -364,11 +359,15 @@ def describe_scenario(scenario: Scenario) -> str:
     g = scenario.ground
     if not g.is_flat():
         steepest = math.hypot(g.slope_x, g.slope_y)
-        lines.append(f"ground:          slope_x {100 * g.slope_x:g} %, slope_y {100 * g.slope_y:g} % "
-                     f"(steepest {100 * steepest:.3g} %, {math.degrees(math.atan(steepest)):.2f} deg)")
+        lines.append(
+            f"ground:          slope_x {100 * g.slope_x:g} %, slope_y {100 * g.slope_y:g} % "
+            f"(steepest {100 * steepest:.3g} %, {math.degrees(math.atan(steepest)):.2f} deg)"
+        )
     tp = scenario.truck_placement
     if tp.given():
         x0, x1, y0, y1 = tp.region
-        lines.append(f"truck placement: centre in x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m, yaw +-{tp.yaw_range:g} rad "
-                     f"(wl-drake operate)")
+        lines.append(
+            f"truck placement: centre in x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m, yaw +-{tp.yaw_range:g} rad "
+            f"(wl-drake operate)"
+        )
     return "\n".join(lines)

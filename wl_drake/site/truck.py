@@ -56,15 +56,16 @@ def place_truck(scenario: Scenario, pose: TruckPose) -> Scenario:
     x, y, theta, gamma = (float(a) for a in scenario.unloading_pose)
     rx, ry = x - old.x, y - old.y
     unloading = [pose.x + c * rx - s * ry, pose.y + s * rx + c * ry, theta + d, gamma]
-    obstacles = [dataclasses.replace(o, center=[pose.x, pose.y], yaw=pose.yaw) if o.name == TRUCK else o
-                 for o in scenario.obstacles]
+    obstacles = [
+        dataclasses.replace(o, center=[pose.x, pose.y], yaw=pose.yaw) if o.name == TRUCK else o
+        for o in scenario.obstacles
+    ]
     placed = dataclasses.replace(scenario, obstacles=obstacles, unloading_pose=unloading)
     placed.validate()
     return placed
 
 
-def draw_truck_poses(scenario: Scenario, n: int, seed: int, placement: TruckPlacement | None = None
-                     ) -> list[TruckPose]:
+def draw_truck_poses(scenario: Scenario, n: int, seed: int, placement: TruckPlacement | None = None) -> list[TruckPose]:
     """``n`` seeded truck poses: the centre uniform in ``placement.region``, the yaw uniform within
     +-``placement.yaw_range`` of the site's truck yaw. ``placement`` defaults to the site file's
     ``truck_placement`` section; ``ValueError`` when neither gives a region. Pose i does not depend
@@ -72,15 +73,23 @@ def draw_truck_poses(scenario: Scenario, n: int, seed: int, placement: TruckPlac
     placement = placement or scenario.truck_placement
     placement.validate()
     if not placement.given():
-        raise ValueError(f"site '{scenario.name}' has no truck_placement region: give one in the site file "
-                         f"or on the command line (--truck-region X0 X1 Y0 Y1)")
+        raise ValueError(
+            f"site '{scenario.name}' has no truck_placement region: give one in the site file "
+            f"or on the command line (--truck-region X0 X1 Y0 Y1)"
+        )
     if n < 0:
         raise ValueError(f"n: must be >= 0, got {n}")
     base = site_truck_pose(scenario)
     x0, x1, y0, y1 = (float(a) for a in placement.region)
     u = np.random.default_rng([seed, 14]).random((n, 3))
-    return [TruckPose(float(x0 + (x1 - x0) * a), float(y0 + (y1 - y0) * b),
-                      float(base.yaw + placement.yaw_range * (2.0 * c - 1.0))) for a, b, c in u]
+    return [
+        TruckPose(
+            float(x0 + (x1 - x0) * a),
+            float(y0 + (y1 - y0) * b),
+            float(base.yaw + placement.yaw_range * (2.0 * c - 1.0)),
+        )
+        for a, b, c in u
+    ]
 
 
 def _required(default):

@@ -221,8 +221,11 @@ def read_manifest(folder) -> dict | None:
 
 def _plain_names(names) -> list[str]:
     """The entries that name a file directly in the folder (never a path, never hidden)."""
-    return [n for n in names if isinstance(n, str) and n and n == Path(n).name and not n.startswith(".")
-            and n != MANIFEST_NAME]
+    return [
+        n
+        for n in names
+        if isinstance(n, str) and n and n == Path(n).name and not n.startswith(".") and n != MANIFEST_NAME
+    ]
 
 
 class OutputDir:
@@ -239,8 +242,16 @@ class OutputDir:
             continues), or None.
     """
 
-    def __init__(self, path, *, option: str = "--out", command_line=None, scenario=None, add: bool = False,
-                 kind: str | None = None):
+    def __init__(
+        self,
+        path,
+        *,
+        option: str = "--out",
+        command_line=None,
+        scenario=None,
+        add: bool = False,
+        kind: str | None = None,
+    ):
         self.path = check_folder_target(path, option)
         self.option = option
         self.command_line = list(command_line) if command_line is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]
@@ -274,7 +285,7 @@ class OutputDir:
             self._write_manifest(complete=False, files=self._live)
         return self.path / name
 
-    def __enter__(self) -> "OutputDir":
+    def __enter__(self) -> OutputDir:
         self._started = _utc_now()
         self._previous = read_manifest(self.path)
         self._created = _make_folders(self.path, self.option)
@@ -299,8 +310,9 @@ class OutputDir:
                 self._commit()
             except OSError as e:  # e.g. a folder where a file of the set goes; the manifest says incomplete
                 self._discard()
-                raise UserError(f"{self.option} {self.path}: cannot move the outputs into place "
-                                f"({e.strerror or e}: {e.filename})") from None
+                raise UserError(
+                    f"{self.option} {self.path}: cannot move the outputs into place ({e.strerror or e}: {e.filename})"
+                ) from None
         return False
 
     def _previous_files(self) -> list[str]:

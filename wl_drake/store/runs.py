@@ -55,18 +55,35 @@ def write_log_csv(result: RunResult, path: Path) -> None:
 
 def save_result(result: RunResult, path: Path) -> None:
     """All arrays of a run (for `wl-drake plot`)."""
-    np.savez_compressed(path, **{k: (np.asarray(v) if not isinstance(v, list) else np.array(v, dtype=str))
-                                 for k, v in asdict(result).items()})
+    np.savez_compressed(
+        path,
+        **{
+            k: (np.asarray(v) if not isinstance(v, list) else np.array(v, dtype=str)) for k, v in asdict(result).items()
+        },
+    )
 
 
-_RESULT_SHAPES = {"t": ("K",), "x": ("K", 4), "speed": ("K",), "u_cmd": ("K", 2), "x_ref": ("K", 4),
-                  "step_times": ("S",), "step_success": ("S",), "step_status": ("S",), "step_injected": ("S",),
-                  "step_t": ("S",), "step_u": ("S", 2), "wall_time_s": (), "sim_time_s": ()}
+_RESULT_SHAPES = {
+    "t": ("K",),
+    "x": ("K", 4),
+    "speed": ("K",),
+    "u_cmd": ("K", 2),
+    "x_ref": ("K", 4),
+    "step_times": ("S",),
+    "step_success": ("S",),
+    "step_status": ("S",),
+    "step_injected": ("S",),
+    "step_t": ("S",),
+    "step_u": ("S", 2),
+    "wall_time_s": (),
+    "sim_time_s": (),
+}
 """The arrays of result.npz and their shapes: K logged samples, S tracker steps."""
 
 
 def _checked_arrays(path: Path, arrays: dict) -> dict:
     """``arrays`` after checking names, kinds and shapes against :data:`_RESULT_SHAPES`."""
+
     def bad(why):
         return UserError(f"{path}: not a result.npz of `wl-drake run` ({why})")
 
@@ -129,13 +146,16 @@ def _read_metrics(path: Path) -> dict:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as e:
-        raise UserError(f"{path}: not a metrics.json of `wl-drake run` "
-                        f"(invalid JSON: {e.msg}, line {e.lineno})") from None
+        raise UserError(
+            f"{path}: not a metrics.json of `wl-drake run` (invalid JSON: {e.msg}, line {e.lineno})"
+        ) from None
     if not isinstance(doc, dict):
         raise UserError(f"{path}: not a metrics.json of `wl-drake run` (a JSON {type(doc).__name__}, not an object)")
     if doc.get("controller") not in tracker_names():
-        raise UserError(f"{path}: controller: not an installed tracker: {doc.get('controller')!r}; "
-                        f"installed trackers: {', '.join(tracker_names())}")
+        raise UserError(
+            f"{path}: controller: not an installed tracker: {doc.get('controller')!r}; "
+            f"installed trackers: {', '.join(tracker_names())}"
+        )
     if not isinstance(doc.get("scenario"), str):
         raise UserError(f"{path}: scenario: expected the name of the run's site, got {doc.get('scenario')!r}")
     return doc
@@ -159,10 +179,14 @@ def check_run_site(run: SavedRun, scenario) -> None:
     as ``run --plan`` refuses a plan of another site), then re-verify the plan against it."""
     planned, here = run.plan.scenario_sha256, scenario.sha256()
     if planned != here:
-        raise UserError(f"{run.folder}: the run was made on site '{run.plan.scenario}' (sha256 {planned[:12]}...), "
-                        f"not on '{scenario.name}' (sha256 {here[:12]}...); pass the run's site with --scenario")
+        raise UserError(
+            f"{run.folder}: the run was made on site '{run.plan.scenario}' (sha256 {planned[:12]}...), "
+            f"not on '{scenario.name}' (sha256 {here[:12]}...); pass the run's site with --scenario"
+        )
     recorded = (run.metrics.get("manifest") or {}).get("scenario_sha256", planned)
     if recorded != planned:
-        raise UserError(f"{run.folder}: metrics.json (site sha256 {str(recorded)[:12]}...) and plan.json "
-                        f"(sha256 {planned[:12]}...) are of different runs")
+        raise UserError(
+            f"{run.folder}: metrics.json (site sha256 {str(recorded)[:12]}...) and plan.json "
+            f"(sha256 {planned[:12]}...) are of different runs"
+        )
     load_plan(run.folder / "plan.json", scenario)

@@ -25,22 +25,65 @@ SHIFT_KIND = "shift"
 """The manifest's ``kind`` of a shift's folder."""
 
 COLUMNS = (
-    "cycle", "status", "t_start_s", "cycle_time_s", "N0", "N1",
-    "truck_x", "truck_y", "truck_yaw", "start_x", "start_y", "start_theta", "start_gamma",
-    "mean_error_m", "mean_error_half0_m", "mean_error_half1_m", "max_error_m",
-    "speed_command_variation_ratio", "speed_sign_changes", "direction_changes", "articulation_rate_limit_share",
-    "rms_jerk_m_s3", "min_clearance_m", "min_footprint_clearance_m", "collisions", "safe_stops", "replans",
-    "replan_failures", "solver_failures", "payload_t", "traction_work_kj", "braking_work_kj",
-    "unloading_position_error_m", "skip_reason", "confirmed_unreachable", "planning_attempts",
-    "planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb",
+    "cycle",
+    "status",
+    "t_start_s",
+    "cycle_time_s",
+    "N0",
+    "N1",
+    "truck_x",
+    "truck_y",
+    "truck_yaw",
+    "start_x",
+    "start_y",
+    "start_theta",
+    "start_gamma",
+    "mean_error_m",
+    "mean_error_half0_m",
+    "mean_error_half1_m",
+    "max_error_m",
+    "speed_command_variation_ratio",
+    "speed_sign_changes",
+    "direction_changes",
+    "articulation_rate_limit_share",
+    "rms_jerk_m_s3",
+    "min_clearance_m",
+    "min_footprint_clearance_m",
+    "collisions",
+    "safe_stops",
+    "replans",
+    "replan_failures",
+    "solver_failures",
+    "payload_t",
+    "traction_work_kj",
+    "braking_work_kj",
+    "unloading_position_error_m",
+    "skip_reason",
+    "confirmed_unreachable",
+    "planning_attempts",
+    "planning_wall_s",
+    "tracking_wall_s",
+    "replan_wall_s",
+    "rss_mb",
 )
 """Columns of ``cycles.csv`` in order."""
 WALL_COLUMNS = ("planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb")
 """The columns that depend on the machine the shift ran on, not on the shift (a resumed shift's differ)."""
 _STR = {"status", "skip_reason"}
 _BOOL = {"confirmed_unreachable"}
-_INT = {"cycle", "N0", "N1", "speed_sign_changes", "direction_changes", "collisions", "safe_stops", "replans",
-        "replan_failures", "solver_failures", "planning_attempts"}
+_INT = {
+    "cycle",
+    "N0",
+    "N1",
+    "speed_sign_changes",
+    "direction_changes",
+    "collisions",
+    "safe_stops",
+    "replans",
+    "replan_failures",
+    "solver_failures",
+    "planning_attempts",
+}
 
 SCHEMA = CsvSchema("cycles.csv", COLUMNS, strings=frozenset(_STR), bools=frozenset(_BOOL), ints=frozenset(_INT))
 """``cycles.csv``'s types: floats round-trip exactly, so a resumed shift's rows compare exactly."""
@@ -65,11 +108,14 @@ def check_shift_folder(out: Path, resume: bool) -> None:
     if resume and not (out / STATE_NAME).is_file():
         raise UserError(f"--resume: {out} holds no shift to resume (no {STATE_NAME})")
     if resume and manifest is not None and not is_shift:
-        raise UserError(f"--resume: {out} holds no shift to resume (its manifest.json is of another command's "
-                        f"files: {' '.join(manifest.get('command_line', [])[:2]) or 'unknown'})")
+        raise UserError(
+            f"--resume: {out} holds no shift to resume (its manifest.json is of another command's "
+            f"files: {' '.join(manifest.get('command_line', [])[:2]) or 'unknown'})"
+        )
     if not resume and (is_shift or (out / CYCLES_NAME).exists()):
-        raise UserError(f"--out {out} already holds a shift ({CYCLES_NAME}): pass --resume to continue it, "
-                        f"or choose another folder")
+        raise UserError(
+            f"--out {out} already holds a shift ({CYCLES_NAME}): pass --resume to continue it, or choose another folder"
+        )
 
 
 def append_path(path: Path, k: int, result) -> None:

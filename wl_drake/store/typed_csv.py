@@ -109,7 +109,7 @@ class TableWriter:
     def __init__(self, schema: CsvSchema, path: Path):
         self.schema, self.path = schema, path
         new = not path.exists() or path.stat().st_size == 0
-        self._file = open(path, "a", newline="", encoding="utf-8")
+        self._file = open(path, "a", newline="", encoding="utf-8")  # noqa: SIM115 (closed by __exit__/close)
         self._writer = csv.writer(self._file)
         if new:
             self._writer.writerow(schema.columns)

@@ -61,9 +61,17 @@ def _frames(t: np.ndarray, x: np.ndarray, frames_per_second: float) -> np.ndarra
     return ok[np.concatenate([[True], np.diff(frame) > 0])] if len(ok) else ok
 
 
-def record_body_replay(meshcat: Meshcat, scenario, plan, result, make_replay: ReplayFactory, *,
-                       controller: str = "lpv", realtime_rate: float | None = None,
-                       frames_per_second: float = RECORDING_FPS) -> BodyReplay:
+def record_body_replay(
+    meshcat: Meshcat,
+    scenario,
+    plan,
+    result,
+    make_replay: ReplayFactory,
+    *,
+    controller: str = "lpv",
+    realtime_rate: float | None = None,
+    frames_per_second: float = RECORDING_FPS,
+) -> BodyReplay:
     """Replay ``result`` (a run's logs: ``t``, ``x``) on the geometry ``make_replay(meshcat)`` poses,
     as one recorded animation beside the site, and publish it.
 
@@ -83,8 +91,9 @@ def record_body_replay(meshcat: Meshcat, scenario, plan, result, make_replay: Re
     replay.publish()  # the first publish sends the geometry
     for path in replay.replaced_paths:
         meshcat.Delete(path)
-    meshcat.SetTriangleMesh(replay.trace_path, *ribbon_mesh(x[keep, :2], TRACE_WIDTH, 0.1),
-                            rgba(controller_color(controller)))
+    meshcat.SetTriangleMesh(
+        replay.trace_path, *ribbon_mesh(x[keep, :2], TRACE_WIDTH, 0.1), rgba(controller_color(controller))
+    )
     meshcat.DeleteRecording()
     meshcat.StartRecording(frames_per_second, set_visualizations_while_recording=realtime_rate is not None)
     for path, visible, when in replay.visibility(float(t[keep[0]]), float(t[keep[-1]])):
@@ -106,8 +115,9 @@ def record_body_replay(meshcat: Meshcat, scenario, plan, result, make_replay: Re
     return replay
 
 
-def record_body_html(scenario, plan, result, path, make_replay: ReplayFactory, *, controller: str = "lpv",
-                     meshcat: Meshcat | None = None) -> Path:
+def record_body_html(
+    scenario, plan, result, path, make_replay: ReplayFactory, *, controller: str = "lpv", meshcat: Meshcat | None = None
+) -> Path:
     """:func:`record_body_replay` into a fresh Meshcat and ``meshcat.StaticHtml()`` written to ``path``.
 
     The file holds the scene, the animation and Meshcat's JavaScript, so it plays offline. Raises
@@ -117,17 +127,28 @@ def record_body_html(scenario, plan, result, path, make_replay: ReplayFactory, *
     record_body_replay(meshcat, scenario, plan, result, make_replay, controller=controller)
     page = meshcat.StaticHtml()
     if external_references(page):
-        raise ValueError(f"Meshcat's StaticHtml references the network ({external_references(page)[0]}...); "
-                         "it would not play offline")
+        raise ValueError(
+            f"Meshcat's StaticHtml references the network ({external_references(page)[0]}...); "
+            "it would not play offline"
+        )
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(page, encoding="utf-8")
     return target
 
 
-def serve_body_replay(scenario, plan, result, make_replay: ReplayFactory, *, controller: str = "lpv",
-                      meshcat: Meshcat | None = None, realtime_rate: float = 1.0,
-                      interactive: bool | None = None, say=None) -> Meshcat:
+def serve_body_replay(
+    scenario,
+    plan,
+    result,
+    make_replay: ReplayFactory,
+    *,
+    controller: str = "lpv",
+    meshcat: Meshcat | None = None,
+    realtime_rate: float = 1.0,
+    interactive: bool | None = None,
+    say=None,
+) -> Meshcat:
     """Replay the run live on the plant's geometry in a Meshcat server (``--meshcat``), as
     :func:`wl_drake.viz.serve_replay` does for the kinematic drawing: prints the URL, waits for Enter
     before playing and before returning when ``interactive`` (default: stdin is a TTY)."""
@@ -137,8 +158,7 @@ def serve_body_replay(scenario, plan, result, make_replay: ReplayFactory, *, con
     tell(f"Meshcat: open {meshcat.web_url()} in a browser (the plant's own geometry)")
     if wait:
         input("press Enter to play the cycle ... ")
-    record_body_replay(meshcat, scenario, plan, result, make_replay, controller=controller,
-                       realtime_rate=realtime_rate)
+    record_body_replay(meshcat, scenario, plan, result, make_replay, controller=controller, realtime_rate=realtime_rate)
     tell("replay finished; the Animations panel of the page replays it")
     if wait:
         input("press Enter to stop the Meshcat server ... ")
@@ -162,8 +182,8 @@ def scene_paths(html: str) -> set[str]:
             elif data[s - 2] == 0xD9:
                 n = head
             elif data[s - 3] == 0xDA:
-                n = int.from_bytes(data[s - 2:s], "big")
+                n = int.from_bytes(data[s - 2 : s], "big")
             else:
                 continue
-            paths.add(data[s:s + n].decode("utf-8", "replace"))
+            paths.add(data[s : s + n].decode("utf-8", "replace"))
     return paths

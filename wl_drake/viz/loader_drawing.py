@@ -53,12 +53,13 @@ class LoaderShape:
     """Height of the top of both hulls."""
 
     @staticmethod
-    def of(p: VehicleParams) -> "LoaderShape":
+    def of(p: VehicleParams) -> LoaderShape:
         # A 20 t loader has ~1.5 m tyres; shrink them for short machines so that the
         # wheels stay inside their body's length.
         r = float(min(0.75, 0.45 * min(p.L_r, p.L_f), 0.9 * p.rear_overhang + 0.3))
-        return LoaderShape(params=p, wheel_radius=r, wheel_width=min(0.55, 0.2 * p.width), hull_bottom=0.45,
-                           hull_top=2.0)
+        return LoaderShape(
+            params=p, wheel_radius=r, wheel_width=min(0.55, 0.2 * p.width), hull_bottom=0.45, hull_top=2.0
+        )
 
     @property
     def hull_width(self) -> float:
@@ -84,8 +85,9 @@ def _box(length: float, width: float, x0: float, z0: float, z1: float) -> tuple[
 class LoaderDrawing:
     """One loader in a Meshcat scene under ``/drake/<prefix>``: created once, posed often."""
 
-    def __init__(self, meshcat: Meshcat, p: VehicleParams, *, prefix: str = "loader", color=LOADER_COLOR,
-                 alpha: float = 1.0):
+    def __init__(
+        self, meshcat: Meshcat, p: VehicleParams, *, prefix: str = "loader", color=LOADER_COLOR, alpha: float = 1.0
+    ):
         self.meshcat, self.params, self.prefix = meshcat, p, prefix
         self.root = f"/drake/{prefix}"
         self.rear_path, self.front_path = f"{self.root}/rear_body", f"{self.root}/front_body"
@@ -104,8 +106,12 @@ class LoaderDrawing:
         cab_len = min(1.4, 0.8 * p.L_r)
         shape, X = _box(cab_len, 0.8 * s.hull_width, p.L_r - 0.15 - cab_len, hull_top, hull_top + 1.2)
         self._object(f"{self.rear_path}/cab", shape, glass, X)
-        self._object(f"{self.rear_path}/joint", Cylinder(0.3, hull_top - 0.2), steel,
-                     RigidTransform([p.L_r, 0.0, 0.5 * hull_top + 0.1]))
+        self._object(
+            f"{self.rear_path}/joint",
+            Cylinder(0.3, hull_top - 0.2),
+            steel,
+            RigidTransform([p.L_r, 0.0, 0.5 * hull_top + 0.1]),
+        )
         front_len = p.L_f + p.front_overhang
         shape, X = _box(front_len, s.hull_width, 0.0, s.hull_bottom, hull_top - 0.4)
         self._object(f"{self.front_path}/hull", shape, paint, X)
@@ -117,8 +123,9 @@ class LoaderDrawing:
         y_wheel = 0.5 * (p.width - s.wheel_width)
         for body, x_axle in ((self.rear_path, 0.0), (self.front_path, p.L_f)):
             for side, sign in (("left", 1.0), ("right", -1.0)):
-                self._object(f"{body}/wheel_{side}", tyre, dark,
-                             RigidTransform(across, [x_axle, sign * y_wheel, s.wheel_radius]))
+                self._object(
+                    f"{body}/wheel_{side}", tyre, dark, RigidTransform(across, [x_axle, sign * y_wheel, s.wheel_radius])
+                )
 
     def _object(self, path: str, shape, color: Rgba, X: RigidTransform) -> None:
         self.meshcat.SetObject(path, shape, color)
@@ -141,9 +148,20 @@ class LoaderVisualizer(LeafSystem):
     The trace is visualisation output, not system state: it is reset at initialisation.
     """
 
-    def __init__(self, meshcat: Meshcat, scenario, plan=None, *, prefix: str = "loader", color=LOADER_COLOR,
-                 trace_color=None, alpha: float = 1.0, publish_period: float = 0.05, trace_every: int = 5,
-                 draw_static: bool = True):
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        scenario,
+        plan=None,
+        *,
+        prefix: str = "loader",
+        color=LOADER_COLOR,
+        trace_color=None,
+        alpha: float = 1.0,
+        publish_period: float = 0.05,
+        trace_every: int = 5,
+        draw_static: bool = True,
+    ):
         super().__init__()
         self._meshcat, self._scenario, self._plan = meshcat, scenario, plan
         self._drawing = LoaderDrawing(meshcat, scenario.vehicle, prefix=prefix, color=color, alpha=alpha)
@@ -180,13 +198,15 @@ class LoaderVisualizer(LeafSystem):
         self._publishes += 1
         if self._publishes % self._trace_every == 0 and len(self._trace) >= 2:
             xy = np.asarray(self._trace)
-            self._meshcat.SetLine(self.trace_path, np.column_stack([xy, np.full(len(xy), 0.1)]).T, 3.0,
-                                  self._trace_color)
+            self._meshcat.SetLine(
+                self.trace_path, np.column_stack([xy, np.full(len(xy), 0.1)]).T, 3.0, self._trace_color
+            )
         return EventStatus.Succeeded()
 
 
-def add_visualizer(builder, state_port, meshcat: Meshcat, scenario, plan=None, *, name: str = "visualizer",
-                   **kwargs) -> LoaderVisualizer:
+def add_visualizer(
+    builder, state_port, meshcat: Meshcat, scenario, plan=None, *, name: str = "visualizer", **kwargs
+) -> LoaderVisualizer:
     """Add a :class:`LoaderVisualizer` to ``builder`` and connect ``state_port`` to its input.
 
     ``state_port`` is an output port of a system in ``builder`` carrying [x_r, y_r,

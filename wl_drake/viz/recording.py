@@ -17,8 +17,8 @@ import logging
 import re
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
@@ -65,7 +65,7 @@ def _add_trace_pieces(meshcat: Meshcat, root: str, result, color, z: float) -> l
         ends.append(len(t) - 1)
     pieces, begin = [], 0
     for e in ends:
-        xy, begin = x[begin:e + 1, :2], e
+        xy, begin = x[begin : e + 1, :2], e
         xy = xy[np.all(np.isfinite(xy), axis=1)]
         if len(xy) == 0:
             continue
@@ -76,9 +76,15 @@ def _add_trace_pieces(meshcat: Meshcat, root: str, result, color, z: float) -> l
     return pieces
 
 
-def record_cycle(meshcat: Meshcat, scenario, plan, results: Mapping[str, object], *,
-                 realtime_rate: float | None = None,
-                 frames_per_second: float = RECORDING_FPS) -> dict[str, LoaderDrawing]:
+def record_cycle(
+    meshcat: Meshcat,
+    scenario,
+    plan,
+    results: Mapping[str, object],
+    *,
+    realtime_rate: float | None = None,
+    frames_per_second: float = RECORDING_FPS,
+) -> dict[str, LoaderDrawing]:
     """Replay logged runs into ``meshcat`` as one recorded animation and publish it.
 
     ``results`` maps a tracker name to a :class:`~wl_drake.sim.RunResult`, in the order to
@@ -100,20 +106,26 @@ def record_cycle(meshcat: Meshcat, scenario, plan, results: Mapping[str, object]
     light_site(meshcat)
     drawings = {}
     for n in names:
-        d = LoaderDrawing(meshcat, scenario.vehicle, prefix=n if ghosts else "loader",
-                          color=controller_color(n) if ghosts else LOADER_COLOR,
-                          alpha=GHOST_ALPHA if ghosts else 1.0)
+        d = LoaderDrawing(
+            meshcat,
+            scenario.vehicle,
+            prefix=n if ghosts else "loader",
+            color=controller_color(n) if ghosts else LOADER_COLOR,
+            alpha=GHOST_ALPHA if ghosts else 1.0,
+        )
         d.add()
         meshcat.Delete(f"{d.root}/trace")
         drawings[n] = d
     meshcat.DeleteRecording()
     meshcat.StartRecording(frames_per_second, set_visualizations_while_recording=realtime_rate is not None)
-    pieces = {n: _add_trace_pieces(meshcat, drawings[n].root, results[n], controller_color(n),
-                                   0.1 + 0.01 * (len(names) - i)) for i, n in enumerate(names)}
+    pieces = {
+        n: _add_trace_pieces(meshcat, drawings[n].root, results[n], controller_color(n), 0.1 + 0.01 * (len(names) - i))
+        for i, n in enumerate(names)
+    }
     times = np.unique(np.concatenate([np.asarray(results[n].t, float) for n in names]))
     times = times[np.concatenate([[True], np.diff(np.floor(times * frames_per_second + 1e-9)) > 0])]
     wall0 = time.perf_counter()
-    shown = {n: 0 for n in names}
+    shown = dict.fromkeys(names, 0)
     for t in times:
         for n in names:
             r = results[n]
@@ -139,8 +151,11 @@ def record_cycle(meshcat: Meshcat, scenario, plan, results: Mapping[str, object]
 
 EXTERNAL_REFERENCES = (
     # elements that load their src/href: http(s) or protocol-relative
-    re.compile(r"""<(?:script|link|img|iframe|source|video|audio|embed)\b[^>]*"""
-               r"""\b(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", re.IGNORECASE),
+    re.compile(
+        r"""<(?:script|link|img|iframe|source|video|audio|embed)\b[^>]*"""
+        r"""\b(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""",
+        re.IGNORECASE,
+    ),
     # scripts and styles that fetch or import by literal URL
     re.compile(r"""\b(?:fetch|importScripts|import)\s*\(\s*["'`](?:https?:)?//""", re.IGNORECASE),
     re.compile(r"""\bimport\b[^;'"`]*\bfrom\s*["'`](?:https?:)?//""", re.IGNORECASE),
@@ -156,8 +171,7 @@ def external_references(html: str) -> list[str]:
     return [m.group(0) for pattern in EXTERNAL_REFERENCES for m in pattern.finditer(html)]
 
 
-def record_cycle_html(scenario, plan, results: Mapping[str, object], path, *,
-                      meshcat: Meshcat | None = None) -> Path:
+def record_cycle_html(scenario, plan, results: Mapping[str, object], path, *, meshcat: Meshcat | None = None) -> Path:
     """Record the runs (:func:`record_cycle`) and write ``meshcat.StaticHtml()`` to ``path``.
 
     The file holds the scene, the animation and Meshcat's JavaScript (three.js inlined),
@@ -190,8 +204,16 @@ def write_static_html(meshcat: Meshcat, path) -> Path:
     return path
 
 
-def serve_replay(scenario, plan, results: Mapping[str, object], *, meshcat: Meshcat | None = None,
-                 realtime_rate: float = 1.0, interactive: bool | None = None, say=None) -> Meshcat:
+def serve_replay(
+    scenario,
+    plan,
+    results: Mapping[str, object],
+    *,
+    meshcat: Meshcat | None = None,
+    realtime_rate: float = 1.0,
+    interactive: bool | None = None,
+    say=None,
+) -> Meshcat:
     """Replay the runs live in a Meshcat server and keep it up until the replay is over.
 
     Prints the URL (on stderr by default). When ``interactive`` (default: stdin is a

@@ -9,13 +9,21 @@ nothing for it in memory.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from wl_drake.model import Rectangle
 from wl_drake.viz.loader_drawing import LOADER_COLOR, LoaderDrawing
 from wl_drake.viz.recording import make_meshcat, publish_recording, write_static_html
-from wl_drake.viz.site_drawing import OBSTACLE_DEFAULT_HEIGHT, OBSTACLE_HEIGHTS, SITE_PATH, draw_site, frame_site, light_site
+from wl_drake.viz.site_drawing import (
+    OBSTACLE_DEFAULT_HEIGHT,
+    OBSTACLE_HEIGHTS,
+    SITE_PATH,
+    draw_site,
+    frame_site,
+    light_site,
+)
 from wl_drake.viz.style import rgba, rounded_rectangle
 
 TRUCK = "truck"
@@ -53,8 +61,9 @@ def record_shift_html(scenario, cycles: list[CycleView], path):
     for k, c in enumerate(cycles):
         if len(c.poses) > 1:
             xy = c.poses[:, 1:3]
-            meshcat.SetLine(f"/drake/shift/path/{k}", np.column_stack([xy, np.full(len(xy), 0.12)]).T, 2.0,
-                            rgba("#1f77b4", 0.7))
+            meshcat.SetLine(
+                f"/drake/shift/path/{k}", np.column_stack([xy, np.full(len(xy), 0.12)]).T, 2.0, rgba("#1f77b4", 0.7)
+            )
             meshcat.SetProperty(f"/drake/shift/path/{k}", "visible", False)
     meshcat.DeleteRecording()
     meshcat.StartRecording(SHIFT_FPS, set_visualizations_while_recording=False)

@@ -71,8 +71,9 @@ def ribbon_mesh(xy: np.ndarray, width: float, z: float) -> tuple[np.ndarray, np.
     verts = np.empty((2 * len(xy), 3))
     verts[0::2, :2], verts[1::2, :2], verts[:, 2] = left, right, z
     k = np.arange(len(xy) - 1)
-    faces = np.vstack([np.column_stack([2 * k, 2 * k + 1, 2 * k + 2]),
-                       np.column_stack([2 * k + 1, 2 * k + 3, 2 * k + 2])]).astype(np.int32)
+    faces = np.vstack(
+        [np.column_stack([2 * k, 2 * k + 1, 2 * k + 2]), np.column_stack([2 * k + 1, 2 * k + 3, 2 * k + 2])]
+    ).astype(np.int32)
     return verts.T, faces.T
 
 
@@ -92,23 +93,27 @@ def draw_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=(), unloadi
     start = np.vstack([np.column_stack([xs, np.full_like(xs, lo[1])]), np.column_stack([np.full_like(ys, lo[0]), ys])])
     end = np.vstack([np.column_stack([xs, np.full_like(xs, hi[1])]), np.column_stack([np.full_like(ys, hi[0]), ys])])
     z = np.full((len(start), 1), 0.005)
-    meshcat.SetLineSegments(f"{SITE_PATH}/grid", np.hstack([start, z]).T, np.hstack([end, z]).T, 1.0,
-                            rgba("#a9a293"))
+    meshcat.SetLineSegments(f"{SITE_PATH}/grid", np.hstack([start, z]).T, np.hstack([end, z]).T, 1.0, rgba("#a9a293"))
     for obstacle, rect in zip(scenario.obstacles, scenario.rectangles()):
         color = obstacle_color(obstacle.name)
         h = OBSTACLE_HEIGHTS.get(obstacle.name, OBSTACLE_DEFAULT_HEIGHT)
         path = f"{SITE_PATH}/obstacles/{obstacle.name}"
         meshcat.SetObject(path, Box(rect.size[0], rect.size[1], h), rgba(color))
-        meshcat.SetTransform(path, RigidTransform(RotationMatrix.MakeZRotation(rect.yaw),
-                                                  [rect.center[0], rect.center[1], 0.5 * h]))
+        meshcat.SetTransform(
+            path, RigidTransform(RotationMatrix.MakeZRotation(rect.yaw), [rect.center[0], rect.center[1], 0.5 * h])
+        )
         # The margin is the set within safety_distance of the rectangle (rounded corners),
         # which the axle points keep out of: a translucent sheet with a solid rim.
         outline = rounded_rectangle(rect, scenario.safety_distance)
         verts, faces = _flat_polygon_mesh(outline, 0.02)
         meshcat.SetTriangleMesh(f"{SITE_PATH}/margins/{obstacle.name}/fill", verts, faces, rgba(color, 0.3))
         ring = np.vstack([outline, outline[:1]])
-        meshcat.SetLine(f"{SITE_PATH}/margins/{obstacle.name}/rim",
-                        np.column_stack([ring, np.full(len(ring), 0.03)]).T, 2.0, rgba(color))
+        meshcat.SetLine(
+            f"{SITE_PATH}/margins/{obstacle.name}/rim",
+            np.column_stack([ring, np.full(len(ring), 0.03)]).T,
+            2.0,
+            rgba(color),
+        )
     p = scenario.vehicle
     poses = [("loading", scenario.loading_pose)]
     if unloading_pose:
@@ -116,8 +121,12 @@ def draw_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=(), unloadi
     for name, pose in poses:
         for k, poly in enumerate(list(vehicle_polygons(np.asarray(pose, float), p)) + [bucket_polygon(pose, p)]):
             ring = np.vstack([poly, poly[:1]])
-            meshcat.SetLine(f"{SITE_PATH}/poses/{name}/{k}", np.column_stack([ring, np.full(len(ring), 0.04)]).T,
-                            2.0, rgba(POSE_COLOR))
+            meshcat.SetLine(
+                f"{SITE_PATH}/poses/{name}/{k}",
+                np.column_stack([ring, np.full(len(ring), 0.04)]).T,
+                2.0,
+                rgba(POSE_COLOR),
+            )
     if plan is not None:
         for k, half in enumerate(plan.halves):
             xy = half.x[:, :2]
@@ -128,8 +137,16 @@ def draw_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=(), unloadi
             meshcat.SetTriangleMesh(f"{path}/strip", *ribbon_mesh(xy, PLAN_WIDTH, z - 0.005), color)
 
 
-def frame_site(meshcat: Meshcat, scenario, plan=None, *, extra_points=(), fov_deg: float = 75.0,
-               elevation_deg: float = 58.0, azimuth_deg: float = -110.0) -> tuple[np.ndarray, np.ndarray]:
+def frame_site(
+    meshcat: Meshcat,
+    scenario,
+    plan=None,
+    *,
+    extra_points=(),
+    fov_deg: float = 75.0,
+    elevation_deg: float = 58.0,
+    azimuth_deg: float = -110.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Point the perspective camera at the site from above and behind the loading pose.
 
     The camera looks at the centre of :func:`site_points` from ``elevation_deg`` above

@@ -53,8 +53,13 @@ class LaggedSteeringPlant(Diagram, PlantBase):
         builder.ExportInput(self._longitudinal.GetInputPort("traction_cmd"), "traction_cmd")
         builder.ExportInput(self._servo.get_input_port(), "articulation_rate_cmd")
         state = self._vehicle.GetOutputPort("state")
-        for name, port in (("state", state), ("front_state", self._vehicle.GetOutputPort("front_state")),
-                           ("speed", speed), ("true_state", state), ("true_speed", speed)):
+        for name, port in (
+            ("state", state),
+            ("front_state", self._vehicle.GetOutputPort("front_state")),
+            ("speed", speed),
+            ("true_state", state),
+            ("true_speed", speed),
+        ):
             builder.ExportOutput(port, name)
         builder.BuildInto(self)
         self.set_name("plant")

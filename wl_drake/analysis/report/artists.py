@@ -21,7 +21,7 @@ class Artists:
     def figure(self) -> Figure:
         return self.ax.figure
 
-    def extend(self, other: "Artists") -> "Artists":
+    def extend(self, other: Artists) -> Artists:
         self.lines += other.lines
         self.patches += other.patches
         self.texts += other.texts

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -48,8 +48,17 @@ def burden_figure(burden: Mapping) -> Figure:
         p95 = 1e3 * np.array([r[1].get("p95_s", r[1]["median_s"]) for r in rows], dtype=float)
         color = controller_color(name)
         ax.fill_between(h, p5, p95, color=color, alpha=0.15, lw=0)
-        ax.errorbar(h, med, yerr=np.vstack([med - p5, p95 - med]).clip(min=0.0), color=color, marker="o",
-                    ms=5, lw=1.6, capsize=4, label=f"{controller_label(name)} (median, p5-p95)")
+        ax.errorbar(
+            h,
+            med,
+            yerr=np.vstack([med - p5, p95 - med]).clip(min=0.0),
+            color=color,
+            marker="o",
+            ms=5,
+            lw=1.6,
+            capsize=4,
+            label=f"{controller_label(name)} (median, p5-p95)",
+        )
         mx = [1e3 * r[1]["max_s"] for r in rows if "max_s" in r[1]]
         if len(mx) == len(rows):
             ax.plot(h, mx, ls="none", marker="x", ms=5, color=color, alpha=0.7)

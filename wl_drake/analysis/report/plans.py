@@ -17,13 +17,7 @@ from matplotlib.patches import FancyArrow, Patch, Polygon
 from wl_drake.analysis.report.artists import Artists, _new_axes
 from wl_drake.model import axle_points, vehicle_polygons
 from wl_drake.planning import Plan, cusp_indices
-from wl_drake.viz import (
-    HALF_COLORS,
-    HALF_LABELS,
-    bucket_polygon,
-    obstacle_color,
-    rounded_rectangle,
-)
+from wl_drake.viz import HALF_COLORS, HALF_LABELS, bucket_polygon, obstacle_color, rounded_rectangle
 
 OUTLINE_EVERY = 20
 """Knot spacing of the vehicle outlines drawn along the plan."""
@@ -51,38 +45,96 @@ def plot_site(scenario, *, ax: Axes, poses: bool = True, labels: bool = True, al
     for obstacle, rect in zip(scenario.obstacles, scenario.rectangles()):
         color = obstacle_color(obstacle.name)
         margin = rounded_rectangle(rect, scenario.safety_distance)
-        art.patches.append(ax.add_patch(Polygon(margin, closed=True, fill=False, ec=color, ls=(0, (4, 3)),
-                                                lw=1.2, alpha=alpha, zorder=1)))
-        art.patches.append(ax.add_patch(Polygon(rect.corners(), closed=True, fc=color, ec="0.25", lw=1.0,
-                                                alpha=0.85 * alpha, zorder=2)))
+        art.patches.append(
+            ax.add_patch(
+                Polygon(margin, closed=True, fill=False, ec=color, ls=(0, (4, 3)), lw=1.2, alpha=alpha, zorder=1)
+            )
+        )
+        art.patches.append(
+            ax.add_patch(
+                Polygon(rect.corners(), closed=True, fc=color, ec="0.25", lw=1.0, alpha=0.85 * alpha, zorder=2)
+            )
+        )
         if labels and min(rect.size) >= 2.0:
-            art.texts.append(ax.text(*rect.center, obstacle.name, ha="center", va="center", fontsize=11,
-                                     fontweight="bold", color="white", zorder=3, clip_on=True))
+            art.texts.append(
+                ax.text(
+                    *rect.center,
+                    obstacle.name,
+                    ha="center",
+                    va="center",
+                    fontsize=11,
+                    fontweight="bold",
+                    color="white",
+                    zorder=3,
+                    clip_on=True,
+                )
+            )
         elif labels:  # too small to hold its name: write it above the margin
             top = (rect.center[0], margin[:, 1].max() + 0.3)
-            art.texts.append(ax.text(*top, obstacle.name, ha="center", va="bottom", fontsize=10,
-                                     fontweight="bold", color="0.25", zorder=3, clip_on=True))
+            art.texts.append(
+                ax.text(
+                    *top,
+                    obstacle.name,
+                    ha="center",
+                    va="bottom",
+                    fontsize=10,
+                    fontweight="bold",
+                    color="0.25",
+                    zorder=3,
+                    clip_on=True,
+                )
+            )
     if poses:
         p = scenario.vehicle
-        for name, pose, yoff in (("loading pose", scenario.loading_pose, -1),
-                                 ("unloading pose", scenario.unloading_pose, 1)):
+        for name, pose, yoff in (
+            ("loading pose", scenario.loading_pose, -1),
+            ("unloading pose", scenario.unloading_pose, 1),
+        ):
             pose = np.asarray(pose, dtype=float)
             # Light fill and a firm edge, below the paths, so the paths stay visible through it.
             for body in vehicle_polygons(pose, p):
-                art.patches.append(ax.add_patch(Polygon(body, closed=True, fc=(0.85, 0.85, 0.85, 0.35), ec="0.15",
-                                                        lw=1.3, zorder=2.5)))
-            art.patches.append(ax.add_patch(Polygon(bucket_polygon(pose, p), closed=True, fc=(0.4, 0.4, 0.4, 0.5),
-                                                    ec="0.15", lw=1.1, zorder=2.5)))
+                art.patches.append(
+                    ax.add_patch(Polygon(body, closed=True, fc=(0.85, 0.85, 0.85, 0.35), ec="0.15", lw=1.3, zorder=2.5))
+                )
+            art.patches.append(
+                ax.add_patch(
+                    Polygon(
+                        bucket_polygon(pose, p), closed=True, fc=(0.4, 0.4, 0.4, 0.5), ec="0.15", lw=1.1, zorder=2.5
+                    )
+                )
+            )
             c, s = np.cos(pose[2]), np.sin(pose[2])
-            art.patches.append(ax.add_patch(FancyArrow(pose[0], pose[1], 1.2 * c, 1.2 * s, width=0.12,
-                                                       head_width=0.45, head_length=0.4, length_includes_head=True,
-                                                       color="k", zorder=6)))
+            art.patches.append(
+                ax.add_patch(
+                    FancyArrow(
+                        pose[0],
+                        pose[1],
+                        1.2 * c,
+                        1.2 * s,
+                        width=0.12,
+                        head_width=0.45,
+                        head_length=0.4,
+                        length_includes_head=True,
+                        color="k",
+                        zorder=6,
+                    )
+                )
+            )
             # Label beside the machine, on its left (+n) for one pose and right for the other.
             n = np.array([-s, c]) * yoff
             anchor = pose[:2] + 0.5 * p.L_r * np.array([c, s]) + (0.5 * p.width + 0.6) * n
-            art.texts.append(ax.text(*anchor, name, ha="center", va="center", fontsize=9, zorder=7,
-                                     rotation=0, bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="0.6",
-                                                           alpha=0.85)))
+            art.texts.append(
+                ax.text(
+                    *anchor,
+                    name,
+                    ha="center",
+                    va="center",
+                    fontsize=9,
+                    zorder=7,
+                    rotation=0,
+                    bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="0.6", alpha=0.85),
+                )
+            )
     return art
 
 
@@ -90,13 +142,23 @@ def _plot_vehicle(ax: Axes, x, p, color, alpha) -> list:
     patches = []
     for body in vehicle_polygons(x, p):
         patches.append(ax.add_patch(Polygon(body, closed=True, fc=color, ec=color, lw=1.0, alpha=alpha, zorder=3)))
-    patches.append(ax.add_patch(Polygon(bucket_polygon(x, p), closed=True, fc=color, ec=color, lw=1.0,
-                                        alpha=min(1.0, 2 * alpha), zorder=3)))
+    patches.append(
+        ax.add_patch(
+            Polygon(bucket_polygon(x, p), closed=True, fc=color, ec=color, lw=1.0, alpha=min(1.0, 2 * alpha), zorder=3)
+        )
+    )
     return patches
 
 
-def plot_plan(scenario, plan: Plan, *, ax: Axes | None = None, outline_every: int = OUTLINE_EVERY,
-              front_axle: bool = True, title: bool = True) -> Artists:
+def plot_plan(
+    scenario,
+    plan: Plan,
+    *,
+    ax: Axes | None = None,
+    outline_every: int = OUTLINE_EVERY,
+    front_axle: bool = True,
+    title: bool = True,
+) -> Artists:
     """The site and both planned halves.
 
     Rear-axle paths in one colour per half (solid forward, dashed reverse), the
@@ -119,17 +181,25 @@ def plot_plan(scenario, plan: Plan, *, ax: Axes | None = None, outline_every: in
         # second narrow on top keeps both visible where they coincide.
         lw = 4.2 if k == 0 else 1.8
         for a, b, sign in _direction_segments(half.direction):
-            art.lines += ax.plot(rear[a : b + 1, 0], rear[a : b + 1, 1], color=color, lw=lw,
-                                 ls="-" if sign > 0 else (0, (5, 2.5)), zorder=5, solid_capstyle="round")
+            art.lines += ax.plot(
+                rear[a : b + 1, 0],
+                rear[a : b + 1, 1],
+                color=color,
+                lw=lw,
+                ls="-" if sign > 0 else (0, (5, 2.5)),
+                zorder=5,
+                solid_capstyle="round",
+            )
         for i in cusp_indices(half.u[:, 0]):
             art.lines += ax.plot(*rear[i], marker="X", ms=10, mfc=color, mec="k", mew=1.0, ls="none", zorder=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
-    handles = [Line2D([], [], color=HALF_COLORS[k % 2], lw=4.2 if k == 0 else 1.8,
-                      label=f"{HALF_LABELS[k % 2]} (rear axle)")
-               for k in range(len(plan.halves))]
+    handles = [
+        Line2D([], [], color=HALF_COLORS[k % 2], lw=4.2 if k == 0 else 1.8, label=f"{HALF_LABELS[k % 2]} (rear axle)")
+        for k in range(len(plan.halves))
+    ]
     handles += [
         Line2D([], [], color="0.3", lw=1.8, label="forward"),
         Line2D([], [], color="0.3", lw=1.8, ls=(0, (5, 2.5)), label="reverse"),
@@ -185,7 +255,9 @@ def plan_figure(scenario, plan: Plan) -> Figure:
     costs = " + ".join(f"{h.cost:.1f}" for h in plan.halves)
     solvers = ", ".join(sorted({h.solver for h in plan.halves if h.solver}))
     clear = min(h.min_clearance_m for h in plan.halves)
-    fig.suptitle(f"Scenario '{scenario.name}': planned loading cycle, cost {costs}"
-                 f"{f' ({solvers})' if solvers else ''}, N = {plan.N}, Ts = {plan.Ts:g} s, "
-                 f"min axle clearance {clear:.2f} m")
+    fig.suptitle(
+        f"Scenario '{scenario.name}': planned loading cycle, cost {costs}"
+        f"{f' ({solvers})' if solvers else ''}, N = {plan.N}, Ts = {plan.Ts:g} s, "
+        f"min axle clearance {clear:.2f} m"
+    )
     return fig

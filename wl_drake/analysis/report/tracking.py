@@ -13,7 +13,7 @@ Several runs are drawn in the paper's order (:func:`wl_drake.control.ordered`).
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -56,8 +56,16 @@ def _set_xy_limits(ax: Axes, pts: np.ndarray, pad: float = 2.0, aspect: float = 
     ax.set_ylim(mid[1] - 0.5 * span[1], mid[1] + 0.5 * span[1])
 
 
-def plot_tracking(result, plan: Plan, *, half: int = 0, ax: Axes | None = None, controller: str = "lpv",
-                  show_plan: bool = True, zorder: float = 6.0) -> Artists:
+def plot_tracking(
+    result,
+    plan: Plan,
+    *,
+    half: int = 0,
+    ax: Axes | None = None,
+    controller: str = "lpv",
+    show_plan: bool = True,
+    zorder: float = 6.0,
+) -> Artists:
     """xy of one half (0: pile -> truck, 1: truck -> pile): planned vs driven rear axle.
 
     The plan is drawn dashed on top of the driven path, so both stay visible.
@@ -70,8 +78,14 @@ def plot_tracking(result, plan: Plan, *, half: int = 0, ax: Axes | None = None, 
         art.lines += ax.plot(xp[0, 0], xp[0, 1], "o", color=PLAN_COLOR, ms=5, zorder=9, label="start")
         art.lines += ax.plot(xp[-1, 0], xp[-1, 1], "s", color=PLAN_COLOR, ms=5, zorder=9, label="goal")
     m = _half_mask(result.t, plan, half)
-    art.lines += ax.plot(result.x[m, 0], result.x[m, 1], color=controller_color(controller), lw=1.8,
-                         label=controller_label(controller), zorder=zorder)
+    art.lines += ax.plot(
+        result.x[m, 0],
+        result.x[m, 1],
+        color=controller_color(controller),
+        lw=1.8,
+        label=controller_label(controller),
+        zorder=zorder,
+    )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("$x_r$ (m)")
     ax.set_ylabel("$y_r$ (m)")
@@ -86,8 +100,13 @@ def plot_tracking_error(plan: Plan, results: Mapping[str, object], *, ax: Axes |
     for name in ordered(results):
         r = results[name]
         e_r, _ = tracking_errors(r.t, r.x, plan)
-        art.lines += ax.plot(r.t, e_r, color=controller_color(name), lw=1.4,
-                             label=f"{controller_label(name)} (mean {np.mean(e_r):.3f} m)")
+        art.lines += ax.plot(
+            r.t,
+            e_r,
+            color=controller_color(name),
+            lw=1.4,
+            label=f"{controller_label(name)} (mean {np.mean(e_r):.3f} m)",
+        )
     art.lines += _half_markers(ax, plan)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("rear-axle tracking error (m)")
@@ -111,8 +130,9 @@ def tracking_figure(plan: Plan, results: Mapping[str, object], scenario) -> Figu
         pts = [plan.halves[half].x[:, :2]]
         for j, name in enumerate(names):
             # Earlier trackers (NL, LPV) on top of later ones (LTI), which stray furthest.
-            plot_tracking(results[name], plan, half=half, ax=ax, controller=name, show_plan=(j == 0),
-                          zorder=7.0 - 0.1 * j)
+            plot_tracking(
+                results[name], plan, half=half, ax=ax, controller=name, show_plan=(j == 0), zorder=7.0 - 0.1 * j
+            )
             pts.append(results[name].x[_half_mask(results[name].t, plan, half), :2])
         if not names:
             xp = plan.halves[half].x
@@ -123,8 +143,10 @@ def tracking_figure(plan: Plan, results: Mapping[str, object], scenario) -> Figu
         for text in site.texts:  # a name whose obstacle centre is out of view would show clipped
             tx, ty = text.get_position()
             text.set_visible(bool(x0 + 1 < tx < x1 - 1 and y0 + 0.5 < ty < y1 - 0.5))
-        ax.set_title(f"({'ab'[half]}) {HALF_LABELS[half % 2]}, t = {plan.half_start(half):g}-"
-                     f"{plan.half_end(half):g} s", fontsize=10)
+        ax.set_title(
+            f"({'ab'[half]}) {HALF_LABELS[half % 2]}, t = {plan.half_start(half):g}-{plan.half_end(half):g} s",
+            fontsize=10,
+        )
         ax.legend(fontsize=8.5, loc="best")
     plot_tracking_error(plan, results, ax=axes[2])
     axes[2].set_title("(c) rear-axle tracking error", fontsize=10)
@@ -132,8 +154,9 @@ def tracking_figure(plan: Plan, results: Mapping[str, object], scenario) -> Figu
     return fig
 
 
-def plot_angles(plan: Plan, results: Mapping[str, object], *, which: str = "heading",
-                ax: Axes | None = None) -> Artists:
+def plot_angles(
+    plan: Plan, results: Mapping[str, object], *, which: str = "heading", ax: Axes | None = None
+) -> Artists:
     """Heading (``which='heading'``) or articulation angle vs time, plan and each tracker (deg).
 
     The plan is the reference the trackers were given (``x_ref`` of the first result).
@@ -150,8 +173,9 @@ def plot_angles(plan: Plan, results: Mapping[str, object], *, which: str = "head
 
     if names:
         first = results[names[0]]
-        art.lines += ax.plot(first.t, angle(first.x_ref), color=PLAN_COLOR, lw=1.6, ls=(0, (5, 2)),
-                             label="plan", zorder=5)
+        art.lines += ax.plot(
+            first.t, angle(first.x_ref), color=PLAN_COLOR, lw=1.6, ls=(0, (5, 2)), label="plan", zorder=5
+        )
     for name in names:
         r = results[name]
         art.lines += ax.plot(r.t, angle(r.x), color=controller_color(name), lw=1.4, label=controller_label(name))
@@ -175,8 +199,10 @@ def angles_figure(plan: Plan, results: Mapping[str, object]) -> Figure:
     ax_h.legend(fontsize=8.5, loc="best")
     ax_h.set_title("(a) rear-body heading", fontsize=10)
     ax_g.set_title("(b) articulation angle", fontsize=10)
-    fig.suptitle(f"Heading and articulation tracking (unloading at t = {plan.half_end(0):g} s, "
-                 f"back at the pile at {plan.end_time:g} s)")
+    fig.suptitle(
+        f"Heading and articulation tracking (unloading at t = {plan.half_end(0):g} s, "
+        f"back at the pile at {plan.end_time:g} s)"
+    )
     return fig
 
 
@@ -208,14 +234,27 @@ def commands_figure(result, plan: Plan, *, controller: str = "lpv") -> Figure:
     color = controller_color(controller)
     label = controller_label(controller)
     ax_v.plot(t_plan, u_plan[:, 0], color="0.55", lw=1.2, drawstyle="steps-post", label="plan v")
-    ax_v.plot(result.t, result.u_cmd[:, 0], color=color, lw=1.4, drawstyle="steps-post",
-              label=f"{label} command $v_{{ref}}$")
+    ax_v.plot(
+        result.t, result.u_cmd[:, 0], color=color, lw=1.4, drawstyle="steps-post", label=f"{label} command $v_{{ref}}$"
+    )
     ax_v.plot(result.t, result.speed, color="k", lw=1.2, ls=(0, (4, 1.5)), label="plant speed")
     ax_g.plot(t_plan, u_plan[:, 1], color="0.55", lw=1.2, drawstyle="steps-post", label="plan $\\dot\\gamma$")
-    ax_g.plot(result.t, result.u_cmd[:, 1], color=color, lw=1.4, drawstyle="steps-post",
-              label=f"{label} command $\\dot\\gamma$")
-    ax_g.plot(result.t, articulation_rate(result.t, result.x[:, 3]), color="k", lw=1.2, ls=(0, (4, 1.5)),
-              label="plant $\\dot\\gamma$ (finite difference)")
+    ax_g.plot(
+        result.t,
+        result.u_cmd[:, 1],
+        color=color,
+        lw=1.4,
+        drawstyle="steps-post",
+        label=f"{label} command $\\dot\\gamma$",
+    )
+    ax_g.plot(
+        result.t,
+        articulation_rate(result.t, result.x[:, 3]),
+        color="k",
+        lw=1.2,
+        ls=(0, (4, 1.5)),
+        label="plant $\\dot\\gamma$ (finite difference)",
+    )
     for ax, bound in ((ax_v, p.v_max), (ax_g, p.gdot_max)):
         for s in (-1, 1):
             ax.axhline(s * bound, color="0.5", ls=":", lw=1.0)

@@ -18,8 +18,13 @@ from wl_drake.store.shift_files import CYCLES_NAME, PATHS_NAME, read_paths, read
 from wl_drake.viz.shift_recording import CycleView, record_shift_html
 
 FIGURE_NAME = "shift.png"
-_STATUS_COLOR = {"completed": "tab:green", "safe_stopped": "tab:orange", "diverged": "tab:purple",
-                 "collided": "tab:red", "skipped": "0.6"}
+_STATUS_COLOR = {
+    "completed": "tab:green",
+    "safe_stopped": "tab:orange",
+    "diverged": "tab:purple",
+    "collided": "tab:red",
+    "skipped": "0.6",
+}
 
 
 def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = None) -> Figure:
@@ -36,13 +41,22 @@ def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = 
     colors = [_STATUS_COLOR.get(r["status"], "k") for r in rows]
     time_ax.bar(cycles, [r["cycle_time_s"] for r in rows], color=colors)
     counts = {s: sum(r["status"] == s for r in rows) for s in _STATUS_COLOR}
-    time_ax.legend(handles=[Patch(color=c, label=f"{s.replace('_', '-')} ({counts[s]})")
-                            for s, c in _STATUS_COLOR.items() if counts[s]], fontsize=8, ncols=3, loc="lower right")
+    time_ax.legend(
+        handles=[
+            Patch(color=c, label=f"{s.replace('_', '-')} ({counts[s]})") for s, c in _STATUS_COLOR.items() if counts[s]
+        ],
+        fontsize=8,
+        ncols=3,
+        loc="lower right",
+    )
     time_ax.set_ylabel("cycle time (s)")
     ran = [r for r in rows if r["status"] != "skipped"]
     c_ran = np.array([r["cycle"] + 1 for r in ran])
-    for key, label, style in (("mean_error_half0_m", "pile -> truck", "o-"), ("mean_error_half1_m", "truck -> pile", "s-"),
-                              ("max_error_m", "max", "^:")):
+    for key, label, style in (
+        ("mean_error_half0_m", "pile -> truck", "o-"),
+        ("mean_error_half1_m", "truck -> pile", "s-"),
+        ("max_error_m", "max", "^:"),
+    ):
         error_ax.plot(c_ran, [_num(r[key]) for r in ran], style, markersize=3, label=label)
     error_ax.set_ylabel("tracking error (m)")
     error_ax.legend(fontsize=8, ncols=3)
@@ -62,9 +76,17 @@ def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = 
         placed = _placed(scenario, TruckPose(r["truck_x"], r["truck_y"], r["truck_yaw"]))
         if placed is not None:
             rect = next(o for o in placed.rectangles() if o.name == TRUCK)
-            site_ax.add_patch(Polygon(rect.corners(), closed=True, fill=False, linewidth=0.6,
-                                      edgecolor=_STATUS_COLOR.get(r["status"], "k"), alpha=0.6))
-    for k, xy in sorted(paths.items()):
+            site_ax.add_patch(
+                Polygon(
+                    rect.corners(),
+                    closed=True,
+                    fill=False,
+                    linewidth=0.6,
+                    edgecolor=_STATUS_COLOR.get(r["status"], "k"),
+                    alpha=0.6,
+                )
+            )
+    for _cycle, xy in sorted(paths.items()):
         site_ax.plot(xy[:, 1], xy[:, 2], linewidth=0.8, alpha=0.6)
     site_ax.set_aspect("equal")
     site_ax.autoscale_view()

@@ -48,8 +48,21 @@ def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_
     return float(np.sum(traction * dt)) / 1e3, float(np.sum(braking * dt)) / 1e3
 
 
-def cycle_row(cycle: int, result, plan, scenario, *, truck, start, forces, mass_kg, payload_t: float,
-              dump_tolerance_m: float, planning, rss_mb: float) -> dict:
+def cycle_row(
+    cycle: int,
+    result,
+    plan,
+    scenario,
+    *,
+    truck,
+    start,
+    forces,
+    mass_kg,
+    payload_t: float,
+    dump_tolerance_m: float,
+    planning,
+    rss_mb: float,
+) -> dict:
     """The ``cycles.csv`` row of a cycle that ran; ``planning`` its :class:`~wl_drake.planning.CyclePlan`."""
     m = compute_metrics(result, plan, scenario)
     e_r, _ = tracking_errors(result.t, result.x, plan, result.plan_revisions or None)
@@ -59,40 +72,76 @@ def cycle_row(cycle: int, result, plan, scenario, *, truck, start, forces, mass_
     moved = payload_t if (unloading_error <= dump_tolerance_m and not m["collisions"]) else 0.0
     w_trac, w_brake = energy_kj(result.t, result.speed, forces, mass_kg)
     return {
-        "cycle": cycle, "status": m["status"], "t_start_s": plan.t0, "cycle_time_s": plan.end_time - plan.t0,
-        "N0": plan.halves[0].N, "N1": plan.halves[1].N,
-        "truck_x": truck.x, "truck_y": truck.y, "truck_yaw": truck.yaw,
+        "cycle": cycle,
+        "status": m["status"],
+        "t_start_s": plan.t0,
+        "cycle_time_s": plan.end_time - plan.t0,
+        "N0": plan.halves[0].N,
+        "N1": plan.halves[1].N,
+        "truck_x": truck.x,
+        "truck_y": truck.y,
+        "truck_yaw": truck.yaw,
         **{f"start_{k}": float(v) for k, v in zip(("x", "y", "theta", "gamma"), start)},
         "mean_error_m": m["mean_abs_tracking_error_m"],
         "mean_error_half0_m": float(np.mean(e_r[half0])) if np.any(half0) else math.nan,
         "mean_error_half1_m": float(np.mean(e_r[~half0])) if np.any(~half0) else math.nan,
         "max_error_m": m["max_tracking_error_m"],
-        **{k: m[k] for k in ("speed_command_variation_ratio", "speed_sign_changes", "direction_changes",
-                             "articulation_rate_limit_share", "rms_jerk_m_s3", "min_clearance_m",
-                             "min_footprint_clearance_m", "collisions", "solver_failures", "replan_failures")},
-        "safe_stops": m["safe_stop_count"], "replans": m["replan_count"],
-        "payload_t": moved, "traction_work_kj": w_trac, "braking_work_kj": w_brake,
-        "unloading_position_error_m": unloading_error, "skip_reason": "", "confirmed_unreachable": False,
-        "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s,
-        "tracking_wall_s": result.wall_time_s, "replan_wall_s": float(sum(r["wall_time_s"] or 0.0 for r in m["replans"])),
+        **{
+            k: m[k]
+            for k in (
+                "speed_command_variation_ratio",
+                "speed_sign_changes",
+                "direction_changes",
+                "articulation_rate_limit_share",
+                "rms_jerk_m_s3",
+                "min_clearance_m",
+                "min_footprint_clearance_m",
+                "collisions",
+                "solver_failures",
+                "replan_failures",
+            )
+        },
+        "safe_stops": m["safe_stop_count"],
+        "replans": m["replan_count"],
+        "payload_t": moved,
+        "traction_work_kj": w_trac,
+        "braking_work_kj": w_brake,
+        "unloading_position_error_m": unloading_error,
+        "skip_reason": "",
+        "confirmed_unreachable": False,
+        "planning_attempts": planning.attempts,
+        "planning_wall_s": planning.wall_time_s,
+        "tracking_wall_s": result.wall_time_s,
+        "replan_wall_s": float(sum(r["wall_time_s"] or 0.0 for r in m["replans"])),
         "rss_mb": rss_mb,
     }
 
 
 def skipped_row(cycle: int, t: float, truck, start, planning, rss_mb: float) -> dict:
     """The row of a cycle that did not plan: its reason, whether unreachability is confirmed."""
-    return {"cycle": cycle, "status": "skipped", "t_start_s": t, "cycle_time_s": 0.0,
-            "truck_x": truck.x, "truck_y": truck.y, "truck_yaw": truck.yaw,
-            **{f"start_{k}": float(v) for k, v in zip(("x", "y", "theta", "gamma"), start)},
-            "skip_reason": planning.reason, "confirmed_unreachable": planning.confirmed_unreachable,
-            "planning_attempts": planning.attempts, "planning_wall_s": planning.wall_time_s, "rss_mb": rss_mb}
+    return {
+        "cycle": cycle,
+        "status": "skipped",
+        "t_start_s": t,
+        "cycle_time_s": 0.0,
+        "truck_x": truck.x,
+        "truck_y": truck.y,
+        "truck_yaw": truck.yaw,
+        **{f"start_{k}": float(v) for k, v in zip(("x", "y", "theta", "gamma"), start)},
+        "skip_reason": planning.reason,
+        "confirmed_unreachable": planning.confirmed_unreachable,
+        "planning_attempts": planning.attempts,
+        "planning_wall_s": planning.wall_time_s,
+        "rss_mb": rss_mb,
+    }
 
 
 def summarize(rows: list[dict]) -> dict:
     """The ``shift.json`` figures of the module docstring, from the cycle rows."""
     ran = [r for r in rows if r["status"] != "skipped"]
-    count = {s: sum(r["status"] == s for r in rows) for s in ("completed", "safe_stopped", "diverged", "collided",
-                                                              "skipped")}
+    count = {
+        s: sum(r["status"] == s for r in rows) for s in ("completed", "safe_stopped", "diverged", "collided", "skipped")
+    }
     hours = sum(r["cycle_time_s"] for r in ran) / 3600.0
     tonnes = sum(r["payload_t"] or 0.0 for r in ran)
     trac = sum(r["traction_work_kj"] or 0.0 for r in ran)
@@ -100,11 +149,18 @@ def summarize(rows: list[dict]) -> dict:
     per_hour = (lambda x: x / hours) if hours > 0 else (lambda x: 0.0)
     errors = [r["mean_error_m"] for r in ran if r["mean_error_m"] is not None]
     return {
-        "cycles": len(rows), "done": count["completed"], "skipped": count["skipped"],
-        "skipped_confirmed_unreachable": sum(bool(r["confirmed_unreachable"]) for r in rows if r["status"] == "skipped"),
-        "safe_stopped": count["safe_stopped"], "diverged": count["diverged"], "collided": count["collided"],
+        "cycles": len(rows),
+        "done": count["completed"],
+        "skipped": count["skipped"],
+        "skipped_confirmed_unreachable": sum(
+            bool(r["confirmed_unreachable"]) for r in rows if r["status"] == "skipped"
+        ),
+        "safe_stopped": count["safe_stopped"],
+        "diverged": count["diverged"],
+        "collided": count["collided"],
         "collision_samples": sum(r["collisions"] or 0 for r in ran),
-        "safe_stops": sum(r["safe_stops"] or 0 for r in ran), "replans": sum(r["replans"] or 0 for r in ran),
+        "safe_stops": sum(r["safe_stops"] or 0 for r in ran),
+        "replans": sum(r["replans"] or 0 for r in ran),
         "replan_failures": sum(r["replan_failures"] or 0 for r in ran),
         "simulated_time_h": hours,
         "cycles_per_hour": per_hour(count["completed"]),
@@ -112,7 +168,8 @@ def summarize(rows: list[dict]) -> dict:
         "tonnes_per_hour": per_hour(tonnes),
         "mean_cycle_time_s": float(np.mean([r["cycle_time_s"] for r in ran])) if ran else 0.0,
         "mean_tracking_error_m": float(np.mean(errors)) if errors else math.nan,
-        "traction_work_kj": trac, "braking_work_kj": brake,
+        "traction_work_kj": trac,
+        "braking_work_kj": brake,
         "traction_energy_per_tonne_kj": trac / tonnes if tonnes > 0 else math.nan,
         "braking_energy_per_tonne_kj": brake / tonnes if tonnes > 0 else math.nan,
         "direction_changes_per_cycle": float(np.mean([r["direction_changes"] for r in ran])) if ran else 0.0,
@@ -129,9 +186,11 @@ def _fmt(value, spec: str) -> str:
 
 def shift_table(shifts: dict[str, dict]) -> str:
     """A markdown table of ``shift.json`` summaries, one row per label (site, tracker)."""
-    head = ("| shift | done / cycles | skipped (confirmed unreachable) | safe-stopped | collided | cycles/h | t/h | "
-            "traction kJ/t | braking kJ/t | mean error (m) | min clearance (m) | safe stops | replans (failed) | "
-            "direction changes / cycle |")
+    head = (
+        "| shift | done / cycles | skipped (confirmed unreachable) | safe-stopped | collided | cycles/h | t/h | "
+        "traction kJ/t | braking kJ/t | mean error (m) | min clearance (m) | safe stops | replans (failed) | "
+        "direction changes / cycle |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for label, s in shifts.items():
         lines.append(
@@ -139,5 +198,6 @@ def shift_table(shifts: dict[str, dict]) -> str:
             f"{s['safe_stopped']} | {s['collided']} | {s['cycles_per_hour']:.1f} | {s['tonnes_per_hour']:.0f} | "
             f"{_fmt(s['traction_energy_per_tonne_kj'], '.1f')} | {_fmt(s['braking_energy_per_tonne_kj'], '.1f')} | "
             f"{_fmt(s['mean_tracking_error_m'], '.3f')} | {_fmt(s['min_clearance_m'], '.2f')} | {s['safe_stops']} | "
-            f"{s['replans']} ({s['replan_failures']}) | {s['direction_changes_per_cycle']:.1f} |")
+            f"{s['replans']} ({s['replan_failures']}) | {s['direction_changes_per_cycle']:.1f} |"
+        )
     return "\n".join(lines)

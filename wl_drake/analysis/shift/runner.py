@@ -44,15 +44,23 @@ from wl_drake.store.shift_files import (
 
 _NO_CYCLE = "no cycle ran (every truck pose was skipped: cycles.csv says why)"
 NULL_REASONS = {
-    "mean_tracking_error_m": _NO_CYCLE, "min_clearance_m": _NO_CYCLE,
-    "traction_energy_per_tonne_kj": "no payload moved", "braking_energy_per_tonne_kj": "no payload moved",
+    "mean_tracking_error_m": _NO_CYCLE,
+    "min_clearance_m": _NO_CYCLE,
+    "traction_energy_per_tonne_kj": "no payload moved",
+    "braking_energy_per_tonne_kj": "no payload moved",
 }
 """Why a figure of ``shift.json`` is null."""
 
 
-_IDENTITY_NAMES = {"site": "site (--scenario)", "controller": "--controller", "plant": "--plant",
-                   "settings": "settings", "shift": "shift settings", "planner": "planner options",
-                   "trucks": "truck poses (--truck-poses, --truck-region, --truck-yaw-range, --seed)"}
+_IDENTITY_NAMES = {
+    "site": "site (--scenario)",
+    "controller": "--controller",
+    "plant": "--plant",
+    "settings": "settings",
+    "shift": "shift settings",
+    "planner": "planner options",
+    "trucks": "truck poses (--truck-poses, --truck-region, --truck-yaw-range, --seed)",
+}
 """The options behind each part of :meth:`ShiftJob.identity`, as the resume message names them."""
 
 
@@ -80,8 +88,10 @@ def _mismatch(saved: ShiftState, job: ShiftJob, out: Path) -> str:
     """The resume refusal, naming the option that differs when the saved state says."""
     found = _first_difference(saved.identity, job.identity(saved.next_cycle)) if saved.identity else None
     if not found:
-        return (f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck poses or "
-                f"settings; give the same options")
+        return (
+            f"--resume: the shift in {out} was run with another site, tracker, plant, seed, truck poses or "
+            f"settings; give the same options"
+        )
     path, then, now = found
     part, _, rest = path.partition(".")
     part = part.split("[")[0]
@@ -91,8 +101,10 @@ def _mismatch(saved: ShiftState, job: ShiftJob, out: Path) -> str:
         text = strict_json.dumps(v)
         return text if len(text) <= 40 else text[:37] + "..."
 
-    return (f"--resume: {where} differs from the shift in {out} ({path}: {shown(then)} there, {shown(now)} now); "
-            f"give the same options, or start a new shift in another --out")
+    return (
+        f"--resume: {where} differs from the shift in {out} ({path}: {shown(then)} there, {shown(now)} now); "
+        f"give the same options, or start a new shift in another --out"
+    )
 
 
 def resident_mb() -> float:
@@ -126,8 +138,12 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
     saved = None
     if resume:
         saved: ShiftState = load_object(out / STATE_NAME, "shift state")
-        if not (isinstance(saved, ShiftState) and isinstance(saved.next_cycle, int) and saved.next_cycle >= 0
-                and isinstance(saved.fingerprint, str)):
+        if not (
+            isinstance(saved, ShiftState)
+            and isinstance(saved.next_cycle, int)
+            and saved.next_cycle >= 0
+            and isinstance(saved.fingerprint, str)
+        ):
             raise UserError(f"{out / STATE_NAME}: not a shift state written by wl-drake operate")
         if saved.next_cycle > len(job.trucks):
             raise UserError(f"--cycles {len(job.trucks)}: the shift in {out} has run {saved.next_cycle} cycles already")
@@ -140,9 +156,15 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
         truncate(out, saved.next_cycle)
     drive_shift(job, book, saved)
     summary = summarize(read_rows(book.cycles))
-    doc = {**summary, "controller": job.controller, "plant": job.plant, "scenario": job.scenario.name,
-           "seed": job.settings.seed, "replan": job.settings.replan.policy,
-           "supervisor": job.settings.supervisor.enabled}
+    doc = {
+        **summary,
+        "controller": job.controller,
+        "plant": job.plant,
+        "scenario": job.scenario.name,
+        "seed": job.settings.seed,
+        "replan": job.settings.replan.policy,
+        "supervisor": job.settings.supervisor.enabled,
+    }
     strict_json.write_json(folder.staging / SUMMARY_NAME, strict_json.with_null_reasons(doc, NULL_REASONS))
     return summary
 
@@ -163,9 +185,20 @@ class _FolderBook:
         mass = self.job.settings.highfidelity.mass
         loaded = result.t < run.final.half_end(0)
         mass_kg = mass.operating_mass + np.where(loaded, mass.payload_mass, 0.0)
-        row = cycle_row(k, result, planning.plan, planning.scenario, truck=truck, start=start, forces=run.forces,
-                        mass_kg=mass_kg, payload_t=self.payload_t, dump_tolerance_m=self.job.shift.dump_tolerance_m,
-                        planning=planning, rss_mb=resident_mb())
+        row = cycle_row(
+            k,
+            result,
+            planning.plan,
+            planning.scenario,
+            truck=truck,
+            start=start,
+            forces=run.forces,
+            mass_kg=mass_kg,
+            payload_t=self.payload_t,
+            dump_tolerance_m=self.job.shift.dump_tolerance_m,
+            planning=planning,
+            rss_mb=resident_mb(),
+        )
         row["cycle_time_s"] = run.t_end - run.t_start  # the plan in force's end: a replan may have lengthened it
         append_path(self.paths, k, result)
         return row
@@ -179,9 +212,13 @@ class _FolderBook:
 
 def _progress_line(k: int, n: int, row: dict) -> str:
     if row["status"] == "skipped":
-        return f"cycle {k + 1}/{n}: skipped ({'unreachable' if row['confirmed_unreachable'] else 'not confirmed'}): " \
-               f"{row['skip_reason'][:160]}"
-    return (f"cycle {k + 1}/{n}: {row['status']}, {row['cycle_time_s']:.1f} s (N {row['N0']}+{row['N1']}), "
-            f"error {row['mean_error_m']:.3f} m, clearance {row['min_clearance_m']:.2f} m, {row['payload_t']:.1f} t, "
-            f"stops {row['safe_stops']}, replans {row['replans']}; planning {row['planning_wall_s']:.1f} s, "
-            f"tracking {row['tracking_wall_s']:.1f} s")
+        return (
+            f"cycle {k + 1}/{n}: skipped ({'unreachable' if row['confirmed_unreachable'] else 'not confirmed'}): "
+            f"{row['skip_reason'][:160]}"
+        )
+    return (
+        f"cycle {k + 1}/{n}: {row['status']}, {row['cycle_time_s']:.1f} s (N {row['N0']}+{row['N1']}), "
+        f"error {row['mean_error_m']:.3f} m, clearance {row['min_clearance_m']:.2f} m, {row['payload_t']:.1f} t, "
+        f"stops {row['safe_stops']}, replans {row['replans']}; planning {row['planning_wall_s']:.1f} s, "
+        f"tracking {row['tracking_wall_s']:.1f} s"
+    )

@@ -69,11 +69,19 @@ class Draw:
     def settings(self, base: CycleSettings) -> CycleSettings:
         """``base`` with this draw's offsets, seed and high-fidelity parameters."""
         hf = base.highfidelity
-        hf = replace(hf, mass=replace(hf.mass, payload_mass=self.payload_mass_kg),
-                     drivetrain=replace(hf.drivetrain, traction_time_constant=self.traction_time_constant_s),
-                     steering=replace(hf.steering, time_constant=self.steering_time_constant_s))
-        return replace(base, lateral_offset=self.lateral_offset_m, heading_offset=self.heading_offset_rad,
-                       seed=self.seed, highfidelity=hf)
+        hf = replace(
+            hf,
+            mass=replace(hf.mass, payload_mass=self.payload_mass_kg),
+            drivetrain=replace(hf.drivetrain, traction_time_constant=self.traction_time_constant_s),
+            steering=replace(hf.steering, time_constant=self.steering_time_constant_s),
+        )
+        return replace(
+            base,
+            lateral_offset=self.lateral_offset_m,
+            heading_offset=self.heading_offset_rad,
+            seed=self.seed,
+            highfidelity=hf,
+        )
 
 
 def nominal_params(base: CycleSettings) -> HighFidelityParams:
@@ -81,8 +89,9 @@ def nominal_params(base: CycleSettings) -> HighFidelityParams:
     return base.highfidelity
 
 
-def draw_runs(n: int, seed: int, *, ranges: SweepRanges = SweepRanges(),
-              base: CycleSettings | None = None) -> list[Draw]:
+def draw_runs(
+    n: int, seed: int, *, ranges: SweepRanges = SweepRanges(), base: CycleSettings | None = None
+) -> list[Draw]:
     """The draws of runs ``0 .. n-1``; ``draw_runs(m, seed)[:n] == draw_runs(n, seed)`` for m > n."""
     if n < 0:
         raise ValueError(f"n: must be >= 0, got {n}")
@@ -93,14 +102,17 @@ def draw_runs(n: int, seed: int, *, ranges: SweepRanges = SweepRanges(),
     u = 2.0 * table[:, :5] - 1.0
     draws = []
     for i in range(n):
-        draws.append(Draw(
-            run=i,
-            lateral_offset_m=float(ranges.lateral_offset_m * u[i, 0]),
-            heading_offset_rad=float(ranges.heading_offset_rad * u[i, 1]),
-            payload_mass_kg=float(nominal.mass.payload_mass * (1.0 + ranges.payload_fraction * u[i, 2])),
-            traction_time_constant_s=float(
-                nominal.drivetrain.traction_time_constant * (1.0 + ranges.lag_fraction * u[i, 3])),
-            steering_time_constant_s=float(nominal.steering.time_constant * (1.0 + ranges.lag_fraction * u[i, 4])),
-            seed=int(table[i, 5] * _SEED_LIMIT),
-        ))
+        draws.append(
+            Draw(
+                run=i,
+                lateral_offset_m=float(ranges.lateral_offset_m * u[i, 0]),
+                heading_offset_rad=float(ranges.heading_offset_rad * u[i, 1]),
+                payload_mass_kg=float(nominal.mass.payload_mass * (1.0 + ranges.payload_fraction * u[i, 2])),
+                traction_time_constant_s=float(
+                    nominal.drivetrain.traction_time_constant * (1.0 + ranges.lag_fraction * u[i, 3])
+                ),
+                steering_time_constant_s=float(nominal.steering.time_constant * (1.0 + ranges.lag_fraction * u[i, 4])),
+                seed=int(table[i, 5] * _SEED_LIMIT),
+            )
+        )
     return draws

@@ -21,20 +21,45 @@ def sweep_figure(rows: list[dict], *, order=(), fig: Figure | None = None) -> Fi
     """
     fig = fig or Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2)
-    for ax, col, title in zip(axes, ("mean_abs_tracking_error_m", "max_tracking_error_m"),
-                              ("per-run mean tracking error", "per-run max tracking error")):
+    for ax, col, title in zip(
+        axes,
+        ("mean_abs_tracking_error_m", "max_tracking_error_m"),
+        ("per-run mean tracking error", "per-run max tracking error"),
+    ):
         for c in _controllers(rows, order):
-            v = np.sort([r[col] for r in rows if r["controller"] == c and r["status"] != "crashed"
-                         and r[col] is not None and math.isfinite(r[col])])
+            v = np.sort(
+                [
+                    r[col]
+                    for r in rows
+                    if r["controller"] == c
+                    and r["status"] != "crashed"
+                    and r[col] is not None
+                    and math.isfinite(r[col])
+                ]
+            )
             if len(v) == 0:
                 continue
-            ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", color=controller_color(c),
-                    label=f"{controller_label(c)} (n = {len(v)}, p95 {np.percentile(v, 95):.3f} m)")
+            ax.step(
+                v,
+                np.arange(1, len(v) + 1) / len(v),
+                where="post",
+                color=controller_color(c),
+                label=f"{controller_label(c)} (n = {len(v)}, p95 {np.percentile(v, 95):.3f} m)",
+            )
         if col == "max_tracking_error_m":
             ax.axvline(DIVERGENCE_M, color="0.4", linestyle="--", linewidth=1.0)
             # Upright beside the line, in the upper half: the legend sits in the lower right.
-            ax.annotate(f"diverged above {DIVERGENCE_M:g} m", (DIVERGENCE_M, 0.97), xytext=(-3, 0),
-                        textcoords="offset points", fontsize=8, color="0.3", rotation=90, ha="right", va="top")
+            ax.annotate(
+                f"diverged above {DIVERGENCE_M:g} m",
+                (DIVERGENCE_M, 0.97),
+                xytext=(-3, 0),
+                textcoords="offset points",
+                fontsize=8,
+                color="0.3",
+                rotation=90,
+                ha="right",
+                va="top",
+            )
         ax.set_xlabel(f"{title.split('per-run ')[1]} (m)")
         ax.set_ylabel("fraction of runs")
         ax.set_title(title)

@@ -17,11 +17,11 @@ import numpy as np
 from wl_drake.analysis.jobs import run_cycle
 from wl_drake.analysis.metrics import STATUSES as RUN_STATUSES
 from wl_drake.analysis.sweep.draws import Draw
-from wl_drake.store.typed_csv import CsvSchema, TableWriter
 from wl_drake.control import controller_label
 from wl_drake.errors import raise_if_interrupted
 from wl_drake.planning import Plan
 from wl_drake.sim import CycleSettings
+from wl_drake.store.typed_csv import CsvSchema, TableWriter
 
 DRAW_COLUMNS = (
     "lateral_offset_m",
@@ -55,8 +55,17 @@ METRIC_COLUMNS = (
 COLUMNS = ("controller", "run", *DRAW_COLUMNS, "status", *METRIC_COLUMNS, "error")
 """Columns of ``sweep.csv`` in order."""
 
-_INT_COLUMNS = {"run", "seed", "solver_failures", "injected_failures", "sensor_dropouts", "collisions",
-                "safe_stop_count", "replan_count", "replan_failures"}
+_INT_COLUMNS = {
+    "run",
+    "seed",
+    "solver_failures",
+    "injected_failures",
+    "sensor_dropouts",
+    "collisions",
+    "safe_stop_count",
+    "replan_count",
+    "replan_failures",
+}
 _BOOL_COLUMNS = {"finite", "diverged"}
 _STR_COLUMNS = {"controller", "status", "error"}
 
@@ -87,9 +96,14 @@ def _draw_fields(draw: Draw) -> dict:
 
 def crashed_row(task: RunTask, error: str) -> dict:
     """The row of a run that raised (in the worker, or lost with its worker)."""
-    row = {c: "" for c in COLUMNS}
-    row.update(controller=task.controller, run=task.draw.run, status="crashed", error=_one_line(error),
-               **_draw_fields(task.draw))
+    row = dict.fromkeys(COLUMNS, "")
+    row.update(
+        controller=task.controller,
+        run=task.draw.run,
+        status="crashed",
+        error=_one_line(error),
+        **_draw_fields(task.draw),
+    )
     return row
 
 
@@ -100,13 +114,19 @@ def run_task(task: RunTask, scenario, plan: Plan) -> dict:
     A module-level function, so that it pickles for the Dask workers.
     """
     try:
-        _, m = run_cycle(scenario, plan, controller=task.controller, plant=task.plant,
-                         settings=task.draw.settings(task.settings), quiet=True)
+        _, m = run_cycle(
+            scenario,
+            plan,
+            controller=task.controller,
+            plant=task.plant,
+            settings=task.draw.settings(task.settings),
+            quiet=True,
+        )
     except Exception as e:  # noqa: BLE001 - recorded in the row, by design
         raise_if_interrupted()  # a serial sweep's interrupt ends the sweep, not the run
         return crashed_row(task, f"{type(e).__name__}: {e}")
     status = m["status"]
-    row = {c: "" for c in COLUMNS}
+    row = dict.fromkeys(COLUMNS, "")
     row.update(controller=task.controller, run=task.draw.run, status=status, **_draw_fields(task.draw))
     for c in METRIC_COLUMNS:
         if c in m:
@@ -118,8 +138,9 @@ def run_task(task: RunTask, scenario, plan: Plan) -> dict:
     return row
 
 
-SCHEMA = CsvSchema("sweep.csv", COLUMNS, strings=frozenset(_STR_COLUMNS), bools=frozenset(_BOOL_COLUMNS),
-                   ints=frozenset(_INT_COLUMNS))
+SCHEMA = CsvSchema(
+    "sweep.csv", COLUMNS, strings=frozenset(_STR_COLUMNS), bools=frozenset(_BOOL_COLUMNS), ints=frozenset(_INT_COLUMNS)
+)
 """``sweep.csv``'s types: the draws read back exactly, so ``--resume`` can check them."""
 
 
@@ -143,8 +164,12 @@ def _stats(values: list[float]) -> dict:
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
     if len(v) == 0:
         return {"mean": None, "p95": None, "worst": None, "count": 0}
-    return {"mean": float(np.mean(v)), "p95": float(np.percentile(v, 95)), "worst": float(np.max(v)),
-            "count": int(len(v))}
+    return {
+        "mean": float(np.mean(v)),
+        "p95": float(np.percentile(v, 95)),
+        "worst": float(np.max(v)),
+        "count": int(len(v)),
+    }
 
 
 def _controllers(rows: list[dict], order=()) -> list[str]:
@@ -186,19 +211,23 @@ def summarize(rows: list[dict], order=()) -> dict:
 
 def summary_table(doc: dict) -> str:
     """The summary as a text table."""
-    lines = [f"sweep of {doc['n']} runs per controller, {doc['plant']} plant, scenario '{doc['scenario']}', "
-             f"seed {doc['seed']}",
-             f"{'controller':<10} {'runs':>5} {'completed':>9} {'stopped':>7} {'crashed':>7} {'diverged':>8} "
-             f"{'collided':>8} {'solver fail':>11} "
-             f"{'mean |e|':>9} {'p95 |e|':>8} {'worst |e|':>9} {'p95 max':>8} {'worst max':>9}"]
+    lines = [
+        f"sweep of {doc['n']} runs per controller, {doc['plant']} plant, scenario '{doc['scenario']}', "
+        f"seed {doc['seed']}",
+        f"{'controller':<10} {'runs':>5} {'completed':>9} {'stopped':>7} {'crashed':>7} {'diverged':>8} "
+        f"{'collided':>8} {'solver fail':>11} "
+        f"{'mean |e|':>9} {'p95 |e|':>8} {'worst |e|':>9} {'p95 max':>8} {'worst max':>9}",
+    ]
 
     def f(x):
         return f"{x:.3f}" if x is not None else "-"
 
     for c, s in doc["controllers"].items():
         e, m = s["mean_abs_tracking_error_m"], s["max_tracking_error_m"]
-        lines.append(f"{controller_label(c):<10} {s['runs']:>5} {s.get('completed', 0):>9} "
-                     f"{s.get('safe_stopped', 0):>7} {s['crashed']:>7} {s['diverged']:>8} "
-                     f"{s['collided']:>8} {s['solver_failures']:>11} {f(e['mean']):>9} {f(e['p95']):>8} "
-                     f"{f(e['worst']):>9} {f(m['p95']):>8} {f(m['worst']):>9}")
+        lines.append(
+            f"{controller_label(c):<10} {s['runs']:>5} {s.get('completed', 0):>9} "
+            f"{s.get('safe_stopped', 0):>7} {s['crashed']:>7} {s['diverged']:>8} "
+            f"{s['collided']:>8} {s['solver_failures']:>11} {f(e['mean']):>9} {f(e['p95']):>8} "
+            f"{f(e['worst']):>9} {f(m['p95']):>8} {f(m['worst']):>9}"
+        )
     return "\n".join(lines)

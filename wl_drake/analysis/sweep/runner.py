@@ -46,7 +46,6 @@ from tqdm import tqdm
 
 from wl_drake import strict_json
 from wl_drake.analysis.limits import MAX_RUNS, max_workers
-from wl_drake.store.outputs import OutputDir, deferred_interrupts, write_text_atomic
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
 from wl_drake.analysis.sweep.figure import sweep_figure
 from wl_drake.analysis.sweep.rows import (
@@ -64,6 +63,7 @@ from wl_drake.errors import UserError, raise_if_interrupted
 from wl_drake.planning import Plan, load_plan
 from wl_drake.sim import CycleSettings, plant_spec
 from wl_drake.site import ConfigError, parse_document, read_text
+from wl_drake.store.outputs import OutputDir, deferred_interrupts, write_text_atomic
 from wl_drake.version import __version__
 
 CSV_NAME = "sweep.csv"
@@ -105,12 +105,19 @@ class SweepConfig:
                 raise UserError(f"{where}: missing '{key}'; not a sweep_config.json of this version")
             mine = _json_normalize(getattr(self, key))
             if _json_normalize(old[key]) != mine:
-                what = {"seed": "--seed", "plant": "--plant", "scenario_sha256": "scenario",
-                        "plan_sha256": "plan", "ranges": "draw ranges", "settings": "settings"}[key]
-                shown = (f"{old[key]!r} there, {mine!r} now" if key in ("seed", "plant")
-                         else "they differ")
-                raise UserError(f"--resume: {what} differs from the sweep in {where.parent} ({shown}); "
-                                f"resume with the same {what}, or start a new sweep in another --out")
+                what = {
+                    "seed": "--seed",
+                    "plant": "--plant",
+                    "scenario_sha256": "scenario",
+                    "plan_sha256": "plan",
+                    "ranges": "draw ranges",
+                    "settings": "settings",
+                }[key]
+                shown = f"{old[key]!r} there, {mine!r} now" if key in ("seed", "plant") else "they differ"
+                raise UserError(
+                    f"--resume: {what} differs from the sweep in {where.parent} ({shown}); "
+                    f"resume with the same {what}, or start a new sweep in another --out"
+                )
 
 
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
@@ -129,8 +136,9 @@ def check_scheduler(address: str | None) -> None:
         return
     host, colon, port = location.rpartition(":")
     if not colon or not host.strip("[]") or not port.isdigit() or not 0 < int(port) < 65536:
-        raise UserError(f"--scheduler {address}: not a Dask scheduler address (tcp://HOST:PORT, "
-                        f"e.g. tcp://127.0.0.1:8786)")
+        raise UserError(
+            f"--scheduler {address}: not a Dask scheduler address (tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786)"
+        )
 
 
 def check_sweep_args(controllers, plant: str, n: int, seed: int, workers, scheduler: str | None = None) -> list[str]:
@@ -152,8 +160,10 @@ def check_sweep_folder(out, resume: bool) -> None:
     out = Path(out)
     csv_path, cfg_path = out / CSV_NAME, out / CONFIG_NAME
     if not resume and (csv_path.exists() or cfg_path.exists()):
-        raise UserError(f"--out {out}: already holds a sweep ({CSV_NAME} or {CONFIG_NAME}); "
-                        f"pass --resume to continue it, or choose another --out")
+        raise UserError(
+            f"--out {out}: already holds a sweep ({CSV_NAME} or {CONFIG_NAME}); "
+            f"pass --resume to continue it, or choose another --out"
+        )
     if resume and not cfg_path.is_file():
         raise UserError(f"--resume: {cfg_path} not found; nothing to resume (run without --resume to start)")
 
@@ -172,18 +182,29 @@ def _prepare(out: Path, config: SweepConfig, settings: CycleSettings, resume: bo
         raise UserError(f"--resume: {cfg_path}: not a sweep_config.json")
     config.check_resume(old, cfg_path)
     if config.n < int(old.get("n", 0)):
-        raise UserError(f"--resume: --n {config.n} is smaller than the n = {old['n']} of the sweep in {out}; "
-                        f"pass --n {old['n']} or more")
+        raise UserError(
+            f"--resume: --n {config.n} is smaller than the n = {old['n']} of the sweep in {out}; "
+            f"pass --n {old['n']} or more"
+        )
     config.controllers = list(dict.fromkeys(list(old.get("controllers", [])) + config.controllers))
     rows = read_rows(csv_path, repair=True) if csv_path.exists() else []
-    draws = {d.run: d for d in draw_runs(max([r["run"] for r in rows], default=-1) + 1, config.seed,
-                                         ranges=SweepRanges(**config.ranges), base=settings)}
+    draws = {
+        d.run: d
+        for d in draw_runs(
+            max([r["run"] for r in rows], default=-1) + 1,
+            config.seed,
+            ranges=SweepRanges(**config.ranges),
+            base=settings,
+        )
+    }
     for r in rows:
         d = draws[r["run"]]
         for c in DRAW_COLUMNS:
             if not np.isclose(r[c], getattr(d, c), rtol=1e-12, atol=0.0):
-                raise UserError(f"--resume: {csv_path}: run {r['run']}: {c} = {r[c]!r} is not the draw of seed "
-                                f"{config.seed} ({getattr(d, c)!r}); the file was changed or made otherwise")
+                raise UserError(
+                    f"--resume: {csv_path}: run {r['run']}: {c} = {r[c]!r} is not the draw of seed "
+                    f"{config.seed} ({getattr(d, c)!r}); the file was changed or made otherwise"
+                )
     return {(r["controller"], r["run"]) for r in rows}
 
 
@@ -192,14 +213,14 @@ class _Progress:
 
     def __init__(self, total: int, quiet: bool):
         self.crashed = 0
-        self._bar = None if quiet else tqdm(total=total, file=sys.stderr, desc="sweep", unit="run",
-                                            dynamic_ncols=True)
+        self._bar = None if quiet else tqdm(total=total, file=sys.stderr, desc="sweep", unit="run", dynamic_ncols=True)
 
     def update(self, row: dict) -> None:
         self.crashed += row["status"] == "crashed"
         if self._bar is not None:
-            self._bar.set_postfix_str(f"last {row['controller']} #{row['run']} {row['status']}, "
-                                      f"crashed {self.crashed}", refresh=False)
+            self._bar.set_postfix_str(
+                f"last {row['controller']} #{row['run']} {row['status']}, crashed {self.crashed}", refresh=False
+            )
             self._bar.update(1)
 
     def close(self) -> None:
@@ -246,8 +267,16 @@ def _start_local_cluster(LocalCluster, workers: int | None, started: list) -> No
     with deferred_interrupts():
         # Loopback only; the scheduler's HTTP server (dashboard) on any free port, so that
         # two sweeps on one machine don't clash on 8787.
-        started.append(LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                                    host="127.0.0.1", dashboard_address=":0", preload=[__name__]))
+        started.append(
+            LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=":0",
+                preload=[__name__],
+            )
+        )
 
 
 def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: str | None) -> None:
@@ -256,8 +285,10 @@ def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: 
         import dask  # Deferred: as distributed (which brings it)
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise UserError("parallel sweeps need dask.distributed (pip install 'dask[distributed]'), "
-                        "or pass --workers 0 to run serially") from None
+        raise UserError(
+            "parallel sweeps need dask.distributed (pip install 'dask[distributed]'), "
+            "or pass --workers 0 to run serially"
+        ) from None
     local = []  # the local cluster, once started
     dask_log = logging.getLogger("distributed")
     level = dask_log.level
@@ -303,10 +334,22 @@ def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: 
                 dask_log.setLevel(level)
 
 
-def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, controllers=("lpv", "lti", "nl"),
-              plant: str = "highfidelity", settings: CycleSettings | None = None, seed: int = 0,
-              ranges: SweepRanges = SweepRanges(), workers: int | None = None, scheduler: str | None = None,
-              resume: bool = False, quiet: bool = False) -> dict:
+def run_sweep(
+    scenario,
+    plan: Plan,
+    *,
+    out: Path | OutputDir,
+    n: int = 500,
+    controllers=("lpv", "lti", "nl"),
+    plant: str = "highfidelity",
+    settings: CycleSettings | None = None,
+    seed: int = 0,
+    ranges: SweepRanges = SweepRanges(),  # noqa: B008 (a frozen dataclass: one shared default is safe)
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    quiet: bool = False,
+) -> dict:
     """Run (or resume) a sweep into ``out``; returns the ``summary.json`` document.
 
     ``out``: the sweep's folder, or the :class:`~wl_drake.store.outputs.OutputDir` of a
@@ -316,13 +359,34 @@ def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, cont
     """
     if not isinstance(out, OutputDir):
         with OutputDir(out, scenario=scenario) as folder:
-            return run_sweep(scenario, plan, out=folder, n=n, controllers=controllers, plant=plant, settings=settings,
-                             seed=seed, ranges=ranges, workers=workers, scheduler=scheduler, resume=resume, quiet=quiet)
+            return run_sweep(
+                scenario,
+                plan,
+                out=folder,
+                n=n,
+                controllers=controllers,
+                plant=plant,
+                settings=settings,
+                seed=seed,
+                ranges=ranges,
+                workers=workers,
+                scheduler=scheduler,
+                resume=resume,
+                quiet=quiet,
+            )
     settings = settings or CycleSettings()
     controllers = check_sweep_args(controllers, plant, n, seed, workers, scheduler)
-    config = SweepConfig(seed=seed, n=n, plant=plant, controllers=controllers, scenario=scenario.name,
-                         scenario_sha256=scenario.sha256(), plan_sha256=plan_digest(plan), ranges=asdict(ranges),
-                         settings=_json_normalize(asdict(settings)))
+    config = SweepConfig(
+        seed=seed,
+        n=n,
+        plant=plant,
+        controllers=controllers,
+        scenario=scenario.name,
+        scenario_sha256=scenario.sha256(),
+        plan_sha256=plan_digest(plan),
+        ranges=asdict(ranges),
+        settings=_json_normalize(asdict(settings)),
+    )
     done = _prepare(out.path, config, settings, resume)
     # What --resume continues from, in place from the start (unfinished in the manifest until the end).
     write_text_atomic(out.live(CONFIG_NAME), strict_json.dumps(asdict(config), indent=1))
@@ -334,6 +398,7 @@ def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, cont
     wall0 = time.perf_counter()
     progress = _Progress(len(tasks), quiet)
     with CsvLog(out.live(CSV_NAME)) as log:
+
         def on_row(row):
             log.write(row)
             progress.update(row)
@@ -350,8 +415,9 @@ def run_sweep(scenario, plan: Plan, *, out: Path | OutputDir, n: int = 500, cont
     return write_summary(out.path, config, time.perf_counter() - wall0, new_runs=len(tasks), into=out.staging)
 
 
-def write_summary(out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_runs: int = 0, *,
-                  into: Path | None = None) -> dict:
+def write_summary(
+    out: Path, config: SweepConfig, wall_time_s: float = 0.0, new_runs: int = 0, *, into: Path | None = None
+) -> dict:
     """Summarise ``out``'s sweep.csv (all rows, resumed ones too) into summary.json and sweep.png,
     written into ``into`` (default: ``out``)."""
     into = Path(into or out)

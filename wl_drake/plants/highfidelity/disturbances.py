@@ -73,8 +73,13 @@ class GroundField:
                 phase = rng.uniform(0.0, 2.0 * math.pi)
                 wavenumber = 2.0 * math.pi / wavelength
                 modes.append(
-                    (wavenumber * math.cos(angle), wavenumber * math.sin(angle), phase,
-                     amplitude * math.cos(angle), amplitude * math.sin(angle))
+                    (
+                        wavenumber * math.cos(angle),
+                        wavenumber * math.sin(angle),
+                        phase,
+                        amplitude * math.cos(angle),
+                        amplitude * math.sin(angle),
+                    )
                 )
         self.modes = modes
 

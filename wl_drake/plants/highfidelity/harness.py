@@ -14,12 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (
-    Demultiplexer,
-    LogVectorOutput,
-    TrajectorySource,
-    ZeroOrderHold,
-)
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, TrajectorySource, ZeroOrderHold
 from pydrake.trajectories import PiecewisePolynomial
 
 from wl_drake.model import VehicleParams
@@ -191,8 +186,13 @@ def step_responses(vehicle: VehicleParams, params: HighFidelityParams | None = N
     traction = [[f, 0.0] for _, f in TRACTION_STEP]
     runs = {
         name: simulate_open_loop(
-            vehicle, params, times=traction_times, commands=traction, duration=14.0,
-            payload_until_s=until, log_period=0.01,
+            vehicle,
+            params,
+            times=traction_times,
+            commands=traction,
+            duration=14.0,
+            payload_until_s=until,
+            log_period=0.01,
         )
         for name, until in (("traction_empty", -1e3), ("traction_loaded", 1e3))
     }

@@ -29,8 +29,10 @@ MAX_SLOPE_MODES = 1000
 def _table_size(obj, length: str, spacing: str) -> None:
     n = getattr(obj, length) / getattr(obj, spacing)
     if n > MAX_TABLE_SAMPLES:
-        raise ValueError(f"{length}: {length} / {spacing} = {n:.3g} samples, more than the table's "
-                         f"{MAX_TABLE_SAMPLES:g} (a slip of units?)")
+        raise ValueError(
+            f"{length}: {length} / {spacing} = {n:.3g} samples, more than the table's "
+            f"{MAX_TABLE_SAMPLES:g} (a slip of units?)"
+        )
 
 
 @dataclass
@@ -79,8 +81,9 @@ class MassParams:
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
         checks.positive(self, "rear_body_mass", "front_body_mass")
-        checks.nonnegative(self, "payload_mass", "rotating_mass", "rear_body_yaw_inertia", "front_body_yaw_inertia",
-                           "dump_duration_s")
+        checks.nonnegative(
+            self, "payload_mass", "rotating_mass", "rear_body_yaw_inertia", "front_body_yaw_inertia", "dump_duration_s"
+        )
 
 
 @dataclass
@@ -115,8 +118,17 @@ class DrivetrainParams:
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
-        checks.positive(self, "max_traction_force", "wheel_power", "power_speed_floor", "traction_time_constant",
-                        "max_brake_force", "brake_time_constant", "direction_speed", "brake_speed")
+        checks.positive(
+            self,
+            "max_traction_force",
+            "wheel_power",
+            "power_speed_floor",
+            "traction_time_constant",
+            "max_brake_force",
+            "brake_time_constant",
+            "direction_speed",
+            "brake_speed",
+        )
 
 
 @dataclass
@@ -154,8 +166,16 @@ class TireParams:
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
-        checks.positive(self, "friction_coefficient", "rolling_resistance_speed", "cornering_coefficient",
-                        "cornering_reference_load", "relaxation_length", "relaxation_speed_floor", "slip_speed_floor")
+        checks.positive(
+            self,
+            "friction_coefficient",
+            "rolling_resistance_speed",
+            "cornering_coefficient",
+            "cornering_reference_load",
+            "relaxation_length",
+            "relaxation_speed_floor",
+            "slip_speed_floor",
+        )
         checks.nonnegative(self, "rolling_resistance", "longitudinal_slip_stiffness")
 
 
@@ -212,8 +232,13 @@ class GroundParams:
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
         checks.positive(self, "field_spacing", "field_length", "slope_wavelength_min")
-        checks.nonnegative(self, "rolling_resistance_variation", "rolling_resistance_correlation", "mean_cross_slope",
-                           "slope_variation")
+        checks.nonnegative(
+            self,
+            "rolling_resistance_variation",
+            "rolling_resistance_correlation",
+            "mean_cross_slope",
+            "slope_variation",
+        )
         if self.slope_wavelength_max < self.slope_wavelength_min:
             raise ValueError("slope_wavelength_max: must be >= slope_wavelength_min")
         checks.integer_in(self, "slope_modes", 0, MAX_SLOPE_MODES)
@@ -291,20 +316,28 @@ def check_against_vehicle(params: HighFidelityParams, vehicle: VehicleParams) ->
     The parameters' own ranges are their ``validate()`` methods, called where a configuration
     enters (the loader, the cycle builder). Raises ``ValueError("mass: ...")``.
     """
-    check_axle_loads(axle_loads(params.mass, vehicle, payload_mass=0.0),
-                     axle_loads(params.mass, vehicle, payload_mass=params.mass.payload_mass), params.mass.payload_mass)
+    check_axle_loads(
+        axle_loads(params.mass, vehicle, payload_mass=0.0),
+        axle_loads(params.mass, vehicle, payload_mass=params.mass.payload_mass),
+        params.mass.payload_mass,
+    )
 
 
-def check_axle_loads(empty: tuple[float, float], loaded: tuple[float, float], payload_mass: float,
-                     group: str = "mass") -> None:
+def check_axle_loads(
+    empty: tuple[float, float], loaded: tuple[float, float], payload_mass: float, group: str = "mass"
+) -> None:
     """Both static axle loads ``(N_r, N_f)`` (N) positive, empty and loaded; ``ValueError("<group>...: ...")``
     naming the axle and the direction the machine would tip (the multibody plant's check too)."""
-    for path, loads, what in ((group, empty, "the empty machine's"),
-                              (f"{group}.payload_mass", loaded, f"with {payload_mass:g} kg in the bucket the")):
+    for path, loads, what in (
+        (group, empty, "the empty machine's"),
+        (f"{group}.payload_mass", loaded, f"with {payload_mass:g} kg in the bucket the"),
+    ):
         for axle, load, tips in (("rear", loads[0], "forward"), ("front", loads[1], "backward")):
             if not load > 0.0:
-                raise ValueError(f"{path}: {what} {axle} axle load is {load:.3g} N, not positive: the machine "
-                                 f"would tip {tips} (the site's vehicle sets the axle positions)")
+                raise ValueError(
+                    f"{path}: {what} {axle} axle load is {load:.3g} N, not positive: the machine "
+                    f"would tip {tips} (the site's vehicle sets the axle positions)"
+                )
 
 
 def axle_loads(mass: MassParams, vehicle: VehicleParams, *, payload_mass: float) -> tuple[float, float]:

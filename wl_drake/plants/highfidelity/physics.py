@@ -118,10 +118,22 @@ from wl_drake.plants.highfidelity.params import (
     TireParams,
 )
 
-HighFidelityState = namedview("HighFidelityState", [
-    "x_r", "y_r", "theta", "gamma", "speed", "traction_level", "brake_level", "articulation_rate", "slip_rear",
-    "slip_front", "distance",
-])
+HighFidelityState = namedview(
+    "HighFidelityState",
+    [
+        "x_r",
+        "y_r",
+        "theta",
+        "gamma",
+        "speed",
+        "traction_level",
+        "brake_level",
+        "articulation_rate",
+        "slip_rear",
+        "slip_front",
+        "distance",
+    ],
+)
 """Names of the plant's continuous state (see the module docstring)."""
 
 _FIELDS = HighFidelityState.get_fields()
@@ -198,8 +210,9 @@ def traction_limit(v: float, normal_load: float, drivetrain: DrivetrainParams, t
     )
 
 
-def demands(v: float, traction_cmd: float, rate_cmd: float, drivetrain: DrivetrainParams,
-            steering: SteeringParams) -> Actuators:
+def demands(
+    v: float, traction_cmd: float, rate_cmd: float, drivetrain: DrivetrainParams, steering: SteeringParams
+) -> Actuators:
     """Limited demands sat(T, F_max), min(B, F_b,max), sat(gdot_cmd, omega_max) of eq. (H3), (H6)."""
     s_v = math.tanh(v / drivetrain.direction_speed)
     brake = max(0.0, -s_v * traction_cmd)
@@ -220,8 +233,9 @@ def lagged_actuators(x: HighFidelityState, drivetrain: DrivetrainParams) -> Actu
     )
 
 
-def lag_rates(actual: Actuators, demand: Actuators, drivetrain: DrivetrainParams,
-              steering: SteeringParams) -> tuple[float, float, float]:
+def lag_rates(
+    actual: Actuators, demand: Actuators, drivetrain: DrivetrainParams, steering: SteeringParams
+) -> tuple[float, float, float]:
     """Time derivatives of ``traction_level``, ``brake_level`` (1/s) and omega (rad/s^2), eq. (H3), (H6)."""
     return (
         (demand.traction_force - actual.traction_force)
@@ -243,9 +257,11 @@ def stroke_limited_rate(omega: float, gamma: float, steering: SteeringParams) ->
 def slip_rate(q: float, F_req: float, N_i: float, speed_abs: float, tire: TireParams) -> float:
     """q_i' of eq. (H5) for one axle: slip ratio ``q``, lateral force demand ``F_req`` (N), load ``N_i``."""
     capacity = tire.friction_coefficient * N_i
-    C = tire.cornering_coefficient * tire.cornering_reference_load * (
-        N_i / tire.cornering_reference_load
-    ) ** tire.cornering_load_exponent
+    C = (
+        tire.cornering_coefficient
+        * tire.cornering_reference_load
+        * (N_i / tire.cornering_reference_load) ** tire.cornering_load_exponent
+    )
     ratio = _clip(F_req / capacity, _SLIP_RATIO_CLIP)
     q_ss = -(capacity / C) * math.atanh(ratio)
     return (q_ss - q) * (speed_abs + tire.relaxation_speed_floor) / tire.relaxation_length
@@ -273,8 +289,16 @@ class Evaluation(NamedTuple):
     """(vy_r, vy_f) (m/s), eq. (H4)."""
 
 
-def evaluate(x: HighFidelityState, actuators: Actuators, *, normal_loads: tuple[float, float], payload_mass: float,
-             params: HighFidelityParams, vehicle: VehicleParams, ground: GroundField) -> Evaluation:
+def evaluate(
+    x: HighFidelityState,
+    actuators: Actuators,
+    *,
+    normal_loads: tuple[float, float],
+    payload_mass: float,
+    params: HighFidelityParams,
+    vehicle: VehicleParams,
+    ground: GroundField,
+) -> Evaluation:
     """Rates and signals of eq. (H3)-(H9) at state ``x`` with ``actuators`` = the lagged states (lags
     on) or the limited demands (lags off); ``normal_loads`` = (N_r, N_f) and ``payload_mass`` (kg) at
     this instant (eq. H1, H2)."""
@@ -307,8 +331,9 @@ def evaluate(x: HighFidelityState, actuators: Actuators, *, normal_loads: tuple[
     F_g = _grade_force(ground, theta, gamma, lam, N_r, N_f) if ground.sloped else 0.0
     M = effective_mass(gamma, payload_mass, params.mass, vehicle)
 
-    F_req_r, F_req_f = _lateral_force_demands((x_r, y_r, theta, gamma), v, v_f, thetadot_k, gdot, N_r, N_f, params,
-                                              vehicle, ground)
+    F_req_r, F_req_f = _lateral_force_demands(
+        (x_r, y_r, theta, gamma), v, v_f, thetadot_k, gdot, N_r, N_f, params, vehicle, ground
+    )
 
     rates = dict(
         x_r=v * ct - vy_r * st,
@@ -323,8 +348,9 @@ def evaluate(x: HighFidelityState, actuators: Actuators, *, normal_loads: tuple[
     return Evaluation(x, actuators, rates, gdot, F_drive, F_brake, (F_xr, F_xf), (vy_r, vy_f))
 
 
-def _axle_forces(actuators: Actuators, v: float, v_f: float, N_r: float, N_f: float,
-                 params: HighFidelityParams) -> tuple[float, float, float, float]:
+def _axle_forces(
+    actuators: Actuators, v: float, v_f: float, N_r: float, N_f: float, params: HighFidelityParams
+) -> tuple[float, float, float, float]:
     """(F_drive, F_brake, F_xr, F_xf) of eq. (H6), (H7) (N)."""
     tire, drive = params.tire, params.drivetrain
     N = N_r + N_f
@@ -353,9 +379,18 @@ def _grade_force(ground: GroundField, theta: float, gamma: float, lam: float, N_
     return -(N_r * rear + lam * N_f * front)
 
 
-def _lateral_force_demands(rear_pose: tuple[float, float, float, float], v: float, v_f: float, thetadot_k: float,
-                           gdot: float, N_r: float, N_f: float, params: HighFidelityParams, vehicle: VehicleParams,
-                           ground: GroundField) -> tuple[float, float]:
+def _lateral_force_demands(
+    rear_pose: tuple[float, float, float, float],
+    v: float,
+    v_f: float,
+    thetadot_k: float,
+    gdot: float,
+    N_r: float,
+    N_f: float,
+    params: HighFidelityParams,
+    vehicle: VehicleParams,
+    ground: GroundField,
+) -> tuple[float, float]:
     """(F_req,r, F_req,f) of eq. (H5) (N) at ``rear_pose`` = (x_r, y_r, theta, gamma): centripetal
     (``slip``) plus cross-slope (the site slope, and the seeded terrain with ``disturbances``)."""
     F_req_r = F_req_f = 0.0

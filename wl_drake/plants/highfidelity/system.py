@@ -42,13 +42,8 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex, ValueProducer
 
 from wl_drake.model import VehicleParams, rear_to_front
-from wl_drake.plants.interface import PlantBase
 from wl_drake.plants.highfidelity.disturbances import GroundField, noise_table
-from wl_drake.plants.highfidelity.params import (
-    HighFidelityParams,
-    axle_loads,
-    check_against_vehicle,
-)
+from wl_drake.plants.highfidelity.params import HighFidelityParams, axle_loads, check_against_vehicle
 from wl_drake.plants.highfidelity.physics import (
     Evaluation,
     HighFidelityState,
@@ -61,6 +56,7 @@ from wl_drake.plants.highfidelity.physics import (
     state_of,
     traction_limit,
 )
+from wl_drake.plants.interface import PlantBase
 
 
 class HighFidelityWheelLoader(LeafSystem, PlantBase):
@@ -106,7 +102,11 @@ class HighFidelityWheelLoader(LeafSystem, PlantBase):
         self._traction_cmd_port = self.DeclareVectorInputPort("traction_cmd", 1)
         self._rate_cmd_port = self.DeclareVectorInputPort("articulation_rate_cmd", 1)
 
-        state_only = {self.time_ticket(), self.xc_ticket(), self.numeric_parameter_ticket(NumericParameterIndex(self._payload_until))}
+        state_only = {
+            self.time_ticket(),
+            self.xc_ticket(),
+            self.numeric_parameter_ticket(NumericParameterIndex(self._payload_until)),
+        }
         commands = {self.input_port_ticket(port.get_index()) for port in (self._traction_cmd_port, self._rate_cmd_port)}
         # The physics of one (t, x) feeds five output ports and the derivatives: evaluated once per
         # context. With the lags off the demands replace the actuator states, so it reads the command.
@@ -122,11 +122,23 @@ class HighFidelityWheelLoader(LeafSystem, PlantBase):
         self.DeclareVectorOutputPort("front_state", 4, self._calc_front_state, prerequisites_of_calc=state_only)
         self.DeclareVectorOutputPort("true_state", 4, self._calc_true_state, prerequisites_of_calc={self.xc_ticket()})
         self.DeclareVectorOutputPort("true_speed", 1, self._calc_true_speed, prerequisites_of_calc={self.xc_ticket()})
-        for name, size in (("articulation_rate", 1), ("traction_force", 1), ("brake_force", 1), ("axle_forces", 2),
-                           ("slip_velocities", 2)):
+        for name, size in (
+            ("articulation_rate", 1),
+            ("traction_force", 1),
+            ("brake_force", 1),
+            ("axle_forces", 2),
+            ("slip_velocities", 2),
+        ):
             self.DeclareVectorOutputPort(name, size, self._signal_calc(name), prerequisites_of_calc=evaluated)
-        self.DeclareVectorOutputPort("payload_mass", 1, self._calc_payload, prerequisites_of_calc={
-            self.time_ticket(), self.numeric_parameter_ticket(NumericParameterIndex(self._payload_until))})
+        self.DeclareVectorOutputPort(
+            "payload_mass",
+            1,
+            self._calc_payload,
+            prerequisites_of_calc={
+                self.time_ticket(),
+                self.numeric_parameter_ticket(NumericParameterIndex(self._payload_until)),
+            },
+        )
 
     # -- public helpers -------------------------------------------------------
 
@@ -188,10 +200,17 @@ class HighFidelityWheelLoader(LeafSystem, PlantBase):
             actuators = lagged_actuators(x, p.drivetrain)
         else:
             actuators = demands(x.speed, *self._command(context), p.drivetrain, p.steering)
-        value.set_value(evaluate(
-            x, actuators, normal_loads=self.normal_loads(t, until), payload_mass=self.payload_on_board(t, until), params=p,
-            vehicle=self.vehicle, ground=self._ground,
-        ))
+        value.set_value(
+            evaluate(
+                x,
+                actuators,
+                normal_loads=self.normal_loads(t, until),
+                payload_mass=self.payload_on_board(t, until),
+                params=p,
+                vehicle=self.vehicle,
+                ground=self._ground,
+            )
+        )
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         evaluation: Evaluation = self._evaluation.Eval(context)
@@ -199,8 +218,9 @@ class HighFidelityWheelLoader(LeafSystem, PlantBase):
         if p.lags:
             demand = demands(evaluation.state.speed, *self._command(context), p.drivetrain, p.steering)
             traction, brake, articulation = lag_rates(evaluation.actuators, demand, p.drivetrain, p.steering)
-            rates = state_of(**evaluation.rates, traction_level=traction, brake_level=brake,
-                             articulation_rate=articulation)
+            rates = state_of(
+                **evaluation.rates, traction_level=traction, brake_level=brake, articulation_rate=articulation
+            )
         else:
             rates = state_of(**evaluation.rates)  # the actuators follow their demands: no lag states move
         derivatives.get_mutable_vector().SetFromVector(rates[:])
@@ -262,7 +282,8 @@ def make_highfidelity_plant(
     ``site_slope``: (dh/dx, dh/dy) (-) of the site's ground (``Scenario.ground.gradient()``).
     """
     params = dataclasses.replace(params or HighFidelityParams(), seed=seed)
-    plant = HighFidelityWheelLoader(vehicle=vehicle, params=params, payload_until_s=payload_until_s,
-                                    site_slope=site_slope)
+    plant = HighFidelityWheelLoader(
+        vehicle=vehicle, params=params, payload_until_s=payload_until_s, site_slope=site_slope
+    )
     plant.set_name("plant")
     return plant

@@ -38,16 +38,8 @@ from collections.abc import Callable
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from wl_drake.plants.highfidelity.params import (
-    DrivetrainParams,
-    SteeringParams,
-    TireParams,
-)
-from wl_drake.plants.highfidelity.physics import (
-    demands,
-    stroke_limited_rate,
-    traction_limit,
-)
+from wl_drake.plants.highfidelity.params import DrivetrainParams, SteeringParams, TireParams
+from wl_drake.plants.highfidelity.physics import demands, stroke_limited_rate, traction_limit
 from wl_drake.plants.multibody.model import StateIndex
 
 PayloadSchedule = Callable[[float, float], float]
@@ -90,17 +82,31 @@ class Drivetrain(LeafSystem):
     and dump.
     """
 
-    def __init__(self, *, drivetrain: DrivetrainParams, steering: SteeringParams, friction_coefficient: float,
-                 rolling_resistance: float, rolling_resistance_speed: float, period: float, index: StateIndex,
-                 state_size: int, payload: PayloadSchedule, statics: Statics, payload_until_s: float = 0.0):
+    def __init__(
+        self,
+        *,
+        drivetrain: DrivetrainParams,
+        steering: SteeringParams,
+        friction_coefficient: float,
+        rolling_resistance: float,
+        rolling_resistance_speed: float,
+        period: float,
+        index: StateIndex,
+        state_size: int,
+        payload: PayloadSchedule,
+        statics: Statics,
+        payload_until_s: float = 0.0,
+    ):
         super().__init__()
         self._drivetrain, self._steering = drivetrain, steering
         self._tire = TireParams(friction_coefficient=friction_coefficient)
         self._mu = friction_coefficient
         self._c_rr, self._v_rr = rolling_resistance, rolling_resistance_speed
         self._index, self._payload, self._statics = index, payload, statics
-        self._gains = (lag_gain(period, drivetrain.traction_time_constant),
-                       lag_gain(period, drivetrain.brake_time_constant))
+        self._gains = (
+            lag_gain(period, drivetrain.traction_time_constant),
+            lag_gain(period, drivetrain.brake_time_constant),
+        )
         self._cmd_port = self.DeclareVectorInputPort("traction_cmd", 1)
         self._x_port = self.DeclareVectorInputPort("plant_state", state_size)
         self._levels = self.DeclareDiscreteState(2)
@@ -195,7 +201,8 @@ class ArticulationServo(LeafSystem):
         limit = self._steering.max_rate
         demand = finite_command(float(self._cmd_port.Eval(context)[0]), limit)
         discrete_state.get_mutable_vector(self._servo).SetFromVector(
-            [q_d + self._period * v_d, omega + self._gain * (demand - omega)])
+            [q_d + self._period * v_d, omega + self._gain * (demand - omega)]
+        )
 
     def _calc_desired(self, context, output) -> None:
         output.SetFromVector(self._desired(context))

@@ -23,8 +23,16 @@ from wl_drake.plants.highfidelity.harness import ARTICULATION_STEP, TRACTION_STE
 from wl_drake.plants.multibody.params import MultibodyParams
 from wl_drake.plants.multibody.system import MultibodyWheelLoader, make_multibody_plant
 
-LOGGED = ("true_state", "state", "true_speed", "speed", "articulation_rate", "articulation_desired", "traction_force",
-          "brake_force")
+LOGGED = (
+    "true_state",
+    "state",
+    "true_speed",
+    "speed",
+    "articulation_rate",
+    "articulation_desired",
+    "traction_force",
+    "brake_force",
+)
 """Plant outputs an :class:`OpenLoopLog` holds."""
 
 
@@ -56,9 +64,18 @@ def plan_inputs(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(times), np.vstack(inputs)
 
 
-def run_open_loop(plant: MultibodyWheelLoader, *, times, commands, duration: float, initial_state=(0.0, 0.0, 0.0, 0.0),
-                  initial_speed: float = 0.0, log_period: float = 0.02, parking_brake: float = 0.0,
-                  speed_controller=None) -> OpenLoopLog:
+def run_open_loop(
+    plant: MultibodyWheelLoader,
+    *,
+    times,
+    commands,
+    duration: float,
+    initial_state=(0.0, 0.0, 0.0, 0.0),
+    initial_speed: float = 0.0,
+    log_period: float = 0.02,
+    parking_brake: float = 0.0,
+    speed_controller=None,
+) -> OpenLoopLog:
     """Drive ``plant`` with ``commands[i]`` from ``times[i]`` (held) for ``duration`` s.
 
     ``commands[i]`` = [traction_cmd, articulation_rate_cmd], or [v_ref, articulation_rate_cmd] when
@@ -132,11 +149,18 @@ def step_responses(vehicle: VehicleParams, params: MultibodyParams | None = None
     (``ARTICULATION_STEP``, empty, at rest, wheels free)."""
     runs = {}
     for name, until in (("traction_empty", -1e3), ("traction_loaded", 1e3)):
-        runs[name] = run_open_loop(make_multibody_plant(vehicle, params, payload_until_s=until),
-                                   times=[t for t, _ in TRACTION_STEP], commands=[[f, 0.0] for _, f in TRACTION_STEP],
-                                   duration=14.0, log_period=0.01)
-    runs["articulation"] = run_open_loop(make_multibody_plant(vehicle, params, payload_until_s=-1e3),
-                                         times=[t for t, _ in ARTICULATION_STEP],
-                                         commands=[[0.0, r] for _, r in ARTICULATION_STEP], duration=8.0,
-                                         log_period=0.01)
+        runs[name] = run_open_loop(
+            make_multibody_plant(vehicle, params, payload_until_s=until),
+            times=[t for t, _ in TRACTION_STEP],
+            commands=[[f, 0.0] for _, f in TRACTION_STEP],
+            duration=14.0,
+            log_period=0.01,
+        )
+    runs["articulation"] = run_open_loop(
+        make_multibody_plant(vehicle, params, payload_until_s=-1e3),
+        times=[t for t, _ in ARTICULATION_STEP],
+        commands=[[0.0, r] for _, r in ARTICULATION_STEP],
+        duration=8.0,
+        log_period=0.01,
+    )
     return runs

@@ -19,12 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wl_drake.planning import Plan
-from wl_drake.plants.multibody.harness import (
-    OpenLoopLog,
-    kinematic_replay,
-    plan_inputs,
-    run_open_loop,
-)
+from wl_drake.plants.multibody.harness import OpenLoopLog, kinematic_replay, plan_inputs, run_open_loop
 from wl_drake.plants.multibody.rest import rest_pose, wheel_centres
 from wl_drake.plants.multibody.system import MultibodyWheelLoader
 
@@ -55,8 +50,15 @@ def kinematic_gap(plant: MultibodyWheelLoader, plan: Plan, speed_controller) -> 
     every plant step, and replay the kinematic model on the measured speed and articulation rate."""
     times, inputs = plan_inputs(plan)
     step = plant.params.time_step
-    log = run_open_loop(plant, times=times, commands=inputs, duration=plan.end_time,
-                        initial_state=plan.halves[0].x[0], log_period=step, speed_controller=speed_controller)
+    log = run_open_loop(
+        plant,
+        times=times,
+        commands=inputs,
+        duration=plan.end_time,
+        initial_state=plan.halves[0].x[0],
+        log_period=step,
+        speed_controller=speed_controller,
+    )
     path = kinematic_replay(log, plant.vehicle)
     pose = log.signals["true_state"]
     gap = np.hypot(path[:, 0] - pose[:, 0], path[:, 1] - pose[:, 1])
@@ -78,8 +80,9 @@ class Creep:
 
 def creep_at_rest(plant: MultibodyWheelLoader, *, duration: float = 10.0, pose=(3.0, 4.0, 0.5, 0.0)) -> Creep:
     """Start at rest at ``pose`` and hold zero commands for ``duration`` s."""
-    log = run_open_loop(plant, times=[0.0], commands=[[0.0, 0.0]], duration=duration, initial_state=pose,
-                        log_period=0.1)
+    log = run_open_loop(
+        plant, times=[0.0], commands=[[0.0, 0.0]], duration=duration, initial_state=pose, log_period=0.1
+    )
     change = np.abs(log.signals["true_state"] - log.signals["true_state"][0])
     return Creep(float(_moved(log).max()), float(change[:, 2].max()), float(change[:, 3].max()))
 
@@ -98,18 +101,26 @@ class Sweep:
     """theta at the end less theta at the start (rad)."""
 
 
-def articulation_sweep(plant: MultibodyWheelLoader, *, start: float = -0.4, end: float = 0.4,
-                       parking_brake: float = PARKING_BRAKE) -> Sweep:
+def articulation_sweep(
+    plant: MultibodyWheelLoader, *, start: float = -0.4, end: float = 0.4, parking_brake: float = PARKING_BRAKE
+) -> Sweep:
     """From ``start`` to ``end`` (rad) at the flow limit, then 2 s of holding, wheels damped by ``parking_brake``."""
     rate = plant.params.steering.max_rate * np.sign(end - start)
     sweep = abs(end - start) / abs(rate)
-    log = run_open_loop(plant, times=[0.0, 0.5, 0.5 + sweep], commands=[[0.0, 0.0], [0.0, rate], [0.0, 0.0]],
-                        duration=2.5 + sweep, initial_state=(0.0, 0.0, 0.0, start), log_period=0.01,
-                        parking_brake=parking_brake)
+    log = run_open_loop(
+        plant,
+        times=[0.0, 0.5, 0.5 + sweep],
+        commands=[[0.0, 0.0], [0.0, rate], [0.0, 0.0]],
+        duration=2.5 + sweep,
+        initial_state=(0.0, 0.0, 0.0, start),
+        log_period=0.01,
+        parking_brake=parking_brake,
+    )
     pose = log.signals["true_state"]
     error = log.signals["articulation_desired"][:, 0] - pose[:, 3]
-    return Sweep(float(np.abs(error).max()), float(pose[-1, 3]), float(_moved(log).max()),
-                 float(pose[-1, 2] - pose[0, 2]))
+    return Sweep(
+        float(np.abs(error).max()), float(pose[-1, 3]), float(_moved(log).max()), float(pose[-1, 2] - pose[0, 2])
+    )
 
 
 def _braked_rates(loads, centres, joint) -> np.ndarray:
@@ -135,8 +146,9 @@ def _braked_rates(loads, centres, joint) -> np.ndarray:
     return z
 
 
-def coulomb_articulation(params, vehicle, payload_mass: float, *, start: float = -0.4, end: float = 0.4,
-                         steps: int = 20) -> tuple[float, float]:
+def coulomb_articulation(
+    params, vehicle, payload_mass: float, *, start: float = -0.4, end: float = 0.4, steps: int = 20
+) -> tuple[float, float]:
     """(rear-axle displacement (m), heading change (rad)) of :func:`articulation_sweep` for a rigid machine on
     Coulomb point contacts with locked wheels, quasi-static (no inertia, no tyre compliance).
 

@@ -41,8 +41,9 @@ class Measurement(LeafSystem):
     ``true_speed`` and ``articulation_rate`` (gdot, rad/s). All depend on the input and time only.
     """
 
-    def __init__(self, *, vehicle: VehicleParams, index: StateIndex, state_size: int, noise: NoiseParams | None,
-                 seed: int):
+    def __init__(
+        self, *, vehicle: VehicleParams, index: StateIndex, state_size: int, noise: NoiseParams | None, seed: int
+    ):
         super().__init__()
         self._vehicle, self._index = vehicle, index
         self._noise_params = noise
@@ -50,15 +51,19 @@ class Measurement(LeafSystem):
         self._x_port = self.DeclareVectorInputPort("plant_state", state_size)
         measured = {self.input_port_ticket(self._x_port.get_index()), self.time_ticket()}
         true = {self.input_port_ticket(self._x_port.get_index())}
-        self.DeclareVectorOutputPort("state", 4, lambda c, o: o.SetFromVector(self._measured(c)[:4]),
-                                     prerequisites_of_calc=measured)
+        self.DeclareVectorOutputPort(
+            "state", 4, lambda c, o: o.SetFromVector(self._measured(c)[:4]), prerequisites_of_calc=measured
+        )
         self.DeclareVectorOutputPort("front_state", 4, self._calc_front, prerequisites_of_calc=measured)
-        self.DeclareVectorOutputPort("speed", 1, lambda c, o: o.SetFromVector(self._measured(c)[4:]),
-                                     prerequisites_of_calc=measured)
-        self.DeclareVectorOutputPort("true_state", 4, lambda c, o: o.SetFromVector(self._true(c)[:4]),
-                                     prerequisites_of_calc=true)
-        self.DeclareVectorOutputPort("true_speed", 1, lambda c, o: o.SetFromVector(self._true(c)[4:]),
-                                     prerequisites_of_calc=true)
+        self.DeclareVectorOutputPort(
+            "speed", 1, lambda c, o: o.SetFromVector(self._measured(c)[4:]), prerequisites_of_calc=measured
+        )
+        self.DeclareVectorOutputPort(
+            "true_state", 4, lambda c, o: o.SetFromVector(self._true(c)[:4]), prerequisites_of_calc=true
+        )
+        self.DeclareVectorOutputPort(
+            "true_speed", 1, lambda c, o: o.SetFromVector(self._true(c)[4:]), prerequisites_of_calc=true
+        )
         self.DeclareVectorOutputPort("articulation_rate", 1, self._calc_rate, prerequisites_of_calc=true)
 
     def _true(self, context) -> np.ndarray:

@@ -51,11 +51,7 @@ from pydrake.geometry import (
     ProximityProperties,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    CoulombFriction,
-    MultibodyPlantConfig,
-)
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     PdControllerGains,
@@ -183,12 +179,16 @@ def gravity_on_slope(site_slope: tuple[float, float], g: float = GRAVITY) -> np.
     return -g * np.array([s_x / a, s_y / (a * b), 1.0 / b]) + 0.0  # + 0.0: no -0.0 on a flat site
 
 
-def add_wheel_loader(builder, params: MultibodyParams, vehicle: VehicleParams,
-                     site_slope: tuple[float, float] = (0.0, 0.0)) -> MachineModel:
+def add_wheel_loader(
+    builder, params: MultibodyParams, vehicle: VehicleParams, site_slope: tuple[float, float] = (0.0, 0.0)
+) -> MachineModel:
     """Add the finalised MultibodyPlant (``multibody_plant``) and SceneGraph to ``builder``; ``site_slope``
     (dh/dx, dh/dy) (-) tilts gravity (:func:`gravity_on_slope`)."""
-    config = MultibodyPlantConfig(time_step=params.time_step, contact_model=params.contact_model,
-                                  discrete_contact_approximation=params.discrete_contact_approximation)
+    config = MultibodyPlantConfig(
+        time_step=params.time_step,
+        contact_model=params.contact_model,
+        discrete_contact_approximation=params.discrete_contact_approximation,
+    )
     plant, scene_graph = AddMultibodyPlant(config, builder)
     plant.set_name("multibody_plant")
     plant.mutable_gravity_field().set_gravity_vector(gravity_on_slope(site_slope))
@@ -199,24 +199,31 @@ def add_wheel_loader(builder, params: MultibodyParams, vehicle: VehicleParams,
     rear = plant.AddRigidBody("rear_frame", chassis, _box_inertia(b.rear_frame_mass, b.rear_box, b.rear_cg))
     front = plant.AddRigidBody("front_frame", chassis, _box_inertia(b.front_frame_mass, b.front_box, b.front_cg))
     # Built from its unit inertia, which a zero mass (the empty bucket) keeps; SetMass scales it at run time.
-    payload = plant.AddRigidBody("payload", chassis, SpatialInertia(b.payload_mass, np.zeros(3),
-                                                                   UnitInertia.SolidBox(*b.payload_box)))
-    plant.AddJoint(WeldJoint("bucket", front.body_frame(), payload.body_frame(),
-                             RigidTransform(np.asarray(b.payload_position, float))))
+    payload = plant.AddRigidBody(
+        "payload", chassis, SpatialInertia(b.payload_mass, np.zeros(3), UnitInertia.SolidBox(*b.payload_box))
+    )
+    plant.AddJoint(
+        WeldJoint(
+            "bucket", front.body_frame(), payload.body_frame(), RigidTransform(np.asarray(b.payload_position, float))
+        )
+    )
 
-    hinge = plant.AddFrame(FixedOffsetFrame("articulation_hinge", rear.body_frame(),
-                                            RigidTransform([vehicle.L_r, 0.0, 0.0])))
+    hinge = plant.AddFrame(
+        FixedOffsetFrame("articulation_hinge", rear.body_frame(), RigidTransform([vehicle.L_r, 0.0, 0.0]))
+    )
     stop = params.steering.stop_angle
-    articulation = plant.AddJoint(RevoluteJoint("articulation", hinge, front.body_frame(), [0.0, 0.0, 1.0],
-                                                -stop, stop))
+    articulation = plant.AddJoint(
+        RevoluteJoint("articulation", hinge, front.body_frame(), [0.0, 0.0, 1.0], -stop, stop)
+    )
     servo = plant.AddJointActuator("articulation", articulation, params.servo.effort_limit)
     servo.set_controller_gains(PdControllerGains(p=params.servo.stiffness, d=params.servo.damping))
 
     wheels = []
     for name, side in zip(WHEEL_NAMES, WHEEL_SIDES):
         carrier, ahead = (rear, 0.0) if name.startswith("rear") else (front, vehicle.L_f)
-        hub = plant.AddFrame(FixedOffsetFrame(f"{name}_hub", carrier.body_frame(),
-                                              RigidTransform([ahead, side * w.track / 2.0, 0.0])))
+        hub = plant.AddFrame(
+            FixedOffsetFrame(f"{name}_hub", carrier.body_frame(), RigidTransform([ahead, side * w.track / 2.0, 0.0]))
+        )
         wheel = plant.AddRigidBody(f"{name}_wheel", wheel_instance, _wheel_inertia(params))
         joint = plant.AddJoint(RevoluteJoint(f"{name}_axle", hub, wheel.body_frame(), [0.0, 1.0, 0.0]))
         plant.AddJointActuator(f"{name}_drive", joint, math.inf)
@@ -224,8 +231,18 @@ def add_wheel_loader(builder, params: MultibodyParams, vehicle: VehicleParams,
 
     _add_geometry(plant, scene_graph, params, vehicle, (rear, front, payload, *wheels))
     plant.Finalize()
-    return MachineModel(plant, scene_graph, chassis, wheel_instance, rear, front, payload, tuple(wheels),
-                        articulation, _state_index(plant, rear, articulation, wheels))
+    return MachineModel(
+        plant,
+        scene_graph,
+        chassis,
+        wheel_instance,
+        rear,
+        front,
+        payload,
+        tuple(wheels),
+        articulation,
+        _state_index(plant, rear, articulation, wheels),
+    )
 
 
 def _state_index(plant, rear, articulation, wheels) -> StateIndex:
@@ -234,8 +251,12 @@ def _state_index(plant, rear, articulation, wheels) -> StateIndex:
     joints = [plant.GetJointByName(f"{name}_axle") for name in WHEEL_NAMES]
     assert [j.child_body().index() for j in joints] == [wh.index() for wh in wheels]
     return StateIndex(
-        quaternion=q0, position=q0 + 4, angular_velocity=v0, velocity=v0 + 3,
-        articulation=articulation.position_start(), articulation_rate=nq + articulation.velocity_start(),
+        quaternion=q0,
+        position=q0 + 4,
+        angular_velocity=v0,
+        velocity=v0 + 3,
+        articulation=articulation.position_start(),
+        articulation_rate=nq + articulation.velocity_start(),
         wheel_rates=tuple(nq + j.velocity_start() for j in joints),
     )
 
@@ -244,30 +265,46 @@ def _add_geometry(plant, scene_graph, params: MultibodyParams, vehicle: VehicleP
     """Collision tyres and ground; boxes and cylinders to draw (frames, cab, bucket, payload, wheels)."""
     rear, front, payload, *wheels = bodies
     b, w = params.bodies, params.wheels
-    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "ground",
-                                    _contact_properties(params, ground=True))
-    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([0.0, 0.0, -0.05]), Box(400.0, 400.0, 0.1),
-                                 "ground", [0.55, 0.5, 0.45, 1.0])
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform(), HalfSpace(), "ground", _contact_properties(params, ground=True)
+    )
+    plant.RegisterVisualGeometry(
+        plant.world_body(), RigidTransform([0.0, 0.0, -0.05]), Box(400.0, 400.0, 0.1), "ground", [0.55, 0.5, 0.45, 1.0]
+    )
     yellow, dark, brown = [0.95, 0.7, 0.1, 1.0], [0.15, 0.15, 0.15, 1.0], [0.45, 0.33, 0.2, 1.0]
     rear_length = vehicle.L_r + vehicle.rear_overhang
-    plant.RegisterVisualGeometry(rear, RigidTransform([(vehicle.L_r - vehicle.rear_overhang) / 2, 0.0, 0.45]),
-                                 Box(rear_length, 0.75 * vehicle.width, 1.1), "rear_body", yellow)
-    plant.RegisterVisualGeometry(rear, RigidTransform([vehicle.L_r - 1.0, 0.0, 1.65]), Box(1.3, 1.3, 1.3), "cab",
-                                 [0.3, 0.4, 0.5, 0.6])
+    plant.RegisterVisualGeometry(
+        rear,
+        RigidTransform([(vehicle.L_r - vehicle.rear_overhang) / 2, 0.0, 0.45]),
+        Box(rear_length, 0.75 * vehicle.width, 1.1),
+        "rear_body",
+        yellow,
+    )
+    plant.RegisterVisualGeometry(
+        rear, RigidTransform([vehicle.L_r - 1.0, 0.0, 1.65]), Box(1.3, 1.3, 1.3), "cab", [0.3, 0.4, 0.5, 0.6]
+    )
     front_length = vehicle.L_f + vehicle.front_overhang
-    plant.RegisterVisualGeometry(front, RigidTransform([front_length / 2, 0.0, 0.35]),
-                                 Box(front_length, 1.0, 0.7), "front_body", yellow)
+    plant.RegisterVisualGeometry(
+        front, RigidTransform([front_length / 2, 0.0, 0.35]), Box(front_length, 1.0, 0.7), "front_body", yellow
+    )
     px, _, pz = b.payload_position
-    plant.RegisterVisualGeometry(front, RigidTransform([px + 0.1, 0.0, pz - 0.55]),
-                                 Box(b.payload_box[0] + 0.2, vehicle.width, 0.1), "bucket", dark)
+    plant.RegisterVisualGeometry(
+        front,
+        RigidTransform([px + 0.1, 0.0, pz - 0.55]),
+        Box(b.payload_box[0] + 0.2, vehicle.width, 0.1),
+        "bucket",
+        dark,
+    )
     plant.RegisterVisualGeometry(payload, RigidTransform(), Box(*b.payload_box), "payload", brown)
     along_y = RigidTransform(RotationMatrix.MakeXRotation(math.pi / 2))  # cylinders lie along z
     for wheel in wheels:
-        plant.RegisterCollisionGeometry(wheel, along_y, Cylinder(w.radius, w.width), "tyre",
-                                        _contact_properties(params, ground=False))
+        plant.RegisterCollisionGeometry(
+            wheel, along_y, Cylinder(w.radius, w.width), "tyre", _contact_properties(params, ground=False)
+        )
         plant.RegisterVisualGeometry(wheel, along_y, Cylinder(w.radius, w.width), "tyre", dark)
         # A spoke, so that the wheels are seen turning.
-        plant.RegisterVisualGeometry(wheel, RigidTransform(), Box(1.4 * w.radius, w.width + 0.02, 0.15), "spoke",
-                                     yellow)
+        plant.RegisterVisualGeometry(
+            wheel, RigidTransform(), Box(1.4 * w.radius, w.width + 0.02, 0.15), "spoke", yellow
+        )
     machine = GeometrySet([g for body in bodies for g in plant.GetCollisionGeometriesForBody(body)])
     scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(machine))

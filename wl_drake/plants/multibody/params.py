@@ -22,13 +22,7 @@ Every class has a ``validate()`` raising ``ValueError("<field>: <problem>")`` (t
 from dataclasses import dataclass, field
 
 from wl_drake.model import checks
-from wl_drake.plants.highfidelity.params import (
-    DrivetrainParams,
-    MassParams,
-    NoiseParams,
-    SteeringParams,
-    TireParams,
-)
+from wl_drake.plants.highfidelity.params import DrivetrainParams, MassParams, NoiseParams, SteeringParams, TireParams
 
 CONTACT_MODELS = ("point", "hydroelastic")
 """Values of :attr:`MultibodyParams.contact_model`."""
@@ -136,8 +130,17 @@ class WheelParams:
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
-        checks.positive(self, "radius", "width", "track", "friction_coefficient", "point_stiffness",
-                        "hydroelastic_modulus", "resolution_hint", "rolling_resistance_speed")
+        checks.positive(
+            self,
+            "radius",
+            "width",
+            "track",
+            "friction_coefficient",
+            "point_stiffness",
+            "hydroelastic_modulus",
+            "resolution_hint",
+            "rolling_resistance_speed",
+        )
         checks.nonnegative(self, "dissipation", "rolling_resistance")
 
 
@@ -187,8 +190,14 @@ class TyreParams:
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
-        checks.positive(self, "cornering_coefficient", "cornering_reference_load", "longitudinal_slip_stiffness",
-                        "lateral_relaxation_length", "longitudinal_relaxation_length")
+        checks.positive(
+            self,
+            "cornering_coefficient",
+            "cornering_reference_load",
+            "longitudinal_slip_stiffness",
+            "lateral_relaxation_length",
+            "longitudinal_relaxation_length",
+        )
         checks.in_range(self, "cornering_load_exponent", 0.0, 1.0)
         checks.in_range(self, "longitudinal_damping_ratio", 0.0, 1.0)
         checks.in_range(self, "lateral_damping_ratio", 0.0, 1.0)
@@ -258,8 +267,10 @@ class MultibodyParams:
         checks.one_of(self, "contact_model", CONTACT_MODELS)
         checks.one_of(self, "tyres", TYRE_MODES)
         if self.tyres == "tyre" and self.contact_model != "point":
-            raise ValueError(f"contact_model: the tyre mode takes its vertical load from point contact, got "
-                             f"{self.contact_model!r} (set tyres: contact for hydroelastic contact)")
+            raise ValueError(
+                f"contact_model: the tyre mode takes its vertical load from point contact, got "
+                f"{self.contact_model!r} (set tyres: contact for hydroelastic contact)"
+            )
         if self.tyres == "tyre" and self.time_step > TYRE_MAX_TIME_STEP:
             raise ValueError(f"time_step: the tyre mode needs <= {TYRE_MAX_TIME_STEP} s, got {self.time_step}")
         checks.one_of(self, "discrete_contact_approximation", CONTACT_APPROXIMATIONS)

@@ -37,7 +37,8 @@ PREFIX = "multibody"
 PAYLOAD_PATH = f"/drake/{PREFIX}/chassis/payload"
 TRACE_PATH = f"/drake/{PREFIX}_trace"
 BODY_PATHS = tuple(f"/drake/{PREFIX}/chassis/{body}" for body in ("rear_frame", "front_frame", "payload")) + tuple(
-    f"/drake/{PREFIX}/wheels/{wheel}_wheel" for wheel in WHEEL_NAMES)
+    f"/drake/{PREFIX}/wheels/{wheel}_wheel" for wheel in WHEEL_NAMES
+)
 """The scene paths of the multibody bodies (each holds its visual geometry)."""
 
 
@@ -51,11 +52,16 @@ class MultibodyReplay:
 
     def __init__(self, meshcat: Meshcat, vehicle, params: MultibodyParams, payload_until_s: float, *, seed: int = 0):
         builder = DiagramBuilder()
-        self.loader = builder.AddSystem(make_multibody_plant(vehicle, params, payload_until_s=payload_until_s, seed=seed))
+        self.loader = builder.AddSystem(
+            make_multibody_plant(vehicle, params, payload_until_s=payload_until_s, seed=seed)
+        )
         # Illustration geometry: what a viewer sees (the collision tyres are the same cylinders).
         self.visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, self.loader.GetOutputPort("query"), meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, prefix=PREFIX, delete_on_initialization_event=False))
+            builder,
+            self.loader.GetOutputPort("query"),
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, prefix=PREFIX, delete_on_initialization_event=False),
+        )
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
         self.model = self.loader.model
@@ -92,8 +98,13 @@ class MultibodyReplay:
         stiffness = self._stiffness[0.0 if mass == 0.0 else self.params.bodies.payload_mass]
         rest = rest_pose(self.params, self.vehicle, mass, gamma, stiffness)
         mbp, ctx = self.model.plant, self.plant_context
-        mbp.SetFreeBodyPose(ctx, self.model.rear, RigidTransform(
-            RollPitchYaw(rest.roll, rest.pitch, theta), [x_r, y_r, self.params.wheels.radius - rest.sink]))
+        mbp.SetFreeBodyPose(
+            ctx,
+            self.model.rear,
+            RigidTransform(
+                RollPitchYaw(rest.roll, rest.pitch, theta), [x_r, y_r, self.params.wheels.radius - rest.sink]
+            ),
+        )
         self.model.articulation.set_angle(ctx, gamma)
         for name, angle in zip(WHEEL_NAMES, wheel_angles):
             mbp.GetJointByName(f"{name}_axle").set_angle(ctx, float(angle))

@@ -57,8 +57,9 @@ def wheel_centres(vehicle: VehicleParams, track: float, gamma: float) -> np.ndar
     return np.array(centres)
 
 
-def weight_and_centre(params: MultibodyParams, vehicle: VehicleParams, payload_mass: float,
-                      gamma: float) -> tuple[float, np.ndarray]:
+def weight_and_centre(
+    params: MultibodyParams, vehicle: VehicleParams, payload_mass: float, gamma: float
+) -> tuple[float, np.ndarray]:
     """Weight W (N) and the horizontal CG (x_c, y_c) in the rear frame (m) at articulation ``gamma``."""
     b = params.bodies
     c, s = math.cos(gamma), math.sin(gamma)
@@ -66,16 +67,25 @@ def weight_and_centre(params: MultibodyParams, vehicle: VehicleParams, payload_m
     def front(ahead: float, left: float) -> tuple[float, float]:
         return vehicle.L_r + c * ahead - s * left, s * ahead + c * left
 
-    items = [(b.rear_frame_mass, (b.rear_cg[0], b.rear_cg[1])), (2 * b.wheel_mass, (0.0, 0.0)),
-             (b.front_frame_mass, front(b.front_cg[0], b.front_cg[1])), (2 * b.wheel_mass, front(vehicle.L_f, 0.0)),
-             (payload_mass, front(b.payload_position[0], b.payload_position[1]))]
+    items = [
+        (b.rear_frame_mass, (b.rear_cg[0], b.rear_cg[1])),
+        (2 * b.wheel_mass, (0.0, 0.0)),
+        (b.front_frame_mass, front(b.front_cg[0], b.front_cg[1])),
+        (2 * b.wheel_mass, front(vehicle.L_f, 0.0)),
+        (payload_mass, front(b.payload_position[0], b.payload_position[1])),
+    ]
     mass = sum(m for m, _ in items)
     centre = sum(m * np.array(p) for m, p in items) / mass
     return GRAVITY * mass, centre
 
 
-def rest_pose(params: MultibodyParams, vehicle: VehicleParams, payload_mass: float, gamma: float,
-              axle_stiffness: tuple[float, float]) -> RestPose:
+def rest_pose(
+    params: MultibodyParams,
+    vehicle: VehicleParams,
+    payload_mass: float,
+    gamma: float,
+    axle_stiffness: tuple[float, float],
+) -> RestPose:
     """The plane of sinks (module docstring) with the rear and front tyres' stiffnesses ``axle_stiffness`` (N/m)."""
     centres = wheel_centres(vehicle, params.wheels.track, gamma)
     k = np.array([axle_stiffness[0]] * 2 + [axle_stiffness[1]] * 2)
@@ -99,5 +109,6 @@ def check_multibody_against_vehicle(params: MultibodyParams, vehicle: VehiclePar
     """Both static axle loads positive, empty and loaded (the high-fidelity plant's check of the same
     name); raises ``ValueError("bodies...: ...")``."""
     payload = params.bodies.payload_mass
-    check_axle_loads(static_axle_loads(params, vehicle, 0.0), static_axle_loads(params, vehicle, payload), payload,
-                     group="bodies")
+    check_axle_loads(
+        static_axle_loads(params, vehicle, 0.0), static_axle_loads(params, vehicle, payload), payload, group="bodies"
+    )

@@ -42,11 +42,7 @@ from wl_drake.model import VehicleParams
 from wl_drake.plants.highfidelity.disturbances import checked_site_slope
 from wl_drake.plants.multibody.actuators import ArticulationServo, Drivetrain
 from wl_drake.plants.multibody.measurement import Measurement
-from wl_drake.plants.multibody.model import (
-    WHEEL_NAMES,
-    add_wheel_loader,
-    effective_point_stiffness,
-)
+from wl_drake.plants.multibody.model import WHEEL_NAMES, add_wheel_loader, effective_point_stiffness
 from wl_drake.plants.multibody.params import MultibodyParams
 from wl_drake.plants.multibody.rest import rest_pose, static_axle_loads
 from wl_drake.plants.multibody.settle import settle_sinks
@@ -67,8 +63,14 @@ class MultibodyWheelLoader(Diagram):
     gradient (dh/dx, dh/dy) (-), applied as tilted gravity (:func:`~wl_drake.plants.multibody.model.gravity_on_slope`).
     """
 
-    def __init__(self, vehicle: VehicleParams | None = None, params: MultibodyParams | None = None, *,
-                 payload_until_s: float = 0.0, site_slope: tuple[float, float] = (0.0, 0.0)):
+    def __init__(
+        self,
+        vehicle: VehicleParams | None = None,
+        params: MultibodyParams | None = None,
+        *,
+        payload_until_s: float = 0.0,
+        site_slope: tuple[float, float] = (0.0, 0.0),
+    ):
         super().__init__()
         self.vehicle = vehicle or VehicleParams()
         self.params = params or MultibodyParams()
@@ -89,34 +91,61 @@ class MultibodyWheelLoader(Diagram):
         self._statics: dict[float, tuple[tuple[float, float], tuple[float, float]]] = {}
         if point:
             self._prepare_radii()  # analytic, and the plant is then complete without set_initial_state
-        self._drivetrain = builder.AddNamedSystem("drivetrain", Drivetrain(
-            drivetrain=p.drivetrain, steering=p.steering, friction_coefficient=p.wheels.friction_coefficient,
-            rolling_resistance=p.wheels.rolling_resistance if point else 0.0,
-            rolling_resistance_speed=p.wheels.rolling_resistance_speed, period=p.time_step, index=model.index,
-            state_size=size, payload=self.payload_on_board, statics=self.statics,
-            payload_until_s=self.payload_until_s))
-        self._servo = builder.AddNamedSystem("articulation_servo",
-                                             ArticulationServo(steering=p.steering, period=p.time_step))
-        sensors = builder.AddNamedSystem("sensors", Measurement(
-            vehicle=self.vehicle, index=model.index, state_size=size,
-            noise=p.noise if p.measurement_noise else None, seed=p.seed))
+        self._drivetrain = builder.AddNamedSystem(
+            "drivetrain",
+            Drivetrain(
+                drivetrain=p.drivetrain,
+                steering=p.steering,
+                friction_coefficient=p.wheels.friction_coefficient,
+                rolling_resistance=p.wheels.rolling_resistance if point else 0.0,
+                rolling_resistance_speed=p.wheels.rolling_resistance_speed,
+                period=p.time_step,
+                index=model.index,
+                state_size=size,
+                payload=self.payload_on_board,
+                statics=self.statics,
+                payload_until_s=self.payload_until_s,
+            ),
+        )
+        self._servo = builder.AddNamedSystem(
+            "articulation_servo", ArticulationServo(steering=p.steering, period=p.time_step)
+        )
+        sensors = builder.AddNamedSystem(
+            "sensors",
+            Measurement(
+                vehicle=self.vehicle,
+                index=model.index,
+                state_size=size,
+                noise=p.noise if p.measurement_noise else None,
+                seed=p.seed,
+            ),
+        )
 
         self._tyres = None
         if p.tyres == "tyre":
-            self._tyres = builder.AddNamedSystem("tyres", TyreForces(
-                params=p.tyre, friction_coefficient=p.wheels.friction_coefficient, wheel_bodies=model.wheels,
-                wheel_axle_inertia=p.bodies.wheel_axle_inertia, period=p.time_step))
+            self._tyres = builder.AddNamedSystem(
+                "tyres",
+                TyreForces(
+                    params=p.tyre,
+                    friction_coefficient=p.wheels.friction_coefficient,
+                    wheel_bodies=model.wheels,
+                    wheel_axle_inertia=p.bodies.wheel_axle_inertia,
+                    period=p.time_step,
+                ),
+            )
             builder.Connect(mbp.get_body_poses_output_port(), self._tyres.GetInputPort("body_poses"))
-            builder.Connect(mbp.get_body_spatial_velocities_output_port(),
-                            self._tyres.GetInputPort("body_spatial_velocities"))
+            builder.Connect(
+                mbp.get_body_spatial_velocities_output_port(), self._tyres.GetInputPort("body_spatial_velocities")
+            )
             builder.Connect(mbp.get_contact_results_output_port(), self._tyres.GetInputPort("contact_results"))
             builder.Connect(self._tyres.GetOutputPort("spatial_forces"), mbp.get_applied_spatial_force_input_port())
 
         plant_state = mbp.get_state_output_port()
         builder.Connect(plant_state, self._drivetrain.GetInputPort("plant_state"))
         builder.Connect(plant_state, sensors.GetInputPort("plant_state"))
-        builder.Connect(self._drivetrain.GetOutputPort("wheel_torques"),
-                        mbp.get_actuation_input_port(model.wheel_instance))
+        builder.Connect(
+            self._drivetrain.GetOutputPort("wheel_torques"), mbp.get_actuation_input_port(model.wheel_instance)
+        )
         builder.Connect(self._servo.GetOutputPort("desired_state"), mbp.get_desired_state_input_port(model.chassis))
 
         builder.ExportInput(self._drivetrain.GetInputPort("traction_cmd"), "traction_cmd")
@@ -212,8 +241,17 @@ class MultibodyWheelLoader(Diagram):
             return self._point_sinks(payload_mass)
         # The sinks depend on the machine, the contact and the payload only; keyed on their text.
         p = self.params
-        key = repr((self.vehicle, p.bodies, p.wheels, p.time_step, p.contact_model, p.discrete_contact_approximation,
-                    float(payload_mass)))
+        key = repr(
+            (
+                self.vehicle,
+                p.bodies,
+                p.wheels,
+                p.time_step,
+                p.contact_model,
+                p.discrete_contact_approximation,
+                float(payload_mass),
+            )
+        )
         if key not in _SETTLED_SINKS:
             point = effective_point_stiffness(p)
             # Settled on flat ground whatever the site slope, so that one machine has one entry: the
@@ -252,7 +290,9 @@ class MultibodyWheelLoader(Diagram):
         empty, loaded = self._radii[0.0], self._radii[full]
         # Kept: the drivetrain asks at every step, for the few masses of the payload schedule.
         known = self._statics[payload_mass] = (
-            loads, (empty[0] + share * (loaded[0] - empty[0]), empty[1] + share * (loaded[1] - empty[1])))
+            loads,
+            (empty[0] + share * (loaded[0] - empty[0]), empty[1] + share * (loaded[1] - empty[1])),
+        )
         return known
 
     def set_initial_state(self, context, x, v: float = 0.0) -> None:
@@ -279,13 +319,19 @@ class MultibodyWheelLoader(Diagram):
         # the loads between the axles (~2 % at 5 %) settles in the first few steps.
         rest = rest_pose(p, vehicle, model.payload.get_mass(mbp_context), gamma, axle_stiffness)
         radius = p.wheels.radius
-        mbp.SetFreeBodyPose(mbp_context, model.rear, RigidTransform(
-            RollPitchYaw(rest.roll, rest.pitch, theta), [x_r, y_r, radius - rest.sink]))
+        mbp.SetFreeBodyPose(
+            mbp_context,
+            model.rear,
+            RigidTransform(RollPitchYaw(rest.roll, rest.pitch, theta), [x_r, y_r, radius - rest.sink]),
+        )
         # Kinematics at gdot = 0 (wl_drake.model.kinematics): both frames turn at thetadot.
         thetadot = v * math.sin(gamma) / (vehicle.L_r * math.cos(gamma) + vehicle.L_f)
         v_front = v * math.cos(gamma) + vehicle.L_r * thetadot * math.sin(gamma)
-        mbp.SetFreeBodySpatialVelocity(mbp_context, model.rear, SpatialVelocity(
-            [0.0, 0.0, thetadot], [v * math.cos(theta), v * math.sin(theta), 0.0]))
+        mbp.SetFreeBodySpatialVelocity(
+            mbp_context,
+            model.rear,
+            SpatialVelocity([0.0, 0.0, thetadot], [v * math.cos(theta), v * math.sin(theta), 0.0]),
+        )
         model.articulation.set_angle(mbp_context, gamma)
         model.articulation.set_angular_rate(mbp_context, 0.0)
         half = p.wheels.track / 2.0
@@ -319,8 +365,14 @@ class MultibodyWheelLoader(Diagram):
         return mbp.CalcTotalMass(self.GetSubsystemContext(mbp, context))
 
 
-def make_multibody_plant(vehicle: VehicleParams, params: MultibodyParams | None = None, *, payload_until_s: float,
-                         seed: int = 0, site_slope: tuple[float, float] = (0.0, 0.0)) -> MultibodyWheelLoader:
+def make_multibody_plant(
+    vehicle: VehicleParams,
+    params: MultibodyParams | None = None,
+    *,
+    payload_until_s: float,
+    seed: int = 0,
+    site_slope: tuple[float, float] = (0.0, 0.0),
+) -> MultibodyWheelLoader:
     """The multibody plant named "plant"; ``seed`` replaces ``params.seed`` (the call shape of
     :func:`~wl_drake.plants.highfidelity.system.make_highfidelity_plant`).
 

@@ -70,8 +70,9 @@ def brush_factor(s: float) -> float:
     return s - s * s / 3.0 + s * s * s / 27.0 if s < _SLIDING else 1.0
 
 
-def relaxation_step(deflection: float, slip_velocity: float, rolling_speed: float, sigma: float,
-                    period: float) -> float:
+def relaxation_step(
+    deflection: float, slip_velocity: float, rolling_speed: float, sigma: float, period: float
+) -> float:
     """d[k+1] = a d[k] - h phi v_s (module docstring): the exact step of dd/dt = -v_s - V d / sigma."""
     rate = period * rolling_speed / sigma
     if rate < 1e-9:  # standstill: the deflection integrates the slip velocity
@@ -145,15 +146,19 @@ def contact_kinematics(axle, centre, omega, velocity, point, normal, load: float
     return Contact(_dot(v_C, e_x), _dot(v_C, e_y), abs(_dot(velocity, e_x)), load, math.sqrt(_dot(r, r)), e_x, e_y, r)
 
 
-def tyre_step(p: TyreParams, mu: float, wheel_axle_inertia: float, period: float, u: float, w: float,
-              contact: Contact) -> tuple[float, float, float, float]:
+def tyre_step(
+    p: TyreParams, mu: float, wheel_axle_inertia: float, period: float, u: float, w: float, contact: Contact
+) -> tuple[float, float, float, float]:
     """(u[k+1], w[k+1], F_x, F_y) of one tyre from its deflections ``u``, ``w`` and ``contact`` (module docstring)."""
     N = contact.load
     u_next = relaxation_step(u, contact.slip_x, contact.rolling, p.longitudinal_relaxation_length, period)
     w_next = relaxation_step(w, contact.slip_y, contact.rolling, p.lateral_relaxation_length, period)
     k_x = p.longitudinal_slip_stiffness * N / p.longitudinal_relaxation_length
-    C_alpha = p.cornering_coefficient * p.cornering_reference_load * (
-        N / p.cornering_reference_load) ** p.cornering_load_exponent
+    C_alpha = (
+        p.cornering_coefficient
+        * p.cornering_reference_load
+        * (N / p.cornering_reference_load) ** p.cornering_load_exponent
+    )
     k_y = C_alpha / p.lateral_relaxation_length
     capacity = mu * N
     u_next, w_next = sliding_return(u_next, w_next, k_x, k_y, _SLIDING * capacity)
@@ -176,8 +181,9 @@ class TyreForces(LeafSystem):
     (:data:`TYRE_OUTPUTS` per wheel, wheel order). Discrete state: the deflections [u, w] per wheel.
     """
 
-    def __init__(self, *, params: TyreParams, friction_coefficient: float, wheel_bodies, wheel_axle_inertia: float,
-                 period: float):
+    def __init__(
+        self, *, params: TyreParams, friction_coefficient: float, wheel_bodies, wheel_axle_inertia: float, period: float
+    ):
         super().__init__()
         self._p, self._mu, self._period = params, friction_coefficient, period
         self._inertia = wheel_axle_inertia
@@ -190,8 +196,9 @@ class TyreForces(LeafSystem):
             force.body_index = body.index()
             self._applied.append(force)
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self._velocities = self.DeclareAbstractInputPort("body_spatial_velocities",
-                                                         AbstractValue.Make([SpatialVelocity()]))
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
         self._contacts = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
         n = len(self._wheels)
         self._deflections = self.DeclareDiscreteState(2 * n)
@@ -200,10 +207,15 @@ class TyreForces(LeafSystem):
         # forces were computed from (a discrete update would see the stepped plant state) and reuses them.
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         depends = {self.xd_ticket(), self.all_input_ports_ticket()}
-        self._state_port = self.DeclareVectorOutputPort("tyre_state", len(TYRE_OUTPUTS) * n, self._calc_state,
-                                                        prerequisites_of_calc=depends)
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       self._calc_forces, prerequisites_of_calc=depends)
+        self._state_port = self.DeclareVectorOutputPort(
+            "tyre_state", len(TYRE_OUTPUTS) * n, self._calc_state, prerequisites_of_calc=depends
+        )
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_forces,
+            prerequisites_of_calc=depends,
+        )
 
     def set_rest(self, context) -> None:
         """Undeflected tyres (this system's own ``context``)."""
@@ -238,10 +250,16 @@ class TyreForces(LeafSystem):
                 values += [0.0] * len(TYRE_OUTPUTS)
                 continue
             X, V = poses[body].GetAsMatrix34().tolist(), velocities[body]
-            contact = contact_kinematics((X[0][1], X[1][1], X[2][1]), (X[0][3], X[1][3], X[2][3]),
-                                         V.rotational().tolist(), V.translational().tolist(), *found)
-            u, w, F_x, F_y = tyre_step(self._p, self._mu, self._inertia, self._period, old[2 * i], old[2 * i + 1],
-                                       contact)
+            contact = contact_kinematics(
+                (X[0][1], X[1][1], X[2][1]),
+                (X[0][3], X[1][3], X[2][3]),
+                V.rotational().tolist(),
+                V.translational().tolist(),
+                *found,
+            )
+            u, w, F_x, F_y = tyre_step(
+                self._p, self._mu, self._inertia, self._period, old[2 * i], old[2 * i + 1], contact
+            )
             e_x, e_y = contact.heading, contact.left
             force = tuple(F_x * e_x[j] + F_y * e_y[j] for j in range(3))
             values += [u, w, F_x, F_y, contact.load, *_cross(contact.offset, force), *force]
@@ -251,7 +269,7 @@ class TyreForces(LeafSystem):
         values = self._state_port.Eval(context)
         width, forces = len(TYRE_OUTPUTS), []
         for i, force in enumerate(self._applied):
-            row = values[width * i:width * (i + 1)]
+            row = values[width * i : width * (i + 1)]
             if row[4] == 0.0:  # off the ground
                 continue
             force.F_Bq_W = SpatialForce(row[5:8], row[8:11])

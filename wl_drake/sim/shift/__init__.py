@@ -4,9 +4,19 @@ from wl_drake.lazy import lazy_exports
 
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
 # costs nothing, and a command loads only what it uses.
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "wl_drake.sim.shift.driver": ("CycleRun", "ShiftBook", "ShiftJob", "ShiftLoop", "ShiftState", "checked_job",
-                                  "drive_shift"),
-})
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "wl_drake.sim.shift.driver": (
+            "CycleRun",
+            "ShiftBook",
+            "ShiftJob",
+            "ShiftLoop",
+            "ShiftState",
+            "checked_job",
+            "drive_shift",
+        )
+    },
+)
 
 __all__ = ["CycleRun", "ShiftBook", "ShiftJob", "ShiftLoop", "ShiftState", "checked_job", "drive_shift"]

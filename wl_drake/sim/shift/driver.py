@@ -44,6 +44,7 @@ from wl_drake.sim.simulate import ClosedLoop, RunResult, WallClockWatch, collect
 from wl_drake.sim.snapshot import restore_snapshot, take_snapshot
 from wl_drake.site.truck import TruckPose
 
+
 @dataclass
 class ShiftJob:
     """What a shift runs: the site, the trackers and plant, the truck poses (one per cycle)."""
@@ -59,9 +60,15 @@ class ShiftJob:
     def identity(self, cycles: int) -> dict:
         """What a resumed shift must share with the saved one after ``cycles`` cycles, as JSON data:
         everything but the truck poses of later cycles (a shift may be extended)."""
-        doc = {"site": self.scenario.sha256(), "controller": self.controller, "plant": self.plant,
-               "settings": asdict(self.settings), "shift": asdict(self.shift), "planner": asdict(self.planner),
-               "trucks": [asdict(t) for t in self.trucks[:cycles]]}
+        doc = {
+            "site": self.scenario.sha256(),
+            "controller": self.controller,
+            "plant": self.plant,
+            "settings": asdict(self.settings),
+            "shift": asdict(self.shift),
+            "planner": asdict(self.planner),
+            "trucks": [asdict(t) for t in self.trucks[:cycles]],
+        }
         return json.loads(strict_json.dumps(doc, sort_keys=True, default=str))
 
     def fingerprint(self, cycles: int) -> str:
@@ -71,17 +78,25 @@ class ShiftJob:
 
 def checked_job(job: ShiftJob) -> ShiftJob:
     """``job`` with its defaults filled in, refused (UserError) when a shift cannot run it."""
-    job = replace(job, settings=job.settings or CycleSettings(), shift=job.shift or ShiftSettings(),
-                  planner=job.planner or PlannerOptions())
+    job = replace(
+        job,
+        settings=job.settings or CycleSettings(),
+        shift=job.shift or ShiftSettings(),
+        planner=job.planner or PlannerOptions(),
+    )
     job.shift.validate()
     # A shift runs on every installed plant: it loads and dumps through the plant's set_payload_until.
     plant_spec(job.plant, "--plant")
     if job.settings.mpc.obstacle_rows:
-        raise UserError("mpc.obstacle_rows: the trackers' clearance rows are built for a fixed obstacle set; a shift "
-                        "moves the truck every cycle (the supervisor guards it): turn them off")
+        raise UserError(
+            "mpc.obstacle_rows: the trackers' clearance rows are built for a fixed obstacle set; a shift "
+            "moves the truck every cycle (the supervisor guards it): turn them off"
+        )
     if job.settings.replan.policy == "start":
-        raise UserError("--replan start: every cycle of a shift is planned from the measured pose already; "
-                        "use deviation (default), cusp or never")
+        raise UserError(
+            "--replan start: every cycle of a shift is planned from the measured pose already; "
+            "use deviation (default), cusp or never"
+        )
     return job
 
 
@@ -130,8 +145,11 @@ class ShiftLoop(ClosedLoop):
     """The diagram, its Simulator and handles, built at the first cycle that plans."""
 
     def __init__(self, job: ShiftJob, plan, scenario):
-        super().__init__(*build_loading_cycle(scenario, plan, controller=job.controller, plant=job.plant,
-                                              settings=job.settings, log_forces=True))
+        super().__init__(
+            *build_loading_cycle(
+                scenario, plan, controller=job.controller, plant=job.plant, settings=job.settings, log_forces=True
+            )
+        )
         self.watch = WallClockWatch(self.simulator, job.settings.wall_time_guard)
         self.watch.pause()
         self.integrator_config = ExtractSimulatorConfig(self.simulator)
@@ -190,8 +208,15 @@ class ShiftLoop(ClosedLoop):
 
     def state(self, fingerprint: str, next_cycle: int, knots, identity: dict) -> ShiftState:
         source = self.systems.source
-        return ShiftState(fingerprint, next_cycle, knots, take_snapshot(self.root), source.plan_in_force(self.source_ctx),
-                          source.source_state(self.source_ctx).scenario, identity)
+        return ShiftState(
+            fingerprint,
+            next_cycle,
+            knots,
+            take_snapshot(self.root),
+            source.plan_in_force(self.source_ctx),
+            source.source_state(self.source_ctx).scenario,
+            identity,
+        )
 
 
 def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None) -> None:
@@ -219,5 +244,10 @@ def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None)
             row = book.ran(k, loop.run_cycle(cp.plan), cp, truck, x)
             loop.drain()
         fingerprint, identity = job.fingerprint(k + 1), job.identity(k + 1)
-        book.booked(k, row, loop.state(fingerprint, k + 1, knots, identity) if loop is not None
-                    else ShiftState(fingerprint, k + 1, knots, None, None, None, identity))
+        book.booked(
+            k,
+            row,
+            loop.state(fingerprint, k + 1, knots, identity)
+            if loop is not None
+            else ShiftState(fingerprint, k + 1, knots, None, None, None, identity),
+        )
