@@ -4,7 +4,7 @@
     python scripts/options_tables.py --check   # exit 1 when a committed table differs from the parser's
 
 The tables are :func:`wl_drake.cli.reference.options_table` of each command (every option with its
-``--help`` text); ``tests/test_options_tables.py`` fails when they are stale.
+``--help`` text); ``tests/cli/test_options_tables.py`` fails when they are stale.
 """
 
 import argparse

@@ -42,7 +42,7 @@ BUILTIN: dict[str, dict[str, str]] = {
         "multibody": "wl_drake.plants.builtin:MULTIBODY",
     },
 }
-"""wl-drake's own entry points, as ``pyproject.toml`` declares them (``tests/test_plugins.py`` checks
+"""wl-drake's own entry points, as ``pyproject.toml`` declares them (``tests/plugins/test_plugins.py`` checks
 that the two agree). Read only when the installed metadata of wl-drake lacks a group: an editable
 install made before the entry points existed, or a source tree on ``sys.path``."""
 DISTRIBUTION = "wl-drake"

@@ -4,7 +4,7 @@ The guide's table of a command's options sits between ``<!-- options: COMMAND --
 ``<!-- /options -->``; :func:`render` replaces what is between each pair by :func:`options_table`
 of that command, so that the guide lists every option the command takes, and only those, with its
 ``--help`` text (which states the default). ``python scripts/options_tables.py`` rewrites the guide;
-``tests/test_options_tables.py`` checks that the committed tables are the generated ones.
+``tests/cli/test_options_tables.py`` checks that the committed tables are the generated ones.
 """
 
 from __future__ import annotations

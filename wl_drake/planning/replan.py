@@ -18,7 +18,7 @@ multipliers (at most 122 on the shipped sites) the slack is zero wherever D can 
 the plan regains D (``floor`` hard). It costs no iterations once IPOPT does not scale the objective.
 
 Warm start: the plan's tail shifted to x_start; by Bellman's principle a replan from the planned state
-reproduces it (tests/test_replan.py). A lengthened rest starts from a re-approach (brake, then reverse-
+reproduces it (tests/planning/test_replan.py). A lengthened rest starts from a re-approach (brake, then reverse-
 then-forward): the time-stretched tail, no room for the manoeuvre a late deviation needs, took 150-300
 IPOPT iterations or failed where this took 17-46.
 """

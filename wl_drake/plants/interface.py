@@ -36,7 +36,7 @@ class Plant(Protocol):
     """A closed-loop plant: a System with the ports above and :meth:`set_initial_state`.
 
     ``isinstance(system, Plant)`` checks the methods only; the port names are checked by
-    ``tests/test_plant_interface.py`` for every plant.
+    ``tests/plants/test_plant_interface.py`` for every plant.
     """
 
     def get_name(self) -> str:

@@ -1,6 +1,6 @@
 """The issue's invariants of the multibody plant as measurements: each runs the plant and returns numbers.
 
-``tests/test_multibody_plant.py`` asserts on them and ``scripts/bench_multibody.py --invariants``
+``tests/plants/test_multibody_plant.py`` asserts on them and ``scripts/bench_multibody.py --invariants``
 prints them (docs/multibody_plant.md):
 
 * :func:`kinematic_gap`: the kinematic model (eq. 1) fed the plant's measured speed and articulation

@@ -25,7 +25,7 @@ from wl_drake.planning.replan import RECOVERY_KNOTS
 
 pytestmark = pytest.mark.loop
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # The plan and the replan stop at IPOPT's tolerances (1e-4 and the replan's 1e-2, on the dual
 # infeasibility) from different starting points, so they agree to that order, not to rounding.

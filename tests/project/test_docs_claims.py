@@ -15,7 +15,7 @@ from wl_drake.site import load_scenario
 
 pytestmark = pytest.mark.system
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / "README.md").read_text()
 GUIDE = (ROOT / "docs" / "user_guide.md").read_text()
 PLANT_DEFAULTS = {

@@ -1,9 +1,9 @@
-"""The refactoring guard (tests/refactoring_guard.py): today's headline metrics, settings pinned.
+"""The refactoring guard (tests/analysis/refactoring_guard.py): today's headline metrics, settings pinned.
 
-On the machine that wrote ``tests/data/refactoring_guard.json`` the metrics reproduce to 1e-6 m; the
+On the machine that wrote ``tests/analysis/data/refactoring_guard.json`` the metrics reproduce to 1e-6 m; the
 suite holds them to ``TOLERANCE_M`` so that another machine's BLAS and solver round-off pass, and the
 counts (speed sign changes, solver failures) exactly. A change that moves them must rewrite the data
-(``python tests/refactoring_guard.py --write``) and say why, measured, in its commit.
+(``python tests/analysis/refactoring_guard.py --write``) and say why, measured, in its commit.
 """
 
 import json

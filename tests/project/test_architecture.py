@@ -16,7 +16,7 @@ import tomllib
 
 pytestmark = pytest.mark.system
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "wl_drake"
 MAX_MODULE_LINES = 400
 """A module longer than this holds more than one concept (STYLE.md, guideline 1)."""

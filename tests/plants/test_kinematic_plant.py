@@ -1,6 +1,6 @@
 """Kinematic plant of the closed loop: its structure, and its kinematics under a speed loop.
 
-The contract it shares with the high-fidelity plant is tested in ``tests/test_plant_interface.py``.
+The contract it shares with the high-fidelity plant is tested in ``tests/plants/test_plant_interface.py``.
 """
 
 from __future__ import annotations

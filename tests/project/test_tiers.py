@@ -9,7 +9,7 @@ from conftest import SLOW_FIXTURES
 
 pytestmark = pytest.mark.unit
 
-TESTS = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1]
 TIERS = {"unit", "loop", "system"}
 
 
@@ -24,10 +24,10 @@ def _module_marks(path: Path) -> list[str]:
 
 def test_every_test_module_sets_one_tier():
     wrong = []
-    for path in sorted(TESTS.glob("test_*.py")):
+    for path in sorted(TESTS.rglob("test_*.py")):
         tiers = [m for m in _module_marks(path) if m in TIERS]
         if len(tiers) != 1:
-            wrong.append(f"{path.name}: {tiers or 'no tier'}")
+            wrong.append(f"{path.relative_to(TESTS)}: {tiers or 'no tier'}")
     assert not wrong, (
         "each test module needs exactly one tier, e.g. `pytestmark = pytest.mark.unit` below its "
         "imports (unit, loop or system: pyproject.toml and docs/testing.md say which):\n" + "\n".join(wrong)
@@ -39,7 +39,7 @@ def test_the_slow_fixtures_exist_and_mark_their_users(request):
     uses it carries ``slow`` (so a renamed fixture cannot leave its users in the fast tier unnoticed)."""
     for key in SLOW_FIXTURES:
         module, name = key.split("::")
-        source = (TESTS / module).read_text(encoding="utf-8")
+        source = next(TESTS.rglob(module)).read_text(encoding="utf-8")
         assert f"def {name}(" in source, f"SLOW_FIXTURES: {key}: no fixture {name} in {module}"
     for item in request.session.items:
         for key in SLOW_FIXTURES:

@@ -10,7 +10,7 @@ import pytest
 
 pytestmark = pytest.mark.system
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 NUMBER = r"[0-9]+(?:\.[0-9]+)?"
 
 

@@ -13,7 +13,7 @@ from wl_drake.site import load_scenario
 
 pytestmark = pytest.mark.unit
 
-DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+DIAGRAMS = Path(__file__).resolve().parents[2] / "diagrams"
 NAMES = ("trajectory_source", "tracker", "speed_controller", "plant", "state_logger", "command_logger")
 PORTS = ("plan", "v_ref", "traction_cmd", "articulation_rate_cmd", "state", "speed")
 

@@ -30,7 +30,7 @@ from wl_drake.site.scenario import (
 
 pytestmark = pytest.mark.unit
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 # The default site exactly as the format's specification gives it.
 SPEC_DEFAULT = {

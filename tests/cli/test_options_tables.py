@@ -10,7 +10,7 @@ from wl_drake.cli.reference import MARKED, commands, options, render
 
 pytestmark = pytest.mark.unit
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GUIDE = (ROOT / "docs" / "user_guide.md").read_text(encoding="utf-8")
 NOT_OURS = {"--durations", "--strict-markers", "--contoller"}
 """Options the guide names that are not wl-drake's: other programs' (pytest), and its example of a misspelt one."""

@@ -21,7 +21,7 @@ from wl_drake.viz import controller_color
 
 pytestmark = pytest.mark.system
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 TRACKER, PLANT = "testfb", "testlag"
 """Names of the examples as this test registers them (not the examples' own, so that the test means the same

@@ -1,5 +1,5 @@
 """The replanning policy alone, without a Context (issue 24): when it replans, what it hands the replan,
-and that deciding changes nothing (the cases of tests/test_replanner.py, on the pure functions)."""
+and that deciding changes nothing (the cases of tests/control/test_replanner.py, on the pure functions)."""
 
 import copy
 import math

@@ -48,7 +48,7 @@ from wl_drake.cli import build_parser
 
 pytestmark = pytest.mark.system
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DOCS = ("README.md", "docs/user_guide.md")
 """The documents whose commands and snippets must run (paths from the repository root)."""
 
@@ -78,7 +78,7 @@ STEPS_NOT_RUN = [
     (
         r"(^|\s)--meshcat\b",
         "live Meshcat: serves a page and replays the cycle in real time; "
-        "tests/test_visualizer.py runs --meshcat with the replay stubbed",
+        "tests/viz/test_visualizer.py runs --meshcat with the replay stubbed",
     ),
 ]
 """(regex searched in one ``&&``-separated step of a command, reason): steps never run. The rest

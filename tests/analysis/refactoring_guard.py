@@ -1,7 +1,7 @@
 """The refactoring guard: headline metrics of today's loop, with today's settings pinned.
 
-``python tests/refactoring_guard.py --write`` recomputes the metrics and writes them to
-``tests/data/refactoring_guard.json``; ``tests/test_refactoring_guard.py`` recomputes them and holds
+``python tests/analysis/refactoring_guard.py --write`` recomputes the metrics and writes them to
+``tests/analysis/data/refactoring_guard.json``; ``tests/analysis/test_refactoring_guard.py`` recomputes them and holds
 them to the committed data. The settings are spelled out here, not taken from the defaults, so that
 a later change of a default does not move the guard; a commit that changes the data says why.
 """
@@ -161,7 +161,7 @@ def compute(plan=None) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--write", action="store_true", help="write tests/data/refactoring_guard.json")
+    ap.add_argument("--write", action="store_true", help="write tests/analysis/data/refactoring_guard.json")
     args = ap.parse_args(argv)
     data = compute()
     text = json.dumps(data, indent=1, sort_keys=True)
