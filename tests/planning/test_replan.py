@@ -21,7 +21,7 @@ from wl_drake.planning import (
     splice_half,
     verify_half,
 )
-from wl_drake.planning.replan import RECOVERY_KNOTS
+from wl_drake.planning.rest_program import RECOVERY_KNOTS
 
 pytestmark = pytest.mark.loop
 
@@ -267,7 +267,7 @@ def test_soft_clearance_rows_jacobian_is_the_difference_quotient(default_scenari
     states and slacks, through AutoDiffXd (central differences of the float evaluation)."""
     from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-    from wl_drake.planning.replan import _SoftClearance
+    from wl_drake.planning.rest_program import _SoftClearance
 
     p, rects, k = default_scenario.vehicle, default_scenario.rectangles(), 4
     rows = _SoftClearance(k, p, rects)

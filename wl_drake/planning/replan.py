@@ -1,21 +1,12 @@
 r"""Replanning the rest of a half from the measured state (issue 13), warm-started from the plan in force.
 
-The rest of half ``h`` from its knot ``k`` is the half's NLP (4) (:func:`build_half_program`) on
-``n`` knots of the same Ts, from the state at the swap to the half's goal pose at rest::
-
-    min   sum_{i=0..n} ||R u_i||^2 + sum_{i=1..n} ||d_i||^2 + w sum_{i=1..n-1} s_i
-    s.t.  the half's dynamics, bounds, input-rate limits and lifted rates (eq. 4),
-          x_0 = x_start, u_0 = u_start, x_n = goal, u_n = 0,
-          sd_m(p_j(x_i)) >= D - s_i,  0 <= s_i <= D - floor (s_i = 0 beyond i = 20),  i = 1..n-1
+The rest of half ``h`` from its knot ``k`` is the half's NLP (4) on ``n`` knots of the same Ts, from the
+state at the swap to the half's goal pose at rest, with a slack on the clearance while the plan regains
+the safety distance: one attempt is :mod:`wl_drake.planning.rest_program`. Here: the arguments' checks,
+the screens that no attempt could pass, the knot counts tried and each attempt's warm start.
 
 ``u_start``: the command in force at the swap (reference and rate limit continuous across it).
 ``n = N_h - k`` first (``N_h``: the half's knots), longer when that does not plan.
-
-Slack ``s_i``: x_0, u_0 and so x_1 are fixed, and a machine inside the safety distance D (the plan
-keeps exactly D at the pile) or heading into it cannot hold D from x_1 on: hard rows would refuse
-such a replan and the supervisor would never be released. With w above the nominal plans' clearance
-multipliers (at most 122 on the shipped sites) the slack is zero wherever D can be held; otherwise
-the plan regains D (``floor`` hard). It costs no iterations once IPOPT does not scale the objective.
 
 Warm start: the plan's tail shifted to x_start; by Bellman's principle a replan from the planned state
 reproduces it (tests/planning/test_replan.py). A lengthened rest starts from a re-approach (brake, then reverse-
@@ -26,30 +17,21 @@ IPOPT iterations or failed where this took 17-46.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
-from pydrake.solvers import IpoptSolver
 
 from wl_drake.model import Rectangle, VehicleParams, f_rear_batch
-from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, solve, status_text, values
+from wl_drake.planning.half_program import PlannerOptions
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
-from wl_drake.planning.plan import Plan, PlanHalf, driving_direction, point_clearances, verify_half
-from wl_drake.planning.planner import PlannerOptions, _iterations_from, build_half_program
+from wl_drake.planning.plan import Plan, PlanHalf, point_clearances
+from wl_drake.planning.plan_splice import _check_knot
+from wl_drake.planning.rest_program import _TOL, _TOL_CLEAR, ReplanResult, _solve
 
 DEFAULT_EXTRA_KNOTS = (25, 50)
 """Knots added, in turn, when the rest does not plan in its own knots (5 s, 10 s at Ts = 0.2)."""
-
-RECOVERY_WEIGHT = 1.0e3
-"""Exact-penalty weight w of the clearance slack (cost per m and knot)."""
-
-RECOVERY_KNOTS = 20
-"""Knots after the swap (4 s at Ts = 0.2) in which the plan may regain D; beyond, D is hard (unlimited,
-re-approaches cut 0.12 m into D near the goal, local optima; 15 failed recoveries from 0.4 m inside)."""
 
 BLEND_KNOTS = 10
 """Knots over which the warm start's offset from the old tail fades to zero (2 s at Ts = 0.2)."""
@@ -61,48 +43,12 @@ REAPPROACH_GUESS = GuessConfig(
 )
 """The re-approach's grid: 175 candidates, the planner's 1309 (its search counts: 0.13 s, not 1 s)."""
 
-REPLAN_IPOPT = {"constr_viol_tol": 1e-8, "nlp_scaling_max_gradient": 1e4}
-"""IPOPT options beneath ``cfg.ipopt_overrides``. ``constr_viol_tol``: at 1e-4 it passed Euler defects of 2e-5
-(the check wants 1e-6). ``nlp_scaling_max_gradient``: w scaled the cost by 0.1, doubling the iterations."""
-NEAR_OPTIMAL_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-3}
-"""Added from the plan's tail clear of D: the adaptive barrier opened at mu = 1, off the warm start's
-active bounds (median replan -25 %); from a guess inside D it failed 8 recoveries of 12."""
-
-SCREEN_DISTANCE = 3.0
-"""Rows only for obstacles within D + this (m) of a binding's guess: the far ones cost a sixth of the
-time and never bind; the result is checked against every obstacle."""
 REPLAN_TOL = 1e-2
 """IPOPT's tol without ``cfg`` (the planner's: 1e-4): 7 % fewer iterations, within 0.6 mm of the plan's tail."""
 
 REPLAN_MAX_ITERATIONS = 80
 """IPOPT's limit per attempt without ``cfg``: successful ones took 9-58 on 80 perturbed replans of the
 shipped sites, failing ones run to the limit, so it bounds an attempt that cannot plan."""
-
-_TOL_CLEAR, _TOL = 1e-3, 1e-6  # m; dynamics, endpoints, bounds: as HalfCheck.violations
-
-
-@dataclass
-class ReplanResult:
-    """The outcome of :func:`replan_rest`; a failure carries no half (the caller keeps the plan in force)."""
-
-    success: bool
-    half: PlanHalf | None
-    """The rest of the half, knots 0..n, t = 0 at the swap (s); None on failure."""
-    status: str
-    """The solver's status of the last attempt, or 'not solved' when none ran."""
-    iterations: int | None
-    """IPOPT iterations of the last attempt (None when none ran)."""
-    wall_time_s: float
-    """Wall time of the whole replan: every attempt with its program, guess and checks (s)."""
-    knots: int | None
-    """Intervals n of the new half (of the last attempt on failure; None when none ran)."""
-    reason: str = ""
-    """Why the replan failed, per knot count tried, '; '-separated ('' on success)."""
-    attempts: int = 0
-    """Solver runs (knot counts skipped as too short for the distance are not run)."""
-    recovery_knots: int = 0
-    """Knots closer than the safety distance (never below ``floor``, none beyond RECOVERY_KNOTS):
-    > 0 only when D cannot be held from the start (inside it, or heading into it)."""
 
 
 def replan_rest(
@@ -192,11 +138,6 @@ def replan_rest(
     )
 
 
-def _check_knot(k, N: int) -> None:
-    if not (isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 0 <= k < N):
-        raise ValueError(f"k: must be an int knot index in [0, {N}) (the half's knots), got {k!r}")
-
-
 def _finite_vector(name: str, value, size: int) -> np.ndarray:
     try:
         out = np.array(value, dtype=float).reshape(-1)
@@ -243,25 +184,6 @@ def _too_short(x_start, u_start, goal, n: int, Ts: float, p: VehicleParams) -> s
     return ""
 
 
-class _SoftClearance(ClearanceChunk):
-    """The planner's clearance rows of k knots plus each knot's slack: ``sd(x_i) + s_i``. Variables:
-    x of the k knots (4 k), then their slacks (k). Output order: knot, point, obstacle."""
-
-    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
-        super().__init__(k, p, obstacles)
-        self.sparsity = self.sparsity + [(row, 4 * k + row // (3 * len(obstacles))) for row in range(self.nout)]
-
-    def __call__(self, z):
-        k, rows = self.k, self.nout // self.k
-        zv = values(z)
-        sd, J = self.evaluate(zv[: 4 * k], z.dtype == object)
-        value = sd + np.repeat(zv[4 * k :], rows)
-        if J is None:
-            return value
-        slack = np.repeat(np.eye(k), rows, axis=0)  # row r of knot i: + s_i
-        return chain(z, value, np.hstack([J, slack]))
-
-
 def _guess(kind: str, old: PlanHalf, k: int, n: int, x_start, u_start, goal, Ts, p, rects, D, cfg):
     """States (n+1, 4) and inputs (n+1, 2) to start from: 'tail' (the plan's knots k..N_h),
     'reapproach' (brake, then reverse-then-forward) or 'cold' (reverse-then-forward from x_start)."""
@@ -287,174 +209,3 @@ def _guess(kind: str, old: PlanHalf, k: int, n: int, x_start, u_start, goal, Ts,
     x[0], x[-1] = x_start, goal
     u[0], u[-1] = u_start, 0.0
     return x, u
-
-
-def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -> ReplanResult:
-    """One attempt from the guess (x0, u0), ``tail``: the plan's; ``wall_time_s``: the solve's alone."""
-    n, x_start, u_start, goal = len(x0) - 1, x0[0], u0[0], x0[-1]
-    problem = build_half_program(x_start, goal, n, Ts, p_plan, [], D, cfg, u_start=u_start)
-    prog = problem.prog
-    # x_0 and u_0 are fixed; a plan's knot may sit on a bound to IPOPT's tolerance (gamma = -0.40000001),
-    # and a fixed value 1e-8 outside its box makes the program infeasible before the first iteration.
-    _unbound(prog, np.concatenate([problem.X[0], problem.U[0]]))
-    S = prog.NewContinuousVariables(n - 1 if rects and n > 1 else 0, "s")
-    s_max = np.where(np.arange(1, len(S) + 1) <= RECOVERY_KNOTS, D - floor, 0.0)
-    if len(S):
-        prog.AddBoundingBoxConstraint(np.zeros(n - 1), s_max, S)
-        prog.AddLinearCost(np.full(n - 1, RECOVERY_WEIGHT), 0.0, S)
-        step = max(1, cfg.knots_per_binding)
-        per_obstacle = np.stack([point_clearances(x0, p_plan, [r]).min(axis=1) for r in rects])  # (M, n+1)
-        for i0 in range(1, n, step):
-            kk = min(step, n - i0)
-            if not (
-                near := [
-                    r
-                    for r, c in zip(rects, per_obstacle[:, i0 : i0 + kk].min(axis=1), strict=True)
-                    if c < D + SCREEN_DISTANCE
-                ]
-            ):
-                continue
-            chunk = _SoftClearance(kk, p_plan, near)
-            b = prog.AddConstraint(
-                chunk,
-                np.full(chunk.nout, D),
-                np.full(chunk.nout, np.inf),
-                np.concatenate([problem.X[i0 : i0 + kk].ravel(), S[i0 - 1 : i0 - 1 + kk]]),
-                description=f"clearance[{i0}:{i0 + kk}]",
-            )
-            if cfg.declare_sparsity:
-                b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
-    guess, short = np.zeros(prog.num_vars()), D - per_obstacle[:, 1:n].min(axis=0) if len(S) else np.zeros(0)
-    prog.SetDecisionVariableValueInVector(S, np.clip(short, 0.0, s_max), guess)
-    extra = NEAR_OPTIMAL_IPOPT if tail and short.max(initial=-1.0) <= 0.0 else {}
-    prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
-    prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
-    prog.SetDecisionVariableValueInVector(problem.D, (u0[1:] - u0[:-1]) * np.asarray(cfg.R_d, float), guess)
-
-    with tempfile.TemporaryDirectory() as tmp:
-        out_file = os.path.join(tmp, "ipopt.out")
-        options = ipopt_options(
-            tol=cfg.tol,
-            max_iter=int(cfg.max_iterations),
-            output_file=out_file,
-            file_print_level=3,
-            **{**REPLAN_IPOPT, **extra, **cfg.ipopt_overrides},
-        )
-        t0 = time.perf_counter()
-        with drake_warnings_silenced():  # a failure is reported once, in the result
-            result = solve(IpoptSolver(), prog, guess, options)
-        solve_time = time.perf_counter() - t0
-        iterations = _iterations_from(out_file)
-
-    x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
-    rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
-    clear = point_clearances(x, p, rects).min(axis=1) if rects else np.full(n + 1, np.inf)
-    new = PlanHalf(
-        name=name,
-        t=np.arange(n + 1) * Ts,
-        x=x,
-        u=u,
-        direction=driving_direction(u[:, 0]),
-        solver=result.get_solver_id().name(),
-        status=status,
-        solve_time_s=solve_time,
-        iterations=iterations,
-        cost=float(rates @ rates),
-        min_clearance_m=float(clear.min()),
-        min_footprint_clearance_m=float("nan"),
-    )  # reported only, and 90 ms of a replan: not computed
-    problems = _violations(new, x_start, u_start, goal, p, rects, D, floor)
-    if not result.is_success() or problems:
-        return ReplanResult(
-            False,
-            None,
-            status,
-            iterations,
-            solve_time,
-            n,
-            f"solver {status}" + (f", {problems[0]}" if problems else ""),
-        )
-    return ReplanResult(
-        True, new, status, iterations, solve_time, n, recovery_knots=int(np.sum(clear < D - _TOL_CLEAR))
-    )
-
-
-def _unbound(prog, variables) -> None:
-    """Lift the box bounds on ``variables`` from every bounding box that holds more variables than they."""
-    ids = {v.get_id() for v in variables}
-    for b in prog.bounding_box_constraints():
-        hit = np.array([v.get_id() in ids for v in b.variables()])
-        if hit.any() and len(hit) > len(ids):
-            lb, ub = b.evaluator().lower_bound().copy(), b.evaluator().upper_bound().copy()
-            lb[hit], ub[hit] = -np.inf, np.inf
-            b.evaluator().set_bounds(lb, ub)
-
-
-def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float) -> list[str]:
-    """The checks of :func:`verify_half` that apply to a rest, against the machine's limits. Not
-    checked: u_0 = 0 (it is u_start), one cusp reversing first (the rest may be past its cusp), D in
-    the first RECOVERY_KNOTS (there the floor (m): the plan may be regaining D)."""
-    check = verify_half(new, x_start, goal, p, rects, D)
-    end = max(
-        np.abs(new.x[0] - x_start).max(),
-        np.abs(new.x[-1] - goal).max(),
-        np.abs(new.u[0] - u_start).max(),
-        np.abs(new.u[-1]).max(),
-    )
-    out = []
-    if check.dynamics_residual > _TOL:
-        out.append(f"dynamics residual {check.dynamics_residual:.2e} > {_TOL:g}")
-    if end > _TOL:
-        out.append(f"endpoint error {end:.2e} > {_TOL:g}")
-    if max(check.bound_excess, check.rate_excess) > _TOL:
-        out.append(f"bounds exceeded by {max(check.bound_excess, check.rate_excess):.2e}")
-    clear = point_clearances(new.x, p, rects).min(axis=1) if rects else np.full(len(new.x), np.inf)
-    if clear.min() < floor - _TOL_CLEAR:
-        out.append(f"clearance {clear.min():.3f} m < floor {floor:g} m")
-    if clear[RECOVERY_KNOTS + 1 :].min(initial=np.inf) < D - _TOL_CLEAR:
-        out.append(f"clearance {clear[RECOVERY_KNOTS + 1 :].min():.3f} m < {D:g} m after the recovery")
-    return out
-
-
-def splice(plan: Plan, half: int, k: int, new_half: PlanHalf) -> Plan:
-    """``plan`` with half ``half`` made of its knots 0..k-1 followed by ``new_half`` (the swap at
-    ``half_start(half) + k Ts``).
-
-    A ``new_half`` of other than ``N_h - k`` intervals changes the half's length: a lengthened half
-    ends later, and the halves after it start that much later (the :class:`Plan`'s timeline follows
-    its halves' own knot counts).
-
-    Raises:
-        ValueError: naming ``half``, ``k`` or ``new_half`` (:func:`splice_half`).
-    """
-    spliced = splice_half(plan, half, k, new_half)
-    return replace(plan, halves=[spliced if i == half else h for i, h in enumerate(plan.halves)])
-
-
-def splice_half(plan: Plan, half: int, k: int, new_half: PlanHalf) -> PlanHalf:
-    """Half ``half`` of ``plan`` as its knots 0..k-1 followed by ``new_half``, on its own time base.
-
-    ``k + new_half.N`` intervals, t = 0, Ts, ... local to the half (s): the swap is at t = k Ts and
-    the half ends at (k + new_half.N) Ts, later than N Ts when the replan lengthened it, and the
-    next half starts that much later. Solver fields, cost and clearances are ``new_half``'s (what is
-    still ahead). Between knots k-1 and k the state jumps by the deviation the replan corrected: the
-    result is the record of the plan in force, not a plan to re-verify.
-
-    Raises:
-        ValueError: naming ``half``, ``k`` or ``new_half`` (a Ts other than the plan's).
-    """
-    if half not in (0, 1) or isinstance(half, bool):
-        raise ValueError(f"half: must be 0 or 1, got {half!r}")
-    old = plan.halves[half]
-    _check_knot(k, old.N)
-    if abs(new_half.Ts - plan.Ts) > 1e-9 * plan.Ts:
-        raise ValueError(f"new_half: its Ts = {new_half.Ts:g} s differs from the plan's {plan.Ts:g} s")
-    x, u = np.vstack([old.x[:k], new_half.x]), np.vstack([old.u[:k], new_half.u])
-    return replace(
-        new_half,
-        t=np.arange(len(x)) * plan.Ts,
-        x=x,
-        u=u,
-        direction=driving_direction(u[:, 0]),
-        status=f"spliced at knot {k}: {new_half.status}",
-    )

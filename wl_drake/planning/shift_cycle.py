@@ -18,8 +18,9 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from wl_drake.errors import PlanningError, raise_if_interrupted
+from wl_drake.planning.half_program import PlannerOptions
 from wl_drake.planning.plan import Plan
-from wl_drake.planning.planner import HALF_NAMES, PlannerOptions, plan_half
+from wl_drake.planning.planner import HALF_NAMES, plan_half
 from wl_drake.planning.shift_settings import ShiftSettings
 from wl_drake.planning.shortest import plan_half_shortest
 from wl_drake.site.truck import TruckPose, place_truck

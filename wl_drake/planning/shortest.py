@@ -27,9 +27,10 @@ import numpy as np
 
 from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
+from wl_drake.planning.half_program import PlannerOptions
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.plan import PlanHalf
-from wl_drake.planning.planner import PlannerOptions, plan_half
+from wl_drake.planning.planner import plan_half
 
 
 @dataclass

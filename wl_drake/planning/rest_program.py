@@ -1,0 +1,224 @@
+r"""One attempt at the rest of a half from the measured state (issue 13): its program, solve and checks.
+
+The rest of half ``h`` from its knot ``k`` is the half's NLP (4) (:func:`build_half_program`) on
+``n`` knots of the same Ts, from the state at the swap to the half's goal pose at rest::
+
+    min   sum_{i=0..n} ||R u_i||^2 + sum_{i=1..n} ||d_i||^2 + w sum_{i=1..n-1} s_i
+    s.t.  the half's dynamics, bounds, input-rate limits and lifted rates (eq. 4),
+          x_0 = x_start, u_0 = u_start, x_n = goal, u_n = 0,
+          sd_m(p_j(x_i)) >= D - s_i,  0 <= s_i <= D - floor (s_i = 0 beyond i = 20),  i = 1..n-1
+
+Slack ``s_i``: x_0, u_0 and so x_1 are fixed, and a machine inside the safety distance D (the plan
+keeps exactly D at the pile) or heading into it cannot hold D from x_1 on: hard rows would refuse
+such a replan and the supervisor would never be released. With w above the nominal plans' clearance
+multipliers (at most 122 on the shipped sites) the slack is zero wherever D can be held; otherwise
+the plan regains D (``floor`` hard). It costs no iterations once IPOPT does not scale the objective.
+
+The attempts, their knot counts and warm starts are :func:`wl_drake.planning.replan.replan_rest`'s.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.solvers import IpoptSolver
+
+from wl_drake.model import Rectangle, VehicleParams
+from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, solve, status_text, values
+from wl_drake.planning.half_program import build_half_program
+from wl_drake.planning.plan import PlanHalf, driving_direction, point_clearances, verify_half
+from wl_drake.planning.planner import _iterations_from
+
+RECOVERY_WEIGHT = 1.0e3
+"""Exact-penalty weight w of the clearance slack (cost per m and knot)."""
+
+RECOVERY_KNOTS = 20
+"""Knots after the swap (4 s at Ts = 0.2) in which the plan may regain D; beyond, D is hard (unlimited,
+re-approaches cut 0.12 m into D near the goal, local optima; 15 failed recoveries from 0.4 m inside)."""
+
+REPLAN_IPOPT = {"constr_viol_tol": 1e-8, "nlp_scaling_max_gradient": 1e4}
+"""IPOPT options beneath ``cfg.ipopt_overrides``. ``constr_viol_tol``: at 1e-4 it passed Euler defects of 2e-5
+(the check wants 1e-6). ``nlp_scaling_max_gradient``: w scaled the cost by 0.1, doubling the iterations."""
+NEAR_OPTIMAL_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-3}
+"""Added from the plan's tail clear of D: the adaptive barrier opened at mu = 1, off the warm start's
+active bounds (median replan -25 %); from a guess inside D it failed 8 recoveries of 12."""
+
+SCREEN_DISTANCE = 3.0
+"""Rows only for obstacles within D + this (m) of a binding's guess: the far ones cost a sixth of the
+time and never bind; the result is checked against every obstacle."""
+
+_TOL_CLEAR, _TOL = 1e-3, 1e-6  # m; dynamics, endpoints, bounds: as HalfCheck.violations
+
+
+@dataclass
+class ReplanResult:
+    """The outcome of :func:`replan_rest`; a failure carries no half (the caller keeps the plan in force)."""
+
+    success: bool
+    half: PlanHalf | None
+    """The rest of the half, knots 0..n, t = 0 at the swap (s); None on failure."""
+    status: str
+    """The solver's status of the last attempt, or 'not solved' when none ran."""
+    iterations: int | None
+    """IPOPT iterations of the last attempt (None when none ran)."""
+    wall_time_s: float
+    """Wall time of the whole replan: every attempt with its program, guess and checks (s)."""
+    knots: int | None
+    """Intervals n of the new half (of the last attempt on failure; None when none ran)."""
+    reason: str = ""
+    """Why the replan failed, per knot count tried, '; '-separated ('' on success)."""
+    attempts: int = 0
+    """Solver runs (knot counts skipped as too short for the distance are not run)."""
+    recovery_knots: int = 0
+    """Knots closer than the safety distance (never below ``floor``, none beyond RECOVERY_KNOTS):
+    > 0 only when D cannot be held from the start (inside it, or heading into it)."""
+
+
+class _SoftClearance(ClearanceChunk):
+    """The planner's clearance rows of k knots plus each knot's slack: ``sd(x_i) + s_i``. Variables:
+    x of the k knots (4 k), then their slacks (k). Output order: knot, point, obstacle."""
+
+    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
+        super().__init__(k, p, obstacles)
+        self.sparsity = self.sparsity + [(row, 4 * k + row // (3 * len(obstacles))) for row in range(self.nout)]
+
+    def __call__(self, z):
+        k, rows = self.k, self.nout // self.k
+        zv = values(z)
+        sd, J = self.evaluate(zv[: 4 * k], z.dtype == object)
+        value = sd + np.repeat(zv[4 * k :], rows)
+        if J is None:
+            return value
+        slack = np.repeat(np.eye(k), rows, axis=0)  # row r of knot i: + s_i
+        return chain(z, value, np.hstack([J, slack]))
+
+
+def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -> ReplanResult:
+    """One attempt from the guess (x0, u0), ``tail``: the plan's; ``wall_time_s``: the solve's alone."""
+    n, x_start, u_start, goal = len(x0) - 1, x0[0], u0[0], x0[-1]
+    problem = build_half_program(x_start, goal, n, Ts, p_plan, [], D, cfg, u_start=u_start)
+    prog = problem.prog
+    # x_0 and u_0 are fixed; a plan's knot may sit on a bound to IPOPT's tolerance (gamma = -0.40000001),
+    # and a fixed value 1e-8 outside its box makes the program infeasible before the first iteration.
+    _unbound(prog, np.concatenate([problem.X[0], problem.U[0]]))
+    S = prog.NewContinuousVariables(n - 1 if rects and n > 1 else 0, "s")
+    s_max = np.where(np.arange(1, len(S) + 1) <= RECOVERY_KNOTS, D - floor, 0.0)
+    if len(S):
+        prog.AddBoundingBoxConstraint(np.zeros(n - 1), s_max, S)
+        prog.AddLinearCost(np.full(n - 1, RECOVERY_WEIGHT), 0.0, S)
+        step = max(1, cfg.knots_per_binding)
+        per_obstacle = np.stack([point_clearances(x0, p_plan, [r]).min(axis=1) for r in rects])  # (M, n+1)
+        for i0 in range(1, n, step):
+            kk = min(step, n - i0)
+            if not (
+                near := [
+                    r
+                    for r, c in zip(rects, per_obstacle[:, i0 : i0 + kk].min(axis=1), strict=True)
+                    if c < D + SCREEN_DISTANCE
+                ]
+            ):
+                continue
+            chunk = _SoftClearance(kk, p_plan, near)
+            b = prog.AddConstraint(
+                chunk,
+                np.full(chunk.nout, D),
+                np.full(chunk.nout, np.inf),
+                np.concatenate([problem.X[i0 : i0 + kk].ravel(), S[i0 - 1 : i0 - 1 + kk]]),
+                description=f"clearance[{i0}:{i0 + kk}]",
+            )
+            if cfg.declare_sparsity:
+                b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
+    guess, short = np.zeros(prog.num_vars()), D - per_obstacle[:, 1:n].min(axis=0) if len(S) else np.zeros(0)
+    prog.SetDecisionVariableValueInVector(S, np.clip(short, 0.0, s_max), guess)
+    extra = NEAR_OPTIMAL_IPOPT if tail and short.max(initial=-1.0) <= 0.0 else {}
+    prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
+    prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
+    prog.SetDecisionVariableValueInVector(problem.D, (u0[1:] - u0[:-1]) * np.asarray(cfg.R_d, float), guess)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out_file = os.path.join(tmp, "ipopt.out")
+        options = ipopt_options(
+            tol=cfg.tol,
+            max_iter=int(cfg.max_iterations),
+            output_file=out_file,
+            file_print_level=3,
+            **{**REPLAN_IPOPT, **extra, **cfg.ipopt_overrides},
+        )
+        t0 = time.perf_counter()
+        with drake_warnings_silenced():  # a failure is reported once, in the result
+            result = solve(IpoptSolver(), prog, guess, options)
+        solve_time = time.perf_counter() - t0
+        iterations = _iterations_from(out_file)
+
+    x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
+    rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
+    clear = point_clearances(x, p, rects).min(axis=1) if rects else np.full(n + 1, np.inf)
+    new = PlanHalf(
+        name=name,
+        t=np.arange(n + 1) * Ts,
+        x=x,
+        u=u,
+        direction=driving_direction(u[:, 0]),
+        solver=result.get_solver_id().name(),
+        status=status,
+        solve_time_s=solve_time,
+        iterations=iterations,
+        cost=float(rates @ rates),
+        min_clearance_m=float(clear.min()),
+        min_footprint_clearance_m=float("nan"),
+    )  # reported only, and 90 ms of a replan: not computed
+    problems = _violations(new, x_start, u_start, goal, p, rects, D, floor)
+    if not result.is_success() or problems:
+        return ReplanResult(
+            False,
+            None,
+            status,
+            iterations,
+            solve_time,
+            n,
+            f"solver {status}" + (f", {problems[0]}" if problems else ""),
+        )
+    return ReplanResult(
+        True, new, status, iterations, solve_time, n, recovery_knots=int(np.sum(clear < D - _TOL_CLEAR))
+    )
+
+
+def _unbound(prog, variables) -> None:
+    """Lift the box bounds on ``variables`` from every bounding box that holds more variables than they."""
+    ids = {v.get_id() for v in variables}
+    for b in prog.bounding_box_constraints():
+        hit = np.array([v.get_id() in ids for v in b.variables()])
+        if hit.any() and len(hit) > len(ids):
+            lb, ub = b.evaluator().lower_bound().copy(), b.evaluator().upper_bound().copy()
+            lb[hit], ub[hit] = -np.inf, np.inf
+            b.evaluator().set_bounds(lb, ub)
+
+
+def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float) -> list[str]:
+    """The checks of :func:`verify_half` that apply to a rest, against the machine's limits. Not
+    checked: u_0 = 0 (it is u_start), one cusp reversing first (the rest may be past its cusp), D in
+    the first RECOVERY_KNOTS (there the floor (m): the plan may be regaining D)."""
+    check = verify_half(new, x_start, goal, p, rects, D)
+    end = max(
+        np.abs(new.x[0] - x_start).max(),
+        np.abs(new.x[-1] - goal).max(),
+        np.abs(new.u[0] - u_start).max(),
+        np.abs(new.u[-1]).max(),
+    )
+    out = []
+    if check.dynamics_residual > _TOL:
+        out.append(f"dynamics residual {check.dynamics_residual:.2e} > {_TOL:g}")
+    if end > _TOL:
+        out.append(f"endpoint error {end:.2e} > {_TOL:g}")
+    if max(check.bound_excess, check.rate_excess) > _TOL:
+        out.append(f"bounds exceeded by {max(check.bound_excess, check.rate_excess):.2e}")
+    clear = point_clearances(new.x, p, rects).min(axis=1) if rects else np.full(len(new.x), np.inf)
+    if clear.min() < floor - _TOL_CLEAR:
+        out.append(f"clearance {clear.min():.3f} m < floor {floor:g} m")
+    if clear[RECOVERY_KNOTS + 1 :].min(initial=np.inf) < D - _TOL_CLEAR:
+        out.append(f"clearance {clear[RECOVERY_KNOTS + 1 :].min():.3f} m < {D:g} m after the recovery")
+    return out
