@@ -542,7 +542,7 @@ def test_ctrl_c_ends_a_parallel_sweep_in_one_line(tmp_path, default_plan_file, w
         else:  # sweep.csv is opened just before the cluster starts, which takes seconds
             _wait_for(lambda: (out / "sweep.csv").exists(), 600, "sweep.csv not created")
             # After the fork server is up: the moments it starts with SIGINT ignored lose a Ctrl-C
-            # (analysis/sweep/runner.py says so), and on a loaded machine they passed 0.5 s (CI, 2026-12-20).
+            # (analysis/sweep/execution.py says so), and on a loaded machine they passed 0.5 s (CI, 2026-12-20).
             _wait_for(lambda: _has_forkserver_child(proc.pid), 600, "no fork server started")
             time.sleep(0.2)
         assert proc.poll() is None, "the sweep ended before the interrupt"

@@ -1,6 +1,6 @@
 """``wl-drake operate``: a working shift of many loading cycles, the truck placed anew each cycle.
 
-Its options are in :mod:`wl_drake.cli.parser` (``_add_operate``), which imports this module only
+Its options are in :mod:`wl_drake.cli.study_parsers` (``add_operate``), which imports this module only
 when the command runs."""
 
 from __future__ import annotations

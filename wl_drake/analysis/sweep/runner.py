@@ -1,4 +1,4 @@
-"""Running a sweep: its directory, its config and resume, the serial and Dask runners.
+"""Running a sweep: its arguments, its directory, its config and resume, its summary.
 
 Output in the sweep directory:
 
@@ -20,23 +20,15 @@ written in place at the start (:meth:`~wl_drake.store.outputs.OutputDir.live`) a
 manifest marks them unfinished until the sweep ends; summary.json and sweep.png are staged and
 moved into place at the end, with the manifest written last.
 
-Parallel through ``dask.distributed``: a local cluster of one single-threaded worker process
-per core, or an existing scheduler. The plan is made once in the client and scattered to
-the workers; each task (:func:`~wl_drake.analysis.sweep.rows.run_task`) builds its own
-diagram. ``workers=0`` runs serially in this process. On a Ctrl-C the local workers end
-quietly (they ignore SIGINT, see :func:`_forkserver_ignoring_sigint`) and the cluster is closed.
+The runs themselves, serial or on ``dask.distributed``, are carried out by
+:mod:`wl_drake.analysis.sweep.execution`.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import logging
-import multiprocessing.forkserver
-import os
-import signal
 import sys
-import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -47,23 +39,15 @@ from tqdm import tqdm
 from wl_drake import strict_json
 from wl_drake.analysis.limits import MAX_RUNS, max_workers
 from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
+from wl_drake.analysis.sweep.execution import run_dask, run_serial
 from wl_drake.analysis.sweep.figure import sweep_figure
-from wl_drake.analysis.sweep.rows import (
-    DRAW_COLUMNS,
-    CsvLog,
-    RunTask,
-    _one_line,
-    crashed_row,
-    read_rows,
-    run_task,
-    summarize,
-)
+from wl_drake.analysis.sweep.rows import DRAW_COLUMNS, CsvLog, RunTask, read_rows, summarize
 from wl_drake.control import checked_trackers
-from wl_drake.errors import UserError, raise_if_interrupted
+from wl_drake.errors import UserError
 from wl_drake.planning import Plan, load_plan
 from wl_drake.sim import CycleSettings, plant_spec
 from wl_drake.site import ConfigError, parse_document, read_text
-from wl_drake.store.outputs import OutputDir, deferred_interrupts, write_text_atomic
+from wl_drake.store.outputs import OutputDir, write_text_atomic
 from wl_drake.version import __version__
 
 CSV_NAME = "sweep.csv"
@@ -228,112 +212,6 @@ class _Progress:
             self._bar.close()
 
 
-def _run_serial(tasks, scenario, plan, on_row) -> None:
-    for task in tasks:
-        on_row(run_task(task, scenario, plan))
-
-
-def dask_setup(worker) -> None:
-    """Preload of the local cluster's workers (Dask calls it by this name): no warnings from
-    the worker's own machinery (a cancelled task on Ctrl-C, a slow event loop while a run holds
-    the GIL); a run that fails is a ``crashed`` row, with its error, not a log line."""
-    logging.getLogger("distributed").setLevel(logging.ERROR)
-
-
-def _forkserver_ignoring_sigint() -> None:
-    """Start multiprocessing's fork server with SIGINT ignored (in this process only while it starts).
-
-    A Ctrl-C at a terminal goes to the whole process group, workers included, and a worker
-    that takes it prints its own KeyboardInterrupt traceback. A process started with SIGINT
-    ignored keeps it ignored (Python and asyncio install their handlers only over the
-    defaults), and the fork server hands its disposition on to every worker it forks, restarts
-    included; this process keeps its handler and closes the cluster. (A Ctrl-C in the few
-    milliseconds the fork server takes to start is lost.)
-    """
-    if threading.current_thread() is not threading.main_thread():
-        multiprocessing.forkserver.ensure_running()
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        multiprocessing.forkserver.ensure_running()
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _start_local_cluster(LocalCluster, workers: int | None, started: list) -> None:
-    """Start a local cluster and append it to ``started`` (for the caller to close, also when
-    a Ctrl-C arrived meanwhile: it is raised once the cluster is up and in ``started``)."""
-    _forkserver_ignoring_sigint()
-    with deferred_interrupts():
-        # Loopback only; the scheduler's HTTP server (dashboard) on any free port, so that
-        # two sweeps on one machine don't clash on 8787.
-        started.append(
-            LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=":0",
-                preload=[__name__],
-            )
-        )
-
-
-def _run_dask(tasks, scenario, plan, on_row, *, workers: int | None, scheduler: str | None) -> None:
-    try:
-        # Deferred: distributed is slow to import, and serial sweeps and every other command don't need it.
-        import dask  # Deferred: as distributed (which brings it)
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise UserError(
-            "parallel sweeps need dask.distributed (pip install 'dask[distributed]'), "
-            "or pass --workers 0 to run serially"
-        ) from None
-    local = []  # the local cluster, once started
-    dask_log = logging.getLogger("distributed")
-    level = dask_log.level
-    # For the whole run, so that a worker the nanny restarts is forked by the same server.
-    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
-        try:
-            if scheduler:
-                try:
-                    client = Client(scheduler, timeout="15s")
-                except (OSError, TimeoutError, ValueError) as e:
-                    raise UserError(f"--scheduler {scheduler}: cannot connect ({_one_line(e, 200)})") from None
-            else:
-                _start_local_cluster(LocalCluster, workers, local)
-                client = Client(local[0])
-            with client:
-                # One copy of the plan and the scenario per worker, not one per task.
-                plan_f = client.scatter(plan, broadcast=True)
-                scenario_f = client.scatter(scenario, broadcast=True)
-                futures = {client.submit(run_task, t, scenario_f, plan_f, pure=False): t for t in tasks}
-                try:
-                    for fut in as_completed(futures):
-                        task = futures.pop(fut)
-                        try:
-                            row = fut.result()
-                        except Exception as e:  # noqa: BLE001 - a lost worker is a crashed run, not a lost sweep
-                            raise_if_interrupted()
-                            row = crashed_row(task, f"{type(e).__name__}: {e}")
-                        on_row(row)
-                except BaseException:
-                    # Interrupted: the scheduler's and nannies' notes about the lost tasks are noise.
-                    dask_log.setLevel(logging.CRITICAL)
-                    raise
-                finally:
-                    # Don't leave tasks running on a shared cluster (a local one is closed below).
-                    if futures and not local:
-                        client.cancel(list(futures))
-        finally:
-            try:
-                for cluster in local:
-                    with deferred_interrupts():  # a second Ctrl-C must not leave it half closed
-                        cluster.close()
-            finally:
-                dask_log.setLevel(level)
-
-
 def run_sweep(
     scenario,
     plan: Plan,
@@ -407,9 +285,9 @@ def run_sweep(
             if not tasks:
                 pass
             elif workers == 0 and not scheduler:
-                _run_serial(tasks, scenario, plan, on_row)
+                run_serial(tasks, scenario, plan, on_row)
             else:
-                _run_dask(tasks, scenario, plan, on_row, workers=workers, scheduler=scheduler)
+                run_dask(tasks, scenario, plan, on_row, workers=workers, scheduler=scheduler)
         finally:
             progress.close()
     return write_summary(out.path, config, time.perf_counter() - wall0, new_runs=len(tasks), into=out.staging)

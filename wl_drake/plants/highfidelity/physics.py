@@ -1,5 +1,9 @@
 r"""The physics of the high-fidelity plant as pure functions of floats: no Drake Context.
 
+This module holds the state, the payload and the mass, and the state derivative
+(:func:`evaluate`, eq. (H1), (H4), (H8)); the force laws it combines (the actuators' demands and
+lags, the axle, grade and tyre forces, eq. (H3), (H5)-(H7)) are in
+:mod:`wl_drake.plants.highfidelity.forces`.
 :class:`~wl_drake.plants.highfidelity.system.HighFidelityWheelLoader` feeds them its state and
 command; the seeded ground and noise are in :mod:`wl_drake.plants.highfidelity.disturbances`.
 The articulated kinematic structure is that of :mod:`wl_drake.model.kinematics` (eq. 1); the
@@ -109,14 +113,15 @@ from pydrake.common.containers import namedview
 
 from wl_drake.model import VehicleParams
 from wl_drake.plants.highfidelity.disturbances import GroundField
-from wl_drake.plants.highfidelity.params import (
-    GRAVITY,
-    DrivetrainParams,
-    HighFidelityParams,
-    MassParams,
-    SteeringParams,
-    TireParams,
+from wl_drake.plants.highfidelity.forces import (
+    Actuators,
+    axle_forces,
+    grade_force,
+    lateral_force_demands,
+    slip_rate,
+    stroke_limited_rate,
 )
+from wl_drake.plants.highfidelity.params import DrivetrainParams, HighFidelityParams, MassParams
 
 HighFidelityState = namedview(
     "HighFidelityState",
@@ -141,12 +146,6 @@ _FIELD_SET = frozenset(_FIELDS)
 NUM_STATES = len(_FIELDS)
 """Size of the continuous state."""
 
-_SLIP_RATIO_CLIP = 0.95  # F_req / (mu N) beyond this is sliding; artanh(0.95) = 1.83 caps q_ss
-
-
-def _clip(x: float, limit: float) -> float:
-    return -limit if x < -limit else (limit if x > limit else x)
-
 
 def pose(x: HighFidelityState) -> list[float]:
     """``[x_r, y_r, theta, gamma]`` of a state."""
@@ -159,17 +158,6 @@ def state_of(**fields: float) -> HighFidelityState:
     if not fields.keys() <= _FIELD_SET:
         raise TypeError(f"not fields of HighFidelityState: {sorted(fields.keys() - _FIELD_SET)}")
     return HighFidelityState([fields.get(name, 0.0) for name in _FIELDS])
-
-
-class Actuators(NamedTuple):
-    """What the drivetrain, the brakes and the steering deliver (or are asked for), eq. (H3), (H6)."""
-
-    traction_force: float
-    """F_t (N), before the traction limits."""
-    brake_force: float
-    """F_b >= 0 (N), before the friction limit."""
-    articulation_rate: float
-    """omega (rad/s), before the end-of-stroke cushioning."""
 
 
 def payload_fraction(t: float, payload_until_s: float, dump_duration_s: float) -> float:
@@ -201,29 +189,6 @@ def effective_mass(gamma: float, payload_mass: float, mass: MassParams, vehicle:
     )
 
 
-def traction_limit(v: float, normal_load: float, drivetrain: DrivetrainParams, tire: TireParams) -> float:
-    """Largest drive force min(F_max, mu N, P / max(|v|, v_eps)) of eq. (H6) (N) at speed ``v``, load N."""
-    return min(
-        drivetrain.max_traction_force,
-        tire.friction_coefficient * normal_load,
-        drivetrain.wheel_power / max(abs(v), drivetrain.power_speed_floor),
-    )
-
-
-def demands(
-    v: float, traction_cmd: float, rate_cmd: float, drivetrain: DrivetrainParams, steering: SteeringParams
-) -> Actuators:
-    """Limited demands sat(T, F_max), min(B, F_b,max), sat(gdot_cmd, omega_max) of eq. (H3), (H6)."""
-    s_v = math.tanh(v / drivetrain.direction_speed)
-    brake = max(0.0, -s_v * traction_cmd)
-    drive = traction_cmd - math.copysign(brake, traction_cmd)
-    return Actuators(
-        _clip(drive, drivetrain.max_traction_force),
-        min(brake, drivetrain.max_brake_force),
-        _clip(rate_cmd, steering.max_rate),
-    )
-
-
 def lagged_actuators(x: HighFidelityState, drivetrain: DrivetrainParams) -> Actuators:
     """The actuator states of ``x`` in physical units (levels times their maxima)."""
     return Actuators(
@@ -231,40 +196,6 @@ def lagged_actuators(x: HighFidelityState, drivetrain: DrivetrainParams) -> Actu
         x.brake_level * drivetrain.max_brake_force,
         x.articulation_rate,
     )
-
-
-def lag_rates(
-    actual: Actuators, demand: Actuators, drivetrain: DrivetrainParams, steering: SteeringParams
-) -> tuple[float, float, float]:
-    """Time derivatives of ``traction_level``, ``brake_level`` (1/s) and omega (rad/s^2), eq. (H3), (H6)."""
-    return (
-        (demand.traction_force - actual.traction_force)
-        / (drivetrain.traction_time_constant * drivetrain.max_traction_force),
-        (demand.brake_force - actual.brake_force) / (drivetrain.brake_time_constant * drivetrain.max_brake_force),
-        (demand.articulation_rate - actual.articulation_rate) / steering.time_constant,
-    )
-
-
-def stroke_limited_rate(omega: float, gamma: float, steering: SteeringParams) -> float:
-    """Articulation rate gdot of eq. (H3): omega faded to zero over the last cushion angle before the stop."""
-    if omega > 0.0:
-        room = (steering.stop_angle - gamma) / steering.cushion_angle
-    else:
-        room = (steering.stop_angle + gamma) / steering.cushion_angle
-    return omega * (0.0 if room < 0.0 else (1.0 if room > 1.0 else room))
-
-
-def slip_rate(q: float, F_req: float, N_i: float, speed_abs: float, tire: TireParams) -> float:
-    """q_i' of eq. (H5) for one axle: slip ratio ``q``, lateral force demand ``F_req`` (N), load ``N_i``."""
-    capacity = tire.friction_coefficient * N_i
-    C = (
-        tire.cornering_coefficient
-        * tire.cornering_reference_load
-        * (N_i / tire.cornering_reference_load) ** tire.cornering_load_exponent
-    )
-    ratio = _clip(F_req / capacity, _SLIP_RATIO_CLIP)
-    q_ss = -(capacity / C) * math.atanh(ratio)
-    return (q_ss - q) * (speed_abs + tire.relaxation_speed_floor) / tire.relaxation_length
 
 
 class Evaluation(NamedTuple):
@@ -276,7 +207,7 @@ class Evaluation(NamedTuple):
     """The actuators it was evaluated with."""
     rates: dict[str, float]
     """Time derivatives of the state fields but the three actuator states (whose rates need the
-    command, :func:`lag_rates`), eq. (H4), (H5), (H8); ``state_of(**rates)`` is the derivative."""
+    command, :func:`~wl_drake.plants.highfidelity.forces.lag_rates`), eq. (H4), (H5), (H8); ``state_of(**rates)`` is the derivative."""
     articulation_rate: float
     """gdot (rad/s), eq. (H3)."""
     traction_force: float
@@ -320,7 +251,7 @@ def evaluate(
     vy_f = v_f_abs * q_f
     st, ct = math.sin(theta), math.cos(theta)
 
-    F_drive, F_brake, F_xr, F_xf = _axle_forces(actuators, v, v_f, N_r, N_f, params)
+    F_drive, F_brake, F_xr, F_xf = axle_forces(actuators, v, v_f, N_r, N_f, params)
     # (H8) with the rolling resistance of the ground field (H9).
     N = N_r + N_f
     lam = (L_r + L_f * cg) / den
@@ -328,10 +259,10 @@ def evaluate(
     if params.disturbances:
         c_rr = max(0.0, c_rr * (1.0 + ground.delta(x.distance)))
     F_roll = -c_rr * N * math.tanh(v / tire.rolling_resistance_speed)
-    F_g = _grade_force(ground, theta, gamma, lam, N_r, N_f) if ground.sloped else 0.0
+    F_g = grade_force(ground, theta, gamma, lam, N_r, N_f) if ground.sloped else 0.0
     M = effective_mass(gamma, payload_mass, params.mass, vehicle)
 
-    F_req_r, F_req_f = _lateral_force_demands(
+    F_req_r, F_req_f = lateral_force_demands(
         (x_r, y_r, theta, gamma), v, v_f, thetadot_k, gdot, N_r, N_f, params, vehicle, ground
     )
 
@@ -346,67 +277,3 @@ def evaluate(
         distance=v_abs,
     )
     return Evaluation(x, actuators, rates, gdot, F_drive, F_brake, (F_xr, F_xf), (vy_r, vy_f))
-
-
-def _axle_forces(
-    actuators: Actuators, v: float, v_f: float, N_r: float, N_f: float, params: HighFidelityParams
-) -> tuple[float, float, float, float]:
-    """(F_drive, F_brake, F_xr, F_xf) of eq. (H6), (H7) (N)."""
-    tire, drive = params.tire, params.drivetrain
-    N = N_r + N_f
-    mu = tire.friction_coefficient
-    F_drive = _clip(actuators.traction_force, traction_limit(v, N, drive, tire))
-    F_brake = -min(actuators.brake_force, mu * N) * math.tanh(v / drive.brake_speed)
-    F_x = _clip(F_drive + F_brake, mu * N)
-    F_r0 = F_x * N_r / N
-    F_f0 = F_x * N_f / N
-    F_w = 0.0
-    if params.slip:
-        stiffness = tire.longitudinal_slip_stiffness * N_r * N_f / N / max(abs(v), tire.slip_speed_floor)
-        F_w = stiffness * (v_f - v)
-        lo = max(-mu * N_r - F_r0, F_f0 - mu * N_f)
-        hi = min(mu * N_r - F_r0, F_f0 + mu * N_f)
-        F_w = lo if F_w < lo else (hi if F_w > hi else F_w)
-    return F_drive, F_brake, F_r0 + F_w, F_f0 - F_w
-
-
-def _grade_force(ground: GroundField, theta: float, gamma: float, lam: float, N_r: float, N_f: float) -> float:
-    """F_g of eq. (H8) (N): the site slope's grade resistance along the machine."""
-    s_x, s_y = ground.site_slope
-    phi = theta + gamma
-    rear = s_x * math.cos(theta) + s_y * math.sin(theta)
-    front = s_x * math.cos(phi) + s_y * math.sin(phi)
-    return -(N_r * rear + lam * N_f * front)
-
-
-def _lateral_force_demands(
-    rear_pose: tuple[float, float, float, float],
-    v: float,
-    v_f: float,
-    thetadot_k: float,
-    gdot: float,
-    N_r: float,
-    N_f: float,
-    params: HighFidelityParams,
-    vehicle: VehicleParams,
-    ground: GroundField,
-) -> tuple[float, float]:
-    """(F_req,r, F_req,f) of eq. (H5) (N) at ``rear_pose`` = (x_r, y_r, theta, gamma): centripetal
-    (``slip``) plus cross-slope (the site slope, and the seeded terrain with ``disturbances``)."""
-    F_req_r = F_req_f = 0.0
-    if params.slip:
-        F_req_r += N_r / GRAVITY * v * thetadot_k
-        F_req_f += N_f / GRAVITY * v_f * (thetadot_k + gdot)
-    seeded = params.disturbances
-    if seeded or ground.sloped:
-        x_r, y_r, theta, gamma = rear_pose
-        st, ct = math.sin(theta), math.cos(theta)
-        gx, gy = ground.gradient(x_r, y_r, seeded=seeded)
-        F_req_r += N_r * (-gx * st + gy * ct)
-        phi = theta + gamma
-        sp, cp = math.sin(phi), math.cos(phi)
-        x_f = x_r + vehicle.L_r * ct + vehicle.L_f * cp
-        y_f = y_r + vehicle.L_r * st + vehicle.L_f * sp
-        gx, gy = ground.gradient(x_f, y_f, seeded=seeded)
-        F_req_f += N_f * (-gx * sp + gy * cp)
-    return F_req_r, F_req_f

@@ -43,18 +43,16 @@ from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterI
 
 from wl_drake.model import VehicleParams, rear_to_front
 from wl_drake.plants.highfidelity.disturbances import GroundField, noise_table
+from wl_drake.plants.highfidelity.forces import demands, lag_rates, traction_limit
 from wl_drake.plants.highfidelity.params import HighFidelityParams, axle_loads, check_against_vehicle
 from wl_drake.plants.highfidelity.physics import (
     Evaluation,
     HighFidelityState,
-    demands,
     evaluate,
-    lag_rates,
     lagged_actuators,
     payload_fraction,
     pose,
     state_of,
-    traction_limit,
 )
 from wl_drake.plants.interface import PlantBase
 

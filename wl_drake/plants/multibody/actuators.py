@@ -1,7 +1,7 @@
 r"""The multibody plant's actuators: the high-fidelity drivetrain and steering hydraulics as discrete systems.
 
 Both run at the MultibodyPlant's period h and reuse the high-fidelity plant's equations
-(:mod:`wl_drake.plants.highfidelity.physics`); their first-order lags are discretised exactly
+(:mod:`wl_drake.plants.highfidelity.forces`); their first-order lags are discretised exactly
 (zero-order hold on the demand, a = 1 - exp(-h / tau))::
 
     y[k+1] = y[k] + a (demand[k] - y[k])
@@ -38,8 +38,8 @@ from collections.abc import Callable
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from wl_drake.plants.highfidelity.forces import demands, stroke_limited_rate, traction_limit
 from wl_drake.plants.highfidelity.params import DrivetrainParams, SteeringParams, TireParams
-from wl_drake.plants.highfidelity.physics import demands, stroke_limited_rate, traction_limit
 from wl_drake.plants.multibody.model import StateIndex
 
 PayloadSchedule = Callable[[float, float], float]
