@@ -2,6 +2,10 @@
 
 from wl_drake.lazy import lazy_exports
 
+# The names passed on from the subpackages repeat their own lists, on purpose: listing them here keeps
+# reading a name from importing every subpackage (and matplotlib with the figures).
+# pylint: disable=duplicate-code
+
 # Each name is imported from its module when first read (wl_drake/lazy.py): importing the package
 # costs nothing, and a command loads only what it uses.
 __getattr__, __dir__ = lazy_exports(

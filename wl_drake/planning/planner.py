@@ -28,7 +28,7 @@ from pydrake.solvers import IpoptSolver, SnoptSolver, SolutionResult
 from wl_drake.errors import PlanningError
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import drake_warnings_silenced, ipopt_options, snopt_options, solve, status_text
-from wl_drake.planning.half_program import PlannerOptions, build_half_program
+from wl_drake.planning.half_program import HalfProblem, PlannerOptions, build_half_program
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.plan import (
     Plan,
@@ -53,6 +53,24 @@ def _iterations_from(output_file: str) -> int | None:
     except OSError:
         return None
     return int(m[-1]) if m else None
+
+
+def solved_half(name: str, Ts: float, result, problem: HalfProblem, **figures) -> PlanHalf:
+    """The :class:`PlanHalf` of a solved half program (the planner's and a replan's): its knots, inputs,
+    driving direction and the solver's record; ``figures``: what the caller measured of it (solve time,
+    iterations, cost, clearances)."""
+    x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
+    n = len(x) - 1
+    return PlanHalf(
+        name=name,
+        t=np.arange(n + 1) * Ts,
+        x=x,
+        u=u,
+        direction=driving_direction(u[:, 0]),
+        solver=result.get_solver_id().name(),
+        status=status_text(result),
+        **figures,
+    )
 
 
 def plan_half(
@@ -114,22 +132,18 @@ def plan_half(
         iterations = _iterations_from(out_file) if out_file else None
 
     x = result.GetSolution(problem.X)
-    u = result.GetSolution(problem.U)
-    status = status_text(result)
-    half = PlanHalf(
-        name=name,
-        t=np.arange(N + 1) * Ts,
-        x=x,
-        u=u,
-        direction=driving_direction(u[:, 0]),
-        solver=result.get_solver_id().name(),
-        status=status,
+    half = solved_half(
+        name,
+        Ts,
+        result,
+        problem,
         solve_time_s=solve_time,
         iterations=iterations,
         cost=float(result.get_optimal_cost()) if np.isfinite(result.get_optimal_cost()) else float("nan"),
         min_clearance_m=float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf"),
         min_footprint_clearance_m=min_footprint_clearance(x, p, obstacles),
     )
+    status = half.status
     check = verify_half(half, start, goal, p, obstacles, safety_distance, start_clearance=start_clearance)
     problems = check.violations()
     acceptable = result.is_success()  # Drake's SolutionResult: IPOPT's acceptable point counts as found

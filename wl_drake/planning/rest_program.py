@@ -30,8 +30,8 @@ from pydrake.solvers import IpoptSolver
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, solve, status_text, values
 from wl_drake.planning.half_program import build_half_program
-from wl_drake.planning.plan import PlanHalf, driving_direction, point_clearances, verify_half
-from wl_drake.planning.planner import _iterations_from
+from wl_drake.planning.plan import PlanHalf, point_clearances, verify_half
+from wl_drake.planning.planner import _iterations_from, solved_half
 
 RECOVERY_WEIGHT = 1.0e3
 """Exact-penalty weight w of the clearance slack (cost per m and knot)."""
@@ -157,20 +157,17 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
     x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
     rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
     clear = point_clearances(x, p, rects).min(axis=1) if rects else np.full(n + 1, np.inf)
-    new = PlanHalf(
-        name=name,
-        t=np.arange(n + 1) * Ts,
-        x=x,
-        u=u,
-        direction=driving_direction(u[:, 0]),
-        solver=result.get_solver_id().name(),
-        status=status,
+    new = solved_half(
+        name,
+        Ts,
+        result,
+        problem,
         solve_time_s=solve_time,
         iterations=iterations,
         cost=float(rates @ rates),
         min_clearance_m=float(clear.min()),
-        min_footprint_clearance_m=float("nan"),
-    )  # reported only, and 90 ms of a replan: not computed
+        min_footprint_clearance_m=float("nan"),  # reported only, and 90 ms of a replan: not computed
+    )
     problems = _violations(new, x_start, u_start, goal, p, rects, D, floor)
     if not result.is_success() or problems:
         return ReplanResult(

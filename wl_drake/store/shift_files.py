@@ -67,6 +67,11 @@ COLUMNS = (
     "rss_mb",
 )
 """Columns of ``cycles.csv`` in order."""
+RUN_METRIC_COLUMNS = COLUMNS[COLUMNS.index("speed_command_variation_ratio") : COLUMNS.index("collisions") + 1] + (
+    "solver_failures",
+    "replan_failures",
+)
+"""The columns a cycle's row copies from the run's metrics (``compute_metrics``) under the same name."""
 WALL_COLUMNS = ("planning_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb")
 """The columns that depend on the machine the shift ran on, not on the shift (a resumed shift's differ)."""
 _STR = {"status", "skip_reason"}

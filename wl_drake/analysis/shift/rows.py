@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from wl_drake.analysis.metrics import compute_metrics, tracking_errors
+from wl_drake.store.shift_files import RUN_METRIC_COLUMNS
 
 
 def energy_kj(t: np.ndarray, speed: np.ndarray, forces: np.ndarray | None, mass_kg: np.ndarray) -> tuple[float, float]:
@@ -86,21 +87,7 @@ def cycle_row(
         "mean_error_half0_m": float(np.mean(e_r[half0])) if np.any(half0) else math.nan,
         "mean_error_half1_m": float(np.mean(e_r[~half0])) if np.any(~half0) else math.nan,
         "max_error_m": m["max_tracking_error_m"],
-        **{
-            k: m[k]
-            for k in (
-                "speed_command_variation_ratio",
-                "speed_sign_changes",
-                "direction_changes",
-                "articulation_rate_limit_share",
-                "rms_jerk_m_s3",
-                "min_clearance_m",
-                "min_footprint_clearance_m",
-                "collisions",
-                "solver_failures",
-                "replan_failures",
-            )
-        },
+        **{k: m[k] for k in RUN_METRIC_COLUMNS},
         "safe_stops": m["safe_stop_count"],
         "replans": m["replan_count"],
         "payload_t": moved,
