@@ -31,6 +31,7 @@ from wl_drake.site import Scenario, load_scenario
 SLOW_FIXTURES = {
     "test_shift.py::shifts": "three kinematic shifts, two cycles planned",
     "test_shift.py::multibody_shifts": "three multibody shifts with replanning",
+    "test_identification.py::highfidelity": "the identification experiments on the high-fidelity plant",
 }
 """``"module file::fixture name"`` (``conftest.py`` for this file's fixtures) -> what it costs: every
 test of that module that uses the fixture, directly or through another fixture, is marked ``slow``."""

@@ -44,7 +44,7 @@ def test_predicted_clearance_sees_the_braking_distance():
     assert backwards == pytest.approx(at_rest, abs=1e-9)
 
 
-@pytest.mark.parametrize("controller", ["lpv", "lti", "nl"])
+@pytest.mark.parametrize("controller", ["lpv", "lti", pytest.param("nl", marks=pytest.mark.slow)])  # NL: ~20 s
 def test_stops_before_an_obstacle_on_the_path(controller, default_scenario, default_plan):
     """A block dropped onto the truck -> pile path: the machine stops short of it by at least the
     stop margin, at rest (the axle points, as the planner measures clearance)."""

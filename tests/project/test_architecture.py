@@ -111,3 +111,46 @@ def test_no_repeated_logic():
         timeout=1800,
     )
     assert r.returncode == 0, r.stdout
+
+
+def _layer_of() -> dict[str, int]:
+    """Subpackage (or bottom module) -> its layer's rank, 0 the highest (the contract's order)."""
+    contract = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"][0]
+    return {name.strip(): rank for rank, layer in enumerate(contract["layers"]) for name in layer.split("|")}
+
+
+def _lazy_targets(path: Path) -> list[str]:
+    """The modules a package's ``lazy_exports`` table names: its exports' modules (the keys) and its
+    computed names' modules (``computed={name: (module, function)}``)."""
+    targets = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "lazy_exports":
+            exports = node.args[1]
+            computed = node.args[2:] + [k.value for k in node.keywords if k.arg == "computed"]
+            targets += [ast.literal_eval(k) for k in exports.keys]
+            targets += [ast.literal_eval(v)[0] for table in computed for v in table.values]
+    return targets
+
+
+def _upward(package: str, target: str, rank: dict[str, int]) -> bool:
+    """Whether ``package`` (``wl_drake.X...``) naming ``target`` reaches up or sideways in the layers."""
+    own, other = package.split(".")[1], target.split(".")[1]
+    return own != other and rank[other] <= rank[own]
+
+
+def test_lazy_re_exports_keep_the_layers():
+    """A lazily re-exported name is an import that import-linter cannot see (the module is a string):
+    each package's table may name only its own modules and those of lower layers."""
+    rank = _layer_of()
+    assert _upward("wl_drake.model", "wl_drake.cli.parser", rank)  # the check is not vacuous
+    assert _upward("wl_drake.control", "wl_drake.plants.kinematic", rank)  # siblings stay independent
+    wrong, named = [], 0
+    for path in sorted(PACKAGE.rglob("__init__.py")):
+        if path.parent == PACKAGE:
+            continue  # wl_drake/__init__.py: the user-level API from every layer; no module imports it
+        package = ".".join(path.parent.relative_to(ROOT).parts)
+        targets = _lazy_targets(path)
+        named += len(targets)
+        wrong += [f"{package} -> {t}" for t in targets if _upward(package, t, rank)]
+    assert named > 20, "the lazy export tables were not found"
+    assert not wrong, "\n".join(wrong)

@@ -126,6 +126,7 @@ def test_full_cycle_nl(run, scenario_plan):
     assert m_nl["pose_error_at_loading"]["position_m"] < 0.2
 
 
+@pytest.mark.slow  # ~10-15 s: a whole cycle until the integrator gives up
 def test_integrator_failure_is_a_clear_simulation_error(scenario_plan):
     """A command that drives the articulation through its singular angle (gamma = pi, where
     L_r cos(gamma) + L_f = 0) stops the integrator: that is one SimulationError naming the

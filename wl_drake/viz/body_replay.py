@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from wl_drake.viz.recording import RECORDING_FPS, TRACE_WIDTH, external_references, make_meshcat
+from wl_drake.viz.recording import RECORDING_FPS, TRACE_WIDTH, make_meshcat, write_static_html
 from wl_drake.viz.site_drawing import draw_site, frame_site, light_site, ribbon_mesh
 from wl_drake.viz.style import controller_color, rgba
 
@@ -125,16 +125,7 @@ def record_body_html(
     """
     meshcat = meshcat or make_meshcat()
     record_body_replay(meshcat, scenario, plan, result, make_replay, controller=controller)
-    page = meshcat.StaticHtml()
-    if external_references(page):
-        raise ValueError(
-            f"Meshcat's StaticHtml references the network ({external_references(page)[0]}...); "
-            "it would not play offline"
-        )
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(page, encoding="utf-8")
-    return target
+    return write_static_html(meshcat, path)
 
 
 def serve_body_replay(
