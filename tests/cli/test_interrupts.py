@@ -301,3 +301,34 @@ def test_a_sigterm_during_the_commit_is_held_until_the_set_is_whole(default_hand
         signal.raise_signal(signal.SIGTERM)
         (tmp_path / "done").write_text("the block ran to its end")
     assert raised.value.exit_code == 143 and (tmp_path / "done").is_file()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_an_interrupt_that_an_import_turns_into_an_error_ends_as_the_interrupt(
+    default_handlers, monkeypatch, tmp_path, capsys, sig
+):
+    """An interrupt while a plugin's module is imported: pydrake's extension modules report it as
+    ``ImportError: initialization failed``, which the registry would print as a plant that cannot be
+    loaded (seen with ``timeout 2.5 wl-drake run --plant highfidelity``). The command ends as interrupted."""
+    from wl_drake import plugins
+    from wl_drake.cli.parser import main
+
+    def import_cut_short(name):
+        try:
+            signal.raise_signal(sig)
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+
+    plugins.load.cache_clear()
+    monkeypatch.setattr(plugins, "import_module", import_cut_short)
+    try:
+        code = main(["diagram", "--plant", "highfidelity", "--out", str(tmp_path / "d")])
+    finally:
+        plugins.load.cache_clear()
+    assert code == 128 + sig
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == (
+        "wl-drake: error: interrupted" if sig == signal.SIGINT else "wl-drake: error: terminated (SIGTERM)"
+    )
+    assert not any("cannot be loaded" in line for line in err)
+    assert pending_interrupt() is None

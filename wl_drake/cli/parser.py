@@ -200,7 +200,13 @@ def main(argv: list[str] | None = None) -> int:
     args.command_line = [PROG, *argv]  # for the outputs' manifest.json
     try:
         with interrupts_raised():
-            code = int(args.handler(args))
+            try:
+                code = int(args.handler(args))
+            except Exception:
+                # An error the interrupt caused (an extension module's import cut short comes back as
+                # ImportError, a solver's callback as RuntimeError) is the interrupt.
+                raise_if_interrupted()
+                raise
             raise_if_interrupted()  # one that something swallowed: the command did not finish
             return code
     except (UserError, PlanningError, SimulationError) as e:
