@@ -130,7 +130,9 @@ def main(argv=None) -> int:
         )
         s.solve()
         t_clar.append(time.perf_counter() - t0)
-    print(f"LPV-MPC QP, N = {args.horizon}, {len(steps)} steps x {args.repeats} replays, solver {settings.mpc.solver}")
+    print(
+        f"LPV-MPC QP, N = {args.horizon}, {len(steps)} steps x {args.repeats} replays, solver {settings.mpc.qp.solver}"
+    )
     print(f"(a) tracker update (everything, through Drake): {stats(t_tracker)}")
     print(f"(b) osqp package, in-place update + solve:      {stats(t_osqp)}")
     print(f"    clarabel package, setup + solve:           {stats(t_clar)}")

@@ -13,7 +13,7 @@ import time
 import numpy as np
 from pydrake.solvers import ClarabelSolver
 
-from wl_drake.control import ErrorDynamics, LpvMpc, MpcSettings, PlanPreview, error_frame
+from wl_drake.control import ErrorDynamics, LpvMpc, MpcSettings, PlanPreview, QpSettings, error_frame
 from wl_drake.model import jacobians_front, jacobians_rear
 from wl_drake.planning import plan_cycle
 from wl_drake.sim import CycleSettings, build_loading_cycle, simulate_cycle
@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     scenario = load_scenario()
     plan = plan_cycle(scenario)
-    settings = CycleSettings(mpc=MpcSettings(horizon=args.horizon, solver=args.solver))
+    settings = CycleSettings(mpc=MpcSettings(horizon=args.horizon, qp=QpSettings(solver=args.solver)))
     diagram, systems = build_loading_cycle(scenario, plan, controller="lpv", settings=settings)
     t0 = time.perf_counter()
     result = simulate_cycle(diagram, systems, scenario, plan, settings)

@@ -162,10 +162,10 @@ def test_an_interrupted_run_leaves_the_earlier_run_intact(
 @pytest.mark.slow  # a closed loop cut short: 5-20 s
 @pytest.mark.parametrize("sig", SIGNALS)
 def test_an_interrupted_nl_mpc_on_ipopt_ends_the_same_way(earlier_run, default_plan_file, tmp_path, sig):
-    """Item 1 with NL-MPC on IPOPT (``mpc.nl_solver: ipopt``), whose wrapper passes the interrupt on."""
+    """Item 1 with NL-MPC on IPOPT (``mpc.nl.solver: ipopt``), whose wrapper passes the interrupt on."""
     out, before = _copy(earlier_run, tmp_path)
     settings = tmp_path / "ipopt.yaml"
-    settings.write_text("mpc: {nl_solver: ipopt}\n")
+    settings.write_text("mpc: {nl: {solver: ipopt}}\n")
     code, lines = _interrupt(
         [
             "run",

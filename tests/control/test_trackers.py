@@ -11,8 +11,10 @@ from wl_drake.control import (
     FaultInjection,
     LinearMpcQp,
     LpvMpc,
+    LtiSettings,
     MpcSettings,
     NominalWindow,
+    QpSettings,
     error_frame,
     make_tracker,
     nominal_window,
@@ -240,7 +242,7 @@ def test_lpv_qp_equals_riccati_lq_when_constraints_inactive(representation, scen
 ZERO_ERROR_KNOTS = [(0, 5), (0, 80), (0, 95), (1, 5), (1, 20), (1, 60), (1, 80), (1, 95)]
 
 
-@pytest.mark.parametrize("controller,kw", [("lpv", {}), ("lti", {"lti_linearization": "nominal"})])
+@pytest.mark.parametrize("controller,kw", [("lpv", {}), ("lti", {"lti": LtiSettings(linearization="nominal")})])
 def test_zero_error_gives_nominal_input_linear(controller, kw, scenario_plan):
     s, plan = scenario_plan
     tracker = make_tracker(controller, MpcSettings(**kw, prediction_model="none", weights="paper"), s.vehicle, plan.Ts)
@@ -514,7 +516,8 @@ def test_augment_drives_the_kinematics_by_the_actuator_output(name):
 
 
 @pytest.mark.parametrize(
-    "controller,kw,tol", [("lpv", {}, 1e-6), ("lti", {"lti_linearization": "nominal"}, 1e-6), ("nl", {}, 1e-4)]
+    "controller,kw,tol",
+    [("lpv", {}, 1e-6), ("lti", {"lti": LtiSettings(linearization="nominal")}, 1e-6), ("nl", {}, 1e-4)],
 )
 def test_zero_error_with_speed_lag_gives_the_nominal_command(controller, kw, tol, scenario_plan):
     """Measured pose and speed on the plan: the command is v_ref* = v* + (v*(k+1) - v*(k)) / alpha.
@@ -604,7 +607,10 @@ def test_osqp_solves_the_same_qp_as_clarabel(scenario_plan):
     from wl_drake.control import LpvMpc
 
     s, plan = scenario_plan
-    cores = [LpvMpc(MpcSettings(solver=name, osqp_eps=1e-6), s.vehicle, plan.Ts) for name in ("clarabel", "osqp")]
+    cores = [
+        LpvMpc(MpcSettings(qp=QpSettings(solver=name, osqp_eps=1e-6)), s.vehicle, plan.Ts)
+        for name in ("clarabel", "osqp")
+    ]
     h = plan.halves[1]
     for k in (10, 40, 70):
         w = nominal_window(plan, _t(plan, 1, k), 10)

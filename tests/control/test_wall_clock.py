@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 
-from wl_drake.control import STEP_INFO_FIELDS, MpcSettings, make_tracker
+from wl_drake.control import STEP_INFO_FIELDS, MpcSettings, NlSettings, make_tracker
 from wl_drake.optim import EulerDefects
 
 pytestmark = pytest.mark.unit
@@ -29,7 +29,7 @@ def _update(tracker, plan, t, x_meas, speed=0.5):
 @pytest.mark.parametrize("solver", ["snopt", "ipopt"])
 def test_nl_step_outcome_does_not_depend_on_the_machine_speed(solver, default_scenario, default_plan, monkeypatch):
     plan, t = default_plan, 20 * default_plan.Ts
-    tracker = make_tracker("nl", MpcSettings(nl_solver=solver), default_scenario.vehicle, plan.Ts)
+    tracker = make_tracker("nl", MpcSettings(nl=NlSettings(solver=solver)), default_scenario.vehicle, plan.Ts)
     x = np.array(plan.halves[0].x[20], float) + [0.3, -0.2, 0.05, 0.0]  # off the plan: the solve has work
     fast = _update(tracker, plan, t, x)
     wall_fast = tracker.step_wall_times([t])[0]

@@ -261,7 +261,7 @@ def add_view_args(parser: argparse.ArgumentParser) -> None:
 
 _SETTING_FLAGS = {
     "horizon": ("mpc", "horizon"),
-    "solver": ("mpc", "solver"),
+    "solver": ("mpc", "qp", "solver"),
     "formulation": ("mpc", "formulation"),
     "weights": ("mpc", "weights"),
     "prediction_model": ("mpc", "prediction_model"),

@@ -1,6 +1,7 @@
 """The trackers (LPV-, LTI-, NL-MPC), what they share, the tracker LeafSystem, the speed controller.
 
-* :mod:`~wl_drake.control.settings`: :class:`MpcSettings` (paper Table 2).
+* :mod:`~wl_drake.control.settings`: :class:`MpcSettings` (paper Table 2) and its groups
+  :class:`QpSettings`, :class:`NlSettings`, :class:`LtiSettings`.
 * :mod:`~wl_drake.control.preview`, :mod:`~wl_drake.control.replanner`,
   :mod:`~wl_drake.control.replan_policy`: the plan's windows, the LeafSystem that serves the plan in
   force, and the pure replanning policy it asks.
@@ -78,7 +79,10 @@ __getattr__, __dir__ = lazy_exports(
             "SOLVERS",
             "WEIGHT_PRESETS",
             "PREDICTION_MODELS",
+            "LtiSettings",
             "MpcSettings",
+            "NlSettings",
+            "QpSettings",
         ),
         "wl_drake.control.speed_controller": ("SpeedController", "SpeedControllerParams"),
         "wl_drake.control.supervisor": (
@@ -116,8 +120,11 @@ __all__ = [
     "LinearMpcQp",
     "LpvMpc",
     "LtiMpc",
+    "LtiSettings",
     "MpcSettings",
     "MpcTracker",
+    "NlSettings",
+    "QpSettings",
     "NL_SOLVERS",
     "NlMpc",
     "NominalWindow",

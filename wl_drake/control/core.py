@@ -55,7 +55,7 @@ class TrackerCore(ABC):
     @classmethod
     def solver_name(cls, settings: MpcSettings) -> str:
         """The solver the metrics name for this tracker (the QP solver of LPV-/LTI-MPC)."""
-        return settings.solver
+        return settings.qp.solver
 
     @classmethod
     def metrics(cls, settings: MpcSettings) -> dict:

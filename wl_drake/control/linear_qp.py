@@ -137,11 +137,11 @@ class LinearMpcQp:
         self._cumsum = np.triu(np.ones((N, N)))  # r @ this = running sums of r
         self._du = np.empty(2 * N)
         self._ul = np.empty(2 * N)
-        if settings.solver == "clarabel":
+        if settings.qp.solver == "clarabel":
             self.solver = ClarabelSolver()
             self.options = SolverOptions()
             self.options.SetOption(
-                ClarabelSolver.id(), "iterative_refinement_enable", bool(settings.clarabel_iterative_refinement)
+                ClarabelSolver.id(), "iterative_refinement_enable", bool(settings.qp.clarabel_iterative_refinement)
             )
             # Drake passes no row with an infinite bound, so Clarabel's own presolve finds nothing.
             self.options.SetOption(ClarabelSolver.id(), "presolve_enable", False)
@@ -149,7 +149,7 @@ class LinearMpcQp:
             self.solver = OsqpSolver()
             self.options = SolverOptions()
             for k in ("eps_abs", "eps_rel"):
-                self.options.SetOption(OsqpSolver.id(), k, settings.osqp_eps)
+                self.options.SetOption(OsqpSolver.id(), k, settings.qp.osqp_eps)
             self.options.SetOption(OsqpSolver.id(), "max_iter", 20000)
             self.options.SetOption(OsqpSolver.id(), "polishing", 1)
 

@@ -6,7 +6,7 @@ in the same error coordinates and with the same representation switch, but one
 
     A = I + Ts df/dx(x_op, u_op),  B = Ts df/du(x_op, u_op)
 
-The linearisation point is a setting (``MpcSettings.lti_linearization``):
+The linearisation point is a setting (``MpcSettings.lti.linearization``):
 ``operating`` (default; the measured state and the last applied input, as the paper
 describes adaptive LTI-MPC) or ``nominal`` (the planned knot k). The LTI/LPV error
 ratio depends strongly on this choice, so the metrics record it.
@@ -28,10 +28,10 @@ class LtiMpc(LinearMpc):
 
     @classmethod
     def metrics(cls, settings) -> dict:
-        return {"lti_linearization": settings.lti_linearization}
+        return {"lti_linearization": settings.lti.linearization}
 
     def linearisation_points(self, frame: ErrorFrame, u_last: np.ndarray):
-        if self.settings.lti_linearization == "operating":
+        if self.settings.lti.linearization == "operating":
             u_op = u_last.copy()
             i = frame.actuator.speed_index
             if i is not None:

@@ -10,7 +10,7 @@ Euler model of the chosen representation instead of its linearisation::
          |gamma_i| <= gamma_max + s_i, s_i >= 0
          sd_jm(x_i) + c_i >= margin, c_i >= 0    (with ``obstacle_rows``: :mod:`~wl_drake.control.nl_clearance`)
 
-solved through ``MathematicalProgram`` with SNOPT (default) or IPOPT (``MpcSettings.nl_solver``):
+solved through ``MathematicalProgram`` with SNOPT (default) or IPOPT (``MpcSettings.nl.solver``):
 Drake gives IPOPT no Hessian, and its L-BFGS approximation meets the Lagrangian curvature of
 the dynamics times the large multipliers of Q_f = 10 Q (docs/performance.md measures both).
 
@@ -132,16 +132,16 @@ class _Program:
         )
         b.evaluator().SetGradientSparsityPattern(self.defects.sparsity)
         self.disturbed = False  # the defects' bounds carry a disturbance
-        if s.nl_solver == "snopt":
+        if s.nl.solver == "snopt":
             self.options = snopt_options(
-                **{"Major optimality tolerance": 1e-5, "Major iterations limit": int(s.nl_max_iterations)}
+                **{"Major optimality tolerance": 1e-5, "Major iterations limit": int(s.nl.max_iterations)}
             )
         else:
             self.options = ipopt_options(
                 tol=1e-4,
                 acceptable_tol=1e-3,
                 acceptable_iter=3,
-                max_iter=int(s.nl_max_iterations),
+                max_iter=int(s.nl.max_iterations),
                 mu_strategy="adaptive",
             )
 
@@ -154,7 +154,7 @@ class NlMpc(TrackerCore):
 
     @classmethod
     def solver_name(cls, settings: MpcSettings) -> str:
-        return settings.nl_solver
+        return settings.nl.solver
 
     def __init__(
         self,
@@ -173,7 +173,7 @@ class NlMpc(TrackerCore):
             for front in (False, True)
             for half in (0, 1)
         }
-        self.solver = SnoptSolver() if settings.nl_solver == "snopt" else IpoptSolver()
+        self.solver = SnoptSolver() if settings.nl.solver == "snopt" else IpoptSolver()
 
     def step(
         self,
@@ -248,7 +248,7 @@ class NlMpc(TrackerCore):
             P.prog.SetDecisionVariableValueInVector(
                 P.C, np.maximum(s.obstacle_margin - sd.min(axis=(1, 2)), 0.0), guess
             )
-        # The solve ends on its iteration cap (``nl_max_iterations``), never on the wall clock: a step's
+        # The solve ends on its iteration cap (``nl.max_iterations``), never on the wall clock: a step's
         # outcome is a function of its inputs, whatever the machine's load.
         result = solve(self.solver, P.prog, guess, P.options)
         status = result.get_solution_result().name

@@ -2,6 +2,7 @@
 
 # No ``from __future__ import annotations``: the configuration loader reads the field types at run time.
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -16,6 +17,56 @@ WEIGHT_PRESETS = ("smooth", "paper")
 PREDICTION_MODELS = ("auto", "lag", "none", "identified")
 MAX_HORIZON = 200
 """Largest prediction horizon N (steps): 40 s at the paper's Ts; the condensed QP grows as N^2."""
+MAX_NL_ITERATIONS = 100_000
+"""Largest NL-MPC iteration cap: a guard against a typo, far above the 200 the steps need."""
+
+
+@dataclass
+class QpSettings:
+    """LPV-/LTI-MPC's QP solver (``mpc.qp``)."""
+
+    solver: str = "clarabel"
+    """'clarabel' (default) or 'osqp' (docs/performance.md compares them)."""
+    clarabel_iterative_refinement: bool = False
+    """Clarabel's iterative refinement (off by default: docs/performance.md measures the cost)."""
+    osqp_eps: float = 1e-4
+    """OSQP absolute/relative tolerance (-)."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field."""
+        checks.one_of(self, "solver", SOLVERS)
+        checks.positive(self, "osqp_eps")
+
+
+@dataclass
+class NlSettings:
+    """NL-MPC's NLP solver (``mpc.nl``)."""
+
+    solver: str = "snopt"
+    """The NLP solver through MathematicalProgram: 'snopt' (default) or 'ipopt'
+    (see :mod:`wl_drake.control.nl` for the measured difference)."""
+    max_iterations: int = 200
+    """Iteration cap of one NL-MPC solve (SNOPT major iterations, IPOPT iterations); a solve that reaches
+    it fails. The only limit on a solve: no wall-time limit, so that a step's outcome does not depend on
+    the machine's load (docs/performance.md gives the iterations the steps take)."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field."""
+        checks.one_of(self, "solver", NL_SOLVERS)
+        checks.integer_in(self, "max_iterations", 1, MAX_NL_ITERATIONS)
+
+
+@dataclass
+class LtiSettings:
+    """LTI-MPC's linearisation (``mpc.lti``)."""
+
+    linearization: str = "operating"
+    """Linearisation point: 'operating' (measured state, last applied input) or 'nominal' (the planned
+    knot k)."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field."""
+        checks.one_of(self, "linearization", LINEARIZATION_POINTS)
 
 
 @dataclass
@@ -40,8 +91,6 @@ class MpcSettings:
     path at its end. Chosen on the issue-12 grid (docs/results.md: 10, 12, 13, 15, 20 on both sites,
     +-0.5 m, 5 seeds), the smallest value that keeps LPV-MPC's mean error below the paper's 0.12 m in
     every condition with NL-MPC's speed-command variation below 2x the plan's."""
-    solver: str = "clarabel"
-    """QP solver of LPV-/LTI-MPC: 'clarabel' (default) or 'osqp' (docs/performance.md compares them)."""
     formulation: str = "physical"
     """'physical': hard input-rate bounds |u(i) - u(i-1)| <= [a_max, gddot_max] Ts;
     'paper': the tracker as printed, input bounds only."""
@@ -87,29 +136,35 @@ class MpcSettings:
     representation: str = "switch"
     """'switch' (paper Sec. 3.2: front-axle state driving forward, rear-axle reversing),
     or 'rear' / 'front' only, for experiments."""
-    lti_linearization: str = "operating"
-    """LTI-MPC linearisation point: 'operating' (measured state, last applied input) or
-    'nominal' (the planned knot k)."""
-    nl_solver: str = "snopt"
-    """NL-MPC's NLP solver through MathematicalProgram: 'snopt' (default) or 'ipopt'
-    (see :mod:`wl_drake.control.nl` for the measured difference)."""
-    nl_max_iterations: int = 200
-    """Iteration cap of one NL-MPC solve (SNOPT major iterations, IPOPT iterations); a solve that reaches
-    it fails. The only limit on a solve: no wall-time limit, so that a step's outcome does not depend on
-    the machine's load (docs/performance.md gives the iterations the steps take)."""
-    clarabel_iterative_refinement: bool = False
-    """Clarabel's iterative refinement (off by default: docs/performance.md measures the cost)."""
-    osqp_eps: float = 1e-4
-    """OSQP absolute/relative tolerance."""
+    qp: QpSettings = field(default_factory=QpSettings)
+    """LPV-/LTI-MPC's QP solver and its options."""
+    nl: NlSettings = field(default_factory=NlSettings)
+    """NL-MPC's NLP solver and its iteration cap."""
+    lti: LtiSettings = field(default_factory=LtiSettings)
+    """LTI-MPC's linearisation point."""
+
+    MOVED_FIELDS: ClassVar[dict[str, str]] = {
+        "solver": "qp.solver",
+        "clarabel_iterative_refinement": "qp.clarabel_iterative_refinement",
+        "osqp_eps": "qp.osqp_eps",
+        "nl_solver": "nl.solver",
+        "nl_max_iterations": "nl.max_iterations",
+        "lti_linearization": "lti.linearization",
+    }
+    """Fields of the former flat MpcSettings (issue 24) -> their place now, relative to ``mpc``: the loader
+    names the new place when a settings file still uses an old key."""
 
     def validate(self) -> None:
-        """Raise ValueError naming the offending field."""
+        """Raise ValueError naming the offending field (the groups validate their own; the loader calls
+        them first, a direct call here checks them too)."""
+        for name in ("qp", "nl", "lti"):
+            try:
+                getattr(self, name).validate()
+            except ValueError as e:
+                raise ValueError(f"{name}.{e}") from None
         checks.integer_in(self, "horizon", 1, MAX_HORIZON)
-        checks.one_of(self, "solver", SOLVERS)
-        checks.one_of(self, "nl_solver", NL_SOLVERS)
         checks.one_of(self, "formulation", FORMULATIONS)
         checks.one_of(self, "representation", REPRESENTATIONS)
-        checks.one_of(self, "lti_linearization", LINEARIZATION_POINTS)
         for name, n in (("Q", 4), ("R", 2), ("R_smooth", 2), ("R_rate", 2)):
             checks.length(self, name, n)
             w = np.asarray(getattr(self, name), float)
@@ -130,9 +185,7 @@ class MpcSettings:
             "gamma_slack_linear",
             "obstacle_slack_quadratic",
             "obstacle_slack_linear",
-            "osqp_eps",
         )
-        checks.integer_in(self, "nl_max_iterations", 1, 100_000)
 
     def state_weight(self, m: int = 0) -> np.ndarray:
         """diag of Q' Q, with zeros on the m actuator states (Q stays the paper's)."""

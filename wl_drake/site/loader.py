@@ -6,7 +6,8 @@ Every configuration of the project is a tree of dataclasses (the manipulation li
 1. :func:`parse_document`: YAML (JSON is valid YAML) into plain data, a repeated mapping key
    being an error (PyYAML would keep the last one silently) and JSON's ``1e3`` a float;
 2. :func:`check_document`: the data against the dataclass tree's type hints: unknown fields
-   (with a did-you-mean), required fields (``field(metadata={"required": True})``), numbers
+   (with a did-you-mean, or the new place of a field in the class's ``MOVED_FIELDS``), required
+   fields (``field(metadata={"required": True})``), numbers
    that are booleans or strings, non-finite or beyond ``max_magnitude``, list lengths
    (``metadata={"length": n}`` or a fixed ``tuple``). Drake's ``yaml_load_typed`` on its own
    would fill missing fields, read ``"nan"`` as a number and name only the leaf field;
@@ -267,6 +268,10 @@ class _Checker:
             if not isinstance(key, str):
                 self.fail(child_path(path, key), f"field names must be strings, got {describe(key)}")
             if key not in fields:
+                # A field that moved (a class's ``MOVED_FIELDS``: old name -> new path relative to it).
+                moved = getattr(cls, "MOVED_FIELDS", {}).get(key)
+                if moved:
+                    self.fail(child_path(path, key), f"moved to {child_path(path, moved)}")
                 # A wrong case (L_F) is the likeliest typo; difflib alone would suggest L_r.
                 hint = [a for a in allowed if a.lower() == key.lower()] or difflib.get_close_matches(key, allowed, n=1)
                 extra = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
