@@ -20,6 +20,7 @@ import numpy as np
 from wl_drake.errors import PlanningError
 from wl_drake.planning import HALF_NAMES, PlannerOptions, plan_half
 from wl_drake.planning.free_time import cold_guess
+from wl_drake.planning.search import search_guess
 from wl_drake.planning.shortest import plan_half_shortest
 from wl_drake.site import load_scenario, resolve_scenario
 from wl_drake.site.truck import TruckPose, place_truck, site_truck_pose
@@ -31,7 +32,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default=None, help="scenario file or shipped name (default: default)")
     parser.add_argument("--repeats", type=int, default=3, help="solves per half (default: 3)")
-    parser.add_argument("--solver", choices=("ipopt", "snopt"), default="ipopt")
+    parser.add_argument(
+        "--solver",
+        choices=("auto", "ipopt", "snopt"),
+        default="auto",
+        help="NLP solver (default: auto, PlannerOptions.solver)",
+    )
     parser.add_argument(
         "--ablation", action="store_true", help="also time each tuned choice switched off, one at a time (IPOPT only)"
     )
@@ -136,10 +142,12 @@ def _timed(fn, *args, **kw):
 
 def bench_free(args) -> int:
     """The table of issue 26's targets (module docstring)."""
-    cfg = PlannerOptions(collision_model=args.collision_model, timing="free")
-    fixed = replace(cfg, timing="fixed", max_iterations=300)  # the shift's search iterations
+    cfg = PlannerOptions(collision_model=args.collision_model, timing="free", solver=args.solver)
+    # The reference: the shift's shortest-half search as issue 26 measured it (IPOPT, 300 iterations a try).
+    fixed = replace(cfg, timing="fixed", max_iterations=300, solver="ipopt")
     print(
-        f"collision model {cfg.collision_model}, free time: {cfg.free_knots} knots, w_T = {cfg.time_weight:g}, "
+        f"collision model {cfg.collision_model}, free time ({cfg.solver_name().upper()}, first guess {cfg.first_guess}): "
+        f"{cfg.free_knots} knots, w_T = {cfg.time_weight:g}, "
         f"{args.repeats} repeats, unloading pose moved {args.move_unloading:g} m in x"
     )
     head = (
@@ -162,7 +170,10 @@ def bench_free(args) -> int:
             guess_times = []
             for _ in range(args.repeats):
                 t0 = time.perf_counter()
-                cold_guess(*map(np.asarray, ends), cfg.free_knots, p, s.rectangles(), 1.0, cfg.guess)
+                if cfg.first_guess == "search":
+                    search_guess(*ends, p, s.rectangles(), outline_safety_distance=s.outline_safety_distance, name=name)
+                else:
+                    cold_guess(*map(np.asarray, ends), cfg.free_knots, p, s.rectangles(), 1.0, cfg.guess)
                 guess_times.append(time.perf_counter() - t0)
             plain = (s.planner.N, Ts, p, s.rectangles(), s.safety_distance, cfg)
             runs = [_timed(plan_half, name, *ends, *plain, **common) for _ in range(args.repeats)]

@@ -45,10 +45,11 @@ def _free_straight(length: float, N: int):
     prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
     prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
     prog.SetDecisionVariableValueInVector(problem.D, np.diff(u0, axis=0) * np.asarray(cfg.R_d), guess)
-    prog.SetDecisionVariableValueInVector([problem.H], [h0], guess)
+    prog.SetDecisionVariableValueInVector(problem.H, [h0], guess)
     result = IpoptSolver().Solve(prog, guess, ipopt_options(tol=1e-6, max_iter=500))
     assert result.is_success()
-    return result.GetSolution(problem.X), result.GetSolution(problem.U), float(result.GetSolution(problem.H))
+    (h,) = result.GetSolution(problem.H)  # one interval: no gears given
+    return result.GetSolution(problem.X), result.GetSolution(problem.U), float(h)
 
 
 @pytest.fixture(scope="module")

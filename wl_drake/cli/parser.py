@@ -85,12 +85,15 @@ def _add_plan(subparsers) -> None:
     parser = subparsers.add_parser(
         "plan",
         help="plan the loading cycle",
-        description=("Plan both halves of the loading cycle with the NL-MPC planner (IPOPT)."),
+        description=("Plan both halves of the loading cycle with the NL-MPC planner (IPOPT; SNOPT for --timing free)."),
     )
     add_scenario_arg(parser)
     add_out_arg(parser, files="plan.json, plan.png")
     parser.add_argument(
-        "--planner-solver", choices=("ipopt", "snopt"), default="ipopt", help="NLP solver (default: ipopt)"
+        "--planner-solver",
+        choices=("auto", "ipopt", "snopt"),
+        default="auto",
+        help="NLP solver (default: auto, IPOPT for fixed halves and SNOPT for --timing free)",
     )
     parser.add_argument(
         "--max-iterations",

@@ -92,15 +92,17 @@ def rollout(x0, u: np.ndarray, Ts: float, p: VehicleParams) -> np.ndarray:
     return x
 
 
-def resample(x, u, h: float, Ts: float, p: VehicleParams, goal, u_start=None) -> tuple[np.ndarray, np.ndarray] | None:
-    """The free-time solution (knots x, u of interval h) as knots of Ts (module docstring): states
-    (N'+1, 4) and inputs (N'+1, 2), Euler-consistent at Ts, from x[0] to ``goal`` within ``p``'s limits,
-    ``u_0 = u_start`` (0 when None), ``u_N' = 0``; None when the Gauss-Newton steps do not reach the goal."""
+def resample(x, u, h, Ts: float, p: VehicleParams, goal, u_start=None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The free-time solution (knots x, u; ``h`` their interval (s), or their times (N+1,) from 0 when the
+    intervals differ) as knots of Ts (module docstring): states (N'+1, 4) and inputs (N'+1, 2),
+    Euler-consistent at Ts, from x[0] to ``goal`` within ``p``'s limits, ``u_0 = u_start`` (0 when None),
+    ``u_N' = 0``; None when the Gauss-Newton steps do not reach the goal."""
     x, u = np.asarray(x, float), np.asarray(u, float)
-    T = h * (len(x) - 1)
+    h = np.asarray(h, float)
+    t_free = np.arange(len(x)) * float(h) if h.ndim == 0 else h
+    T = float(t_free[-1])
     n = max(2, math.ceil(T / Ts - 1e-9))
     sigma = T / (n * Ts)
-    t_free = np.arange(len(x)) * h
     tq = sigma * Ts * np.arange(n + 1)
     us = sigma * np.column_stack([np.interp(tq, t_free, u[:, j]) for j in range(2)])
     us[0] = 0.0 if u_start is None else np.asarray(u_start, float)

@@ -43,8 +43,17 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram
 
 from wl_drake.model import Rectangle, VehicleParams, checks
-from wl_drake.optim import MAX_ITERATIONS, ClearanceChunk, EulerDefects, FreeEulerDefects, OutlineChunk
+from wl_drake.optim import (
+    MAX_ITERATIONS,
+    ClearanceChunk,
+    EulerDefects,
+    FreeEulerDefects,
+    OutlineChunk,
+    constrained_pairs,
+    outline_rows,
+)
 from wl_drake.planning.initial_guess import GuessConfig
+from wl_drake.planning.search import SearchSettings
 
 DEFAULT_COLLISION_MODEL = "outline"
 """The planner's collision model by default: the machine's frames (issue 25). 'points' is the paper's
@@ -60,8 +69,10 @@ class PlannerOptions:
     """Input weight diag (s/m, s/rad): cost ||R u||^2."""
     R_d: tuple[float, float] = (8.0, 24.0)
     """Input-rate weight diag, 8 diag(1, 3): cost ||R_d (u_i - u_{i-1})||^2."""
-    solver: str = "ipopt"
-    """'ipopt' (default) or 'snopt'."""
+    solver: str = "auto"
+    """'auto' (default): IPOPT for fixed halves (the paper's planner), SNOPT for free-time halves (its SQP
+    with a quasi-Newton Hessian solves them in 14-30 major iterations where IPOPT's L-BFGS takes 100-250:
+    docs/planner.md); or 'ipopt' or 'snopt' for both."""
     max_iterations: int = 3000
     """Iteration limit of the solver (makes hostile sites end deterministically)."""
     tol: float = 1e-4
@@ -96,9 +107,30 @@ class PlannerOptions:
     """Bounds [h_min, h_max] (s) of a free-time half's knot interval."""
     time_weight: float = 300.0
     """w_T (cost per second of the half) of a free-time half."""
+    outline_pair_radius: float = 2.5
+    """Distance (m) from the guess beyond which a (part, obstacle) pair's outline rows are left out of a
+    ten-knot chunk: a pair whose distance at every knot of the chunk and its neighbours exceeds it in the
+    guess (IPOPT moves the parts by less; a plan it lets in is caught by the verifier, and the half is
+    solved again with every row). ``inf``: every pair at every knot."""
+    fix_gears: bool = True
+    """A free-time half keeps the driving direction of its guess at each knot (:func:`gears_of`): the
+    cusp's knot fixed, its place and time free, as the peers' planners fix the gears of their
+    Hybrid A* guess. False: the speed's sign is free (a second cusp is refused by the verifier)."""
+    first_guess: str = "search"
+    """A free-time half's cold first guess: 'search', the search over the loader's motion
+    (:mod:`wl_drake.planning.search`; the local guess where it finds no path), or 'local', the
+    reverse-then-forward curve (:mod:`wl_drake.planning.initial_guess`). Fixed halves use the local one."""
+    search: SearchSettings = field(default_factory=SearchSettings)
+    """Settings of the search of ``first_guess = 'search'``."""
     resample_margin: float = 0.02
     """Distance (m) a free-time half's program keeps beyond the safety distance: resampling at Ts moves
     the knots by up to a few centimetres, and the resampled plan is verified against the distance itself."""
+
+    def solver_name(self) -> str:
+        """The NLP solver of a half: :attr:`solver`, with 'auto' resolved by :attr:`timing`."""
+        if self.solver == "auto":
+            return "snopt" if self.timing == "free" else "ipopt"
+        return self.solver
 
     def validate_for(self, scenario) -> None:
         """:meth:`validate` against a scenario's vehicle and its two poses."""
@@ -108,15 +140,19 @@ class PlannerOptions:
 
     def validate(self, p: VehicleParams, poses: dict | None = None) -> None:
         """Raise ValueError naming the offending option; ``poses``: name -> fixed pose of a half."""
-        checks.one_of(self, "solver", ("ipopt", "snopt"))
+        checks.one_of(self, "solver", ("auto", "ipopt", "snopt"))
         checks.integer_in(self, "max_iterations", 1, MAX_ITERATIONS)
         checks.integer_in(self, "knots_per_binding", 1, MAX_ITERATIONS)
         checks.positive(self, "tol")
         checks.one_of(self, "collision_model", ("outline", "points"))
         checks.one_of(self, "timing", ("fixed", "free"))
+        checks.one_of(self, "first_guess", ("search", "local"))
+        self.search.validate()
         checks.integer_in(self, "free_knots", 4, MAX_ITERATIONS)
         checks.positive(self, "time_weight")
         checks.nonnegative(self, "resample_margin")
+        if not (self.outline_pair_radius > 0.0):
+            raise ValueError(f"outline_pair_radius: must be > 0 m (inf: every pair), got {self.outline_pair_radius!r}")
         lo, hi = self.knot_interval_bounds
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
             raise ValueError(f"knot_interval_bounds: must be 0 < h_min < h_max (s), got {self.knot_interval_bounds!r}")
@@ -132,6 +168,24 @@ class PlannerOptions:
                 )
 
 
+def gears_of(v: np.ndarray, eps: float = 1e-6) -> np.ndarray | None:
+    """Driving directions (N+1,) of a guess's speeds ``v`` (N+1,) (m/s) with exactly one cusp: the first
+    direction up to the knot where the speed changes sign, the other from there (the knot at the cusp
+    itself in the second); None when the guess does not change direction exactly once."""
+    v = np.asarray(v, float)
+    moving = np.flatnonzero(np.abs(v) > eps)
+    if len(moving) < 2:
+        return None
+    signs = np.sign(v[moving])
+    flips = np.flatnonzero(signs[1:] != signs[:-1])
+    if len(flips) != 1:
+        return None
+    cusp = int(moving[flips[0] + 1])
+    gears = np.full(len(v), signs[0])
+    gears[cusp:] = -signs[0]
+    return gears
+
+
 @dataclass
 class HalfProblem:
     """The NLP of one half, built once; :meth:`solve` runs it from a guess."""
@@ -140,8 +194,17 @@ class HalfProblem:
     X: np.ndarray
     U: np.ndarray
     D: np.ndarray
-    H: object = None
-    """The knot interval h (a decision variable) of a free-time half; None for a fixed Ts."""
+    H: np.ndarray | None = None
+    """The knot intervals (decision variables) of a free-time half: one, or the reverse's and the forward's
+    when the gears are fixed; None for a fixed Ts."""
+    pruned: bool = False
+    """Whether some outline rows far from the guess were left out (:attr:`PlannerOptions.outline_pair_radius`)."""
+    segment: np.ndarray | None = None
+    """(N,) the index in :attr:`H` of each step's interval (step i from knot i to i + 1)."""
+
+    def step_times(self, h) -> np.ndarray:
+        """Knot times (N+1,) (s) from 0 of a free-time half with interval values ``h`` (len(H),)."""
+        return np.concatenate([[0.0], np.cumsum(np.asarray(h, float)[self.segment])])
 
 
 def build_half_program(
@@ -156,6 +219,8 @@ def build_half_program(
     *,
     u_start=None,
     clearance_floor: np.ndarray | None = None,
+    near: np.ndarray | None = None,
+    gears: np.ndarray | None = None,
 ) -> HalfProblem:
     """The NLP (4) of one half, N steps of Ts (s) from ``start`` to ``goal`` (rear-axle states).
 
@@ -166,14 +231,24 @@ def build_half_program(
     ``u_start``: the fixed first input u_0 = [v (m/s), gdot (rad/s)]; None (default) is at rest,
     the offline planner's u_0 = 0. A replan from a moving machine fixes it to the command in force
     (:func:`wl_drake.planning.replan_rest`). ``clearance_floor``: the clearance of each knot 0..N
-    (m) in place of ``safety_distance`` (:func:`~wl_drake.planning.plan.regain_floor`).
+    (m) in place of ``safety_distance`` (:func:`~wl_drake.planning.plan.regain_floor`). ``near``: the
+    guess's states (N+1, 4); with the outline, a chunk keeps only the pairs the guess brings within
+    ``cfg.outline_pair_radius`` (:attr:`HalfProblem.pruned` says whether any was left out). ``gears``:
+    each knot's driving direction (N+1,), -1 reverse (v <= 0), +1 forward (v >= 0), 0 either: the cusp's
+    knot fixed where the guess has it, its place and time free (:func:`gears_of`).
     """
     prog = MathematicalProgram()
     X = prog.NewContinuousVariables(N + 1, 4, "x")
     U = prog.NewContinuousVariables(N + 1, 2, "u")
     D = prog.NewContinuousVariables(N, 2, "d")
     free = cfg.timing == "free"
-    H = prog.NewContinuousVariables(1, "h")[0] if free else None
+    # A free half's knot interval: one, or one per gear when the gears are fixed (the cusp's knot is
+    # then fixed, but the reverse and the forward part each last as long as they need).
+    segment = np.zeros(N, int)  # step i (knot i to i+1) -> its interval
+    if free and gears is not None:
+        cusp = int(np.flatnonzero(np.asarray(gears)[1:] != np.asarray(gears)[:-1])[0]) + 1
+        segment[cusp:] = 1
+    H = prog.NewContinuousVariables(int(segment.max()) + 1, "h") if free else None
     R = np.asarray(cfg.R, float)
     Rd = np.asarray(cfg.R_d, float)
 
@@ -192,31 +267,40 @@ def build_half_program(
         n = 2 * (N + 1)
         Dm = (np.eye(n) - np.eye(n, k=-2))[2:]
         W = np.diag(np.tile(Rd**2, N))
-        H = 2.0 * (np.diag(np.tile(R**2, N + 1)) + Dm.T @ W @ Dm)
-        prog.AddQuadraticCost(H, np.zeros(n), U.ravel(), is_convex=True)
+        Q = 2.0 * (np.diag(np.tile(R**2, N + 1)) + Dm.T @ W @ Dm)
+        prog.AddQuadraticCost(Q, np.zeros(n), U.ravel(), is_convex=True)
         Aeq = np.hstack([np.eye(2), -np.diag(Rd), np.diag(Rd)])
         for i in range(1, N + 1):
             prog.AddLinearEqualityConstraint(Aeq, np.zeros(2), np.concatenate([D[i - 1], U[i], U[i - 1]]))
 
     # Bounds (one binding each so IPOPT sees plain variable bounds).
     big = np.inf
+    v_lo, v_hi = np.full(N + 1, -p.v_max), np.full(N + 1, p.v_max)
+    if gears is not None:
+        v_lo[np.asarray(gears) > 0] = 0.0
+        v_hi[np.asarray(gears) < 0] = 0.0
+    w_max = np.full(N + 1, p.gdot_max)
     prog.AddBoundingBoxConstraint(
-        np.tile([-p.v_max, -p.gdot_max], N + 1), np.tile([p.v_max, p.gdot_max], N + 1), U.ravel()
+        np.column_stack([v_lo, -w_max]).ravel(), np.column_stack([v_hi, w_max]).ravel(), U.ravel()
     )
     prog.AddBoundingBoxConstraint(
         np.tile([-big, -big, -big, -p.gamma_max], N + 1), np.tile([big, big, big, p.gamma_max], N + 1), X.ravel()
     )
     if free:
-        prog.AddBoundingBoxConstraint(cfg.knot_interval_bounds[0], cfg.knot_interval_bounds[1], H)
-        prog.AddLinearCost(np.array([cfg.time_weight * N]), 0.0, [H])
+        nh = len(H)
+        prog.AddBoundingBoxConstraint(
+            np.full(nh, cfg.knot_interval_bounds[0]), np.full(nh, cfg.knot_interval_bounds[1]), H
+        )
+        prog.AddLinearCost(cfg.time_weight * np.bincount(segment, minlength=nh).astype(float), 0.0, H)
     if cfg.enforce_rate_limits and free:
-        # |d_i| <= R_d rate h: two linear rows per input and knot, d_i -+ R_d rate h <= 0.
+        # |d_i| <= R_d rate h: two linear rows per input and knot, d_i -+ R_d rate h <= 0, with h the
+        # interval between u_{i-1} and u_i (step i-1's).
         slope = Rd * p.input_rate_max
-        A = np.zeros((4 * N, 2 * N + 1))
+        A = np.zeros((4 * N, 2 * N + nh))
         for i in range(N):
             A[4 * i : 4 * i + 2, 2 * i : 2 * i + 2] = np.eye(2)
             A[4 * i + 2 : 4 * i + 4, 2 * i : 2 * i + 2] = -np.eye(2)
-            A[4 * i : 4 * i + 4, -1] = -np.tile(slope, 2)
+            A[4 * i : 4 * i + 4, 2 * N + segment[i]] = -np.tile(slope, 2)
         prog.AddLinearConstraint(A, np.full(4 * N, -np.inf), np.zeros(4 * N), np.append(D.ravel(), H))
     elif cfg.enforce_rate_limits:
         dmax = Rd * p.input_rate_max * Ts
@@ -229,10 +313,14 @@ def build_half_program(
 
     # Dynamics in chunks of k knots.
     k = max(1, cfg.knots_per_binding)
-    for i0 in range(0, N, k):
-        kk = min(k, N - i0)
+    # Each chunk within one interval's steps.
+    starts = [i0 for a, b in _runs(segment) for i0 in range(a, b, k)]
+    ends = [min(i0 + k, b) for a, b in _runs(segment) for i0 in range(a, b, k)]
+    for i0, i1 in zip(starts, ends):
+        kk = i1 - i0
         chunk = FreeEulerDefects(kk, p) if free else EulerDefects(kk, Ts, p)
-        vars_ = np.concatenate([X[i0 : i0 + kk + 1].ravel(), U[i0 : i0 + kk].ravel(), [H] if free else []])
+        h_var = [H[segment[i0]]] if free else []
+        vars_ = np.concatenate([X[i0 : i0 + kk + 1].ravel(), U[i0 : i0 + kk].ravel(), h_var])
         b = prog.AddConstraint(
             chunk, np.zeros(4 * kk), np.zeros(4 * kk), vars_, description=f"dynamics[{i0}:{i0 + kk}]"
         )
@@ -240,12 +328,27 @@ def build_half_program(
             b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
 
     # Obstacles at the interior knots (the endpoints are fixed and validated).
+    outline = cfg.collision_model == "outline"
+    all_pairs = constrained_pairs(obstacles) if outline else []
+    distance = None
+    if outline and near is not None and math.isfinite(cfg.outline_pair_radius) and all_pairs:
+        rows, _ = outline_rows(np.asarray(near, float), p, obstacles, all_pairs, gradient=False)
+        distance = rows.min(axis=2)  # (N+1, pairs): the pair's distance where they are apart
+    pruned = False
     if obstacles:
         for i0 in range(1, N, k):
             kk = min(k, N - i0)
-            chunk = (
-                OutlineChunk(kk, p, obstacles) if cfg.collision_model == "outline" else ClearanceChunk(kk, p, obstacles)
-            )
+            if not outline:
+                chunk = ClearanceChunk(kk, p, obstacles)
+            else:
+                pairs = all_pairs
+                if distance is not None:
+                    window = distance[max(0, i0 - 1) : min(N + 1, i0 + kk + 1)].min(axis=0)
+                    pairs = [pair for pair, d in zip(all_pairs, window) if d <= cfg.outline_pair_radius]
+                    pruned |= len(pairs) < len(all_pairs)
+                    if not pairs:
+                        continue
+                chunk = OutlineChunk(kk, p, obstacles, pairs)
             if not chunk.nout:
                 continue
             lower = (
@@ -262,4 +365,10 @@ def build_half_program(
             )
             if cfg.declare_sparsity:
                 b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
-    return HalfProblem(prog, X, U, D, H)
+    return HalfProblem(prog, X, U, D, H, pruned, segment)
+
+
+def _runs(segment: np.ndarray) -> list[tuple[int, int]]:
+    """[(first step, end step)] of each run of equal entries of ``segment``."""
+    cuts = [0, *(np.flatnonzero(np.diff(segment)) + 1).tolist(), len(segment)]
+    return list(zip(cuts[:-1], cuts[1:]))

@@ -16,20 +16,17 @@ with what to change (the time N Ts or the geometry).
 from __future__ import annotations
 
 import math
-import os
-import re
-import tempfile
-import time
 from dataclasses import asdict, replace
 
 import numpy as np
-from pydrake.solvers import IpoptSolver, SnoptSolver, SolutionResult
+from pydrake.solvers import SolutionResult
 
-from wl_drake.errors import PlanningError
+from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
-from wl_drake.optim import drake_warnings_silenced, ipopt_options, snopt_options, solve, status_text
+from wl_drake.optim import constrained_pairs, outline_rows, status_text
 from wl_drake.planning.free_time import cold_guess, resample, warm_guess
-from wl_drake.planning.half_program import HalfProblem, PlannerOptions, build_half_program
+from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
+from wl_drake.planning.half_solve import WARM_IPOPT, solve_from
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.outline_check import kept_clearance
 from wl_drake.planning.plan import (
@@ -41,43 +38,24 @@ from wl_drake.planning.plan import (
     regain_floor,
     verify_half,
 )
+from wl_drake.planning.search import search_guess
 from wl_drake.site.scenario import DEFAULT_OUTLINE_SAFETY_DISTANCE
 
 HALF_NAMES = ("pile_to_truck", "truck_to_pile")
 
 
-WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-3}
-"""IPOPT options of a warm start: the adaptive barrier opens at mu = 0.1, off the previous solution's
-active bounds (a free-time half warm from its own solution: 53 iterations with these, 146-168 without)."""
-
-_ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)")
-
-
-def _iterations_from(output_file: str) -> int | None:
-    try:
-        with open(output_file) as f:
-            m = _ITER_RE.findall(f.read())
-    except OSError:
-        return None
-    return int(m[-1]) if m else None
+RESAMPLE_RETRY_MARGINS = (0.05, 0.1)
+"""The program's margins (m) beyond the safety distance of a free-time half solved again, in turn, when
+its resampling at Ts took the outline inside the distance (the first solve keeps
+:attr:`PlannerOptions.resample_margin`): each from the half before."""
 
 
-def solved_half(name: str, Ts: float, result, problem: HalfProblem, **figures) -> PlanHalf:
-    """The :class:`PlanHalf` of a solved half program (the planner's and a replan's): its knots, inputs,
-    driving direction and the solver's record; ``figures``: what the caller measured of it (solve time,
-    iterations, cost, clearances)."""
-    x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
-    n = len(x) - 1
-    return PlanHalf(
-        name=name,
-        t=np.arange(n + 1) * Ts,
-        x=x,
-        u=u,
-        direction=driving_direction(u[:, 0]),
-        solver=result.get_solver_id().name(),
-        status=status_text(result),
-        **figures,
-    )
+class _ResampledShort(PlanningError):
+    """A solved free-time half whose resampling at Ts took the outline inside the distance."""
+
+    def __init__(self, message: str, half: PlanHalf):
+        super().__init__(message)
+        self.half = half
 
 
 def plan_half(
@@ -97,6 +75,59 @@ def plan_half(
 ) -> PlanHalf:
     """Plan one half; raises :class:`PlanningError` when the solver fails.
 
+    A free-time half is tried again where a second try is cheap and can succeed: solved again with a
+    larger margin (:data:`RESAMPLE_RETRY_MARGINS`, from its own solution) when the resampling at Ts took
+    the outline inside the distance, and from the cold first guess when a warm start fails. The half's
+    ``solve_time_s`` and ``iterations`` are then the tries' sums.
+    """
+    cfg = cfg or PlannerOptions()
+    args = (name, start, goal, N, Ts, p, obstacles, safety_distance)
+    kw = dict(regain=regain, outline_safety_distance=outline_safety_distance)
+    if cfg.timing != "free":
+        return _plan_half_once(*args, cfg, warm=warm, **kw)
+    spent, its = 0.0, 0
+    tries = [(cfg, warm)] + ([(cfg, None)] if warm is not None else [])
+    margins = iter(RESAMPLE_RETRY_MARGINS)
+    while tries:
+        c, w = tries.pop(0)
+        try:
+            half = _plan_half_once(*args, c, warm=w, **kw)
+            return replace(half, solve_time_s=spent + half.solve_time_s, iterations=_add(its, half.iterations))
+        except _ResampledShort as e:
+            spent, its = spent + e.half.solve_time_s, _add(its, e.half.iterations)
+            margin = next(margins, None)
+            if margin is None:
+                raise
+            tries.insert(0, (replace(c, resample_margin=margin), e.half))
+        except PlanningError:
+            raise_if_interrupted()
+            if not tries:
+                raise
+    raise AssertionError("unreachable: the last try returns or raises")
+
+
+def _add(a, b):
+    """Sum of two iteration counts, None when either is unknown."""
+    return None if a is None or b is None else a + b
+
+
+def _plan_half_once(
+    name: str,
+    start,
+    goal,
+    N: int,
+    Ts: float,
+    p: VehicleParams,
+    obstacles: list[Rectangle],
+    safety_distance: float,
+    cfg: PlannerOptions,
+    *,
+    regain: bool = False,
+    outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
+    warm=None,
+) -> PlanHalf:
+    """One try of :func:`plan_half`.
+
     ``safety_distance``: the points' distance (m, ``collision_model='points'``);
     ``outline_safety_distance``: the outline's (m, ``'outline'``). With ``cfg.timing == 'free'`` N is
     ignored (``cfg.free_knots`` knots of a free interval) and the half returned has knots of Ts, as many
@@ -107,7 +138,6 @@ def plan_half(
     ``warm``: a previous half to start from (anything with ``t``, ``x``, ``u``: the last cycle's, moved
     with the truck; :func:`~wl_drake.planning.free_time.warm_guess`); None: the reverse-then-forward guess.
     """
-    cfg = cfg or PlannerOptions()
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     outline = cfg.collision_model == "outline"
     D = float(outline_safety_distance if outline else safety_distance)
@@ -121,12 +151,15 @@ def plan_half(
     D_prog = D + cfg.resample_margin if free else D
     start_clearance = c0 if c0 < D_prog else None
     floor = regain_floor(c0, D_prog, n) if start_clearance is not None else None
-    problem = build_half_program(start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor)
     # The guess scores the axle points: for the outline, the frames' half width beyond them.
     d_guess = D + 0.5 * p.width if outline else D
     if warm is not None:
         x0, u0, h0 = warm_guess(warm, start, goal, n)
         guess_info = {"path_length_m": float(np.sum(np.hypot(*np.diff(x0[:, :2], axis=0).T)))}
+    elif free and cfg.first_guess == "search":
+        x0, u0, h0, guess_info = _search_or_local(
+            name, start, goal, n, p_plan, obstacles, d_guess, cfg, float(outline_safety_distance)
+        )
     elif free:
         x0, u0, h0, guess_info = cold_guess(start, goal, n, p_plan, obstacles, d_guess, cfg.guess)
     else:
@@ -134,23 +167,40 @@ def plan_half(
         h0 = Ts
     if not free:  # a warm half of another duration, stretched onto N Ts
         u0, h0 = u0 * (h0 / Ts), Ts
-    Rd = np.asarray(cfg.R_d, float)
-    guess = np.zeros(problem.prog.num_vars())
-    prog = problem.prog
-    prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
-    prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
-    prog.SetDecisionVariableValueInVector(problem.D, (u0[1:] - u0[:-1]) * Rd, guess)
-    if free:
-        prog.SetDecisionVariableValueInVector([problem.H], [float(np.clip(h0, *cfg.knot_interval_bounds))], guess)
-    result, solve_time, iterations = _run(prog, guess, cfg, WARM_IPOPT if warm is not None else {})
+    # Rows far from the guess are left out of free-time halves (the fixed halves keep every row, so the
+    # paper-timed plans are the ones docs/ measured).
+    near = x0 if free else None
+    # A free-time half drives in the guess's gears: reverse to its cusp's knot, forward after (the
+    # search decided where the cusp goes; a second cusp is refused by the verifier anyway).
+    gears = gears_of(u0[:, 0]) if free and cfg.fix_gears else None
+    problem = build_half_program(
+        start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor, near=near, gears=gears
+    )
+    result, solve_time, iterations = solve_from(problem, x0, u0, h0, cfg, WARM_IPOPT if warm is not None else {})
+    if problem.pruned and result.is_success():
+        # Rows were left out far from the guess: a solution that came nearer than the distance to a
+        # left-out pair is solved again with every row, from itself.
+        x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
+        h = result.GetSolution(problem.H) if free else Ts
+        rows, _ = outline_rows(x[1:-1], p_plan, obstacles, constrained_pairs(obstacles), gradient=False)
+        lower = D_prog if floor is None else np.asarray(floor)[1:-1, None, None]
+        if np.any(rows < lower - 1e-6):
+            every = replace(cfg, outline_pair_radius=math.inf)
+            problem = build_half_program(
+                start, goal, n, Ts, p_plan, obstacles, D_prog, every, clearance_floor=floor, gears=gears
+            )
+            result, again, more = solve_from(problem, x, u, h, cfg, WARM_IPOPT)
+            solve_time += again
+            iterations = None if iterations is None or more is None else iterations + more
 
     x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
     if free and result.is_success():
-        h = float(result.GetSolution(problem.H))
-        sampled = resample(x, u, h, Ts, p_plan, goal)
+        h = result.GetSolution(problem.H)
+        sampled = resample(x, u, problem.step_times(h), Ts, p_plan, goal)
         if sampled is None:
             raise PlanningError(
-                f"planning {name}: the free-time solution ({n} knots of {h:.4f} s) could not be resampled at "
+                f"planning {name}: the free-time solution ({n} knots of {'/'.join(f'{v:.4f}' for v in h)} s) "
+                f"could not be resampled at "
                 f"Ts = {Ts:g} s within the limits"
             )
         x, u = sampled
@@ -202,14 +252,30 @@ def plan_half(
                 f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
                 f"one may plan this site"
             )
-        raise PlanningError(
+        message = (
             f"planning {name} failed: solver {half.solver} status '{status}' after "
             f"{iterations if iterations is not None else '?'} iterations; most violated: {worst}{hint}"
         )
+        only_outline = check.outline is not None and set(problems) <= set(check.outline.problems)
+        if free and acceptable and only_outline:
+            raise _ResampledShort(message, half)
+        raise PlanningError(message)
     return half
 
 
 _PART = {True: "a frame", False: "an axle point"}
+
+
+def _search_or_local(name, start, goal, n: int, p: VehicleParams, obstacles, d_guess: float, cfg, D: float):
+    """A free-time half's cold guess: the search's path (:func:`~wl_drake.planning.search.search_guess`, the
+    outline at D (m)) on n knots of its own profile's interval; where the search finds none at its
+    resolution, the local reverse-then-forward guess (``d_guess`` its axle points' distance)."""
+    try:
+        path = search_guess(start, goal, p, obstacles, outline_safety_distance=D, settings=cfg.search, name=name)
+    except PlanningError:
+        return cold_guess(start, goal, n, p, obstacles, d_guess, cfg.guess)
+    x0, u0, h0 = path.resample(n)
+    return x0, u0, h0, {"path_length_m": path.length}
 
 
 def _start_clearance(start, p: VehicleParams, obstacles: list[Rectangle], outline: bool) -> float:
@@ -217,32 +283,6 @@ def _start_clearance(start, p: VehicleParams, obstacles: list[Rectangle], outlin
     if outline:
         return float(kept_clearance(start[None], p, obstacles)[0])
     return float(point_clearances(start[None], p, obstacles).min())
-
-
-def _run(prog, guess, cfg: PlannerOptions, extra: dict):
-    """Solve ``prog`` from ``guess`` with ``cfg``'s solver, IPOPT's options ``extra`` beneath
-    ``cfg.ipopt_overrides``: (result, wall time (s), iterations or None)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        if cfg.solver == "ipopt":
-            solver, out_file = IpoptSolver(), os.path.join(tmp, "ipopt.out")
-            options = ipopt_options(
-                tol=cfg.tol,
-                max_iter=int(cfg.max_iterations),
-                output_file=out_file,
-                file_print_level=3,
-                **{**extra, **cfg.ipopt_overrides},
-            )
-        elif cfg.solver == "snopt":
-            solver, out_file = SnoptSolver(), None
-            options = snopt_options(**{"Major iterations limit": int(cfg.max_iterations)})
-        else:
-            raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'ipopt' or 'snopt')")
-        t0 = time.perf_counter()
-        with drake_warnings_silenced():  # a failure is reported once, by the PlanningError below
-            result = solve(solver, prog, guess, options)
-        solve_time = time.perf_counter() - t0
-        iterations = _iterations_from(out_file) if out_file else None
-    return result, solve_time, iterations
 
 
 def _failure_hint(start, goal, guess_length_m: float, duration_s: float, p: VehicleParams) -> str:
@@ -287,7 +327,7 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None, wa
     timing = f"N = {N}, Ts = {Ts:g} s" if cfg.timing == "fixed" else f"free time, {cfg.free_knots} knots"
     for name, (a, b) in zip(HALF_NAMES, ends):
         if progress:
-            progress(f"planning {name} ({timing}, {cfg.collision_model}) with {cfg.solver.upper()} ...")
+            progress(f"planning {name} ({timing}, {cfg.collision_model}) with {cfg.solver_name().upper()} ...")
         half = plan_half(
             name,
             a,

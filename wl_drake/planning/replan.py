@@ -89,7 +89,7 @@ def replan_rest(
 
     Raises:
         ValueError: naming the argument: ``half``, ``k``, ``x_start``, ``u_start``, ``extra_knots``,
-            ``floor`` out of range or not finite, ``cfg.solver`` other than 'ipopt'.
+            ``floor`` out of range or not finite, ``cfg.solver`` other than 'ipopt' or 'auto'.
     """
     t_begin = time.perf_counter()
     if half not in (0, 1) or isinstance(half, bool):
@@ -104,8 +104,8 @@ def replan_rest(
     cfg = cfg or PlannerOptions(
         max_iterations=REPLAN_MAX_ITERATIONS, tol=REPLAN_TOL, articulation_margin=plan.articulation_margin
     )
-    if cfg.solver != "ipopt":
-        raise ValueError(f"cfg.solver: replanning uses 'ipopt' only, got {cfg.solver!r}")
+    if cfg.solver not in ("auto", "ipopt"):
+        raise ValueError(f"cfg.solver: replanning uses 'ipopt' ('auto') only, got {cfg.solver!r}")
     # theta on the plan's branch: the goal's heading is absolute, 2 pi off would be a full turn.
     x_start[2] += 2.0 * np.pi * round((old.x[k, 2] - x_start[2]) / (2.0 * np.pi))
     p, rects, Ts = scenario.vehicle, scenario.rectangles(), plan.Ts

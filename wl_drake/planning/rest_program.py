@@ -30,8 +30,8 @@ from pydrake.solvers import IpoptSolver
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, solve, status_text, values
 from wl_drake.planning.half_program import build_half_program
+from wl_drake.planning.half_solve import iterations_from, solved_half
 from wl_drake.planning.plan import PlanHalf, min_frame_clearance, point_clearances, verify_half
-from wl_drake.planning.planner import _iterations_from, solved_half
 
 RECOVERY_WEIGHT = 1.0e3
 """Exact-penalty weight w of the clearance slack (cost per m and knot)."""
@@ -152,7 +152,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
         with drake_warnings_silenced():  # a failure is reported once, in the result
             result = solve(IpoptSolver(), prog, guess, options)
         solve_time = time.perf_counter() - t0
-        iterations = _iterations_from(out_file)
+        iterations = iterations_from(out_file)
 
     x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
     rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])

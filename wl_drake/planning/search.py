@@ -51,7 +51,6 @@ import math
 from dataclasses import astuple, dataclass
 
 import numpy as np
-from scipy.ndimage import label
 
 from wl_drake.errors import PlanningError
 from wl_drake.model import Rectangle, VehicleParams, checks, signed_distance, wrap_angle
@@ -154,6 +153,10 @@ class _Region:
         free = np.ones(shape, bool)
         for o in obstacles:
             free &= signed_distance(cells, o) >= D + radius - res / math.sqrt(2.0)
+        # Deferred: scipy.ndimage costs ~0.5 s to import, paid only when a search runs (the planner imports
+        # this module for its settings).
+        from scipy.ndimage import label
+
         labels, _ = label(free, structure=np.ones((3, 3), int))
         self.inside = labels == labels[self._cell(start)]
         self.connected = bool(self.inside[self._cell(goal)]) and bool(labels[self._cell(start)])

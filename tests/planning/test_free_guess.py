@@ -1,0 +1,163 @@
+"""The free-time half's first guess, gears, pruned rows, solver and retries (issue 26), on reduced problems."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import wl_drake.planning.half_solve as half_solve
+import wl_drake.planning.planner as planner
+from wl_drake.errors import PlanningError
+from wl_drake.model import assess_outline
+from wl_drake.planning import PlannerOptions, build_half_program, plan_half, verify_half
+from wl_drake.planning.half_program import gears_of
+from wl_drake.planning.search import search_guess
+from wl_drake.site import load_scenario
+
+pytestmark = pytest.mark.loop
+
+
+@pytest.fixture(scope="module")
+def site():
+    """The default poses with the truck alone (the pile's corner out of the way), 30 free knots."""
+    scenario = load_scenario()
+    return replace(scenario, obstacles=[replace(scenario.obstacles[1])])
+
+
+CFG = PlannerOptions(timing="free", free_knots=30)
+
+
+def _half(site, cfg=CFG, **kw):
+    return plan_half(
+        "pile_to_truck",
+        site.loading_pose,
+        site.unloading_pose,
+        site.planner.N,
+        site.planner.Ts,
+        site.vehicle,
+        site.rectangles(),
+        site.safety_distance,
+        cfg,
+        outline_safety_distance=site.outline_safety_distance,
+        **kw,
+    )
+
+
+def _verified(site, half):
+    return verify_half(
+        half,
+        site.loading_pose,
+        site.unloading_pose,
+        site.vehicle,
+        site.rectangles(),
+        site.safety_distance,
+        collision_model="outline",
+        outline_safety_distance=site.outline_safety_distance,
+    ).violations()
+
+
+@pytest.fixture(scope="module")
+def cold(site):
+    return _half(site)
+
+
+def test_gears_follow_the_one_cusp_of_a_guess():
+    v = np.array([0.0, -0.5, -1.0, -0.2, 0.0, 0.3, 1.0, 0.0])
+    np.testing.assert_array_equal(gears_of(v), [-1, -1, -1, -1, -1, 1, 1, 1])
+    assert gears_of(np.array([0.0, 1.0, 1.0, 0.0])) is None  # no cusp: the sign stays free
+    assert gears_of(np.array([0.0, -1.0, 1.0, -1.0, 0.0])) is None  # two cusps
+
+
+def test_fixed_gears_give_the_reverse_and_the_forward_part_an_interval_each(site):
+    gears = np.array([-1] * 12 + [1] * 19)
+    start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
+    args = (start, goal, 30, 0.2, site.vehicle, site.rectangles(), 0.5, CFG)
+    problem = build_half_program(*args, gears=gears)
+    assert len(problem.H) == 2 and problem.segment.tolist() == [0] * 12 + [1] * 18
+    np.testing.assert_allclose(problem.step_times([0.1, 0.3])[[0, 12, 30]], [0.0, 1.2, 6.6])
+    assert len(build_half_program(*args).H) == 1
+
+
+def test_a_free_half_starts_from_the_search_and_solves_with_snopt(site, cold):
+    assert cold.solver == "SNOPT" and CFG.solver_name() == "snopt"
+    assert isinstance(cold.iterations, int) and cold.iterations > 0  # read from SNOPT's print file
+    assert _verified(site, cold) == []
+    # Not slower than the search's own profile, which is feasible at the machine's limits.
+    path = search_guess(site.loading_pose, site.unloading_pose, site.vehicle, site.rectangles())
+    assert cold.N * site.planner.Ts <= path.duration
+
+
+def test_the_search_guess_is_collision_free_by_the_outline(site):
+    path = search_guess(site.loading_pose, site.unloading_pose, site.vehicle, site.rectangles())
+    x, _, _ = path.resample(200)
+    assert assess_outline(x, site.vehicle, site.rectangles()).min_frame_clearance >= site.outline_safety_distance
+
+
+def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, cold):
+    far = PlannerOptions(timing="free", free_knots=30, outline_pair_radius=0.6)
+    every = replace(far, outline_pair_radius=np.inf)
+    start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
+    near = np.linspace(start, goal, 31)
+    args = (start, goal, 30, 0.2, site.vehicle, site.rectangles(), 0.5)
+    few = build_half_program(*args, far, near=near)
+    full = build_half_program(*args, every, near=near)
+    assert few.pruned and not full.pruned
+    rows = [sum(b.evaluator().num_outputs() for b in P.prog.generic_constraints()) for P in (few, full)]
+    assert rows[0] < rows[1]
+    tight = _half(site, far)  # a radius the solution crosses: solved again with every row
+    assert _verified(site, tight) == []
+    assert abs(tight.N - cold.N) <= 1
+
+
+def test_where_the_search_finds_no_path_the_local_guess_is_used(site, monkeypatch):
+    def no_path(*args, **kw):
+        raise PlanningError("search: no path (test)")
+
+    monkeypatch.setattr(planner, "search_guess", no_path)
+    half = _half(site)
+    assert _verified(site, half) == []
+
+
+def test_a_failed_warm_start_is_tried_again_cold(site, cold, monkeypatch):
+    calls = []
+    once = planner._plan_half_once
+
+    def spy(*args, warm=None, **kw):
+        calls.append(warm)
+        if warm is not None:
+            raise PlanningError("warm failed (test)")
+        return once(*args, warm=warm, **kw)
+
+    monkeypatch.setattr(planner, "_plan_half_once", spy)
+    half = _half(site, warm=cold)
+    assert calls[0] is cold and calls[1] is None and len(calls) == 2
+    assert _verified(site, half) == []
+
+
+def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin(site, cold, monkeypatch):
+    seen = []
+    once = planner._plan_half_once
+
+    def spy(*args, warm=None, **kw):
+        cfg = args[8]
+        seen.append((cfg.resample_margin, warm))
+        if len(seen) == 1:
+            raise planner._ResampledShort("short (test)", cold)
+        return once(*args, warm=warm, **kw)
+
+    monkeypatch.setattr(planner, "_plan_half_once", spy)
+    half = _half(site)
+    assert seen[0] == (CFG.resample_margin, None)
+    assert seen[1] == (planner.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
+    assert half.iterations >= cold.iterations  # the tries' sum
+    assert _verified(site, half) == []
+
+
+def test_the_iteration_count_is_read_from_either_solver_s_file(tmp_path):
+    ipopt = tmp_path / "ipopt.out"
+    ipopt.write_text("...\nNumber of Iterations....: 42\n")
+    snopt = tmp_path / "snopt.out"
+    snopt.write_text(" No. of iterations                 310   Objective  1.0\n No. of major iterations  17   Linear\n")
+    assert half_solve.iterations_from(str(ipopt)) == 42
+    assert half_solve.iterations_from(str(snopt)) == 17
+    assert half_solve.iterations_from(str(tmp_path / "missing")) is None

@@ -1,0 +1,93 @@
+r"""Running a half's program: the solver of :class:`PlannerOptions` from a guess, its iteration count
+read from the solver's output file (Drake's IPOPT and SNOPT details carry none), and the half it found."""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import time
+
+import numpy as np
+from pydrake.solvers import CommonSolverOption, IpoptSolver, SnoptSolver
+
+from wl_drake.optim import drake_warnings_silenced, ipopt_options, snopt_options, solve, status_text
+from wl_drake.planning.half_program import HalfProblem, PlannerOptions
+from wl_drake.planning.plan import PlanHalf, driving_direction
+
+WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-3}
+"""IPOPT options of a warm start: the adaptive barrier opens at mu = 0.1, off the previous solution's
+active bounds (a free-time half warm from its own solution: 53 iterations with these, 146-168 without)."""
+
+_ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)|No\. of major iterations\s+(\d+)")
+"""IPOPT's iteration count, or SNOPT's major iterations, in the solver's output file."""
+
+
+def iterations_from(output_file: str) -> int | None:
+    """The last iteration count in a solver's output file; None when it has none or is missing."""
+    try:
+        with open(output_file) as f:
+            m = _ITER_RE.findall(f.read())
+    except OSError:
+        return None
+    return int(next(g for g in m[-1] if g)) if m else None
+
+
+def solved_half(name: str, Ts: float, result, problem: HalfProblem, **figures) -> PlanHalf:
+    """The :class:`PlanHalf` of a solved half program (the planner's and a replan's): its knots, inputs,
+    driving direction and the solver's record; ``figures``: what the caller measured of it (solve time,
+    iterations, cost, clearances)."""
+    x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
+    n = len(x) - 1
+    return PlanHalf(
+        name=name,
+        t=np.arange(n + 1) * Ts,
+        x=x,
+        u=u,
+        direction=driving_direction(u[:, 0]),
+        solver=result.get_solver_id().name(),
+        status=status_text(result),
+        **figures,
+    )
+
+
+def solve_from(problem: HalfProblem, x0, u0, h0: float, cfg: PlannerOptions, extra: dict):
+    """Solve a half's program from states x0, inputs u0 (the rates d from them) and interval h0:
+    (result, wall time (s), iterations or None)."""
+    prog = problem.prog
+    guess = np.zeros(prog.num_vars())
+    prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
+    prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
+    prog.SetDecisionVariableValueInVector(problem.D, (u0[1:] - u0[:-1]) * np.asarray(cfg.R_d, float), guess)
+    if problem.H is not None:
+        h0 = np.clip(np.broadcast_to(np.asarray(h0, float), problem.H.shape), *cfg.knot_interval_bounds)
+        prog.SetDecisionVariableValueInVector(problem.H, h0, guess)
+    return run_solver(prog, guess, cfg, extra)
+
+
+def run_solver(prog, guess, cfg: PlannerOptions, extra: dict):
+    """Solve ``prog`` from ``guess`` with ``cfg``'s solver, IPOPT's options ``extra`` beneath
+    ``cfg.ipopt_overrides``: (result, wall time (s), iterations or None)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        name = cfg.solver_name()
+        if name == "ipopt":
+            solver, out_file = IpoptSolver(), os.path.join(tmp, "ipopt.out")
+            options = ipopt_options(
+                tol=cfg.tol,
+                max_iter=int(cfg.max_iterations),
+                output_file=out_file,
+                file_print_level=3,
+                **{**extra, **cfg.ipopt_overrides},
+            )
+        elif name == "snopt":
+            solver, out_file = SnoptSolver(), os.path.join(tmp, "snopt.out")
+            options = snopt_options(**{"Major iterations limit": int(cfg.max_iterations), "Major print level": 1})
+            options.SetOption(CommonSolverOption.kPrintFileName, out_file)
+        else:
+            raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'auto', 'ipopt' or 'snopt')")
+        t0 = time.perf_counter()
+        with drake_warnings_silenced():  # a failure is reported once, by the PlanningError below
+            result = solve(solver, prog, guess, options)
+        solve_time = time.perf_counter() - t0
+        iterations = iterations_from(out_file) if out_file else None
+    return result, solve_time, iterations
