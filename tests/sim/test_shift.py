@@ -24,7 +24,7 @@ from wl_drake.errors import PlanningError
 from wl_drake.planning import SHIFT_EXTRA_KNOTS, PlannerOptions, ShiftSettings
 from wl_drake.plants import make_highfidelity_plant, make_multibody_plant
 from wl_drake.sim import CycleSettings, build_loading_cycle
-from wl_drake.sim.shift import ShiftJob
+from wl_drake.sim.shift import ShiftJob, checked_job
 from wl_drake.sim.snapshot import NotCopied, load_object, restore_snapshot, take_snapshot
 from wl_drake.site.truck import TruckPose, place_truck
 from wl_drake.store import STATE_NAME, read_paths
@@ -43,8 +43,21 @@ SHIFT = ShiftSettings(n_max_factor=1.0, confirm_iterations=400)
 """Halves up to N = 100 (the default site's shortest are ~60), a cheap confirmation of a skipped cycle."""
 
 
+SEARCH = PlannerOptions(collision_model="points", timing="fixed")
+"""The planner these tests of the shift's mechanics pin: the shortest-half search by the axle points (a
+shift's default before issue 26's free-time planner). Their first cycle starts 0.3 m beside the pose on
+the kinematic plant, where the free-time plan's braking at the pile is stopped by the supervisor
+(docs/operation.md, "The free-time planner by default"); the default is run by the CLI's test below."""
+
+
 def _job(scenario, trucks):
-    return ShiftJob(scenario, trucks, "lpv", "kinematic", CycleSettings(lateral_offset=0.3), SHIFT)
+    return ShiftJob(scenario, trucks, "lpv", "kinematic", CycleSettings(lateral_offset=0.3), SHIFT, SEARCH)
+
+
+def test_a_shift_plans_by_the_outline_in_one_free_time_solve_by_default(default_scenario):
+    job = checked_job(ShiftJob(default_scenario, [NOMINAL], plant="kinematic"))
+    assert (job.planner.collision_model, job.planner.timing) == ("outline", "free")
+    assert job.settings.supervisor.collision_model == "outline"  # one model for the run
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -54,8 +67,11 @@ def planned_once():
     memo = {}
     plan = ahead.plan_shift_cycle
 
-    def memoised(scenario, truck, start, t0, *, cfg, settings, n_start=None, min_duration_s=(0.0, 0.0)):
+    def memoised(scenario, truck, start, t0, *, cfg, settings, n_start=None, min_duration_s=(0.0, 0.0), warm=None):
+        # A free-time shift plans warm from the last cycle's plan: its knots are part of the key.
+        warm_key = None if warm is None else b"".join(h.x.tobytes() for h in warm.halves)
         key = (
+            warm_key,
             scenario.sha256(),
             truck,
             np.asarray(start, float).tobytes(),
@@ -67,7 +83,15 @@ def planned_once():
         )
         if key not in memo:
             memo[key] = plan(
-                scenario, truck, start, t0, cfg=cfg, settings=settings, n_start=n_start, min_duration_s=min_duration_s
+                scenario,
+                truck,
+                start,
+                t0,
+                cfg=cfg,
+                settings=settings,
+                n_start=n_start,
+                min_duration_s=min_duration_s,
+                warm=warm,
             )
         return memo[key]
 

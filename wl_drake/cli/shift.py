@@ -15,7 +15,7 @@ from wl_drake.cli.messages import error
 from wl_drake.cli.options import scenario_from_args, settings_from_args
 from wl_drake.errors import PlanningError, UserError
 from wl_drake.planning import SHIFT_EXTRA_KNOTS, PlannerOptions, ShiftSettings
-from wl_drake.sim.shift import SHIFT_COLLISION_MODEL, ShiftJob
+from wl_drake.sim.shift import SHIFT_COLLISION_MODEL, SHIFT_TIMING, ShiftJob
 from wl_drake.site.scenario import TruckPlacement
 from wl_drake.site.truck import draw_truck_poses, load_truck_poses, site_truck_pose
 from wl_drake.store import SHIFT_KIND, OutputDir, check_file_target, check_shift_folder, staged_file
@@ -81,7 +81,7 @@ def cmd_operate(args: argparse.Namespace) -> int:
         check_file_target(args.html, "--html")
     # The free-time planner by default (issue 26): one solve per half, warm from the last cycle.
     given = {k: getattr(args, k) for k in ("collision_model", "timing") if getattr(args, k, None) is not None}
-    planner = PlannerOptions(**{"collision_model": SHIFT_COLLISION_MODEL, **given})
+    planner = PlannerOptions(**{"collision_model": SHIFT_COLLISION_MODEL, "timing": SHIFT_TIMING, **given})
     job = ShiftJob(
         scenario, trucks, args.controller, args.plant, settings, shift, planner, plan_workers=args.plan_workers
     )

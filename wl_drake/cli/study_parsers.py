@@ -226,13 +226,12 @@ def add_operate(subparsers) -> None:
         f"[0, 0.5] (default: {ShiftSettings().speed_margin:g}; 0 plans at the limits; the "
         "trackers keep them)",
     )
-    # 'fixed' in a shift is the shortest-half search; 'free' is not the default yet: on the quarry's
-    # 20-cycle shift it skipped 5 cycles the search plans (docs/operation.md, "Planning while driving").
+    # 'fixed' in a shift is the shortest-half search; 'free' one solve per half (SHIFT_TIMING).
     add_planner_model_args(
         parser,
-        timing_default="fixed",
+        timing_default="free",
         fixed_means="the shortest half that plans (the search over N)",
-        collision_default="points, a shift's SHIFT_COLLISION_MODEL",
+        collision_default="outline, a shift's SHIFT_COLLISION_MODEL",
     )
     parser.add_argument(
         "--plan-ahead",

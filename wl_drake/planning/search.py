@@ -153,8 +153,8 @@ class _Region:
         free = np.ones(shape, bool)
         for o in obstacles:
             free &= signed_distance(cells, o) >= D + radius - res / math.sqrt(2.0)
-        # Deferred: scipy.ndimage costs ~0.5 s to import, paid only when a search runs (the planner imports
-        # this module for its settings).
+        # The planner imports this module for its settings; scipy.ndimage's import is ~0.5 s.
+        # Deferred: paid only when a search runs.
         from scipy.ndimage import label
 
         labels, _ = label(free, structure=np.ones((3, 3), int))

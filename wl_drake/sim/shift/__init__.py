@@ -10,6 +10,7 @@ __getattr__, __dir__ = lazy_exports(
         "wl_drake.sim.shift.driver": (
             "CycleRun",
             "SHIFT_COLLISION_MODEL",
+            "SHIFT_TIMING",
             "ShiftBook",
             "ShiftJob",
             "ShiftLoop",
@@ -23,6 +24,7 @@ __getattr__, __dir__ = lazy_exports(
 __all__ = [
     "CycleRun",
     "SHIFT_COLLISION_MODEL",
+    "SHIFT_TIMING",
     "ShiftBook",
     "ShiftJob",
     "ShiftLoop",

@@ -89,18 +89,21 @@ class ShiftJob:
         return hashlib.sha256(strict_json.dumps(self.identity(cycles), sort_keys=True).encode()).hexdigest()
 
 
-SHIFT_COLLISION_MODEL = "points"
-"""A shift's collision model by default (planner and supervisor): still the paper's point model, whose
-plans take a frame into the pile on some cycles (docs/operation.md: 2 of 20 on the default site, 13 of
-20 on the quarry). ``--collision-model outline`` delivered 20 of 20 on the default site; it is not the
-default yet because its planning took 60-270 s a cycle on the loaded machine against the points'
-17-30 s, on a shortest half on the kinematic plant its supervisor stopped LPV-MPC at the pile's corner
-(tracking error 0.07 m), and the shift tests and the user guide's examples are the points'."""
+SHIFT_COLLISION_MODEL = "outline"
+"""A shift's collision model by default (planner and supervisor): the machine's frames (issue 25). The
+paper's point model's plans took a frame into the pile on 2 of 20 cycles on the default site and 13 of
+20 on the quarry (docs/operation.md); ``--collision-model points`` keeps it."""
+
+SHIFT_TIMING = "free"
+"""A shift's planner by default: one free-time solve per half, warm from the last cycle (issue 26);
+``--timing fixed`` is the shortest-half search. On the 20-cycle high-fidelity shifts by the outline the
+free-time planner delivered 19 of 20 on both sites, none collided, against the search's 20 and 18,
+in 52 s and 138 s of wall time against 15-43 min (docs/operation.md)."""
 
 
 def checked_job(job: ShiftJob) -> ShiftJob:
     """``job`` with its defaults filled in, refused (UserError) when a shift cannot run it."""
-    planner = job.planner or PlannerOptions(collision_model=SHIFT_COLLISION_MODEL)
+    planner = job.planner or PlannerOptions(collision_model=SHIFT_COLLISION_MODEL, timing=SHIFT_TIMING)
     settings = job.settings or CycleSettings()
     # One model for a run: the supervisor guards what the planner kept (a point-model plan takes a frame
     # through the pile's corner, where the outline's supervisor would stop every cycle).
