@@ -71,6 +71,17 @@ def solve(solver, prog, guess, options) -> MathematicalProgramResult:
     return result
 
 
+SNOPT_INFO = {
+    1: "optimality conditions satisfied",
+    3: "requested accuracy could not be achieved",
+    13: "nonlinear infeasibilities minimized",
+    31: "iteration limit reached",
+    32: "major iteration limit reached",
+    41: "current point cannot be improved",
+}
+"""SNOPT's exit codes the planner meets, in SNOPT's own words (its manual, section 8.6)."""
+
+
 def status_text(result: MathematicalProgramResult) -> str:
     """The solver's own status words (IPOPT's, SNOPT's info code), for messages only.
 
@@ -82,7 +93,8 @@ def status_text(result: MathematicalProgramResult) -> str:
     if name == IpoptSolver.id().name():
         return details.ConvertStatusToString()
     if name == SnoptSolver.id().name():
-        return f"info {details.info}"
+        words = SNOPT_INFO.get(int(details.info))
+        return f"info {details.info}" + (f" ({words})" if words else "")
     return result.get_solution_result().name
 
 

@@ -75,6 +75,17 @@ def plan_half(
 ) -> PlanHalf:
     """Plan one half; raises :class:`PlanningError` when the solver fails.
 
+    ``safety_distance``: the points' distance (m, ``collision_model='points'``);
+    ``outline_safety_distance``: the outline's (m, ``'outline'``). With ``cfg.timing == 'free'`` N is
+    ignored (``cfg.free_knots`` knots of a free interval) and the half returned has knots of Ts, as many
+    as it needs (:mod:`wl_drake.planning.free_time`).
+    ``regain``: a start inside the safety distance (a machine that stopped a few centimetres inside it)
+    is planned from, regaining the distance over the first knots (:func:`~wl_drake.planning.plan.regain_floor`);
+    False: the start must keep it, as the site's poses do.
+    ``warm``: a previous half to start from (anything with ``t``, ``x``, ``u``: the last cycle's, moved
+    with the truck; :func:`~wl_drake.planning.free_time.warm_guess`); None: the cold first guess (a
+    free-time half's: the search, ``cfg.first_guess``; a fixed half's: the reverse-then-forward curve).
+
     A free-time half is tried again where a second try is cheap and can succeed: solved again with a
     larger margin (:data:`RESAMPLE_RETRY_MARGINS`, from its own solution) when the resampling at Ts took
     the outline inside the distance, and from the cold first guess when a warm start fails. The half's
@@ -126,18 +137,8 @@ def _plan_half_once(
     outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
     warm=None,
 ) -> PlanHalf:
-    """One try of :func:`plan_half`.
-
-    ``safety_distance``: the points' distance (m, ``collision_model='points'``);
-    ``outline_safety_distance``: the outline's (m, ``'outline'``). With ``cfg.timing == 'free'`` N is
-    ignored (``cfg.free_knots`` knots of a free interval) and the half returned has knots of Ts, as many
-    as it needs (:mod:`wl_drake.planning.free_time`).
-    ``regain``: a start inside the safety distance (a machine that stopped a few centimetres inside it)
-    is planned from, regaining the distance over the first knots (:func:`~wl_drake.planning.plan.regain_floor`);
-    False: the start must keep it, as the site's poses do.
-    ``warm``: a previous half to start from (anything with ``t``, ``x``, ``u``: the last cycle's, moved
-    with the truck; :func:`~wl_drake.planning.free_time.warm_guess`); None: the reverse-then-forward guess.
-    """
+    """One try of :func:`plan_half` (its arguments), raising :class:`_ResampledShort` for a solved free-time
+    half that its resampling took inside the distance."""
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     outline = cfg.collision_model == "outline"
     D = float(outline_safety_distance if outline else safety_distance)
