@@ -76,22 +76,39 @@ def _serve(conn) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
     try:
         scenario, cfg, settings = conn.recv()
-    except EOFError:
+    except _GONE:
         return
     while True:
         try:
             request = conn.recv()
-        except EOFError:
+        except _GONE:
             return
         if request is None:
             return
-        conn.send(("started", request.k))
+        if not _send(conn, ("started", request.k)):
+            return
         try:
             done = plan_requested_cycle(scenario, request, cfg=cfg, settings=settings)
         except Exception:  # noqa: BLE001 - any failure goes back to the shift, which reports it
-            conn.send(("error", traceback.format_exc(limit=8)))
+            if not _send(conn, ("error", traceback.format_exc(limit=8))):
+                return
             continue
-        conn.send(("done", done))
+        if not _send(conn, ("done", done)):
+            return
+
+
+def _send(conn, message) -> bool:
+    """Send ``message`` to the shift; False when the shift has gone (it closed the connection on an
+    interrupt while this plan was being made): the worker then ends quietly, the shift reports."""
+    try:
+        conn.send(message)
+    except _GONE:
+        return False
+    return True
+
+
+_GONE = (EOFError, BrokenPipeError, ConnectionResetError)
+"""What the connection raises once the shift's end of it is closed."""
 
 
 class PlanWorker:
