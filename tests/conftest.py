@@ -22,10 +22,11 @@ the one to read on a shared machine.
 import resource
 import time
 from collections import defaultdict
+from dataclasses import replace
 
 import pytest
 
-from wl_drake.planning import Plan, PlannerOptions, plan_cycle
+from wl_drake.planning import Plan, PlannerOptions, plan_cycle, plan_half
 from wl_drake.site import Scenario, load_scenario
 
 SLOW_FIXTURES = {
@@ -125,6 +126,36 @@ def paper_plan(paper_scenario) -> Plan:
     for half in plan.halves:
         for name in ("t", "x", "u", "direction"):
             getattr(half, name).flags.writeable = False
+    return plan
+
+
+@pytest.fixture(scope="session")
+def truck_only_site(default_scenario) -> Scenario:
+    """A reduced site for the free-time planner: the default poses with the truck alone (the pile's corner,
+    which the outline passes only just, out of the way)."""
+    return replace(default_scenario, obstacles=[replace(default_scenario.obstacles[1])])
+
+
+@pytest.fixture(scope="session")
+def pile_to_truck():
+    """``plan(site, cfg, **kw)``: the site's pile -> truck half by the planner of ``cfg``
+    (:func:`~wl_drake.planning.plan_half`, the site's outline distance; ``kw`` passed on)."""
+
+    def plan(site, cfg, **kw):
+        return plan_half(
+            "pile_to_truck",
+            site.loading_pose,
+            site.unloading_pose,
+            site.planner.N,
+            site.planner.Ts,
+            site.vehicle,
+            site.rectangles(),
+            site.safety_distance,
+            cfg,
+            outline_safety_distance=site.outline_safety_distance,
+            **kw,
+        )
+
     return plan
 
 

@@ -9,38 +9,25 @@ import wl_drake.planning.half_solve as half_solve
 import wl_drake.planning.planner as planner
 from wl_drake.errors import PlanningError
 from wl_drake.model import assess_outline
-from wl_drake.planning import PlannerOptions, build_half_program, plan_half, verify_half
+from wl_drake.planning import PlannerOptions, build_half_program, verify_half
 from wl_drake.planning.half_program import gears_of
 from wl_drake.planning.search import search_guess
-from wl_drake.site import load_scenario
 
 pytestmark = pytest.mark.loop
 
 
 @pytest.fixture(scope="module")
-def site():
-    """The default poses with the truck alone (the pile's corner out of the way), 30 free knots."""
-    scenario = load_scenario()
-    return replace(scenario, obstacles=[replace(scenario.obstacles[1])])
+def site(truck_only_site):
+    return truck_only_site
 
 
 CFG = PlannerOptions(timing="free", free_knots=30)
 
 
-def _half(site, cfg=CFG, **kw):
-    return plan_half(
-        "pile_to_truck",
-        site.loading_pose,
-        site.unloading_pose,
-        site.planner.N,
-        site.planner.Ts,
-        site.vehicle,
-        site.rectangles(),
-        site.safety_distance,
-        cfg,
-        outline_safety_distance=site.outline_safety_distance,
-        **kw,
-    )
+@pytest.fixture(scope="module")
+def plan(pile_to_truck):
+    """``plan(site, cfg=CFG, **kw)``: the site's pile -> truck half (conftest's ``pile_to_truck``)."""
+    return lambda site, cfg=CFG, **kw: pile_to_truck(site, cfg, **kw)
 
 
 def _verified(site, half):
@@ -57,8 +44,8 @@ def _verified(site, half):
 
 
 @pytest.fixture(scope="module")
-def cold(site):
-    return _half(site)
+def cold(site, plan):
+    return plan(site)
 
 
 def test_gears_follow_the_one_cusp_of_a_guess():
@@ -93,7 +80,7 @@ def test_the_search_guess_is_collision_free_by_the_outline(site):
     assert assess_outline(x, site.vehicle, site.rectangles()).min_frame_clearance >= site.outline_safety_distance
 
 
-def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, cold):
+def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, cold, plan):
     far = PlannerOptions(timing="free", free_knots=30, outline_pair_radius=0.6)
     every = replace(far, outline_pair_radius=np.inf)
     start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
@@ -104,21 +91,21 @@ def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, col
     assert few.pruned and not full.pruned
     rows = [sum(b.evaluator().num_outputs() for b in P.prog.generic_constraints()) for P in (few, full)]
     assert rows[0] < rows[1]
-    tight = _half(site, far)  # a radius the solution crosses: solved again with every row
+    tight = plan(site, far)  # a radius the solution crosses: solved again with every row
     assert _verified(site, tight) == []
     assert abs(tight.N - cold.N) <= 1
 
 
-def test_where_the_search_finds_no_path_the_local_guess_is_used(site, monkeypatch):
+def test_where_the_search_finds_no_path_the_local_guess_is_used(site, plan, monkeypatch):
     def no_path(*args, **kw):
         raise PlanningError("search: no path (test)")
 
     monkeypatch.setattr(planner, "search_guess", no_path)
-    half = _half(site)
+    half = plan(site)
     assert _verified(site, half) == []
 
 
-def test_a_failed_warm_start_is_tried_again_cold(site, cold, monkeypatch):
+def test_a_failed_warm_start_is_tried_again_cold(site, cold, plan, monkeypatch):
     calls = []
     once = planner._plan_half_once
 
@@ -129,12 +116,12 @@ def test_a_failed_warm_start_is_tried_again_cold(site, cold, monkeypatch):
         return once(*args, warm=warm, **kw)
 
     monkeypatch.setattr(planner, "_plan_half_once", spy)
-    half = _half(site, warm=cold)
+    half = plan(site, warm=cold)
     assert calls[0] is cold and calls[1] is None and len(calls) == 2
     assert _verified(site, half) == []
 
 
-def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin(site, cold, monkeypatch):
+def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin(site, cold, plan, monkeypatch):
     seen = []
     once = planner._plan_half_once
 
@@ -146,7 +133,7 @@ def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin
         return once(*args, warm=warm, **kw)
 
     monkeypatch.setattr(planner, "_plan_half_once", spy)
-    half = _half(site)
+    half = plan(site)
     assert seen[0] == (CFG.resample_margin, None)
     assert seen[1] == (planner.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
     assert half.iterations >= cold.iterations  # the tries' sum

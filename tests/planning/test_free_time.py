@@ -18,13 +18,11 @@ from wl_drake.planning import (
     build_half_program,
     driving_direction,
     load_plan,
-    plan_half,
     verify_half,
 )
 from wl_drake.planning.free_time import resample, rollout, warm_guess
 from wl_drake.planning.half_program import DEFAULT_COLLISION_MODEL
 from wl_drake.planning.outline_check import check_outline
-from wl_drake.site import load_scenario
 
 pytestmark = pytest.mark.loop
 
@@ -80,34 +78,14 @@ def test_a_resampled_half_is_euler_consistent_at_ts_and_within_the_limits(straig
 
 
 @pytest.fixture(scope="module")
-def small_site():
-    """A reduced site: the default poses, one obstacle away from the corners the outline cannot pass, 30
-    free knots."""
-    scenario = load_scenario()
-    site = replace(scenario, obstacles=[replace(scenario.obstacles[1])])
-    return site, PlannerOptions(timing="free", free_knots=30)
-
-
-def _pile_to_truck(site, cfg, **kw):
-    """The site's pile -> truck half by the planner of ``cfg``, with the site's outline distance."""
-    return plan_half(
-        "pile_to_truck",
-        site.loading_pose,
-        site.unloading_pose,
-        site.planner.N,
-        site.planner.Ts,
-        site.vehicle,
-        site.rectangles(),
-        site.safety_distance,
-        cfg,
-        outline_safety_distance=site.outline_safety_distance,
-        **kw,
-    )
+def small_site(truck_only_site):
+    """The reduced site (conftest's ``truck_only_site``) and 30 free knots."""
+    return truck_only_site, PlannerOptions(timing="free", free_knots=30)
 
 
 @pytest.fixture(scope="module")
-def cold(small_site):
-    return _pile_to_truck(*small_site)
+def cold(small_site, pile_to_truck):
+    return pile_to_truck(*small_site)
 
 
 def test_a_free_time_half_is_planned_at_ts_and_verified_by_the_outline(small_site, cold):
@@ -128,9 +106,9 @@ def test_a_free_time_half_is_planned_at_ts_and_verified_by_the_outline(small_sit
     assert cold.N * site.planner.Ts < 16.0  # far below the paper's 20 s
 
 
-def test_cold_and_warm_solutions_agree(small_site, cold):
+def test_cold_and_warm_solutions_agree(small_site, cold, pile_to_truck):
     site, cfg = small_site
-    warm = _pile_to_truck(site, cfg, warm=cold)
+    warm = pile_to_truck(site, cfg, warm=cold)
     assert abs(warm.N - cold.N) <= 1  # the duration to a knot of Ts
     n = min(warm.N, cold.N)
     assert np.abs(warm.x[:n, :2] - cold.x[:n, :2]).max() < 0.10  # m
