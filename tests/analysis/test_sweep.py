@@ -347,6 +347,7 @@ def test_every_tracker_completes_the_cycle_under_faults(scenario, plan, controll
     assert 0.1 < m["injected_failures"] / m["solve_time_s"]["count"] < 0.3
 
 
+@pytest.mark.slow  # 5 s: a sweep in a subprocess
 def test_draw_ranges_from_the_command_line(tmp_path, plan_file):
     """`--lateral-range` / `--heading-range` set the draws' half-widths (recorded with the sweep),
     and the draws stay inside them; an absurd range is refused before any work."""

@@ -464,7 +464,8 @@ HOSTILE_SITE_OUTCOMES = {
 PlanningError. A site that stops planning fails the test; so does one that starts to (update the
 table then, saying why)."""
 
-_SLOW_SITES = {"gap", "far_truck"}  # ~5 s each; the others 1-3 s
+_SLOW_SITES = {"gap", "far_truck", "tight_safety", "far_from_origin", "turned_past_pi", "mirrored"}
+"""The sites whose planner run takes over ~4 s here (5-9 s, 2026-12-24; the others 1-3 s)."""
 
 
 def test_every_hostile_site_has_a_stated_outcome():

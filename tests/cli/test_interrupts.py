@@ -303,6 +303,7 @@ def test_a_sigterm_during_the_commit_is_held_until_the_set_is_whole(default_hand
     assert raised.value.exit_code == 143 and (tmp_path / "done").is_file()
 
 
+@pytest.mark.slow  # 9-10 s each: a plugin imported from a fresh Drake
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_an_interrupt_that_an_import_turns_into_an_error_ends_as_the_interrupt(
     default_handlers, monkeypatch, tmp_path, capsys, sig

@@ -161,6 +161,7 @@ def test_cli_plan_exit_code_3_on_failure(tmp_path):
     assert "planning pile_to_truck failed" in r.stderr
 
 
+@pytest.mark.slow  # 6 s: a site planned in a subprocess
 def test_articulation_margin_plans_inside_the_margin_and_records_it(tmp_path):
     """The plan keeps |gamma| <= gamma_max - margin, still verifies against the machine's
     limits (one cusp, reversing first, clearances), and plan.json carries the margin."""

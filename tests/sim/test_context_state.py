@@ -58,6 +58,7 @@ def test_reinitialised_simulator_reproduces_the_run(controller, default_scenario
         np.testing.assert_array_equal(first[name], second[name], err_msg=name)
 
 
+@pytest.mark.slow  # 6 s: two closed loops simulated
 def test_two_diagrams_side_by_side_share_nothing(default_scenario, default_plan):
     """Interleaving two loops of the same trackers gives each the run it has alone."""
     settings = _settings("lpv")

@@ -125,6 +125,7 @@ def _scene(tmp_path: Path) -> tuple[Path, Path]:
     return page, empty
 
 
+@pytest.mark.slow  # 14 s: a cycle simulated, a browser started
 def test_recording_renders_offline_in_chromium(tmp_path):
     browser = _chromium()
     page, empty = _scene(tmp_path)

@@ -26,9 +26,9 @@ import numpy as np
 from wl_drake.model import Rectangle, VehicleParams, f_rear_batch
 from wl_drake.planning.half_program import PlannerOptions
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
-from wl_drake.planning.plan import Plan, PlanHalf, point_clearances
+from wl_drake.planning.plan import Plan, PlanHalf
 from wl_drake.planning.plan_splice import _check_knot
-from wl_drake.planning.rest_program import _TOL, _TOL_CLEAR, ReplanResult, _solve
+from wl_drake.planning.rest_program import _TOL, _TOL_CLEAR, ReplanResult, _solve, knot_clearances
 
 DEFAULT_EXTRA_KNOTS = (25, 50)
 """Knots added, in turn, when the rest does not plan in its own knots (5 s, 10 s at Ts = 0.2)."""
@@ -82,7 +82,9 @@ def replan_rest(
         warm: start from the plan (its tail; a re-approach when lengthened); False: the planner's
             own reverse-then-forward guess from x_start (a cold solve, for comparison).
         floor: clearance (m) every knot keeps, hard, while the plan regains the safety distance
-            (the supervisor's stop margin, say); 0 <= floor <= safety distance.
+            (the supervisor's stop margin, say); 0 <= floor <= safety distance. Both by the plan's
+            collision model: the outline's kept-out pairs and ``outline_safety_distance`` for a plan
+            by the outline, the axle points and ``safety_distance`` for one by the points.
 
     Returns:
         A :class:`ReplanResult`. A replan that cannot plan returns ``success=False`` with a reason.
@@ -98,9 +100,11 @@ def replan_rest(
     _check_knot(k, old.N)
     x_start, u_start = _finite_vector("x_start", x_start, 4), _finite_vector("u_start", u_start, 2)
     extras = _extra_knots(extra_knots)
-    D = float(scenario.safety_distance)
+    # The rest keeps what the plan in force keeps (its collision model), whatever cfg's default is.
+    outline = plan.collision_model == "outline"
+    D = float(scenario.outline_safety_distance if outline else scenario.safety_distance)
     if not (isinstance(floor, (int, float)) and math.isfinite(floor) and 0.0 <= floor <= D):
-        raise ValueError(f"floor: must be in [0, safety_distance = {D:g}] m, got {floor!r}")
+        raise ValueError(f"floor: must be in [0, the plan's safety distance = {D:g}] m, got {floor!r}")
     cfg = cfg or PlannerOptions(
         max_iterations=REPLAN_MAX_ITERATIONS, tol=REPLAN_TOL, articulation_margin=plan.articulation_margin
     )
@@ -111,7 +115,7 @@ def replan_rest(
     p, rects, Ts = scenario.vehicle, scenario.rectangles(), plan.Ts
     p_plan = replace(p, gamma_max=p.gamma_max - cfg.articulation_margin) if cfg.articulation_margin else p
     goal = np.asarray((scenario.unloading_pose, scenario.loading_pose)[half], float)
-    why_not = _start_infeasible(x_start, u_start, Ts, p_plan, rects, floor)
+    why_not = _start_infeasible(x_start, u_start, Ts, p_plan, rects, floor, outline)
     reasons, status, iterations, attempts, n = [why_not] if why_not else [], "not solved", None, 0, None
     for n in [] if why_not else sorted({old.N - k + e for e in extras}):
         too_short = _too_short(x_start, u_start, goal, n, Ts, p_plan)
@@ -121,7 +125,7 @@ def replan_rest(
         attempts += 1
         kind = ("tail" if n == old.N - k else "reapproach") if warm else "cold"
         x0, u0 = _guess(kind, old, k, n, x_start, u_start, goal, Ts, p_plan, rects, D, cfg)
-        result = _solve(old.name, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, kind == "tail")
+        result = _solve(old.name, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, kind == "tail", outline)
         status, iterations = result.status, result.iterations
         if result.success:
             return replace(result, wall_time_s=time.perf_counter() - t_begin, attempts=attempts)
@@ -155,7 +159,9 @@ def _extra_knots(extra_knots) -> tuple[int, ...]:
     return (0, *extras)
 
 
-def _start_infeasible(x_start, u_start, Ts, p: VehicleParams, rects: list[Rectangle], floor: float) -> str:
+def _start_infeasible(
+    x_start, u_start, Ts, p: VehicleParams, rects: list[Rectangle], floor: float, outline: bool = False
+) -> str:
     """Why no n can plan from (x_start, u_start), '' if none is seen; ``p`` has the planning limits.
     x_0 and x_1 = x_0 + Ts f(x_0, u_0) are both fixed by the start, so both must hold."""
     limit = np.array([p.v_max, p.gdot_max])
@@ -165,7 +171,7 @@ def _start_infeasible(x_start, u_start, Ts, p: VehicleParams, rects: list[Rectan
     for label, x in (("x_start", x_start), ("the knot after it", x1)):
         if abs(x[3]) > p.gamma_max + _TOL:
             return f"{label} has articulation {x[3]:.4f} rad, beyond the planning limit {p.gamma_max:.4f} rad"
-        c = float(point_clearances(x[None], p, rects).min()) if rects else math.inf
+        c = float(knot_clearances(x[None], p, rects, outline)[0])
         if c < floor - _TOL_CLEAR:
             return f"{label} is {c:.3f} m from an obstacle, below the floor {floor:g} m"
     return ""

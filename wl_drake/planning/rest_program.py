@@ -8,6 +8,12 @@ The rest of half ``h`` from its knot ``k`` is the half's NLP (4) (:func:`build_h
           x_0 = x_start, u_0 = u_start, x_n = goal, u_n = 0,
           sd_m(p_j(x_i)) >= D - s_i,  0 <= s_i <= D - floor (s_i = 0 beyond i = 20),  i = 1..n-1
 
+``sd_m(p_j(x_i))`` is the axle points' signed distance for a plan by the points (``D`` the site's
+``safety_distance``) and, for a plan by the outline (issue 25), the outline's rows of the planner
+(:mod:`wl_drake.optim.outline_rows`: the frames' and the obstacles' corners, ``D`` the site's
+``outline_safety_distance``), one slack per knot over all of its rows. A replan keeps what the plan in
+force keeps: an outline plan replanned by the points would put a frame back into the pile's corner.
+
 Slack ``s_i``: x_0, u_0 and so x_1 are fixed, and a machine inside the safety distance D (the plan
 keeps exactly D at the pile) or heading into it cannot hold D from x_1 on: hard rows would refuse
 such a replan and the supervisor would never be released. With w above the nominal plans' clearance
@@ -28,9 +34,21 @@ import numpy as np
 from pydrake.solvers import IpoptSolver
 
 from wl_drake.model import Rectangle, VehicleParams
-from wl_drake.optim import ClearanceChunk, chain, drake_warnings_silenced, ipopt_options, solve, status_text, values
+from wl_drake.optim import (
+    ClearanceChunk,
+    OutlineChunk,
+    chain,
+    constrained_pairs,
+    drake_warnings_silenced,
+    ipopt_options,
+    outline_rows,
+    solve,
+    status_text,
+    values,
+)
 from wl_drake.planning.half_program import build_half_program
 from wl_drake.planning.half_solve import iterations_from, solved_half
+from wl_drake.planning.outline_check import check_outline, kept_clearance
 from wl_drake.planning.plan import PlanHalf, min_frame_clearance, point_clearances, verify_half
 
 RECOVERY_WEIGHT = 1.0e3
@@ -97,8 +115,46 @@ class _SoftClearance(ClearanceChunk):
         return chain(z, value, np.hstack([J, slack]))
 
 
-def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -> ReplanResult:
-    """One attempt from the guess (x0, u0), ``tail``: the plan's; ``wall_time_s``: the solve's alone."""
+class _SoftOutline(OutlineChunk):
+    """The planner's outline rows of k knots plus each knot's slack: ``row(x_i) + s_i``. Variables: x of
+    the k knots (4 k), then their slacks (k). Output order: knot, pair, row."""
+
+    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle], pairs: list[tuple[int, int]]):
+        super().__init__(k, p, obstacles, pairs)
+        rows = self.nout // k
+        self.sparsity = self.sparsity + [(row, 4 * k + row // rows) for row in range(self.nout)]
+
+    def __call__(self, z):
+        k, rows = self.k, self.nout // self.k
+        zv = values(z)
+        sd, J = self.evaluate(zv[: 4 * k], z.dtype == object)
+        value = sd + np.repeat(zv[4 * k :], rows)
+        if J is None:
+            return value
+        return chain(z, value, np.hstack([J, np.repeat(np.eye(k), rows, axis=0)]))
+
+
+def knot_clearances(x, p: VehicleParams, rects: list[Rectangle], outline: bool) -> np.ndarray:
+    """Each knot's clearance (N+1,) (m) by the plan's model: the exact distance of the outline's kept-out
+    pairs (``outline``) or the axle points'."""
+    if not rects:
+        return np.full(len(x), np.inf)
+    return kept_clearance(x, p, rects) if outline else point_clearances(x, p, rects).min(axis=1)
+
+
+def _units(x0, p, rects: list[Rectangle], outline: bool) -> tuple[list, np.ndarray]:
+    """What one slack row guards, and its clearance along the guess (U, n+1) (m): the (part, obstacle)
+    pairs by their vertex rows for the outline, the obstacles by the axle points otherwise."""
+    if outline:
+        pairs = constrained_pairs(rects)
+        rows, _ = outline_rows(x0, p, rects, pairs, gradient=False)  # (n+1, P, 8)
+        return pairs, rows.min(axis=2).T
+    return list(rects), np.stack([point_clearances(x0, p, [r]).min(axis=1) for r in rects])
+
+
+def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, outline: bool = False) -> ReplanResult:
+    """One attempt from the guess (x0, u0), ``tail``: the plan's; ``outline``: the rows and checks by the
+    machine's outline (``D`` its distance); ``wall_time_s``: the solve's alone."""
     n, x_start, u_start, goal = len(x0) - 1, x0[0], u0[0], x0[-1]
     problem = build_half_program(x_start, goal, n, Ts, p_plan, [], D, cfg, u_start=u_start)
     prog = problem.prog
@@ -111,18 +167,15 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
         prog.AddBoundingBoxConstraint(np.zeros(n - 1), s_max, S)
         prog.AddLinearCost(np.full(n - 1, RECOVERY_WEIGHT), 0.0, S)
         step = max(1, cfg.knots_per_binding)
-        per_obstacle = np.stack([point_clearances(x0, p_plan, [r]).min(axis=1) for r in rects])  # (M, n+1)
+        units, per_unit = _units(x0, p_plan, rects, outline)  # (U, n+1)
         for i0 in range(1, n, step):
             kk = min(step, n - i0)
-            if not (
-                near := [
-                    r
-                    for r, c in zip(rects, per_obstacle[:, i0 : i0 + kk].min(axis=1), strict=True)
-                    if c < D + SCREEN_DISTANCE
-                ]
-            ):
+            near = [
+                u for u, c in zip(units, per_unit[:, i0 : i0 + kk].min(axis=1), strict=True) if c < D + SCREEN_DISTANCE
+            ]
+            if not near:
                 continue
-            chunk = _SoftClearance(kk, p_plan, near)
+            chunk = _SoftOutline(kk, p_plan, rects, near) if outline else _SoftClearance(kk, p_plan, near)
             b = prog.AddConstraint(
                 chunk,
                 np.full(chunk.nout, D),
@@ -132,7 +185,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
             )
             if cfg.declare_sparsity:
                 b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
-    guess, short = np.zeros(prog.num_vars()), D - per_obstacle[:, 1:n].min(axis=0) if len(S) else np.zeros(0)
+    guess, short = np.zeros(prog.num_vars()), D - per_unit[:, 1:n].min(axis=0) if len(S) else np.zeros(0)
     prog.SetDecisionVariableValueInVector(S, np.clip(short, 0.0, s_max), guess)
     extra = NEAR_OPTIMAL_IPOPT if tail and short.max(initial=-1.0) <= 0.0 else {}
     prog.SetDecisionVariableValueInVector(problem.X, x0, guess)
@@ -156,7 +209,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
 
     x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
     rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
-    clear = point_clearances(x, p, rects).min(axis=1) if rects else np.full(n + 1, np.inf)
+    clear = knot_clearances(x, p, rects, outline)
     new = solved_half(
         name,
         Ts,
@@ -168,7 +221,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool) -
         min_clearance_m=float(clear.min()),
         min_frame_clearance_m=min_frame_clearance(x, p, rects),
     )
-    problems = _violations(new, x_start, u_start, goal, p, rects, D, floor)
+    problems = _violations(new, x_start, u_start, goal, p, rects, D, floor, outline)
     if not result.is_success() or problems:
         return ReplanResult(
             False,
@@ -195,10 +248,11 @@ def _unbound(prog, variables) -> None:
             b.evaluator().set_bounds(lb, ub)
 
 
-def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float) -> list[str]:
+def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float, outline: bool = False) -> list[str]:
     """The checks of :func:`verify_half` that apply to a rest, against the machine's limits. Not
     checked: u_0 = 0 (it is u_start), one cusp reversing first (the rest may be past its cusp), D in
-    the first RECOVERY_KNOTS (there the floor (m): the plan may be regaining D)."""
+    the first RECOVERY_KNOTS (there the floor (m): the plan may be regaining D). ``outline``: the
+    clearances by the outline, at the knots and between them (:func:`check_outline`)."""
     check = verify_half(new, x_start, goal, p, rects, D)
     end = max(
         np.abs(new.x[0] - x_start).max(),
@@ -213,7 +267,10 @@ def _violations(new: PlanHalf, x_start, u_start, goal, p, rects, D, floor: float
         out.append(f"endpoint error {end:.2e} > {_TOL:g}")
     if max(check.bound_excess, check.rate_excess) > _TOL:
         out.append(f"bounds exceeded by {max(check.bound_excess, check.rate_excess):.2e}")
-    clear = point_clearances(new.x, p, rects).min(axis=1) if rects else np.full(len(new.x), np.inf)
+    if outline and rects:
+        need = np.where(np.arange(len(new.x)) <= RECOVERY_KNOTS, floor, D)
+        out += check_outline(new.t, new.x, new.u, p, rects, D, floor=need).problems[:1]
+    clear = knot_clearances(new.x, p, rects, outline)
     if clear.min() < floor - _TOL_CLEAR:
         out.append(f"clearance {clear.min():.3f} m < floor {floor:g} m")
     if clear[RECOVERY_KNOTS + 1 :].min(initial=np.inf) < D - _TOL_CLEAR:
