@@ -1,6 +1,7 @@
 """Free final time, resampling at Ts, warm starts and the outline's verification, on reduced problems."""
 
 import json
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -113,6 +114,37 @@ def test_cold_and_warm_solutions_agree(small_site, cold, pile_to_truck):
     n = min(warm.N, cold.N)
     assert np.abs(warm.x[:n, :2] - cold.x[:n, :2]).max() < 0.10  # m
     assert warm.iterations < cold.iterations
+
+
+def test_a_minimum_duration_lengthens_a_free_time_half_to_it(small_site, cold, pile_to_truck):
+    """The boom's lift time (issue 29) as ``sum h >= T_min``: a half that would be shorter lasts T_min,
+    to the knot of Ts it is resampled onto, and still verifies by the outline."""
+    site, cfg = small_site
+    Ts = site.planner.Ts
+    t_min = cold.N * Ts + 2.0  # at +1 and +3 s the resampling at Ts fails (h 0.35-0.5 s): shift_cycle's fallback
+    longer = pile_to_truck(site, cfg, min_duration_s=t_min)
+    assert t_min - 1e-9 <= longer.N * Ts < t_min + Ts + 1e-9  # as short as the bound lets it be
+    check = verify_half(
+        longer,
+        site.loading_pose,
+        site.unloading_pose,
+        site.vehicle,
+        site.rectangles(),
+        site.safety_distance,
+        collision_model="outline",
+        outline_safety_distance=site.outline_safety_distance,
+    )
+    assert check.violations() == []
+    # A bound the half already keeps changes nothing.
+    same = pile_to_truck(site, cfg, min_duration_s=cold.N * Ts - 2.0)
+    assert same.N == cold.N
+
+
+@pytest.mark.parametrize("t_min, words", [(-1.0, "finite duration >= 0"), (math.inf, "finite"), (1e3, "beyond")])
+def test_a_minimum_duration_out_of_range_is_refused_by_name(small_site, pile_to_truck, t_min, words):
+    site, cfg = small_site
+    with pytest.raises(ValueError, match=rf"min_duration_s: .*{words}"):
+        pile_to_truck(site, cfg, min_duration_s=t_min)
 
 
 def test_a_warm_guess_moves_with_the_goal():

@@ -221,6 +221,7 @@ def build_half_program(
     clearance_floor: np.ndarray | None = None,
     near: np.ndarray | None = None,
     gears: np.ndarray | None = None,
+    min_duration_s: float = 0.0,
 ) -> HalfProblem:
     """The NLP (4) of one half, N steps of Ts (s) from ``start`` to ``goal`` (rear-axle states).
 
@@ -235,7 +236,9 @@ def build_half_program(
     guess's states (N+1, 4); with the outline, a chunk keeps only the pairs the guess brings within
     ``cfg.outline_pair_radius`` (:attr:`HalfProblem.pruned` says whether any was left out). ``gears``:
     each knot's driving direction (N+1,), -1 reverse (v <= 0), +1 forward (v >= 0), 0 either: the cusp's
-    knot fixed where the guess has it, its place and time free (:func:`gears_of`).
+    knot fixed where the guess has it, its place and time free (:func:`gears_of`). ``min_duration_s``: a
+    free-time half lasts at least this, ``sum_i h_i >= T_min`` (s; the boom's lift time of issue 29); a
+    fixed half lasts N Ts, which its caller chooses.
     """
     prog = MathematicalProgram()
     X = prog.NewContinuousVariables(N + 1, 4, "x")
@@ -291,7 +294,10 @@ def build_half_program(
         prog.AddBoundingBoxConstraint(
             np.full(nh, cfg.knot_interval_bounds[0]), np.full(nh, cfg.knot_interval_bounds[1]), H
         )
-        prog.AddLinearCost(cfg.time_weight * np.bincount(segment, minlength=nh).astype(float), 0.0, H)
+        steps = np.bincount(segment, minlength=nh).astype(float)
+        prog.AddLinearCost(cfg.time_weight * steps, 0.0, H)
+        if min_duration_s > 0.0:
+            prog.AddLinearConstraint(steps[None, :], [float(min_duration_s)], [np.inf], H)
     if cfg.enforce_rate_limits and free:
         # |d_i| <= R_d rate h: two linear rows per input and knot, d_i -+ R_d rate h <= 0, with h the
         # interval between u_{i-1} and u_i (step i-1's).

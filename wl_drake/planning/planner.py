@@ -72,6 +72,7 @@ def plan_half(
     regain: bool = False,
     outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
     warm=None,
+    min_duration_s: float = 0.0,
 ) -> PlanHalf:
     """Plan one half; raises :class:`PlanningError` when the solver fails.
 
@@ -90,10 +91,20 @@ def plan_half(
     larger margin (:data:`RESAMPLE_RETRY_MARGINS`, from its own solution) when the resampling at Ts took
     the outline inside the distance, and from the cold first guess when a warm start fails. The half's
     ``solve_time_s`` and ``iterations`` are then the tries' sums.
+
+    ``min_duration_s``: the shortest a free-time half may last (s), the boom's lift time for the
+    pile -> truck half of a shift (issue 29); a fixed half lasts N Ts, so it is its caller's N.
     """
     cfg = cfg or PlannerOptions()
+    if not (isinstance(min_duration_s, (int, float)) and 0.0 <= min_duration_s < math.inf):
+        raise ValueError(f"min_duration_s: must be a finite duration >= 0 s, got {min_duration_s!r}")
+    if cfg.timing == "free" and min_duration_s > cfg.free_knots * cfg.knot_interval_bounds[1]:
+        raise ValueError(
+            f"min_duration_s: {min_duration_s:g} s is beyond the longest free-time half, free_knots * h_max = "
+            f"{cfg.free_knots * cfg.knot_interval_bounds[1]:g} s"
+        )
     args = (name, start, goal, N, Ts, p, obstacles, safety_distance)
-    kw = dict(regain=regain, outline_safety_distance=outline_safety_distance)
+    kw = dict(regain=regain, outline_safety_distance=outline_safety_distance, min_duration_s=float(min_duration_s))
     if cfg.timing != "free":
         return _plan_half_once(*args, cfg, warm=warm, **kw)
     spent, its = 0.0, 0
@@ -136,6 +147,7 @@ def _plan_half_once(
     regain: bool = False,
     outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
     warm=None,
+    min_duration_s: float = 0.0,
 ) -> PlanHalf:
     """One try of :func:`plan_half` (its arguments), raising :class:`_ResampledShort` for a solved free-time
     half that its resampling took inside the distance."""
@@ -174,8 +186,9 @@ def _plan_half_once(
     # A free-time half drives in the guess's gears: reverse to its cusp's knot, forward after (the
     # search decided where the cusp goes; a second cusp is refused by the verifier anyway).
     gears = gears_of(u0[:, 0]) if free and cfg.fix_gears else None
+    timed = dict(min_duration_s=min_duration_s) if free else {}
     problem = build_half_program(
-        start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor, near=near, gears=gears
+        start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor, near=near, gears=gears, **timed
     )
     result, solve_time, iterations = solve_from(problem, x0, u0, h0, cfg, WARM_IPOPT if warm is not None else {})
     if problem.pruned and result.is_success():
@@ -188,7 +201,7 @@ def _plan_half_once(
         if np.any(rows < lower - 1e-6):
             every = replace(cfg, outline_pair_radius=math.inf)
             problem = build_half_program(
-                start, goal, n, Ts, p_plan, obstacles, D_prog, every, clearance_floor=floor, gears=gears
+                start, goal, n, Ts, p_plan, obstacles, D_prog, every, clearance_floor=floor, gears=gears, **timed
             )
             result, again, more = solve_from(problem, x, u, h, cfg, WARM_IPOPT)
             solve_time += again

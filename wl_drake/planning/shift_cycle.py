@@ -11,7 +11,8 @@ pose with the iteration limit raised, and unreachable only when that fails too.
 
 ``min_duration_s``: each half no shorter than this (s). The pile -> truck half's is the boom's lift
 time (issue 29, :mod:`wl_drake.model.work_cycle`): the machine does not reach the unloading pose
-before the bucket is up. The search then starts at N >= ceil(T_min / Ts).
+before the bucket is up. The search then starts at N >= ceil(T_min / Ts); a free-time half keeps
+``sum_i h_i >= T_min`` and is resampled onto ceil(T / Ts) knots, so it lasts T_min at least.
 """
 
 from __future__ import annotations
@@ -81,8 +82,8 @@ def plan_shift_cycle(
     ``n_start``: the knot counts of the last cycle, where the search starts (the halves change little).
     ``cfg.timing == 'free'``: each half is one free-time solve instead of the search, started from
     ``warm``'s half when given (the last cycle's plan: its path moved with the truck).
-    ``min_duration_s``: the shortest each half may be (s), the lift time for half 0 (module docstring);
-    the search's (the free-time solve does not take it yet: a wait for the boom is then booked).
+    ``min_duration_s``: the shortest each half may be (s), the lift time for half 0 (module docstring):
+    the search's first N, the free-time solve's ``sum h >= T_min``.
     """
     wall0 = time.perf_counter()
     try:
@@ -128,7 +129,9 @@ def plan_shift_cycle(
         try:
             if cfg.timing == "free":
                 previous = warm.halves[h] if warm is not None else None
-                found = _free(name, a, b, Ts, limits, rects, placed, search, previous, regain=h == 0)
+                found = _free(
+                    name, a, b, Ts, limits, rects, placed, search, previous, regain=h == 0, t_min=min_duration_s[h]
+                )
             else:
                 found = _shortest(
                     name,
@@ -181,16 +184,21 @@ class _Found:
         self.half, self.attempts = half, [half]
 
 
-def _free(name, a, b, Ts, limits, rects, placed, cfg, warm, *, regain):
-    """The free-time half under the first of ``limits`` that plans it; the last one's error."""
+def _free(name, a, b, Ts, limits, rects, placed, cfg, warm, *, regain, t_min=0.0):
+    """The free-time half under the first of ``limits`` that plans it, ``t_min`` (s) long at least; the
+    last one's error. A half that plans only without ``t_min`` is kept: the machine then waits for the
+    boom at the truck, and the wait is booked (the resampling at Ts can fail on a half stretched to
+    h = 0.35-0.5 s, measured on the reduced test site: the time is spread unevenly over the gears)."""
     kw = dict(regain=regain, outline_safety_distance=placed.outline_safety_distance, warm=warm)
     N, D = placed.planner.N, placed.safety_distance
-    for p in limits[:-1]:
+    tries = [(p, t) for t in ((t_min, 0.0) if t_min > 0.0 else (0.0,)) for p in limits]
+    for p, t in tries[:-1]:
         try:
-            return _Found(plan_half(name, a, b, N, Ts, p, rects, D, cfg, **kw))
+            return _Found(plan_half(name, a, b, N, Ts, p, rects, D, cfg, min_duration_s=t, **kw))
         except PlanningError:
-            raise_if_interrupted()  # the machine's own limits are tried next, an interrupt is not
-    return _Found(plan_half(name, a, b, N, Ts, limits[-1], rects, D, cfg, **kw))
+            raise_if_interrupted()  # the next limits (or no minimum) are tried next, an interrupt is not
+    p, t = tries[-1]
+    return _Found(plan_half(name, a, b, N, Ts, p, rects, D, cfg, min_duration_s=t, **kw))
 
 
 _N_MIN = 10
