@@ -147,6 +147,20 @@ def test_a_minimum_duration_out_of_range_is_refused_by_name(small_site, pile_to_
         pile_to_truck(site, cfg, min_duration_s=t_min)
 
 
+def test_a_warm_start_from_the_programs_own_knots_starts_at_its_optimum(small_site, cold, pile_to_truck):
+    """The program's knots are kept on the half (in memory, not in files): warm from them on the same
+    site SNOPT has nothing to do; a half read from a file (no knots) is warm-started by resampling."""
+    site, cfg = small_site
+    assert cold.program_knots is not None and len(cold.program_knots[0]) == cfg.free_knots + 1
+    again = pile_to_truck(site, cfg, warm=cold)
+    assert again.iterations <= 1 < cold.iterations
+    np.testing.assert_allclose(again.x, cold.x, atol=1e-6)
+    assert "program_knots" not in cold.to_dict()
+    from_file = PlanHalf.from_dict(json.loads(json.dumps(cold.to_dict())))
+    assert from_file.program_knots is None
+    assert abs(pile_to_truck(site, cfg, warm=from_file).N - cold.N) <= 1
+
+
 def test_a_warm_guess_moves_with_the_goal():
     t = np.linspace(0.0, 10.0, 51)
     x = np.column_stack([t, np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)])

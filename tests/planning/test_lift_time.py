@@ -35,15 +35,7 @@ FREE = PlannerOptions(timing="free", free_knots=30)
 def _plan(site, lift_s, cfg=SEARCH):
     settings = ShiftSettings(search_iterations=300)
     start = np.asarray(site.loading_pose, float)
-    return plan_shift_cycle(
-        site,
-        NOMINAL,
-        start,
-        0.0,
-        cfg=cfg,
-        settings=settings,
-        min_duration_s=(lift_s, 0.0),
-    )
+    return plan_shift_cycle(site, NOMINAL, start, 0.0, cfg=cfg, settings=settings, min_duration_s=(lift_s, 0.0))
 
 
 def test_the_pile_to_truck_half_is_no_shorter_than_the_lift_time(coarse_site):

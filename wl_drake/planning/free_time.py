@@ -24,6 +24,10 @@ between its knots).
 
 Warm starts (:func:`warm_guess`): a previous half (the last cycle's, the plan in force) resampled to
 the program's knots, its start and goal offsets to the new ones blended along it (moved with the truck).
+A half that carries its program's own knots (:attr:`~wl_drake.planning.plan.PlanHalf.program_knots`, as
+many as the program has) starts from those, with each gear's interval: the program's optimum itself,
+where the resampled half is a point the solver had to polish from (12 SNOPT iterations warm against 9
+cold on the reduced test site; 0 from the knots).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
 from wl_drake.model import VehicleParams, f_rear_batch, jacobians_rear
+from wl_drake.planning.half_program import gears_of
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 
 GUESS_SPEED = 0.6
@@ -61,16 +66,28 @@ def cold_guess(start, goal, N: int, p: VehicleParams, obstacles, safety_distance
 
 
 def warm_guess(half, start, goal, N: int, u_start=None):
-    """States (N+1, 4), inputs (N+1, 2) and interval h (s) from a previous half (anything with knot
-    times ``t``, states ``x`` and inputs ``u``): resampled to N knots over its duration, the offsets of
-    its ends to ``start`` and ``goal`` blended linearly in time (a truck moved by a few decimetres moves
-    the path with it), ``u_0 = u_start`` (0 when None) and ``u_N = 0``."""
-    t, x, u = np.asarray(half.t, float), np.asarray(half.x, float), np.asarray(half.u, float)
-    t = t - t[0]
-    T = float(t[-1])
-    tn = np.linspace(0.0, T, N + 1)
-    xn = np.column_stack([np.interp(tn, t, x[:, j]) for j in range(4)])
-    un = np.column_stack([np.interp(tn, t, u[:, j]) for j in range(2)])
+    """States (N+1, 4), inputs (N+1, 2) and interval h (s; per gear, first then second, from a half's
+    program knots) from a previous half (anything with knot times ``t``, states ``x`` and inputs ``u``,
+    and optionally ``program_knots``): its program's N knots as they are, else resampled to N knots over
+    its duration; the offsets of its ends to ``start`` and ``goal`` blended linearly in time (a truck
+    moved by a few decimetres moves the path with it), ``u_0 = u_start`` (0 when None) and ``u_N = 0``."""
+    knots = getattr(half, "program_knots", None)
+    h_out = None
+    if knots is not None and len(knots[0]) == N + 1:
+        tn, xn, un = (np.array(a, dtype=float) for a in knots)
+        tn = tn - tn[0]
+        T = float(tn[-1])
+        steps = np.diff(tn)
+        gears = gears_of(un[:, 0])
+        cusp = int(np.flatnonzero(gears[1:] != gears[:-1])[0]) + 1 if gears is not None else N
+        h_out = np.array([steps[:cusp].mean(), steps[cusp:].mean()]) if 0 < cusp < N else steps.mean()
+    else:
+        t, x, u = np.asarray(half.t, float), np.asarray(half.x, float), np.asarray(half.u, float)
+        t = t - t[0]
+        T = float(t[-1])
+        tn = np.linspace(0.0, T, N + 1)
+        xn = np.column_stack([np.interp(tn, t, x[:, j]) for j in range(4)])
+        un = np.column_stack([np.interp(tn, t, u[:, j]) for j in range(2)])
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     # theta on the start's branch: a wrapped heading 2 pi off would ask for a full turn.
     shift = 2.0 * np.pi * round((start[2] - xn[0, 2]) / (2.0 * np.pi))
@@ -80,7 +97,7 @@ def warm_guess(half, start, goal, N: int, u_start=None):
     xn[0], xn[-1] = start, goal
     un[0] = 0.0 if u_start is None else np.asarray(u_start, float)
     un[-1] = 0.0
-    return xn, un, T / N
+    return xn, un, (T / N if h_out is None else h_out)
 
 
 def rollout(x0, u: np.ndarray, Ts: float, p: VehicleParams) -> np.ndarray:

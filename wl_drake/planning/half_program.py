@@ -76,7 +76,8 @@ class PlannerOptions:
     max_iterations: int = 3000
     """Iteration limit of the solver (makes hostile sites end deterministically)."""
     tol: float = 1e-4
-    """IPOPT's convergence tolerance."""
+    """The solver's convergence tolerance: IPOPT's ``tol``, SNOPT's major optimality tolerance (its
+    feasibility tolerance stays SNOPT's own, 1e-6: the verifier's defects)."""
     knots_per_binding: int = 10
     """Knots evaluated per Python constraint call."""
     enforce_rate_limits: bool = True

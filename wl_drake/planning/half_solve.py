@@ -60,7 +60,10 @@ def solve_from(problem: HalfProblem, x0, u0, h0: float, cfg: PlannerOptions, ext
     prog.SetDecisionVariableValueInVector(problem.U, u0, guess)
     prog.SetDecisionVariableValueInVector(problem.D, (u0[1:] - u0[:-1]) * np.asarray(cfg.R_d, float), guess)
     if problem.H is not None:
-        h0 = np.clip(np.broadcast_to(np.asarray(h0, float), problem.H.shape), *cfg.knot_interval_bounds)
+        h0 = np.asarray(h0, float)
+        if h0.size not in (1, problem.H.size):  # a guess's intervals per gear, the program's one interval
+            h0 = h0.mean()
+        h0 = np.clip(np.broadcast_to(h0, problem.H.shape), *cfg.knot_interval_bounds)
         prog.SetDecisionVariableValueInVector(problem.H, h0, guess)
     return run_solver(prog, guess, cfg, extra)
 
@@ -81,7 +84,15 @@ def run_solver(prog, guess, cfg: PlannerOptions, extra: dict):
             )
         elif name == "snopt":
             solver, out_file = SnoptSolver(), os.path.join(tmp, "snopt.out")
-            options = snopt_options(**{"Major iterations limit": int(cfg.max_iterations), "Major print level": 1})
+            # The planner's tol is SNOPT's optimality tolerance as it is IPOPT's (SNOPT's default 2e-6
+            # polished warm starts for 25 more major iterations with the same durations, 2026-12-24).
+            options = snopt_options(
+                **{
+                    "Major iterations limit": int(cfg.max_iterations),
+                    "Major optimality tolerance": float(cfg.tol),
+                    "Major print level": 1,
+                }
+            )
             options.SetOption(CommonSolverOption.kPrintFileName, out_file)
         else:
             raise ValueError(f"unknown planner solver '{cfg.solver}' (expected 'auto', 'ipopt' or 'snopt')")

@@ -50,6 +50,10 @@ class PlanHalf:
     min_frame_clearance_m: float = 0.0
     """Smallest signed distance of a frame (rear or front, :mod:`wl_drake.model.outline`) to any obstacle
     at the knots (m; negative: inside)."""
+    program_knots: tuple | None = field(default=None, repr=False, compare=False)
+    """A free-time half's own solution before its resampling at Ts: (knot times (n+1,), states (n+1, 4),
+    inputs (n+1, 2)). In memory only, not in plan files: a warm start from it starts at the program's
+    optimum (:func:`~wl_drake.planning.free_time.warm_guess`)."""
 
     @property
     def N(self) -> int:
@@ -61,6 +65,7 @@ class PlanHalf:
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        d.pop("program_knots")
         for k in ("t", "x", "u", "direction"):
             d[k] = np.asarray(getattr(self, k)).tolist()
         return d

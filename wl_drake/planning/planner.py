@@ -208,9 +208,11 @@ def _plan_half_once(
             iterations = None if iterations is None or more is None else iterations + more
 
     x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
+    knots = None
     if free and result.is_success():
         h = result.GetSolution(problem.H)
-        sampled = resample(x, u, problem.step_times(h), Ts, p_plan, goal)
+        knots = (problem.step_times(h), x, u)
+        sampled = resample(x, u, knots[0], Ts, p_plan, goal)
         if sampled is None:
             raise PlanningError(
                 f"planning {name}: the free-time solution ({n} knots of {'/'.join(f'{v:.4f}' for v in h)} s) "
@@ -231,6 +233,7 @@ def _plan_half_once(
         cost=float(result.get_optimal_cost()) if np.isfinite(result.get_optimal_cost()) else float("nan"),
         min_clearance_m=float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf"),
         min_frame_clearance_m=min_frame_clearance(x, p, obstacles),
+        program_knots=knots,
     )
     status = half.status
     check = verify_half(
