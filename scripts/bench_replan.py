@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from wl_drake.planning import plan_cycle, replan_rest
+from wl_drake.planning import PlannerOptions, plan_cycle, replan_rest
 from wl_drake.site import load_scenario, resolve_scenario
 
 
@@ -29,10 +29,13 @@ def perturbed(x: np.ndarray, lateral: float, heading: float) -> np.ndarray:
     return out
 
 
-def bench_site(name: str, points: int, seed: int, lateral: float, heading: float, verbose: bool) -> dict:
-    """Replans per mode ('warm', 'cold'): (result, CPU time (s), lengthened) each."""
+def bench_site(
+    name: str, points: int, seed: int, lateral: float, heading: float, verbose: bool, model: str = "outline"
+) -> dict:
+    """Replans per mode ('warm', 'cold'): (result, CPU time (s), lengthened) each, of a plan by ``model``
+    (its replans keep it)."""
     scenario = load_scenario(resolve_scenario(name))
-    plan = plan_cycle(scenario)
+    plan = plan_cycle(scenario, PlannerOptions(collision_model=model))
     rng = np.random.default_rng(seed)
     rows = {"warm": [], "cold": []}
     for h, old in enumerate(plan.halves):
@@ -64,13 +67,19 @@ def main(argv=None) -> int:
     parser.add_argument("--lateral", type=float, default=0.5, help="lateral offset range +- (m, default: 0.5)")
     parser.add_argument("--heading", type=float, default=0.1, help="heading offset range +- (rad, default: 0.1)")
     parser.add_argument("--verbose", action="store_true", help="one line per replan")
+    parser.add_argument(
+        "--collision-model",
+        choices=("outline", "points"),
+        default="outline",
+        help="what the plan keeps from the obstacles, and so its replans (default: outline, the planner's)",
+    )
     args = parser.parse_args(argv)
     print(
         f"{'site':<10} {'mode':<5} {'ok':>6} {'median s':>9} {'p95 s':>7} {'max s':>7} {'cpu med s':>10} "
         f"{'median it':>10} {'lengthened':>10}"
     )
     for name in args.scenario:
-        rows = bench_site(name, args.points, args.seed, args.lateral, args.heading, args.verbose)
+        rows = bench_site(name, args.points, args.seed, args.lateral, args.heading, args.verbose, args.collision_model)
         for mode, out in rows.items():
             wall = np.array([r.wall_time_s for r, _, _ in out])
             cpu = np.array([c for _, c, _ in out])

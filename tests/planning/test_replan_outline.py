@@ -105,6 +105,30 @@ def test_a_start_inside_the_outline_distance_regains_it_above_the_floor(default_
     assert not r.success and "floor" in r.reason
 
 
+def test_a_result_near_a_screened_out_pair_is_solved_again_with_every_pair(default_scenario, default_plan, monkeypatch):
+    """The rows are built only for the pairs the guess brings near (``OUTLINE_SCREEN_DISTANCE``); a
+    lengthened rest's re-approach guess is far from its result, which then passed a frame 2 mm inside D
+    by a left-out pair (half 0, knot 66, of scripts/bench_replan.py's draws). It is solved again, from
+    itself, with every pair, and found."""
+    from wl_drake.planning import rest_program
+
+    screens = []
+    run = rest_program._run
+
+    def recorded(*args, **kw):
+        screens.append(args[12] if len(args) > 12 else kw.get("screen", np.inf))
+        return run(*args, **kw)
+
+    monkeypatch.setattr(rest_program, "_run", recorded)
+    old = default_plan.halves[0]
+    x_start = _perturbed(old.x[66], 0.35740427658756935, -0.09328288493890713)
+    r = replan_rest(default_plan, 0, 66, x_start, old.u[66], default_scenario)
+    assert r.success, r.reason
+    assert np.inf in screens  # the second solve, every pair
+    assert r.knots > old.N - 66  # lengthened: the re-approach
+    _outline_check(r.half, x_start, _goal(default_scenario, 0), default_scenario, floor=0.0)
+
+
 def test_the_floor_is_bounded_by_the_plans_own_safety_distance(default_scenario, default_plan):
     old = default_plan.halves[0]
     with pytest.raises(ValueError, match=r"floor: .*0\.5"):  # the outline's D, not the points' 1.0 m

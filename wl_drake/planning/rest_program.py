@@ -25,10 +25,11 @@ The attempts, their knot counts and warm starts are :func:`wl_drake.planning.rep
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.solvers import IpoptSolver
@@ -68,6 +69,10 @@ active bounds (median replan -25 %); from a guess inside D it failed 8 recoverie
 SCREEN_DISTANCE = 3.0
 """Rows only for obstacles within D + this (m) of a binding's guess: the far ones cost a sixth of the
 time and never bind; the result is checked against every obstacle."""
+OUTLINE_SCREEN_DISTANCE = 0.5
+"""The same for the outline's (part, obstacle) pairs (m): eight rows a pair, so the screen decides a
+replan's cost (docs/safety.md: a third of the CPU time at 3 m). A result that comes nearer than D to a
+left-out pair is solved again with every pair, from itself (:func:`_solve`)."""
 
 _TOL_CLEAR, _TOL = 1e-3, 1e-6  # m; dynamics, endpoints, bounds: as HalfCheck.violations
 
@@ -154,7 +159,35 @@ def _units(x0, p, rects: list[Rectangle], outline: bool) -> tuple[list, np.ndarr
 
 def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, outline: bool = False) -> ReplanResult:
     """One attempt from the guess (x0, u0), ``tail``: the plan's; ``outline``: the rows and checks by the
-    machine's outline (``D`` its distance); ``wall_time_s``: the solve's alone."""
+    machine's outline (``D`` its distance); ``wall_time_s``: the solve's alone (both solves' when the
+    outline's screened result is solved again with every pair)."""
+    screen = OUTLINE_SCREEN_DISTANCE if outline else SCREEN_DISTANCE
+    run = _run(name, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail, outline, screen)
+    new, result, problems, pruned, spent = run
+    if (
+        outline
+        and pruned
+        and result.is_success()
+        and problems
+        and all(q.startswith(("outline", "clearance")) for q in problems)
+    ):
+        first = new.iterations
+        new, result, problems, _, again = _run(name, new.x, new.u, Ts, p, p_plan, rects, D, floor, cfg, True, True)
+        spent += again
+        its = None if first is None or new.iterations is None else first + new.iterations
+        new = replace(new, solve_time_s=spent, iterations=its)
+    status, iterations, n = status_text(result), new.iterations, new.N
+    if not result.is_success() or problems:
+        return ReplanResult(
+            False, None, status, iterations, spent, n, f"solver {status}" + (f", {problems[0]}" if problems else "")
+        )
+    clear = knot_clearances(new.x, p, rects, outline)
+    return ReplanResult(True, new, status, iterations, spent, n, recovery_knots=int(np.sum(clear < D - _TOL_CLEAR)))
+
+
+def _run(name, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail, outline, screen=math.inf):
+    """One solve of the rest's program from (x0, u0) with rows for the units within D + ``screen`` (m) of
+    it: (the half, the solver's result, the checks' problems, whether a unit was left out, solve time (s))."""
     n, x_start, u_start, goal = len(x0) - 1, x0[0], u0[0], x0[-1]
     problem = build_half_program(x_start, goal, n, Ts, p_plan, [], D, cfg, u_start=u_start)
     prog = problem.prog
@@ -162,6 +195,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, o
     # and a fixed value 1e-8 outside its box makes the program infeasible before the first iteration.
     _unbound(prog, np.concatenate([problem.X[0], problem.U[0]]))
     S = prog.NewContinuousVariables(n - 1 if rects and n > 1 else 0, "s")
+    pruned = False
     s_max = np.where(np.arange(1, len(S) + 1) <= RECOVERY_KNOTS, D - floor, 0.0)
     if len(S):
         prog.AddBoundingBoxConstraint(np.zeros(n - 1), s_max, S)
@@ -170,9 +204,8 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, o
         units, per_unit = _units(x0, p_plan, rects, outline)  # (U, n+1)
         for i0 in range(1, n, step):
             kk = min(step, n - i0)
-            near = [
-                u for u, c in zip(units, per_unit[:, i0 : i0 + kk].min(axis=1), strict=True) if c < D + SCREEN_DISTANCE
-            ]
+            near = [u for u, c in zip(units, per_unit[:, i0 : i0 + kk].min(axis=1), strict=True) if c < D + screen]
+            pruned = pruned or len(near) < len(units)
             if not near:
                 continue
             chunk = _SoftOutline(kk, p_plan, rects, near) if outline else _SoftClearance(kk, p_plan, near)
@@ -207,7 +240,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, o
         solve_time = time.perf_counter() - t0
         iterations = iterations_from(out_file)
 
-    x, u, status = result.GetSolution(problem.X), result.GetSolution(problem.U), status_text(result)
+    x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
     rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
     clear = knot_clearances(x, p, rects, outline)
     new = solved_half(
@@ -222,19 +255,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, o
         min_frame_clearance_m=min_frame_clearance(x, p, rects),
     )
     problems = _violations(new, x_start, u_start, goal, p, rects, D, floor, outline)
-    if not result.is_success() or problems:
-        return ReplanResult(
-            False,
-            None,
-            status,
-            iterations,
-            solve_time,
-            n,
-            f"solver {status}" + (f", {problems[0]}" if problems else ""),
-        )
-    return ReplanResult(
-        True, new, status, iterations, solve_time, n, recovery_knots=int(np.sum(clear < D - _TOL_CLEAR))
-    )
+    return new, result, problems, pruned, solve_time
 
 
 def _unbound(prog, variables) -> None:
