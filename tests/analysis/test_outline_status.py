@@ -82,6 +82,7 @@ def test_a_frame_inside_an_obstacle_shows_though_the_axle_points_keep_clear():
     assert m["min_frame_clearance_m"] == pytest.approx(-0.2)  # the frames are 2.6 m wide: 0.2 m inside
     assert assess_outline(_result(0.0).x, PLAN.vehicle_params(), [WALL]).collided_samples.all()
     assert m["bucket_penetration_m"] == {"wall": pytest.approx(0.3)}  # the bucket is 2.8 m wide
+    assert m["end_clearance_m"] == pytest.approx(-0.3)  # where it rests: the bucket may not enter a wall
     # 0.35 m further from the wall: the bucket (1.4 m half width) 0.05 m off it, nothing inside
     clear = compute_metrics(_result(-0.35), PLAN, _Site([WALL]))
     assert not assess_outline(_result(-0.35).x, PLAN.vehicle_params(), [WALL]).collided
@@ -96,5 +97,7 @@ def test_the_bucket_may_enter_only_an_obstacle_that_lets_it(may_enter):
     m = compute_metrics(_result(0.0), PLAN, _Site([pile]))
     assert assess_outline(_result(0.0).x, PLAN.vehicle_params(), [pile]).collided is not may_enter
     assert m["min_frame_clearance_m"] == pytest.approx(0.9)
+    # Where it rests, the kept-out parts: the bucket's 1.0 m inside counts only where it may not enter.
+    assert m["end_clearance_m"] == pytest.approx(0.9 if may_enter else -1.0)
     assert m["bucket_penetration_m"] == {"pile": pytest.approx(1.0)}
     assert penetration_text(m["bucket_penetration_m"]) == f"pile={m['bucket_penetration_m']['pile']!r}"

@@ -359,3 +359,17 @@ def test_draw_ranges_from_the_command_line(tmp_path, plan_file):
     assert all(abs(r["lateral_offset_m"]) <= 1.5 and abs(r["heading_offset_rad"]) <= 0.2 for r in rows)
     assert _sweep(tmp_path / "bad", plan_file, "--lateral-range", "20") == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_the_summary_gives_where_the_stopped_machines_rest():
+    """``stopped_min_end_clearance_m``: the smallest outline clearance where a stopped machine rests (the
+    issue's "every stopped machine at least the stop margin away"), over stopped runs with a finite one."""
+
+    def row(status, end):
+        r = dict.fromkeys(sweep_rows.COLUMNS, None)
+        r.update(controller="lpv", status=status, end_clearance_m=end, finite=True, error="")
+        return r
+
+    rows = [row("safe_stopped", 0.21), row("safe_stopped", 0.0), row("completed", -0.5), row("safe_stopped", math.inf)]
+    assert sweep_rows.summarize(rows)["lpv"]["stopped_min_end_clearance_m"] == 0.0
+    assert sweep_rows.summarize([row("completed", 0.4)])["lpv"]["stopped_min_end_clearance_m"] is None

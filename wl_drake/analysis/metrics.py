@@ -23,7 +23,9 @@ Ride metrics (how a 20 t machine is driven; :func:`ride_metrics`):
 Clearance, by the machine's outline (:func:`~wl_drake.model.assess_outline`, the one collision rule) at
 every logged sample: ``min_frame_clearance_m`` (either frame to any obstacle; negative: inside),
 ``bucket_penetration_m`` (the bucket's deepest reach into each obstacle, by name) and ``collisions`` (the
-samples with a frame inside an obstacle, or the bucket inside one it may not enter). ``min_clearance_m``
+samples with a frame inside an obstacle, or the bucket inside one it may not enter), ``end_clearance_m`` (the
+parts kept out, both frames and the bucket from the obstacles it may not enter, at the last logged
+sample: where the machine rests, at the loading pose or where the supervisor stopped it). ``min_clearance_m``
 is the paper's point model beside it: the rear axle, joint and front axle (the points of eq. 4).
 
 A run has one status, in this precedence: ``collided`` (a logged sample in collision by the outline),
@@ -36,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from wl_drake.control import SafeStop, locate
-from wl_drake.model import assess_outline, axle_points, wrap_angle
+from wl_drake.model import assess_outline, axle_points, kept_clearances, wrap_angle
 from wl_drake.planning import MOVING_SPEED, Plan, cusp_count, point_clearances
 
 DIVERGENCE_M = 2.0
@@ -50,6 +52,7 @@ NULL_REASONS = {
     "max_tracking_error_front_m": _NOT_FINITE,
     "min_clearance_m": _NO_OBSTACLES,
     "min_frame_clearance_m": _NO_OBSTACLES,
+    "end_clearance_m": _NO_OBSTACLES,
     "speed_command_variation_ratio": "the plan's speeds do not vary (a ratio to zero)",
 }
 """Why a metric is undefined (infinite in Python, null in metrics.json, beside the reason)."""
@@ -217,6 +220,7 @@ def compute_metrics(result, plan: Plan, scenario) -> dict:
         **ride_metrics(result, plan),
         "min_clearance_m": float(clear.min()) if rects else float("inf"),
         "min_frame_clearance_m": outline.min_frame_clearance,
+        "end_clearance_m": float(kept_clearances(result.x[-1:], p, rects).min()) if rects else float("inf"),
         "bucket_penetration_m": outline.bucket_penetration,
         "collisions": collisions,
         "finite": finite,

@@ -2,7 +2,8 @@
 
 ``status`` is the run's (``completed``, ``safe_stopped``, ``diverged``, ``collided``: by the machine's outline)
 or ``crashed``; a crashed run's ``error`` holds the exception text. ``collisions`` counts the logged samples in
-collision by the outline, ``min_frame_clearance_m`` is its frames' smallest clearance, ``bucket_penetration_m``
+collision by the outline, ``min_frame_clearance_m`` is its frames' smallest clearance, ``end_clearance_m`` the
+kept-out parts' clearance where the machine rests at the end (a stopped machine: where it stopped), ``bucket_penetration_m``
 the bucket's deepest reach into each obstacle (``name=metres`` joined by ``;``), ``min_clearance_m`` the
 three axle points' (the paper's point model). The summary gives per controller: runs, crashed, diverged,
 collided, summed solver failures and collision samples, and the mean, p95 and worst of the
@@ -47,6 +48,7 @@ METRIC_COLUMNS = (
     "sensor_dropouts",
     "collisions",
     "min_frame_clearance_m",
+    "end_clearance_m",
     "bucket_penetration_m",
     "min_clearance_m",
     "safe_stop_count",
@@ -211,6 +213,17 @@ def summarize(rows: list[dict], order=()) -> dict:
             "replans": _stats([r.get("replan_count") or 0 for r in done]),
             "runs_with_at_most_4_replans": sum((r.get("replan_count") or 0) <= 4 for r in done),
             "replan_failures": int(sum(r.get("replan_failures") or 0 for r in done)),
+            # Where the stopped machines rest, by the outline (None when none stopped or no obstacle).
+            "stopped_min_end_clearance_m": min(
+                (
+                    r["end_clearance_m"]
+                    for r in done
+                    if r["status"] == "safe_stopped"
+                    and (v := r.get("end_clearance_m")) is not None
+                    and math.isfinite(v)
+                ),
+                default=None,
+            ),
             "crash_errors": sorted({r["error"] for r in rs if r["status"] == "crashed"})[:10],
         }
     return out
