@@ -55,11 +55,33 @@ def main(argv=None) -> int:
     parser.add_argument("--yaw", type=float, nargs="+", default=[-0.5, 0.0, 0.5], help="truck yaw offsets (rad)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default=None, help="also write the rows as JSON lines here")
+    parser.add_argument(
+        "--search-rows",
+        default=None,
+        metavar="FILE",
+        help="take the search's rows from this earlier --out (the search is the free-time planner's "
+        "reference and slow: 1-4 min a placement) and plan the free-time ones only",
+    )
     args = parser.parse_args(argv)
     placements = list(itertools.product(args.dx, args.dy, args.yaw))
-    tasks = [(args.scenario, args.collision_model, pl, t) for pl in placements for t in ("free", "fixed")]
-    print(f"{args.scenario}, {args.collision_model}: {len(placements)} placements x 2 planners, {args.workers} workers")
     rows = {}
+    timings = ("free", "fixed")
+    if args.search_rows:
+        with open(args.search_rows) as f:
+            for line in f:
+                row = json.loads(line)
+                if row["timing"] == "fixed" and (row["dx"], row["dy"], row["yaw"]) in placements:
+                    rows[(row["dx"], row["dy"], row["yaw"], "fixed")] = row
+        missing = [pl for pl in placements if (*pl, "fixed") not in rows]
+        if missing:
+            print(f"reachability: {args.search_rows} has no search row for {missing}", file=sys.stderr)
+            return 2
+        timings = ("free",)
+    tasks = [(args.scenario, args.collision_model, pl, t) for pl in placements for t in timings]
+    print(
+        f"{args.scenario}, {args.collision_model}: {len(placements)} placements x {len(timings)} planners, "
+        f"{args.workers} workers" + (f" (the search's rows from {args.search_rows})" if args.search_rows else "")
+    )
     out = open(args.out, "w") if args.out else None  # noqa: SIM115 - closed below
     with ProcessPoolExecutor(args.workers) as pool:
         for row in pool.map(_plan, tasks):
