@@ -87,3 +87,25 @@ def test_bench_tracker_period_prints_both_settings_and_the_ratio():
     for label in ("(a) paper setting, tracker update", "(b) default, estimator update", "(b) default, whole work"):
         assert re.search(rf"{re.escape(label)}\s+median {NUMBER} ms", out), out
     assert re.search(rf"ratio \(b\) whole / \(a\) of medians: {NUMBER}", out), out
+
+
+@pytest.mark.slow  # one free-time cycle planned
+def test_reachability_plans_the_free_time_rows_against_saved_search_rows(tmp_path):
+    search = tmp_path / "search.jsonl"
+    row = {"dx": 0.0, "dy": 0.0, "yaw": 0.0, "timing": "fixed", "planned": False, "knots": [0, 0], "reason": "x"}
+    search.write_text(json.dumps({**row, "wall_s": 1.0}) + "\n")
+    out = _run(
+        [str(SCRIPTS / "reachability.py"), "--dx", "0", "--dy", "0", "--yaw", "0", "--workers", "1"]
+        + ["--search-rows", str(search)]
+    )
+    assert "1 placements x 1 planners" in out
+    # The site's own truck plans by the free-time planner; the saved search row says it did not.
+    assert re.search(r"planned: free-time 1, search 0 of 1; newly planned by the free-time planner 1", out), out
+    missing = subprocess.run(
+        [sys.executable, str(SCRIPTS / "reachability.py"), "--dx", "1", "--dy", "0", "--yaw", "0"]
+        + ["--search-rows", str(search)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert missing.returncode == 2 and "no search row" in missing.stderr and "Traceback" not in missing.stderr
