@@ -319,3 +319,61 @@ def test_the_scalar_signed_distance_is_the_vectorised_one():
         scalar = np.array([point_signed_distance(float(x), float(y), rect) for x, y in pts])
         np.testing.assert_allclose(scalar, signed_distance(pts, rect), rtol=0, atol=1e-12)
         assert np.any(scalar < 0.0) and np.any(scalar > 0.0)
+
+
+def test_the_kinematic_plant_is_predicted_with_its_own_speed_loop():
+    """``supervisor.stopping: plant`` (default): on the kinematic plant the command in force for one tracker
+    period, then the speed loop's 1/K_p; the other plants, and ``stopping: settings``, as set."""
+    from wl_drake.sim.builder import stopping_settings
+    from wl_drake.sim.plants import plant_spec
+
+    s = CycleSettings()
+    k = stopping_settings(s, plant_spec("kinematic"), 0.2)
+    assert (k.reaction_s, k.brake_time_constant_s) == (0.2, pytest.approx(1.0 / s.speed_controller.kp))
+    for other in ("highfidelity", "multibody"):
+        assert stopping_settings(s, plant_spec(other), 0.2) is s.supervisor
+    s.supervisor = replace(s.supervisor, stopping="settings")
+    assert stopping_settings(s, plant_spec("kinematic"), 0.2) is s.supervisor
+    with pytest.raises(ValueError, match="stopping"):
+        SupervisorSettings(stopping="guess").validate()
+
+
+@pytest.mark.parametrize("v0", [0.5, 1.0, 2.5])
+def test_the_kinematic_plants_stopping_model_bounds_its_stopping_distance(v0):
+    """The invariant the supervisor's margin rests on: the point mass under the speed controller, told to
+    stop (v_ref = 0 from v0, the integral at rest), travels no farther than the prediction with the
+    plant's own model, whose command is held for a whole period first."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+    from wl_drake.control import SpeedController
+    from wl_drake.control.supervisor import stopping_profile
+    from wl_drake.plants import make_kinematic_plant
+    from wl_drake.sim.builder import stopping_settings
+    from wl_drake.sim.plants import plant_spec
+
+    settings, p = CycleSettings(), VehicleParams()
+    b = DiagramBuilder()
+    plant = b.AddSystem(make_kinematic_plant(p, settings.longitudinal))
+    speed = b.AddSystem(SpeedController(params=settings.speed_controller))
+    zero = b.AddSystem(ConstantVectorSource([0.0]))
+    b.Connect(zero.get_output_port(), speed.GetInputPort("v_ref"))
+    b.Connect(plant.GetOutputPort("speed"), speed.GetInputPort("speed"))
+    b.Connect(speed.GetOutputPort("traction_cmd"), plant.GetInputPort("traction_cmd"))
+    b.Connect(b.AddSystem(ConstantVectorSource([0.0])).get_output_port(), plant.GetInputPort("articulation_rate_cmd"))
+    log = b.AddSystem(VectorLogSink(1, 0.01))
+    b.Connect(plant.GetOutputPort("speed"), log.get_input_port())
+    diagram = b.Build()
+    sim = Simulator(diagram)
+    plant.set_initial_state(plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), np.zeros(4), v0)
+    sim.AdvanceTo(8.0)
+    v = log.FindLog(sim.get_context()).data()[0]
+    travelled = 0.01 * np.sum(np.clip(v, 0.0, None))  # forward, until the loop's slow tail reverses it
+    model = stopping_settings(settings, plant_spec("kinematic"), 0.2)
+    speeds, _ = stopping_profile(v0, v0, 0.0, p, model)
+    predicted = model.prediction_step_s * float(np.sum(speeds))
+    assert travelled <= predicted, (travelled, predicted)
+    # Not uselessly loose either: the rolling resistance, which the feed-forward no longer cancels at
+    # v_ref = 0, brakes too, so the machine stops in 0.37-0.46 of the prediction (0.5, 1, 2.5 m/s).
+    assert travelled > predicted / 3

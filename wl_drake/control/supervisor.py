@@ -72,11 +72,16 @@ class SupervisorSettings:
     planner keeps the frames 0.5 m from the obstacles (the points 1.0 m): at 0.3 m LPV-MPC from -0.5 m on
     the high-fidelity plant was stopped at the pile's corner on a plan it tracked (predicted 0.28 m, the
     frames 0.41 m away; 2026-12-23)."""
+    stopping: str = "plant"
+    """Whose stopping model the prediction uses: ``plant`` (the plant's own where its spec has one,
+    :attr:`~wl_drake.plants.PlantSpec.stopping`: the kinematic plant's speed loop; these settings on the
+    others) or ``settings`` (``reaction_s`` and ``brake_time_constant_s`` on every plant)."""
     reaction_s: float = 0.4
     """How long the command is assumed to act before braking starts (s): the tracker period plus
-    the drivetrain's reaction."""
+    the drivetrain's reaction (a plant without its own stopping model, or ``stopping: settings``)."""
     brake_time_constant_s: float = 1.0
-    """Time constant of the speed's decay when braking (s): the speed loop's 1/kp plus the drivetrain lag."""
+    """Time constant of the speed's decay when braking (s): the speed loop's 1/kp plus the drivetrain lag
+    (a plant without its own stopping model, or ``stopping: settings``)."""
     brake_deceleration: float = 2.0
     """Largest deceleration assumed when braking (m/s^2)."""
     prediction_step_s: float = 0.05
@@ -105,6 +110,7 @@ class SupervisorSettings:
         checks.positive(self, "brake_time_constant_s", "brake_deceleration", "prediction_step_s", "check_delay_s")
         checks.in_range(self, "closing_tolerance", 0.0, 1.0)
         checks.one_of(self, "collision_model", COLLISION_MODELS)
+        checks.one_of(self, "stopping", ("plant", "settings"))
         if self.brake_time_constant_s <= self.prediction_step_s:
             raise ValueError(
                 f"brake_time_constant_s: must exceed prediction_step_s ({self.prediction_step_s:g} s), "

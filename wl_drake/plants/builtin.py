@@ -37,7 +37,15 @@ def _multibody_replay(r: PlantRequest, meshcat):
     return MultibodyReplay(meshcat, r.vehicle, r.settings.multibody, r.payload_until_s, seed=r.seed)
 
 
-KINEMATIC = PlantSpec(factory=_kinematic, label="kinematic", has_payload=False)
+def _kinematic_stopping(settings, Ts: float) -> tuple[float, float]:
+    """The point mass under the speed controller stops as its loop's design says: the command in force
+    for one tracker period, then ``vdot = -K_p v`` (no drivetrain lag, the force far below its limit
+    at these speeds). The supervisor's rollout of ``prediction_step_s`` resolves no faster decay."""
+    step = settings.supervisor.prediction_step_s
+    return Ts, max(1.0 / settings.speed_controller.kp, 2.0 * step)
+
+
+KINEMATIC = PlantSpec(factory=_kinematic, label="kinematic", has_payload=False, stopping=_kinematic_stopping)
 """Eq. 1 driven by a point mass; no disturbance by default, so no estimator."""
 HIGHFIDELITY = PlantSpec(
     factory=_highfidelity, label="high-fidelity", identified_model=_DATA / "highfidelity_model.json", estimator="kf"

@@ -56,6 +56,10 @@ class PlantSpec:
     """Whether its response depends on the payload (the experiments run a plant without one once)."""
     Params: type | None = None
     """Dataclass of its own parameters, read from ``plants: {NAME: {...}}`` through the strict loader."""
+    stopping: Callable[[Any, float], tuple[float, float]] | None = None
+    """Its own stopping model, ``(CycleSettings, tracker period Ts) -> (reaction_s, brake_time_constant_s)``
+    (s), which the safety supervisor predicts with (``supervisor.stopping: plant``, the default); None:
+    the supervisor's settings (a drivetrain lag the supervisor cannot know from the plant's settings)."""
 
     def __post_init__(self):
         if self.estimator not in ("kf", "none"):

@@ -15,7 +15,7 @@ in :class:`CycleSettings` (defaults = the paper's values), loadable from YAML.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -30,6 +30,7 @@ from wl_drake.control import (
     PlanSource,
     SafetySupervisor,
     SpeedController,
+    SupervisorSettings,
     make_tracker,
     tracker_class,
     tracker_options,
@@ -107,6 +108,16 @@ def add_machine(builder: DiagramBuilder, scenario, plan: Plan, *, plant: str, se
     return plant_sys, speed
 
 
+def stopping_settings(settings: CycleSettings, spec, Ts: float) -> SupervisorSettings:
+    """The supervisor's settings with the plant's own stopping model in them (``supervisor.stopping:
+    plant`` and a plant whose spec has one), else as set."""
+    sup = settings.supervisor
+    if sup.stopping != "plant" or spec.stopping is None:
+        return sup
+    reaction, tau = spec.stopping(settings, Ts)
+    return replace(sup, reaction_s=float(reaction), brake_time_constant_s=float(tau))
+
+
 def connect_commands(builder: DiagramBuilder, commands, speed: SpeedController, plant_sys) -> None:
     """The machine's command inputs from ``commands`` (a system with ``v_ref`` and ``articulation_rate_cmd``)."""
     builder.Connect(commands.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
@@ -169,7 +180,10 @@ def feed_controller(
     supervisor = None
     if settings.supervisor.enabled:
         supervisor = builder.AddNamedSystem(
-            "supervisor", SafetySupervisor(scenario.rectangles(), scenario.vehicle, plan.Ts, settings.supervisor)
+            "supervisor",
+            SafetySupervisor(
+                scenario.rectangles(), scenario.vehicle, plan.Ts, stopping_settings(settings, spec, plan.Ts)
+            ),
         )
         c(measured_state, supervisor.GetInputPort("state"))
         c(measured_speed, supervisor.GetInputPort("speed"))
