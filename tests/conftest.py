@@ -26,7 +26,7 @@ from dataclasses import replace
 
 import pytest
 
-from wl_drake.planning import Plan, PlannerOptions, plan_cycle, plan_half
+from wl_drake.planning import Plan, PlannerOptions, plan_cycle, plan_half, verify_half
 from wl_drake.site import Scenario, load_scenario
 
 SLOW_FIXTURES = {
@@ -134,6 +134,26 @@ def truck_only_site(default_scenario) -> Scenario:
     """A reduced site for the free-time planner: the default poses with the truck alone (the pile's corner,
     which the outline passes only just, out of the way)."""
     return replace(default_scenario, obstacles=[replace(default_scenario.obstacles[1])])
+
+
+@pytest.fixture(scope="session")
+def outline_check():
+    """``check(site, half)``: :func:`~wl_drake.planning.verify_half` of a pile -> truck half by the outline
+    (the site's poses and outline distance), the :class:`~wl_drake.planning.HalfCheck`."""
+
+    def check(site, half):
+        return verify_half(
+            half,
+            site.loading_pose,
+            site.unloading_pose,
+            site.vehicle,
+            site.rectangles(),
+            site.safety_distance,
+            collision_model="outline",
+            outline_safety_distance=site.outline_safety_distance,
+        )
+
+    return check
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,7 @@ import wl_drake.planning.half_solve as half_solve
 import wl_drake.planning.planner as planner
 from wl_drake.errors import PlanningError
 from wl_drake.model import assess_outline
-from wl_drake.planning import PlannerOptions, build_half_program, verify_half
+from wl_drake.planning import PlannerOptions, build_half_program
 from wl_drake.planning.half_program import gears_of
 from wl_drake.planning.search import search_guess
 
@@ -28,19 +28,6 @@ CFG = PlannerOptions(timing="free", free_knots=30)
 def plan(pile_to_truck):
     """``plan(site, cfg=CFG, **kw)``: the site's pile -> truck half (conftest's ``pile_to_truck``)."""
     return lambda site, cfg=CFG, **kw: pile_to_truck(site, cfg, **kw)
-
-
-def _verified(site, half):
-    return verify_half(
-        half,
-        site.loading_pose,
-        site.unloading_pose,
-        site.vehicle,
-        site.rectangles(),
-        site.safety_distance,
-        collision_model="outline",
-        outline_safety_distance=site.outline_safety_distance,
-    ).violations()
 
 
 @pytest.fixture(scope="module")
@@ -65,10 +52,10 @@ def test_fixed_gears_give_the_reverse_and_the_forward_part_an_interval_each(site
     assert len(build_half_program(*args).H) == 1
 
 
-def test_a_free_half_starts_from_the_search_and_solves_with_snopt(site, cold):
+def test_a_free_half_starts_from_the_search_and_solves_with_snopt(site, cold, outline_check):
     assert cold.solver == "SNOPT" and CFG.solver_name() == "snopt"
     assert isinstance(cold.iterations, int) and cold.iterations > 0  # read from SNOPT's print file
-    assert _verified(site, cold) == []
+    assert outline_check(site, cold).violations() == []
     # Not slower than the search's own profile, which is feasible at the machine's limits.
     path = search_guess(site.loading_pose, site.unloading_pose, site.vehicle, site.rectangles())
     assert cold.N * site.planner.Ts <= path.duration
@@ -80,7 +67,7 @@ def test_the_search_guess_is_collision_free_by_the_outline(site):
     assert assess_outline(x, site.vehicle, site.rectangles()).min_frame_clearance >= site.outline_safety_distance
 
 
-def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, cold, plan):
+def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, cold, plan, outline_check):
     far = PlannerOptions(timing="free", free_knots=30, outline_pair_radius=0.6)
     every = replace(far, outline_pair_radius=np.inf)
     start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
@@ -92,20 +79,20 @@ def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, col
     rows = [sum(b.evaluator().num_outputs() for b in P.prog.generic_constraints()) for P in (few, full)]
     assert rows[0] < rows[1]
     tight = plan(site, far)  # a radius the solution crosses: solved again with every row
-    assert _verified(site, tight) == []
+    assert outline_check(site, tight).violations() == []
     assert abs(tight.N - cold.N) <= 1
 
 
-def test_where_the_search_finds_no_path_the_local_guess_is_used(site, plan, monkeypatch):
+def test_where_the_search_finds_no_path_the_local_guess_is_used(site, plan, monkeypatch, outline_check):
     def no_path(*args, **kw):
         raise PlanningError("search: no path (test)")
 
     monkeypatch.setattr(planner, "search_guess", no_path)
     half = plan(site)
-    assert _verified(site, half) == []
+    assert outline_check(site, half).violations() == []
 
 
-def test_a_failed_warm_start_is_tried_again_cold(site, cold, plan, monkeypatch):
+def test_a_failed_warm_start_is_tried_again_cold(site, cold, plan, monkeypatch, outline_check):
     calls = []
     once = planner._plan_half_once
 
@@ -118,10 +105,12 @@ def test_a_failed_warm_start_is_tried_again_cold(site, cold, plan, monkeypatch):
     monkeypatch.setattr(planner, "_plan_half_once", spy)
     half = plan(site, warm=cold)
     assert calls[0] is cold and calls[1] is None and len(calls) == 2
-    assert _verified(site, half) == []
+    assert outline_check(site, half).violations() == []
 
 
-def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin(site, cold, plan, monkeypatch):
+def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin(
+    site, cold, plan, monkeypatch, outline_check
+):
     seen = []
     once = planner._plan_half_once
 
@@ -137,7 +126,7 @@ def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin
     assert seen[0] == (CFG.resample_margin, None)
     assert seen[1] == (planner.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
     assert half.iterations >= cold.iterations  # the tries' sum
-    assert _verified(site, half) == []
+    assert outline_check(site, half).violations() == []
 
 
 def test_the_iteration_count_is_read_from_either_solver_s_file(tmp_path):

@@ -89,19 +89,10 @@ def cold(small_site, pile_to_truck):
     return pile_to_truck(*small_site)
 
 
-def test_a_free_time_half_is_planned_at_ts_and_verified_by_the_outline(small_site, cold):
+def test_a_free_time_half_is_planned_at_ts_and_verified_by_the_outline(small_site, cold, outline_check):
     site, _ = small_site
     assert np.allclose(np.diff(cold.t), site.planner.Ts)
-    check = verify_half(
-        cold,
-        site.loading_pose,
-        site.unloading_pose,
-        site.vehicle,
-        site.rectangles(),
-        site.safety_distance,
-        collision_model="outline",
-        outline_safety_distance=site.outline_safety_distance,
-    )
+    check = outline_check(site, cold)
     assert check.violations() == []
     assert check.outline.min_knot_clearance >= site.outline_safety_distance - 1e-3
     assert cold.N * site.planner.Ts < 16.0  # far below the paper's 20 s
@@ -116,7 +107,7 @@ def test_cold_and_warm_solutions_agree(small_site, cold, pile_to_truck):
     assert warm.iterations < cold.iterations
 
 
-def test_a_minimum_duration_lengthens_a_free_time_half_to_it(small_site, cold, pile_to_truck):
+def test_a_minimum_duration_lengthens_a_free_time_half_to_it(small_site, cold, pile_to_truck, outline_check):
     """The boom's lift time (issue 29) as ``sum h >= T_min``: a half that would be shorter lasts T_min,
     to the knot of Ts it is resampled onto, and still verifies by the outline."""
     site, cfg = small_site
@@ -124,17 +115,7 @@ def test_a_minimum_duration_lengthens_a_free_time_half_to_it(small_site, cold, p
     t_min = cold.N * Ts + 2.0  # at +1 and +3 s the resampling at Ts fails (h 0.35-0.5 s): shift_cycle's fallback
     longer = pile_to_truck(site, cfg, min_duration_s=t_min)
     assert t_min - 1e-9 <= longer.N * Ts < t_min + Ts + 1e-9  # as short as the bound lets it be
-    check = verify_half(
-        longer,
-        site.loading_pose,
-        site.unloading_pose,
-        site.vehicle,
-        site.rectangles(),
-        site.safety_distance,
-        collision_model="outline",
-        outline_safety_distance=site.outline_safety_distance,
-    )
-    assert check.violations() == []
+    assert outline_check(site, longer).violations() == []
     # A bound the half already keeps changes nothing.
     same = pile_to_truck(site, cfg, min_duration_s=cold.N * Ts - 2.0)
     assert same.N == cold.N

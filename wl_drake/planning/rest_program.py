@@ -101,13 +101,14 @@ class ReplanResult:
     > 0 only when D cannot be held from the start (inside it, or heading into it)."""
 
 
-class _SoftClearance(ClearanceChunk):
-    """The planner's clearance rows of k knots plus each knot's slack: ``sd(x_i) + s_i``. Variables:
-    x of the k knots (4 k), then their slacks (k). Output order: knot, point, obstacle."""
+class _Slacked:
+    """Rows of k knots plus each knot's slack, ``row(x_i) + s_i``, over a chunk of the planner's rows (the
+    class it is mixed into: its ``evaluate``, ``nout`` and ``sparsity``). Variables: x of the k knots
+    (4 k), then their slacks (k)."""
 
-    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
-        super().__init__(k, p, obstacles)
-        self.sparsity = self.sparsity + [(row, 4 * k + row // (3 * len(obstacles))) for row in range(self.nout)]
+    def _add_slack_sparsity(self) -> None:
+        rows = self.nout // self.k
+        self.sparsity = self.sparsity + [(row, 4 * self.k + row // rows) for row in range(self.nout)]
 
     def __call__(self, z):
         k, rows = self.k, self.nout // self.k
@@ -120,23 +121,22 @@ class _SoftClearance(ClearanceChunk):
         return chain(z, value, np.hstack([J, slack]))
 
 
-class _SoftOutline(OutlineChunk):
-    """The planner's outline rows of k knots plus each knot's slack: ``row(x_i) + s_i``. Variables: x of
-    the k knots (4 k), then their slacks (k). Output order: knot, pair, row."""
+class _SoftClearance(_Slacked, ClearanceChunk):
+    """The planner's clearance rows of k knots plus each knot's slack: ``sd(x_i) + s_i``. Output order:
+    knot, point, obstacle."""
+
+    def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
+        super().__init__(k, p, obstacles)
+        self._add_slack_sparsity()
+
+
+class _SoftOutline(_Slacked, OutlineChunk):
+    """The planner's outline rows of k knots plus each knot's slack: ``row(x_i) + s_i``. Output order: knot,
+    pair, row."""
 
     def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle], pairs: list[tuple[int, int]]):
         super().__init__(k, p, obstacles, pairs)
-        rows = self.nout // k
-        self.sparsity = self.sparsity + [(row, 4 * k + row // rows) for row in range(self.nout)]
-
-    def __call__(self, z):
-        k, rows = self.k, self.nout // self.k
-        zv = values(z)
-        sd, J = self.evaluate(zv[: 4 * k], z.dtype == object)
-        value = sd + np.repeat(zv[4 * k :], rows)
-        if J is None:
-            return value
-        return chain(z, value, np.hstack([J, np.repeat(np.eye(k), rows, axis=0)]))
+        self._add_slack_sparsity()
 
 
 def knot_clearances(x, p: VehicleParams, rects: list[Rectangle], outline: bool) -> np.ndarray:
