@@ -64,7 +64,8 @@ def overshoot(r: SpeedResponse, v0: float, v_ref: float) -> float:
 
 def test_ports_are_named():
     controller = SpeedController()
-    assert [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())] == ["v_ref", "speed"]
+    names = [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())]
+    assert names == ["v_ref", "speed", "hold"]
     assert [controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())] == ["traction_cmd"]
     assert controller.num_continuous_states() == 1  # the integrator
 
@@ -171,3 +172,41 @@ def test_feed_forward_model_is_the_plant_model():
         assert getattr(controller, name) == getattr(plant, name), name
     v = np.linspace(-3.0, 3.0, 13)
     np.testing.assert_array_equal(controller.feed_forward(v), plant.rolling_resistance_force(v))
+
+
+def _forces_and_rates(v: float, hold: float | None, v_ref: float = 0.0, z: float = 0.0):
+    """The controller's force and integrator rate at measured speed ``v``, ``hold`` on its port (None:
+    unconnected), its integral z."""
+    c = SpeedController()
+    ctx = c.CreateDefaultContext()
+    c.GetInputPort("v_ref").FixValue(ctx, [v_ref])
+    c.GetInputPort("speed").FixValue(ctx, [v])
+    if hold is not None:
+        c.GetInputPort("hold").FixValue(ctx, [hold])
+    c.set_integral(ctx, z)
+    force = c.GetOutputPort("traction_cmd").Eval(ctx)[0]
+    return float(force), float(c.EvalTimeDerivatives(ctx).get_vector().GetAtIndex(0)), c.params
+
+
+@pytest.mark.parametrize("v", [0.05, -0.02, 0.0])
+def test_a_held_stop_below_the_hold_speed_is_held_by_the_brake(v):
+    """The supervisor's held stop, slower than ``hold_speed``: F = -m K_hold v, the integral frozen (a
+    stopped machine on sloped ground does not creep); the same speed without the hold is the PI law."""
+    force, zdot, p = _forces_and_rates(v, 1.0, z=0.3)
+    assert force == pytest.approx(-p.mass * p.hold_gain * v) and zdot == 0.0
+    free, free_zdot, _ = _forces_and_rates(v, 0.0, z=0.3)
+    assert free == pytest.approx(p.mass * (p.kp * -v + p.ki * 0.3)) and free_zdot == pytest.approx(-v)
+    assert (free, free_zdot) == _forces_and_rates(v, None, z=0.3)[:2]  # unconnected: no hold
+
+
+def test_a_held_stop_above_the_hold_speed_is_the_speed_loops():
+    """Above ``hold_speed`` the machine decays as the supervisor's stopping model predicts it: the PI law."""
+    v = 0.5
+    held = _forces_and_rates(v, 1.0)
+    free = _forces_and_rates(v, 0.0)
+    assert held[:2] == free[:2]
+
+
+def test_the_hold_gain_is_bounded_as_the_speed_loop():
+    with pytest.raises(ValueError, match=r"^hold_gain: must be <= 200 1/s"):
+        SpeedControllerParams(hold_gain=1e4).validate()

@@ -377,3 +377,23 @@ def test_the_kinematic_plants_stopping_model_bounds_its_stopping_distance(v0):
     # Not uselessly loose either: the rolling resistance, which the feed-forward no longer cancels at
     # v_ref = 0, brakes too, so the machine stops in 0.37-0.46 of the prediction (0.5, 1, 2.5 m/s).
     assert travelled > predicted / 3
+
+
+@pytest.mark.slow  # a high-fidelity cycle, 40 s simulated
+def test_a_stopped_machine_rests_where_it_stopped(default_scenario, default_plan):
+    """The 500-draw sweep's draw 56 (docs/safety.md): stopped at the pile's corner, it came to rest above the
+    margin and then crept 6.5 mm/s under v_ref = 0 to 7 mm inside it. The supervisor's held stop now holds
+    it with the brake: no motion after it has come to rest, every part at least the margin away."""
+    from wl_drake.analysis.sweep.draws import SweepRanges, draw_runs
+
+    draw = draw_runs(57, 0, ranges=SweepRanges(lateral_offset_m=1.5, heading_offset_rad=0.2))[56]
+    settings = draw.settings(CycleSettings())
+    diagram, systems = build_loading_cycle(
+        default_scenario, default_plan, controller="lpv", plant="highfidelity", settings=settings
+    )
+    result = simulate_cycle(diagram, systems, default_scenario, default_plan, settings)
+    assert result.safe_stopped
+    rest = result.t >= result.safe_stop_t + 3.0  # the stop's decay is over
+    assert np.ptp(result.x[rest, 0]) < 1e-3 and np.ptp(result.x[rest, 1]) < 1e-3  # m: no creep
+    kept = kept_clearances(result.x, default_scenario.vehicle, default_scenario.rectangles()).min(axis=1)
+    assert kept[-1] >= settings.supervisor.outline_stop_margin

@@ -34,6 +34,14 @@ Simulator's error control is not forced into tiny steps at each saturation.
 
 At ``v_ref = 0`` and ``z = 0`` at rest the command is exactly zero: the feed-forward
 vanishes with ``tanh(0)``, so a parked machine is not pushed.
+
+Standstill hold (input ``hold``, optional): while the safety supervisor holds a stop and the machine is
+slower than ``hold_speed``, the service brake holds it, ``F = -m_ff K_hold v`` (clipped to the force
+limit) with the integral frozen. The PI loop alone does not hold a machine on sloped, patchy ground: a
+stopped high-fidelity machine crept 6.5 mm/s for 23 s under ``v_ref = 0`` (its integral, K_i = 0.2
+1/s^2, too slow for the error), 2.8 cm nearer the pile than where it had come to rest. Above
+``hold_speed`` the stop is the PI loop's, the decay the supervisor predicts. Unconnected (no
+supervisor), the law above.
 """
 
 # No ``from __future__ import annotations``: the configuration loader reads the field types at run time.
@@ -77,12 +85,17 @@ class SpeedControllerParams(LongitudinalParams):
     """Largest |traction_cmd|, about the tractive force of a 20 t wheel loader (N)."""
     windup_band: float = 9000.0
     """Width of the force band above ``force_max`` over which integration fades out (N)."""
+    hold_speed: float = 0.1
+    """Below this speed (m/s) a stop the supervisor holds is held by the brake (module docstring)."""
+    hold_gain: float = 100.0
+    """K_hold (1/s): the brake's force per speed, as an acceleration; within :data:`MAX_KP`, so the
+    simulator's steps stay the speed loop's (at 1 cm/s on a 20 t machine: 20 kN)."""
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
         super().validate()
-        checks.positive(self, "kp", "ki", "force_max", "windup_band")
-        for name, bound, unit in (("kp", MAX_KP, "1/s"), ("ki", MAX_KI, "1/s^2")):
+        checks.positive(self, "kp", "ki", "force_max", "windup_band", "hold_speed", "hold_gain")
+        for name, bound, unit in (("kp", MAX_KP, "1/s"), ("ki", MAX_KI, "1/s^2"), ("hold_gain", MAX_KP, "1/s")):
             if getattr(self, name) > bound:
                 raise ValueError(
                     f"{name}: must be <= {bound:g} {unit}, got {getattr(self, name)!r}: a speed loop run "
@@ -97,9 +110,9 @@ class SpeedControllerParams(LongitudinalParams):
 class SpeedController(LeafSystem):
     """PI speed controller with feed-forward and conditional-integration anti-windup.
 
-    Inputs ``v_ref`` (m/s) and ``speed`` (measured, m/s); output ``traction_cmd`` (N).
-    One continuous state, the integrated speed error z (m). See the module docstring
-    for the control law.
+    Inputs ``v_ref`` (m/s), ``speed`` (measured, m/s) and, optionally, ``hold`` (1 while the supervisor
+    holds a stop); output ``traction_cmd`` (N). One continuous state, the integrated speed error z (m).
+    See the module docstring for the control law.
     """
 
     def __init__(self, *, params: SpeedControllerParams | None = None):
@@ -108,24 +121,37 @@ class SpeedController(LeafSystem):
         self.DeclareContinuousState(BasicVector([0.0]), 0, 0, 1)
         self._v_ref_port = self.DeclareVectorInputPort("v_ref", 1)
         self._speed_port = self.DeclareVectorInputPort("speed", 1)
+        self._hold_port = self.DeclareVectorInputPort("hold", 1)
         self._traction_port = self.DeclareVectorOutputPort("traction_cmd", 1, self._calc_traction)
 
     def set_integral(self, context, z: float) -> None:
         """Set the integrated speed error z (m) in this system's own ``context``."""
         context.SetContinuousState([float(z)])
 
+    def _holding(self, context, v: float) -> bool:
+        """Whether the brake holds the machine (a held stop, slower than ``hold_speed``)."""
+        held = self._hold_port.HasValue(context) and self._hold_port.Eval(context)[0] > 0.5
+        return held and abs(v) < self.params.hold_speed
+
     def _forces(self, context) -> tuple[float, float, float]:
         """(speed error e, unsaturated force F_raw, saturated force F)."""
         p = self.params
         v_ref = self._v_ref_port.Eval(context)[0]
-        e = v_ref - self._speed_port.Eval(context)[0]
-        z = context.get_continuous_state_vector().GetAtIndex(0)
-        raw = p.mass * (p.kp * e + p.ki * z) + float(p.feed_forward(v_ref))
+        v = self._speed_port.Eval(context)[0]
+        e = v_ref - v
+        if self._holding(context, v):
+            raw = -p.mass * p.hold_gain * v
+        else:
+            z = context.get_continuous_state_vector().GetAtIndex(0)
+            raw = p.mass * (p.kp * e + p.ki * z) + float(p.feed_forward(v_ref))
         return e, raw, float(np.clip(raw, -p.force_max, p.force_max))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         p = self.params
         e, raw, force = self._forces(context)
+        if self._holding(context, self._speed_port.Eval(context)[0]):
+            derivatives.get_mutable_vector().SetAtIndex(0, 0.0)  # the brake holds, the integral waits
+            return
         weight = 1.0
         if e * raw > 0.0:  # integrating would push F_raw further out: fade out past the limit
             weight = float(np.clip(1.0 - (abs(raw) - p.force_max) / p.windup_band, 0.0, 1.0))

@@ -313,8 +313,9 @@ def must_stop(course: np.ndarray, s: SupervisorSettings) -> bool:
 class SafetySupervisor(LeafSystem):
     """Inputs ``state``, ``speed`` (measured) and ``u_cmd`` (the tracker's [v_ref, gdot_cmd]), optionally
     ``revision`` and ``obstacles`` (the plan source's: a new plan releases a stop; the site in force); outputs
-    ``u_cmd``, ``v_ref`` and ``articulation_rate_cmd`` (the approved command, as the tracker's ports)
-    and ``stop`` (:data:`STOP_FIELDS`)."""
+    ``u_cmd``, ``v_ref`` and ``articulation_rate_cmd`` (the approved command, as the tracker's ports),
+    ``hold`` (1 while a stop is latched: the speed controller's standstill brake) and ``stop``
+    (:data:`STOP_FIELDS`)."""
 
     def __init__(
         self,
@@ -340,6 +341,12 @@ class SafetySupervisor(LeafSystem):
         self.DeclareVectorOutputPort("u_cmd", 2, lambda c, o: o.SetFromVector(self._passed(c)))
         self.DeclareVectorOutputPort("v_ref", 1, lambda c, o: o.SetAtIndex(0, self._passed(c)[0]))
         self.DeclareVectorOutputPort("articulation_rate_cmd", 1, lambda c, o: o.SetAtIndex(0, self._passed(c)[1]))
+        self.DeclareVectorOutputPort(
+            "hold",
+            1,
+            lambda c, o: o.SetAtIndex(0, float(c.get_discrete_state(self._stop).get_value()[0] > 0.5)),
+            prerequisites_of_calc={self.discrete_state_ticket(self._stop)},
+        )
         self.DeclareStateOutputPort("stop", self._stop)
 
     def _passed(self, context) -> np.ndarray:

@@ -121,6 +121,8 @@ def stopping_settings(settings: CycleSettings, spec, Ts: float) -> SupervisorSet
 def connect_commands(builder: DiagramBuilder, commands, speed: SpeedController, plant_sys) -> None:
     """The machine's command inputs from ``commands`` (a system with ``v_ref`` and ``articulation_rate_cmd``)."""
     builder.Connect(commands.GetOutputPort("v_ref"), speed.GetInputPort("v_ref"))
+    if commands.HasOutputPort("hold"):  # the supervisor's: a held stop is held by the brake
+        builder.Connect(commands.GetOutputPort("hold"), speed.GetInputPort("hold"))
     builder.Connect(commands.GetOutputPort("articulation_rate_cmd"), plant_sys.GetInputPort("articulation_rate_cmd"))
 
 
