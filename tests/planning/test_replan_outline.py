@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wl_drake.model import kept_clearances
-from wl_drake.planning import replan_rest, verify_half
+from wl_drake.planning import point_clearances, replan_rest, verify_half
 from wl_drake.planning.rest_program import RECOVERY_KNOTS, _SoftOutline, knot_clearances
 
 pytestmark = pytest.mark.loop
@@ -68,6 +68,10 @@ def test_replan_from_the_planned_state_reproduces_the_rest_by_the_outline(defaul
     assert r.knots == old.N - k and r.recovery_knots == 0
     assert np.abs(r.half.x[:, :2] - old.x[k:, :2]).max() <= POSITION_TOL
     _outline_check(r.half, old.x[k], _goal(default_scenario, half), default_scenario)
+    # The half's reports keep their meanings: the axle points' clearance, the frames' beside it.
+    rects = default_scenario.rectangles()
+    assert r.half.min_clearance_m == pytest.approx(point_clearances(r.half.x, default_scenario.vehicle, rects).min())
+    assert r.half.min_frame_clearance_m >= default_scenario.outline_safety_distance - CLEARANCE_TOL
 
 
 @pytest.mark.parametrize("half, k, lateral, heading", [(0, 60, -0.4, -0.08), (1, 40, -0.4, -0.08)])

@@ -242,7 +242,6 @@ def _run(name, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail, outline, scree
 
     x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
     rates = np.concatenate([u.ravel() * np.tile(cfg.R, n + 1), (np.diff(u, axis=0) * cfg.R_d).ravel()])
-    clear = knot_clearances(x, p, rects, outline)
     new = solved_half(
         name,
         Ts,
@@ -251,7 +250,7 @@ def _run(name, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail, outline, scree
         solve_time_s=solve_time,
         iterations=iterations,
         cost=float(rates @ rates),
-        min_clearance_m=float(clear.min()),
+        min_clearance_m=float(point_clearances(x, p, rects).min()) if rects else math.inf,  # the axle points'
         min_frame_clearance_m=min_frame_clearance(x, p, rects),
     )
     problems = _violations(new, x_start, u_start, goal, p, rects, D, floor, outline)
