@@ -136,6 +136,36 @@ def truck_only_site(default_scenario) -> Scenario:
     return replace(default_scenario, obstacles=[replace(default_scenario.obstacles[1])])
 
 
+CHROMIUM_TIMEOUT_S = 300
+"""How long a headless Chromium screenshot may take before it counts as hung (s): 10-15 s here, quiet or
+loaded; a hang (seen once in a CI run, the process idle for 11 minutes) is killed and run once more."""
+
+
+@pytest.fixture(scope="session")
+def chromium_screenshots():
+    """``shoot(procs)``: wait for each ``(Popen, png, argv)`` of headless Chromium; one that has not finished
+    in :data:`CHROMIUM_TIMEOUT_S` is killed and started again once. Returns each one's output (bytes)."""
+    import subprocess
+
+    def shoot(procs):
+        outs = []
+        for proc, _png, argv in procs:
+            for attempt in range(2):
+                try:
+                    out, _ = proc.communicate(timeout=CHROMIUM_TIMEOUT_S)
+                    break
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.communicate()
+                    if attempt:
+                        raise
+                    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+            outs.append((proc.returncode, out))
+        return outs
+
+    return shoot
+
+
 @pytest.fixture(scope="session")
 def outline_check():
     """``check(site, half)``: :func:`~wl_drake.planning.verify_half` of a pile -> truck half by the outline

@@ -271,7 +271,7 @@ def _yellow(png: Path) -> np.ndarray:
 
 
 @pytest.mark.slow
-def test_multibody_recording_plays_offline_in_chromium(multibody_page):
+def test_multibody_recording_plays_offline_in_chromium(multibody_page, chromium_screenshots):
     browser = _chromium()
     shots = []
     with tempfile.TemporaryDirectory() as folder:
@@ -279,33 +279,27 @@ def test_multibody_recording_plays_offline_in_chromium(multibody_page):
         # The 4 s recording loops: 1.5 s and 3.5 s of virtual time are two different frames.
         for k, budget in enumerate((1500, 3500)):
             png = Path(folder) / f"{k}.png"
-            procs.append(
-                subprocess.Popen(
-                    [
-                        browser,
-                        "--headless",
-                        "--no-sandbox",
-                        "--disable-gpu",
-                        "--disable-quic",
-                        "--no-first-run",
-                        "--disable-background-networking",
-                        "--disable-component-update",
-                        "--disable-sync",
-                        "--host-resolver-rules=MAP * ~NOTFOUND",
-                        f"--user-data-dir={folder}/profile{k}",
-                        "--window-size=1024,768",
-                        f"--virtual-time-budget={budget}",
-                        f"--screenshot={png}",
-                        multibody_page.resolve().as_uri(),
-                    ],
-                    stdout=subprocess.PIPE,
-                    stderr=subprocess.STDOUT,
-                )
-            )
+            argv = [
+                browser,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--host-resolver-rules=MAP * ~NOTFOUND",
+                f"--user-data-dir={folder}/profile{k}",
+                "--window-size=1024,768",
+                f"--virtual-time-budget={budget}",
+                f"--screenshot={png}",
+                multibody_page.resolve().as_uri(),
+            ]
+            procs.append((subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT), png, argv))
             shots.append(png)
-        for proc, png in zip(procs, shots):
-            out, _ = proc.communicate(timeout=1800)
-            assert png.exists(), f"chromium wrote no screenshot (exit {proc.returncode}): {out.decode()[-2000:]}"
+        for (code, out), png in zip(chromium_screenshots(procs), shots):
+            assert png.exists(), f"chromium wrote no screenshot (exit {code}): {out.decode()[-2000:]}"
         early, late = (_yellow(png) for png in shots)
     assert early.sum() > 2000, "no multibody-yellow pixels: the frames are not drawn"
     assert (early != late).sum() > 500, "the machine did not move between the screenshots"

@@ -40,7 +40,7 @@ def _chromium() -> str:
     pytest.skip("chromium is not installed (apt-get install chromium); in CI this test fails instead")
 
 
-def _screenshots(browser: str, jobs: list[tuple[Path, Path, int]]) -> None:
+def _screenshots(browser: str, jobs: list[tuple[Path, Path, int]], shoot) -> None:
     """Screenshot each (page, png, virtual_time_ms) with headless Chromium, in parallel."""
     procs = []
     with tempfile.TemporaryDirectory() as profiles:
@@ -62,10 +62,9 @@ def _screenshots(browser: str, jobs: list[tuple[Path, Path, int]]) -> None:
                 f"--screenshot={png}",
                 page.resolve().as_uri(),
             ]
-            procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
-        for p, (_, png, _) in zip(procs, jobs):
-            out, _ = p.communicate(timeout=1800)
-            assert png.exists(), f"chromium wrote no screenshot (exit {p.returncode}): {out.decode()[-2000:]}"
+            procs.append((subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT), png, cmd))
+        for (code, out), (_, png, _) in zip(shoot(procs), jobs):
+            assert png.exists(), f"chromium wrote no screenshot (exit {code}): {out.decode()[-2000:]}"
 
 
 def _rgb(png: Path) -> np.ndarray:
@@ -126,13 +125,13 @@ def _scene(tmp_path: Path) -> tuple[Path, Path]:
 
 
 @pytest.mark.slow  # 14 s: a cycle simulated, a browser started
-def test_recording_renders_offline_in_chromium(tmp_path):
+def test_recording_renders_offline_in_chromium(tmp_path, chromium_screenshots):
     browser = _chromium()
     page, empty = _scene(tmp_path)
     assert vis.external_references(page.read_text()) == []
     early, late, blank = tmp_path / "early.png", tmp_path / "late.png", tmp_path / "empty.png"
     # Virtual time runs at about real time with software WebGL: small budgets keep this short.
-    _screenshots(browser, [(page, early, 2500), (page, late, 6500), (empty, blank, 2500)])
+    _screenshots(browser, [(page, early, 2500), (page, late, 6500), (empty, blank, 2500)], chromium_screenshots)
     a, b, e = _rgb(early), _rgb(late), _rgb(blank)
 
     changed = np.abs(a - e).sum(axis=-1) > 30

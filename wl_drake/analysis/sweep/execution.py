@@ -28,10 +28,12 @@ def run_serial(tasks, scenario, plan, on_row) -> None:
 
 
 def dask_setup(worker) -> None:
-    """Preload of the local cluster's workers (Dask calls it by this name): no warnings from
+    """Preload of the local cluster's workers (Dask calls it by this name): no log lines from
     the worker's own machinery (a cancelled task on Ctrl-C, a slow event loop while a run holds
-    the GIL); a run that fails is a ``crashed`` row, with its error, not a log line."""
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    the GIL, a heartbeat to a scheduler that an interrupt already ended: an ERROR with its traceback
+    on stderr, seen once in CI after a Ctrl-C); a run that fails is a ``crashed`` row, with its
+    error, and a lost worker is the scheduler's to report."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def _forkserver_ignoring_sigint() -> None:
