@@ -23,6 +23,7 @@ import resource
 import time
 from collections import defaultdict
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -141,27 +142,64 @@ CHROMIUM_TIMEOUT_S = 300
 loaded; a hang (seen once in a CI run, the process idle for 11 minutes) is killed and run once more."""
 
 
+def _chromium() -> str:
+    """The Chromium on this machine; skipped without one, failed in CI (``.ci/run`` installs it)."""
+    import os
+    import shutil
+
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if path := shutil.which(name):
+            return path
+    if os.environ.get("CI", "").lower() in ("true", "1", "yes"):
+        pytest.fail("chromium is not installed; CI needs it for the browser test (.ci/run installs Debian's chromium)")
+    pytest.skip("chromium is not installed (apt-get install chromium); in CI this test fails instead")
+
+
 @pytest.fixture(scope="session")
 def chromium_screenshots():
-    """``shoot(procs)``: wait for each ``(Popen, png, argv)`` of headless Chromium; one that has not finished
-    in :data:`CHROMIUM_TIMEOUT_S` is killed and started again once. Returns each one's output (bytes)."""
+    """``shoot(jobs, window=(1024, 768))``: screenshot each ``(page, png, virtual_time_ms)`` with headless
+    Chromium, offline (no host name resolves), in parallel; one that has not finished in
+    :data:`CHROMIUM_TIMEOUT_S` is killed and started again once. Asserts each png was written."""
     import subprocess
+    import tempfile
 
-    def shoot(procs):
-        outs = []
-        for proc, _png, argv in procs:
-            for attempt in range(2):
-                try:
-                    out, _ = proc.communicate(timeout=CHROMIUM_TIMEOUT_S)
-                    break
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.communicate()
-                    if attempt:
-                        raise
-                    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-            outs.append((proc.returncode, out))
-        return outs
+    def shoot(jobs, window=(1024, 768)):
+        browser = _chromium()
+        with tempfile.TemporaryDirectory() as profiles:
+            runs = []
+            for k, (page, png, budget) in enumerate(jobs):
+                argv = [
+                    browser,
+                    "--headless",
+                    "--no-sandbox",
+                    "--disable-gpu",
+                    "--disable-quic",
+                    "--no-first-run",
+                    "--disable-background-networking",
+                    "--disable-component-update",
+                    "--disable-sync",
+                    "--host-resolver-rules=MAP * ~NOTFOUND",  # offline: no host name resolves
+                    f"--user-data-dir={profiles}/{k}",
+                    f"--window-size={window[0]},{window[1]}",
+                    f"--virtual-time-budget={budget}",
+                    f"--screenshot={png}",
+                    Path(page).resolve().as_uri(),
+                ]
+                runs.append((subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT), png, argv))
+            for proc, png, argv in runs:
+                for attempt in range(2):
+                    try:
+                        out, _ = proc.communicate(timeout=CHROMIUM_TIMEOUT_S)
+                        break
+                    except subprocess.TimeoutExpired:
+                        proc.kill()
+                        proc.communicate()
+                        if attempt:
+                            raise
+                        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                assert Path(png).exists(), (
+                    f"chromium wrote no screenshot (exit {proc.returncode}): {out.decode()[-2000:]}"
+                )
 
     return shoot
 

@@ -8,10 +8,7 @@ margin; each would fail if a plant's speed loop, servo or no-slip rolling change
 
 import base64
 import itertools
-import os
 import re
-import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -255,15 +252,6 @@ def test_multibody_html_is_self_contained_and_draws_the_bodies(multibody_page):
     assert set(BODY_PATHS) <= animated  # every body moves in the recording, the wheels too
 
 
-def _chromium() -> str:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        if shutil.which(name):
-            return shutil.which(name)
-    if os.environ.get("CI", "").lower() in ("true", "1", "yes"):
-        pytest.fail("chromium is not installed; CI needs it for the browser test (.ci/run installs Debian's chromium)")
-    pytest.skip("chromium is not installed (apt-get install chromium); in CI this test fails instead")
-
-
 def _yellow(png: Path) -> np.ndarray:
     img = (imread(png)[..., :3] * 255.0).round().astype(int)
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
@@ -272,34 +260,10 @@ def _yellow(png: Path) -> np.ndarray:
 
 @pytest.mark.slow
 def test_multibody_recording_plays_offline_in_chromium(multibody_page, chromium_screenshots):
-    browser = _chromium()
-    shots = []
     with tempfile.TemporaryDirectory() as folder:
-        procs = []
         # The 4 s recording loops: 1.5 s and 3.5 s of virtual time are two different frames.
-        for k, budget in enumerate((1500, 3500)):
-            png = Path(folder) / f"{k}.png"
-            argv = [
-                browser,
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--disable-quic",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--host-resolver-rules=MAP * ~NOTFOUND",
-                f"--user-data-dir={folder}/profile{k}",
-                "--window-size=1024,768",
-                f"--virtual-time-budget={budget}",
-                f"--screenshot={png}",
-                multibody_page.resolve().as_uri(),
-            ]
-            procs.append((subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT), png, argv))
-            shots.append(png)
-        for (code, out), png in zip(chromium_screenshots(procs), shots):
-            assert png.exists(), f"chromium wrote no screenshot (exit {code}): {out.decode()[-2000:]}"
+        shots = [Path(folder) / f"{k}.png" for k in range(2)]
+        chromium_screenshots([(multibody_page, shots[0], 1500), (multibody_page, shots[1], 3500)])
         early, late = (_yellow(png) for png in shots)
     assert early.sum() > 2000, "no multibody-yellow pixels: the frames are not drawn"
     assert (early != late).sum() > 500, "the machine did not move between the screenshots"

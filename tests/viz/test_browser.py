@@ -9,10 +9,6 @@ between an early and a late screenshot.
 Without Chromium the test fails in CI (``CI=true``) and is skipped elsewhere.
 """
 
-import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -28,43 +24,6 @@ from wl_drake.site import load_scenario
 pytestmark = pytest.mark.system
 
 WINDOW = (1024, 768)
-
-
-def _chromium() -> str:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        path = shutil.which(name)
-        if path:
-            return path
-    if os.environ.get("CI", "").lower() in ("true", "1", "yes"):
-        pytest.fail("chromium is not installed; CI needs it for the browser test (.ci/run installs Debian's chromium)")
-    pytest.skip("chromium is not installed (apt-get install chromium); in CI this test fails instead")
-
-
-def _screenshots(browser: str, jobs: list[tuple[Path, Path, int]], shoot) -> None:
-    """Screenshot each (page, png, virtual_time_ms) with headless Chromium, in parallel."""
-    procs = []
-    with tempfile.TemporaryDirectory() as profiles:
-        for k, (page, png, budget) in enumerate(jobs):
-            cmd = [
-                browser,
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--disable-quic",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--host-resolver-rules=MAP * ~NOTFOUND",  # offline: no host name resolves
-                f"--user-data-dir={profiles}/{k}",
-                f"--window-size={WINDOW[0]},{WINDOW[1]}",
-                f"--virtual-time-budget={budget}",
-                f"--screenshot={png}",
-                page.resolve().as_uri(),
-            ]
-            procs.append((subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT), png, cmd))
-        for (code, out), (_, png, _) in zip(shoot(procs), jobs):
-            assert png.exists(), f"chromium wrote no screenshot (exit {code}): {out.decode()[-2000:]}"
 
 
 def _rgb(png: Path) -> np.ndarray:
@@ -126,12 +85,11 @@ def _scene(tmp_path: Path) -> tuple[Path, Path]:
 
 @pytest.mark.slow  # 14 s: a cycle simulated, a browser started
 def test_recording_renders_offline_in_chromium(tmp_path, chromium_screenshots):
-    browser = _chromium()
     page, empty = _scene(tmp_path)
     assert vis.external_references(page.read_text()) == []
     early, late, blank = tmp_path / "early.png", tmp_path / "late.png", tmp_path / "empty.png"
     # Virtual time runs at about real time with software WebGL: small budgets keep this short.
-    _screenshots(browser, [(page, early, 2500), (page, late, 6500), (empty, blank, 2500)], chromium_screenshots)
+    chromium_screenshots([(page, early, 2500), (page, late, 6500), (empty, blank, 2500)], window=WINDOW)
     a, b, e = _rgb(early), _rgb(late), _rgb(blank)
 
     changed = np.abs(a - e).sum(axis=-1) > 30

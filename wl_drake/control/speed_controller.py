@@ -133,23 +133,24 @@ class SpeedController(LeafSystem):
         held = self._hold_port.HasValue(context) and self._hold_port.Eval(context)[0] > 0.5
         return held and abs(v) < self.params.hold_speed
 
-    def _forces(self, context) -> tuple[float, float, float]:
-        """(speed error e, unsaturated force F_raw, saturated force F)."""
+    def _forces(self, context) -> tuple[float, float, float, bool]:
+        """(speed error e, unsaturated force F_raw, saturated force F, whether the brake holds)."""
         p = self.params
         v_ref = self._v_ref_port.Eval(context)[0]
         v = self._speed_port.Eval(context)[0]
         e = v_ref - v
-        if self._holding(context, v):
+        holding = self._holding(context, v)
+        if holding:
             raw = -p.mass * p.hold_gain * v
         else:
             z = context.get_continuous_state_vector().GetAtIndex(0)
             raw = p.mass * (p.kp * e + p.ki * z) + float(p.feed_forward(v_ref))
-        return e, raw, float(np.clip(raw, -p.force_max, p.force_max))
+        return e, raw, float(np.clip(raw, -p.force_max, p.force_max)), holding
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         p = self.params
-        e, raw, force = self._forces(context)
-        if self._holding(context, self._speed_port.Eval(context)[0]):
+        e, raw, force, holding = self._forces(context)
+        if holding:
             derivatives.get_mutable_vector().SetAtIndex(0, 0.0)  # the brake holds, the integral waits
             return
         weight = 1.0
