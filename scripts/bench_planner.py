@@ -5,9 +5,10 @@ Hessians takes 0.33 s (32 iterations, cost 99.75) and 0.85 s (72 iterations, cos
 
 ``--free`` (issue 26): per site and half, the free-time planner (one solve, resampled at Ts) against the
 shortest-half search (reference): wall medians, durations, a warm start after the truck moved 0.5 m
-(+y), and the first guess's time::
+(+y; ``--moves all``: each of +-x and +-y, and their median), and the first guess's time::
 
     python scripts/bench_planner.py --free --collision-model outline --sites default quarry
+    python scripts/bench_planner.py --free --no-reference --moves all    # the edit loop: no search
 """
 
 import argparse
@@ -50,6 +51,15 @@ def main(argv=None) -> int:
         default=0.0,
         metavar="DX",
         help="move the unloading pose DX m along x (a layout the outline can plan; default 0)",
+    )
+    parser.add_argument(
+        "--no-reference", action="store_true", help="--free without the shortest-half search (its columns '-')"
+    )
+    parser.add_argument(
+        "--moves",
+        choices=("+y", "all"),
+        default="+y",
+        help="--free's truck moves of 0.5 m for the warm start: +y (issue 26's), or all of +-x, +-y (default +y)",
     )
     args = parser.parse_args(argv)
     if args.free:
@@ -140,19 +150,25 @@ def _timed(fn, *args, **kw):
         return None, time.perf_counter() - t0, str(e)
 
 
+MOVES = {"+y": (0.0, 0.5), "-y": (0.0, -0.5), "+x": (0.5, 0.0), "-x": (-0.5, 0.0)}
+"""Truck moves (m, in the site's frame) after which a warm start is timed."""
+
+
 def bench_free(args) -> int:
     """The table of issue 26's targets (module docstring)."""
     cfg = PlannerOptions(collision_model=args.collision_model, timing="free", solver=args.solver)
     # The reference: the shift's shortest-half search as issue 26 measured it (IPOPT, 300 iterations a try).
     fixed = replace(cfg, timing="fixed", max_iterations=300, solver="ipopt")
+    moves = ["+y"] if args.moves == "+y" else list(MOVES)
     print(
         f"collision model {cfg.collision_model}, free time ({cfg.solver_name().upper()}, first guess {cfg.first_guess}): "
         f"{cfg.free_knots} knots, w_T = {cfg.time_weight:g}, "
-        f"{args.repeats} repeats, unloading pose moved {args.move_unloading:g} m in x"
+        f"{args.repeats} repeats, unloading pose moved {args.move_unloading:g} m in x; warm after the truck moved "
+        f"0.5 m {', '.join(moves)}"
     )
     head = (
         f"{'site':<8} {'half':<14} {'free s':>7} {'it':>4} {'T s':>6} {'search s':>9} {'T s':>6} "
-        f"{'ratio':>6} {'warm s':>7} {'it':>4} {'T s':>6} {'guess s':>8}"
+        f"{'ratio':>6} {'move':>4} {'warm s':>7} {'it':>4} {'T s':>6} {'guess s':>8}"
     )
     print(head)
     for site in args.sites:
@@ -161,11 +177,9 @@ def bench_free(args) -> int:
         up[0] += args.move_unloading
         s = replace(s, unloading_pose=up)
         truck = site_truck_pose(s)
-        moved = place_truck(s, TruckPose(truck.x, truck.y + 0.5, truck.yaw))
         p, Ts = s.vehicle, s.planner.Ts
         for h, name in enumerate(HALF_NAMES):
             ends = [(s.loading_pose, s.unloading_pose), (s.unloading_pose, s.loading_pose)][h]
-            ends_moved = [(moved.loading_pose, moved.unloading_pose), (moved.unloading_pose, moved.loading_pose)][h]
             common = dict(outline_safety_distance=s.outline_safety_distance)
             guess_times = []
             for _ in range(args.repeats):
@@ -178,36 +192,55 @@ def bench_free(args) -> int:
             plain = (s.planner.N, Ts, p, s.rectangles(), s.safety_distance, cfg)
             runs = [_timed(plan_half, name, *ends, *plain, **common) for _ in range(args.repeats)]
             ok = [r for r in runs if r[0] is not None]
-            search, t_search, why = _timed(
-                plan_half_shortest,
-                name,
-                *ends,
-                Ts,
-                p,
-                s.rectangles(),
-                s.safety_distance,
-                fixed,
-                n_max=2 * s.planner.N,
-                **common,
-            )
-            after = (s.planner.N, Ts, p, moved.rectangles(), s.safety_distance, cfg)
-            warm = [
-                _timed(plan_half, name, *ends_moved, *after, warm=ok[0][0], **common)
-                for _ in range(args.repeats if ok else 0)
-            ]
-            warm_ok = [r for r in warm if r[0] is not None]
+            search, t_search, why = (None, float("nan"), "")
+            if not args.no_reference:
+                search, t_search, why = _timed(
+                    plan_half_shortest,
+                    name,
+                    *ends,
+                    Ts,
+                    p,
+                    s.rectangles(),
+                    s.safety_distance,
+                    fixed,
+                    n_max=2 * s.planner.N,
+                    **common,
+                )
             free_s = np.median([r[1] for r in ok]) if ok else float("nan")
             T_free = ok[0][0].N * Ts if ok else float("nan")
             T_search = search.half.N * Ts if search else float("nan")
-            print(
-                f"{site:<8} {name:<14} {free_s:7.2f} {ok[0][0].iterations if ok else '-':>4} {T_free:6.2f} "
-                f"{t_search:9.2f} {T_search:6.2f} {t_search / free_s:6.1f} "
-                f"{np.median([r[1] for r in warm_ok]) if warm_ok else float('nan'):7.2f} "
-                f"{warm_ok[0][0].iterations if warm_ok else '-':>4} "
-                f"{warm_ok[0][0].N * Ts if warm_ok else float('nan'):6.2f} {np.median(guess_times):8.3f}"
-            )
-            for label, fails in (("free", runs), ("search", [(search, t_search, why)]), ("warm", warm)):
-                for r in fails:
+            warm_all, fails = [], [("free", runs), ("search", [(search, t_search, why)] if why else [])]
+            for k, move in enumerate(moves):
+                dx, dy = MOVES[move]
+                moved = place_truck(s, TruckPose(truck.x + dx, truck.y + dy, truck.yaw))
+                ends_moved = [(moved.loading_pose, moved.unloading_pose), (moved.unloading_pose, moved.loading_pose)][h]
+                after = (s.planner.N, Ts, p, moved.rectangles(), s.safety_distance, cfg)
+                warm = [
+                    _timed(plan_half, name, *ends_moved, *after, warm=ok[0][0], **common)
+                    for _ in range(args.repeats if ok else 0)
+                ]
+                warm_ok = [r for r in warm if r[0] is not None]
+                warm_all += [r[1] for r in warm_ok]
+                fails.append((f"warm {move}", warm))
+                lead = (
+                    f"{site:<8} {name:<14} {free_s:7.2f} {ok[0][0].iterations if ok else '-':>4} {T_free:6.2f} "
+                    f"{t_search:9.2f} {T_search:6.2f} {t_search / free_s:6.1f}"
+                    if k == 0
+                    else " " * 61
+                )
+                print(
+                    f"{lead} {move:>4} "
+                    f"{np.median([r[1] for r in warm_ok]) if warm_ok else float('nan'):7.2f} "
+                    f"{warm_ok[0][0].iterations if warm_ok else '-':>4} "
+                    f"{warm_ok[0][0].N * Ts if warm_ok else float('nan'):6.2f}"
+                    + (f" {np.median(guess_times):8.3f}" if k == 0 else "")
+                )
+            if len(moves) > 1:
+                print(
+                    f"{'':<61} {'all':>4} {np.median(warm_all) if warm_all else float('nan'):7.2f}  (median of every warm start)"
+                )
+            for label, runs_ in fails:
+                for r in runs_:
                     if r[0] is None:
                         print(f"    {label} failed after {r[1]:.1f} s: {r[2][:240]}")
                         break

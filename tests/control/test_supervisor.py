@@ -323,15 +323,23 @@ def test_the_scalar_signed_distance_is_the_vectorised_one():
 
 def test_the_kinematic_plant_is_predicted_with_its_own_speed_loop():
     """``supervisor.stopping: plant`` (default): on the kinematic plant the command in force for one tracker
-    period, then the speed loop's 1/K_p; the other plants, and ``stopping: settings``, as set."""
+    period, then the speed loop's 1/K_p; on the high-fidelity plant a period and the brakes' build-up, then
+    1/K_p scaled by the heaviest machine's mass over the controller's; the multibody plant, a sloped site
+    and ``stopping: settings`` as set."""
+    from wl_drake.model.work_cycle import MATERIALS
     from wl_drake.sim.builder import stopping_settings
     from wl_drake.sim.plants import plant_spec
 
     s = CycleSettings()
     k = stopping_settings(s, plant_spec("kinematic"), 0.2)
     assert (k.reaction_s, k.brake_time_constant_s) == (0.2, pytest.approx(1.0 / s.speed_controller.kp))
-    for other in ("highfidelity", "multibody"):
-        assert stopping_settings(s, plant_spec(other), 0.2) is s.supervisor
+    h = stopping_settings(s, plant_spec("highfidelity"), 0.2)
+    heaviest = 20_000.0 + 1_500.0 + 3.5 * 1000.0 * max(m.loose_density_t_m3 * m.fill_factor[1] for m in MATERIALS.values())
+    assert h.reaction_s == pytest.approx(0.2 + 0.15)
+    assert h.brake_time_constant_s == pytest.approx(heaviest / 20_000.0 / s.speed_controller.kp)
+    assert stopping_settings(s, plant_spec("multibody"), 0.2) is s.supervisor
+    for name in ("kinematic", "highfidelity"):  # measured on flat ground only
+        assert stopping_settings(s, plant_spec(name), 0.2, flat=False) is s.supervisor
     s.supervisor = replace(s.supervisor, stopping="settings")
     assert stopping_settings(s, plant_spec("kinematic"), 0.2) is s.supervisor
     with pytest.raises(ValueError, match="stopping"):
@@ -377,6 +385,62 @@ def test_the_kinematic_plants_stopping_model_bounds_its_stopping_distance(v0):
     # Not uselessly loose either: the rolling resistance, which the feed-forward no longer cancels at
     # v_ref = 0, brakes too, so the machine stops in 0.37-0.46 of the prediction (0.5, 1, 2.5 m/s).
     assert travelled > predicted / 3
+
+
+@pytest.mark.parametrize("v0", [0.5, 2.5])
+@pytest.mark.parametrize("payload_kg, traction_lag_s", [(0.0, 0.5), (6720.0, 0.5), (7800.0, 0.75)])
+def test_the_high_fidelity_plants_stopping_model_bounds_its_stopping_distance(v0, payload_kg, traction_lag_s):
+    """The invariant its margin rests on, on the high-fidelity plant: driven at v0 under the speed
+    controller (the drivetrain's force and the integral settled), then told to stop (v_ref = 0), empty,
+    with the heaviest bucket, and as the sweeps' slowest draw (payload +30 %, traction lag +50 %), it
+    travels no farther than the prediction of its own model from the speed it had, and not uselessly
+    less (the settings' 0.4 s and 1 s predicted 2.3-3.1 times the distance)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from wl_drake.control import SpeedController
+    from wl_drake.control.supervisor import stopping_profile
+    from wl_drake.plants.builtin import heaviest_payload_kg
+    from wl_drake.plants.highfidelity import make_highfidelity_plant
+    from wl_drake.sim.builder import stopping_settings
+    from wl_drake.sim.plants import plant_spec
+
+    settings, p, t_stop, period = CycleSettings(), VehicleParams(), 6.0, 0.01
+    hf = settings.highfidelity
+    settings.highfidelity = replace(
+        hf,
+        mass=replace(hf.mass, payload_mass=max(hf.mass.payload_mass, payload_kg)),
+        drivetrain=replace(hf.drivetrain, traction_time_constant=traction_lag_s),
+    )
+    assert payload_kg <= heaviest_payload_kg(settings)
+    b = DiagramBuilder()
+    plant = b.AddSystem(make_highfidelity_plant(p, settings.highfidelity, payload_until_s=100.0, seed=0))
+    speed = b.AddSystem(SpeedController(params=settings.speed_controller))
+    ref = PiecewisePolynomial.FirstOrderHold([0.0, 3.0, t_stop, t_stop + 1e-6, 20.0], [[0.0, v0, v0, 0.0, 0.0]])
+    b.Connect(b.AddSystem(TrajectorySource(ref)).get_output_port(), speed.GetInputPort("v_ref"))
+    b.Connect(b.AddSystem(ConstantVectorSource([0.0])).get_output_port(), speed.GetInputPort("hold"))
+    b.Connect(plant.GetOutputPort("speed"), speed.GetInputPort("speed"))
+    b.Connect(speed.GetOutputPort("traction_cmd"), plant.GetInputPort("traction_cmd"))
+    b.Connect(b.AddSystem(ConstantVectorSource([0.0])).get_output_port(), plant.GetInputPort("articulation_rate_cmd"))
+    log = b.AddSystem(VectorLogSink(1, period))
+    b.Connect(plant.GetOutputPort("true_speed"), log.get_input_port())
+    sim = Simulator(b.Build())
+    pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    plant.set_initial_state(pc, np.zeros(4), 0.0)
+    plant.set_payload_mass(pc, payload_kg)
+    sim.AdvanceTo(t_stop + 8.0)
+    data = log.FindLog(sim.get_context())
+    t, v = data.sample_times(), data.data()[0]
+    at = float(v[np.searchsorted(t, t_stop)])
+    travelled = period * np.sum(np.clip(v[t >= t_stop], 0.0, None))
+    assert v[-1] < 0.01  # it stopped
+    model = stopping_settings(settings, plant_spec("highfidelity"), 0.2)
+    speeds, _ = stopping_profile(at, at, 0.0, p, model)
+    predicted = model.prediction_step_s * float(np.sum(speeds))
+    assert travelled <= predicted, (travelled, predicted)
+    assert travelled > 0.3 * predicted  # 0.39-0.59 measured (0.5-2.5 m/s, these loads and lags)
 
 
 @pytest.mark.slow  # a high-fidelity cycle, 40 s simulated

@@ -108,11 +108,13 @@ def add_machine(builder: DiagramBuilder, scenario, plan: Plan, *, plant: str, se
     return plant_sys, speed
 
 
-def stopping_settings(settings: CycleSettings, spec, Ts: float) -> SupervisorSettings:
+def stopping_settings(settings: CycleSettings, spec, Ts: float, *, flat: bool = True) -> SupervisorSettings:
     """The supervisor's settings with the plant's own stopping model in them (``supervisor.stopping:
-    plant`` and a plant whose spec has one), else as set."""
+    plant`` and a plant whose spec has one, on a flat site), else as set. ``flat``: the site's ground has
+    no slope; the plants' own models are measured on flat ground, and on a 15 % grade downhill the speed
+    loop does not even hold its reference (2026-12-24), so a sloped site keeps the settings' model."""
     sup = settings.supervisor
-    if sup.stopping != "plant" or spec.stopping is None:
+    if sup.stopping != "plant" or spec.stopping is None or not flat:
         return sup
     reaction, tau = spec.stopping(settings, Ts)
     return replace(sup, reaction_s=float(reaction), brake_time_constant_s=float(tau))
@@ -184,7 +186,10 @@ def feed_controller(
         supervisor = builder.AddNamedSystem(
             "supervisor",
             SafetySupervisor(
-                scenario.rectangles(), scenario.vehicle, plan.Ts, stopping_settings(settings, spec, plan.Ts)
+                scenario.rectangles(),
+                scenario.vehicle,
+                plan.Ts,
+                stopping_settings(settings, spec, plan.Ts, flat=scenario.ground.is_flat()),
             ),
         )
         c(measured_state, supervisor.GetInputPort("state"))
