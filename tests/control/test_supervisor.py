@@ -334,7 +334,9 @@ def test_the_kinematic_plant_is_predicted_with_its_own_speed_loop():
     k = stopping_settings(s, plant_spec("kinematic"), 0.2)
     assert (k.reaction_s, k.brake_time_constant_s) == (0.2, pytest.approx(1.0 / s.speed_controller.kp))
     h = stopping_settings(s, plant_spec("highfidelity"), 0.2)
-    heaviest = 20_000.0 + 1_500.0 + 3.5 * 1000.0 * max(m.loose_density_t_m3 * m.fill_factor[1] for m in MATERIALS.values())
+    heaviest = (
+        20_000.0 + 1_500.0 + 3.5 * 1000.0 * max(m.loose_density_t_m3 * m.fill_factor[1] for m in MATERIALS.values())
+    )
     assert h.reaction_s == pytest.approx(0.2 + 0.15)
     assert h.brake_time_constant_s == pytest.approx(heaviest / 20_000.0 / s.speed_controller.kp)
     assert stopping_settings(s, plant_spec("multibody"), 0.2) is s.supervisor
