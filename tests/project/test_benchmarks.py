@@ -96,9 +96,10 @@ def test_reachability_plans_the_free_time_rows_against_saved_search_rows(tmp_pat
     search.write_text(json.dumps({**row, "wall_s": 1.0}) + "\n")
     out = _run(
         [str(SCRIPTS / "reachability.py"), "--dx", "0", "--dy", "0", "--yaw", "0", "--workers", "1"]
-        + ["--search-rows", str(search)]
+        + ["--search-rows", str(search), "--shift-chain"]
     )
     assert "1 placements x 1 planners" in out
+    assert re.search(r"free\s+plans \(N \d+\+\d+\), try 1", out), out  # operate's chain: the first try plans it
     # The site's own truck plans by the free-time planner; the saved search row says it did not.
     assert re.search(r"planned: free-time 1, search 0 of 1; newly planned by the free-time planner 1", out), out
     missing = subprocess.run(

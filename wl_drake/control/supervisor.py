@@ -74,8 +74,9 @@ class SupervisorSettings:
     frames 0.41 m away; 2026-12-23)."""
     stopping: str = "plant"
     """Whose stopping model the prediction uses: ``plant`` (the plant's own where its spec has one,
-    :attr:`~wl_drake.plants.PlantSpec.stopping`: the kinematic plant's speed loop; these settings on the
-    others) or ``settings`` (``reaction_s`` and ``brake_time_constant_s`` on every plant)."""
+    :attr:`~wl_drake.plants.PlantSpec.stopping`, on a flat site: the kinematic plant's speed loop, the
+    high-fidelity plant's speed loop and brakes; these settings on the others) or ``settings``
+    (``reaction_s`` and ``brake_time_constant_s`` on every plant)."""
     reaction_s: float = 0.4
     """How long the command is assumed to act before braking starts (s): the tracker period plus
     the drivetrain's reaction (a plant without its own stopping model, or ``stopping: settings``)."""

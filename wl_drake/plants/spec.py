@@ -58,8 +58,9 @@ class PlantSpec:
     """Dataclass of its own parameters, read from ``plants: {NAME: {...}}`` through the strict loader."""
     stopping: Callable[[Any, float], tuple[float, float]] | None = None
     """Its own stopping model, ``(CycleSettings, tracker period Ts) -> (reaction_s, brake_time_constant_s)``
-    (s), which the safety supervisor predicts with (``supervisor.stopping: plant``, the default); None:
-    the supervisor's settings (a drivetrain lag the supervisor cannot know from the plant's settings)."""
+    (s), which the safety supervisor predicts with (``supervisor.stopping: plant``, the default) on a flat
+    site; None: the supervisor's settings. A plant's model should bound its stopping distance from every
+    speed and load it may have (a test as ``tests/control/test_supervisor.py``'s for the built-in ones)."""
 
     def __post_init__(self):
         if self.estimator not in ("kf", "none"):
