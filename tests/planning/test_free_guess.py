@@ -83,6 +83,40 @@ def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, col
     assert abs(tight.N - cold.N) <= 1
 
 
+def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkeypatch):
+    """A row (knot, pair, corner) is kept where the guess brings it within the radius at its knot or a
+    neighbour, and its lower bound is its own knot's floor (the regain ramp), not its chunk's first."""
+    import wl_drake.planning.half_program as half_program
+    from wl_drake.optim import OutlineChunk, constrained_pairs, outline_rows
+
+    made = []
+
+    def recorded(*args, **kw):
+        made.append(OutlineChunk(*args, **kw))
+        return made[-1]
+
+    monkeypatch.setattr(half_program, "OutlineChunk", recorded)
+    cfg = PlannerOptions(timing="free", free_knots=30, outline_pair_radius=1.5)
+    start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
+    near = np.linspace(start, goal, 31)
+    floor = np.linspace(0.3, 0.5, 31)
+    rects = site.rectangles()
+    problem = build_half_program(start, goal, 30, 0.2, site.vehicle, rects, 0.5, cfg, near=near, clearance_floor=floor)
+    rows, _ = outline_rows(near, site.vehicle, rects, constrained_pairs(rects), gradient=False)
+    reach = rows.copy()
+    reach[1:] = np.minimum(reach[1:], rows[:-1])
+    reach[:-1] = np.minimum(reach[:-1], rows[1:])
+    bindings = [b for b in problem.prog.generic_constraints() if b.evaluator().get_description().startswith("clear")]
+    assert len(bindings) == len(made) > 0
+    for b, chunk in zip(bindings, made):
+        i0 = int(b.evaluator().get_description().split("[")[1].split(":")[0])
+        np.testing.assert_array_equal(b.evaluator().lower_bound(), floor[i0 + chunk.knot_of_row])
+        window = reach[i0 : i0 + chunk.k]
+        assert np.all(window[chunk.keep] <= cfg.outline_pair_radius)
+        assert np.all(window[~chunk.keep] > cfg.outline_pair_radius)
+    assert problem.pruned and 0 < sum(c.nout for c in made) < rows[1:-1].size
+
+
 def test_where_the_search_finds_no_path_the_local_guess_is_used(site, plan, monkeypatch, outline_check):
     def no_path(*args, **kw):
         raise PlanningError("search: no path (test)")
@@ -127,6 +161,18 @@ def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin
     assert seen[1] == (planner.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
     assert half.iterations >= cold.iterations  # the tries' sum
     assert outline_check(site, half).violations() == []
+
+
+def test_a_retry_s_margin_covers_the_shortfall_up_to_the_last_margin():
+    """The next try's margin: the next of RESAMPLE_RETRY_MARGINS, or the try's margin plus its knots'
+    shortfall and the extra where that is more, never past the last; none after the last."""
+    first, last = planner.RESAMPLE_RETRY_MARGINS[0], planner.RESAMPLE_RETRY_MARGINS[-1]
+    extra = planner.RESAMPLE_SHORTFALL_EXTRA
+    assert planner._retry_margin(CFG.resample_margin, 0.0) == first
+    assert planner._retry_margin(CFG.resample_margin, 0.05) == pytest.approx(CFG.resample_margin + 0.05 + extra)
+    assert planner._retry_margin(CFG.resample_margin, 1.0) == last
+    assert planner._retry_margin(first, 0.0) == last
+    assert planner._retry_margin(last, 0.0) is None
 
 
 def test_the_iteration_count_is_read_from_either_solver_s_file(tmp_path):

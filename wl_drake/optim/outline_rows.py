@@ -132,31 +132,35 @@ class OutlineChunk:
     """The outline rows (module docstring) of k knots, a Drake constraint evaluator with its analytic
     Jacobian and gradient sparsity (as :class:`~wl_drake.optim.ClearanceChunk` for the axle points).
 
-    Variables: x of the k knots (4 k). Output order: knot, pair (:func:`constrained_pairs`), row.
+    Variables: x of the k knots (4 k). Output order: knot, pair (:func:`constrained_pairs`), row; with
+    ``keep`` (a boolean mask (k, pairs, 8)) only the rows it keeps, in that order.
     """
 
     def __init__(
-        self, k: int, p: VehicleParams, obstacles: list[Rectangle], pairs: list[tuple[int, int]] | None = None
+        self,
+        k: int,
+        p: VehicleParams,
+        obstacles: list[Rectangle],
+        pairs: list[tuple[int, int]] | None = None,
+        keep: np.ndarray | None = None,
     ):
         self.k, self.p, self.obstacles = k, p, obstacles
         self.pairs = constrained_pairs(obstacles) if pairs is None else list(pairs)
-        per_knot = ROWS_PER_PAIR * len(self.pairs)
-        self.nout = per_knot * k
-        self.sparsity = [
-            (row, 4 * i + c) for i in range(k) for row in range(per_knot * i, per_knot * (i + 1)) for c in range(4)
-        ]
+        shape = (k, len(self.pairs), ROWS_PER_PAIR)
+        self.keep = np.ones(shape, bool) if keep is None else np.asarray(keep, bool).reshape(shape)
+        self.knot_of_row = np.nonzero(self.keep)[0]
+        self.nout = len(self.knot_of_row)
+        self.sparsity = [(row, 4 * int(i) + c) for row, i in enumerate(self.knot_of_row) for c in range(4)]
 
     def evaluate(self, x: np.ndarray, gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """The rows (nout) of float states ``x`` (4 k) and, if ``gradient``, their Jacobian (nout, 4 k)."""
         k = self.k
         value, g = outline_rows(x.reshape(k, 4), self.p, self.obstacles, self.pairs, gradient)
         if g is None:
-            return value.ravel(), None
-        per_knot = ROWS_PER_PAIR * len(self.pairs)
-        J = np.zeros((k, per_knot, k, 4))
-        idx = np.arange(k)
-        J[idx, :, idx, :] = g.reshape(k, per_knot, 4)
-        return value.ravel(), J.reshape(self.nout, 4 * k)
+            return value[self.keep], None
+        J = np.zeros((self.nout, k, 4))
+        J[np.arange(self.nout), self.knot_of_row, :] = g[self.keep]
+        return value[self.keep], J.reshape(self.nout, 4 * k)
 
     def __call__(self, z):
         value, J = self.evaluate(values(z), z.dtype == object)

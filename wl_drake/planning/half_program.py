@@ -109,10 +109,12 @@ class PlannerOptions:
     time_weight: float = 300.0
     """w_T (cost per second of the half) of a free-time half."""
     outline_pair_radius: float = 2.5
-    """Distance (m) from the guess beyond which a (part, obstacle) pair's outline rows are left out of a
-    ten-knot chunk: a pair whose distance at every knot of the chunk and its neighbours exceeds it in the
-    guess (IPOPT moves the parts by less; a plan it lets in is caught by the verifier, and the half is
-    solved again with every row). ``inf``: every pair at every knot."""
+    """Distance (m) from the guess beyond which an outline row is left out at a knot: a row (a part's corner
+    from an obstacle, an obstacle's corner from a part) whose value in the guess exceeds it at the knot and
+    both its neighbours (the solver moves the parts by less; a solution that comes nearer than the
+    distance to a left-out pair is solved again with every row). ``inf``: every row at every knot. Row by
+    row rather than pair by pair over a ten-knot chunk since 2026-12-24: the far corners of a long frame
+    are most of a near pair's rows (the quarry's cold solves 0.50 / 0.84 s against 0.89 / 1.60 s in one run)."""
     fix_gears: bool = True
     """A free-time half keeps the driving direction of its guess at each knot (:func:`gears_of`): the
     cusp's knot fixed, its place and time free, as the peers' planners fix the gears of their
@@ -337,10 +339,14 @@ def build_half_program(
     # Obstacles at the interior knots (the endpoints are fixed and validated).
     outline = cfg.collision_model == "outline"
     all_pairs = constrained_pairs(obstacles) if outline else []
-    distance = None
+    reach = None
     if outline and near is not None and math.isfinite(cfg.outline_pair_radius) and all_pairs:
         rows, _ = outline_rows(np.asarray(near, float), p, obstacles, all_pairs, gradient=False)
-        distance = rows.min(axis=2)  # (N+1, pairs): the pair's distance where they are apart
+        # Each row's least value at its knot and the two beside it (N+1, pairs, 8): a corner the guess
+        # keeps farther than the radius there is left out of that knot (the solution is checked against all).
+        reach = rows.copy()
+        reach[1:] = np.minimum(reach[1:], rows[:-1])
+        reach[:-1] = np.minimum(reach[:-1], rows[1:])
     pruned = False
     if obstacles:
         for i0 in range(1, N, k):
@@ -348,21 +354,20 @@ def build_half_program(
             if not outline:
                 chunk = ClearanceChunk(kk, p, obstacles)
             else:
-                pairs = all_pairs
-                if distance is not None:
-                    window = distance[max(0, i0 - 1) : min(N + 1, i0 + kk + 1)].min(axis=0)
-                    pairs = [pair for pair, d in zip(all_pairs, window) if d <= cfg.outline_pair_radius]
-                    pruned |= len(pairs) < len(all_pairs)
-                    if not pairs:
+                keep = None
+                if reach is not None:
+                    keep = reach[i0 : i0 + kk] <= cfg.outline_pair_radius
+                    pruned |= not keep.all()
+                    if not keep.any():
                         continue
-                chunk = OutlineChunk(kk, p, obstacles, pairs)
+                chunk = OutlineChunk(kk, p, obstacles, all_pairs, keep=keep)
             if not chunk.nout:
                 continue
-            lower = (
-                np.full(chunk.nout, safety_distance)
-                if clearance_floor is None
-                else np.repeat(np.asarray(clearance_floor, float)[i0 : i0 + kk], chunk.nout // kk)
-            )
+            if clearance_floor is None:
+                lower = np.full(chunk.nout, safety_distance)
+            else:  # each row its knot's floor (an outline chunk keeps its rows knot by knot)
+                knot = getattr(chunk, "knot_of_row", np.repeat(np.arange(kk), chunk.nout // kk))
+                lower = np.asarray(clearance_floor, float)[i0 + knot]
             b = prog.AddConstraint(
                 chunk,
                 lower,

@@ -47,15 +47,31 @@ HALF_NAMES = ("pile_to_truck", "truck_to_pile")
 RESAMPLE_RETRY_MARGINS = (0.05, 0.1)
 """The program's margins (m) beyond the safety distance of a free-time half solved again, in turn, when
 its resampling at Ts took the outline inside the distance (the first solve keeps
-:attr:`PlannerOptions.resample_margin`): each from the half before."""
+:attr:`PlannerOptions.resample_margin`): each from the half before. A retry's margin is at least the
+try's margin plus its knots' shortfall and :data:`RESAMPLE_SHORTFALL_EXTRA`, up to the last of these:
+a quarry half 6.9 cm short at 0.02 m was short again at 0.05 m and planned at 0.1 m (2026-12-24), so it
+goes to 0.1 m at once."""
+
+RESAMPLE_SHORTFALL_EXTRA = 0.01
+"""Added to a resampled half's shortfall (m) when it sizes the next try's margin."""
 
 
 class _ResampledShort(PlanningError):
-    """A solved free-time half whose resampling at Ts took the outline inside the distance."""
+    """A solved free-time half whose resampling at Ts took the outline inside the distance, ``shortfall``
+    (m) at its knots at most (0 when only between them)."""
 
-    def __init__(self, message: str, half: PlanHalf):
+    def __init__(self, message: str, half: PlanHalf, shortfall: float = 0.0):
         super().__init__(message)
-        self.half = half
+        self.half, self.shortfall = half, float(shortfall)
+
+
+def _retry_margin(margin: float, shortfall: float) -> float | None:
+    """The margin (m) of the try after one at ``margin`` that its resampling left ``shortfall`` short
+    (:data:`RESAMPLE_RETRY_MARGINS`); None when there is no larger one."""
+    later = [m for m in RESAMPLE_RETRY_MARGINS if m > margin + 1e-12]
+    if not later:
+        return None
+    return min(max(later[0], margin + shortfall + RESAMPLE_SHORTFALL_EXTRA), later[-1])
 
 
 def plan_half(
@@ -109,7 +125,6 @@ def plan_half(
         return _plan_half_once(*args, cfg, warm=warm, **kw)
     spent, its = 0.0, 0
     tries = [(cfg, warm)] + ([(cfg, None)] if warm is not None else [])
-    margins = iter(RESAMPLE_RETRY_MARGINS)
     while tries:
         c, w = tries.pop(0)
         try:
@@ -117,7 +132,7 @@ def plan_half(
             return replace(half, solve_time_s=spent + half.solve_time_s, iterations=_add(its, half.iterations))
         except _ResampledShort as e:
             spent, its = spent + e.half.solve_time_s, _add(its, e.half.iterations)
-            margin = next(margins, None)
+            margin = _retry_margin(c.resample_margin, e.shortfall)
             if margin is None:
                 raise
             tries.insert(0, (replace(c, resample_margin=margin), e.half))
@@ -275,7 +290,9 @@ def _plan_half_once(
         )
         only_outline = check.outline is not None and set(problems) <= set(check.outline.problems)
         if free and acceptable and only_outline:
-            raise _ResampledShort(message, half)
+            # From a start inside D the knots' least distance is the start's: the retry goes to the last margin.
+            knots = check.outline.min_knot_clearance
+            raise _ResampledShort(message, half, max(0.0, float(outline_safety_distance) - knots))
         raise PlanningError(message)
     return half
 
