@@ -117,6 +117,23 @@ def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkey
     assert problem.pruned and 0 < sum(c.nout for c in made) < rows[1:-1].size
 
 
+def test_a_pruned_program_that_fails_is_solved_with_every_row_from_the_guess(site, plan, monkeypatch, outline_check):
+    calls = []
+    real = half_solve.solve_from
+
+    def spy(problem, x0, u0, h0, cfg, extra):
+        calls.append((problem.pruned, np.array(x0)))
+        if len(calls) == 1:  # the pruned program stops at its first iteration: not solved
+            return real(problem, x0, u0, h0, replace(cfg, max_iterations=1), extra)
+        return real(problem, x0, u0, h0, cfg, extra)
+
+    monkeypatch.setattr(half_solve, "solve_from", spy)
+    half = plan(site, replace(CFG, outline_pair_radius=1.0))
+    assert [pruned for pruned, _ in calls] == [True, False]
+    np.testing.assert_array_equal(calls[1][1], calls[0][1])  # from the guess, not the failed point
+    assert outline_check(site, half).violations() == []
+
+
 def test_where_the_search_finds_no_path_the_local_guess_is_used(site, plan, monkeypatch, outline_check):
     def no_path(*args, **kw):
         raise PlanningError("search: no path (test)")

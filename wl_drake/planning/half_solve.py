@@ -68,6 +68,27 @@ def solve_from(problem: HalfProblem, x0, u0, h0: float, cfg: PlannerOptions, ext
     return run_solver(prog, guess, cfg, extra)
 
 
+def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, every, keeps):
+    """Solve a program with rows left out (``problem.pruned``) from ``guess`` (x0, u0, h0), and again with
+    every row (``every()`` builds that program) where that falls short: from its solution when it came
+    nearer than the distance to a left-out pair (``keeps(result, problem)`` is False), and from the
+    guess when that fails or the pruned program did (the rows left out may be what the solver lacked on
+    its way: the quarry's truck at (-3, -4, +0.5) plans so, 2026-12-24). (result, the program it is of,
+    wall time (s) and iterations summed over the solves, None when one is unknown)."""
+    result, spent, its = solve_from(problem, *guess, cfg, extra)
+    if result.is_success() and keeps(result, problem):
+        return result, problem, spent, its
+    h = result.GetSolution(problem.H) if problem.H is not None else guess[2]
+    starts = [(result.GetSolution(problem.X), result.GetSolution(problem.U), h)] if result.is_success() else []
+    problem = every()
+    for start, options in [(s, WARM_IPOPT) for s in starts] + [(tuple(guess), extra)]:
+        result, again, more = solve_from(problem, *start, cfg, options)
+        spent, its = spent + again, None if its is None or more is None else its + more
+        if result.is_success():
+            break
+    return result, problem, spent, its
+
+
 def run_solver(prog, guess, cfg: PlannerOptions, extra: dict):
     """Solve ``prog`` from ``guess`` with ``cfg``'s solver, IPOPT's options ``extra`` beneath
     ``cfg.ipopt_overrides``: (result, wall time (s), iterations or None)."""

@@ -26,7 +26,7 @@ from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
 from wl_drake.planning.free_time import cold_guess, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
-from wl_drake.planning.half_solve import WARM_IPOPT, solve_from
+from wl_drake.planning.half_solve import WARM_IPOPT, solve_from, solve_pruned
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.outline_check import kept_clearance
 from wl_drake.planning.plan import (
@@ -205,22 +205,24 @@ def _plan_half_once(
     problem = build_half_program(
         start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor, near=near, gears=gears, **timed
     )
-    result, solve_time, iterations = solve_from(problem, x0, u0, h0, cfg, WARM_IPOPT if warm is not None else {})
-    if problem.pruned and result.is_success():
-        # Rows were left out far from the guess: a solution that came nearer than the distance to a
-        # left-out pair is solved again with every row, from itself.
-        x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
-        h = result.GetSolution(problem.H) if free else Ts
-        rows, _ = outline_rows(x[1:-1], p_plan, obstacles, constrained_pairs(obstacles), gradient=False)
-        lower = D_prog if floor is None else np.asarray(floor)[1:-1, None, None]
-        if np.any(rows < lower - 1e-6):
-            every = replace(cfg, outline_pair_radius=math.inf)
-            problem = build_half_program(
-                start, goal, n, Ts, p_plan, obstacles, D_prog, every, clearance_floor=floor, gears=gears, **timed
+    extra = WARM_IPOPT if warm is not None else {}
+    if problem.pruned:
+
+        def every():
+            every_row = replace(cfg, outline_pair_radius=math.inf)
+            return build_half_program(
+                start, goal, n, Ts, p_plan, obstacles, D_prog, every_row, clearance_floor=floor, gears=gears, **timed
             )
-            result, again, more = solve_from(problem, x, u, h, cfg, WARM_IPOPT)
-            solve_time += again
-            iterations = None if iterations is None or more is None else iterations + more
+
+        def keeps(result, problem):  # no interior knot nearer than the distance to a left-out pair
+            rows, _ = outline_rows(
+                result.GetSolution(problem.X)[1:-1], p_plan, obstacles, constrained_pairs(obstacles), gradient=False
+            )
+            return not np.any(rows < (D_prog if floor is None else np.asarray(floor)[1:-1, None, None]) - 1e-6)
+
+        result, problem, solve_time, iterations = solve_pruned(problem, (x0, u0, h0), cfg, extra, every, keeps)
+    else:
+        result, solve_time, iterations = solve_from(problem, x0, u0, h0, cfg, extra)
 
     x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
     knots = None
