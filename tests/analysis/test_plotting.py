@@ -214,7 +214,34 @@ def test_plan_figure(scenario, plan, tmp_path):
     assert isinstance(fig, Figure) and len(fig.axes) == 3
     _, ax_v, ax_g = fig.axes
     assert len(_data_lines(ax_v)) == 2 and len(_data_lines(ax_g)) == 2  # one per half
+    assert "min axle clearance" in fig._suptitle.get_text()
     _saved(fig, tmp_path / "plan.png")
+
+
+def test_a_plan_by_the_outline_is_drawn_with_its_distance_and_its_frames_clearance(scenario, plan):
+    """The legend, the dashed margin and the title say what the plan kept: the frames' distance
+    (``outline_safety_distance``) and their smallest clearance, the axle points' beside it."""
+    from dataclasses import replace as dc_replace
+
+    outline = dc_replace(
+        plan,
+        collision_model="outline",
+        halves=[dc_replace(h, min_frame_clearance_m=0.5 + 0.01 * k) for k, h in enumerate(plan.halves)],
+    )
+    fig = plotting.plan_figure(scenario, outline)
+    title = fig._suptitle.get_text()
+    assert "min frame clearance 0.50 m (outline)" in title and "axle points" in title
+    ax_xy = fig.axes[0]
+    labels = [t.get_text() for t in ax_xy.get_legend().get_texts()]
+    assert f"outline distance {scenario.outline_safety_distance:g} m (frames)" in labels
+    assert not any(label.startswith("safety margin") for label in labels)
+    # The dashed margins are the outline distance from each rectangle (rounded corners included).
+    rect = scenario.rectangles()[0]
+    dashed = [p for p in ax_xy.patches if p.get_linestyle() not in ("-", "solid") and not p.get_fill()]
+    widths = sorted(np.ptp(p.get_xy()[:, 0]) for p in dashed)
+    assert any(np.isclose(w, rect.size[0] + 2 * scenario.outline_safety_distance, atol=0.05) for w in widths) or any(
+        np.isclose(w, rect.size[1] + 2 * scenario.outline_safety_distance, atol=0.05) for w in widths
+    )
 
 
 def test_tracking_figure(scenario, plan, results, tmp_path):

@@ -34,17 +34,28 @@ def _direction_segments(direction: np.ndarray) -> list[tuple[int, int, int]]:
     return runs
 
 
-def plot_site(scenario, *, ax: Axes, poses: bool = True, labels: bool = True, alpha: float = 1.0) -> Artists:
+def margin_of(scenario, collision_model: str = "points") -> tuple[float, str]:
+    """The distance (m) a plan of ``collision_model`` keeps from the obstacles, and its legend label."""
+    if collision_model == "outline":
+        d = scenario.outline_safety_distance
+        return d, f"outline distance {d:g} m (frames)"
+    return scenario.safety_distance, f"safety margin {scenario.safety_distance:g} m (axles)"
+
+
+def plot_site(
+    scenario, *, ax: Axes, poses: bool = True, labels: bool = True, alpha: float = 1.0, collision_model: str = "points"
+) -> Artists:
     """Obstacles (filled, named), their safety margins (dashed) and the two poses.
 
-    The margin is the set within ``safety_distance`` of the rectangle, which the rear
-    axle, joint and front axle must stay out of (the planner's clearance constraint);
-    the body outline may enter it.
+    The margin is the set within the collision model's distance of the rectangle: ``points`` (the
+    paper's), ``safety_distance``, which the rear axle, joint and front axle stay out of (the body outline
+    may enter it); ``outline``, ``outline_safety_distance``, which the machine's frames stay out of.
     """
     art = Artists(ax)
+    distance, _ = margin_of(scenario, collision_model)
     for obstacle, rect in zip(scenario.obstacles, scenario.rectangles()):
         color = obstacle_color(obstacle.name)
-        margin = rounded_rectangle(rect, scenario.safety_distance)
+        margin = rounded_rectangle(rect, distance)
         art.patches.append(
             ax.add_patch(
                 Polygon(margin, closed=True, fill=False, ec=color, ls=(0, (4, 3)), lw=1.2, alpha=alpha, zorder=1)
@@ -168,7 +179,7 @@ def plot_plan(
     """
     ax = _new_axes(ax, figsize=(8.0, 8.0))
     p = plan.vehicle_params()
-    art = plot_site(scenario, ax=ax)
+    art = plot_site(scenario, ax=ax, collision_model=plan.collision_model)
     for k, half in enumerate(plan.halves):
         color = HALF_COLORS[k % len(HALF_COLORS)]
         rear, _, front = axle_points(half.x, p)
@@ -208,7 +219,7 @@ def plot_plan(
         handles.append(Line2D([], [], color="0.3", lw=0.9, ls=":", label="front axle"))
     handles += [
         Line2D([], [], marker="X", ms=9, mfc="0.6", mec="k", ls="none", label="cusp"),
-        Patch(fc="none", ec="0.4", ls=(0, (4, 3)), label=f"safety margin {scenario.safety_distance:g} m (axles)"),
+        Patch(fc="none", ec="0.4", ls=(0, (4, 3)), label=margin_of(scenario, plan.collision_model)[1]),
         Patch(fc="0.6", alpha=0.35, ec="none", label=f"vehicle every {outline_every * plan.Ts:g} s"),
     ]
     ax.legend(handles=handles, loc="best", fontsize=8.5, framealpha=0.9)
@@ -255,9 +266,14 @@ def plan_figure(scenario, plan: Plan) -> Figure:
     costs = " + ".join(f"{h.cost:.1f}" for h in plan.halves)
     solvers = ", ".join(sorted({h.solver for h in plan.halves if h.solver}))
     clear = min(h.min_clearance_m for h in plan.halves)
+    if plan.collision_model == "outline":  # what the plan kept first, the paper's axle points beside it
+        frames = min(h.min_frame_clearance_m for h in plan.halves)
+        clearance = f"min frame clearance {frames:.2f} m (outline), axle points {clear:.2f} m"
+    else:
+        clearance = f"min axle clearance {clear:.2f} m"
+    knots = f"N = {plan.N}" if plan.timing != "free" else "N = " + " + ".join(str(h.N) for h in plan.halves)
     fig.suptitle(
         f"Scenario '{scenario.name}': planned loading cycle, cost {costs}"
-        f"{f' ({solvers})' if solvers else ''}, N = {plan.N}, Ts = {plan.Ts:g} s, "
-        f"min axle clearance {clear:.2f} m"
+        f"{f' ({solvers})' if solvers else ''}, {knots}, Ts = {plan.Ts:g} s\n{clearance}"
     )
     return fig

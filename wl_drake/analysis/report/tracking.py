@@ -126,7 +126,7 @@ def tracking_figure(plan: Plan, results: Mapping[str, object], scenario) -> Figu
     axes = [fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])]
     names = ordered(results)
     for half, ax in enumerate(axes[:2]):
-        site = plot_site(scenario, ax=ax, poses=False, alpha=0.45)
+        site = plot_site(scenario, ax=ax, poses=False, alpha=0.45, collision_model=plan.collision_model)
         pts = [plan.halves[half].x[:, :2]]
         for j, name in enumerate(names):
             # Earlier trackers (NL, LPV) on top of later ones (LTI), which stray furthest.
