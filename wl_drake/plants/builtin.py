@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from wl_drake.model.work_cycle import MATERIALS
 from wl_drake.plants.highfidelity import make_highfidelity_plant
 from wl_drake.plants.kinematic import make_kinematic_plant
 from wl_drake.plants.multibody import MultibodyReplay, make_multibody_plant
@@ -48,8 +49,6 @@ def _kinematic_stopping(settings, Ts: float) -> tuple[float, float]:
 def heaviest_payload_kg(settings) -> float:
     """The heaviest bucket a cycle can carry (kg): the plant's own payload, or the bucket's rated capacity
     heaped at the top fill factor of the densest material a shift may name."""
-    from wl_drake.model.work_cycle import MATERIALS
-
     heaped = max(m.loose_density_t_m3 * m.fill_factor[1] for m in MATERIALS.values())
     return max(settings.highfidelity.mass.payload_mass, 1000.0 * settings.work_cycle.bucket_capacity_m3 * heaped)
 
