@@ -182,6 +182,8 @@ def test_the_shift_figure_and_summary(shifts, default_scenario):
 
     summary = json.loads((a / "shift.json").read_text())
     assert summary["done"] == 2 and summary["collided"] == 0
+    # What the shift planned and guarded by, for a reader of the file alone.
+    assert (summary["collision_model"], summary["timing"]) == (SEARCH.collision_model, SEARCH.timing)
     rows = read_rows(a / "cycles.csv")
     assert summary["tonnes_per_hour"] == pytest.approx(sum(r["payload_t"] for r in rows) / summary["simulated_time_h"])
     assert summary["tonnes_per_working_hour"] == pytest.approx(summary["tonnes_per_hour"] * 50.0 / 60.0)

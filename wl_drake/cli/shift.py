@@ -87,7 +87,7 @@ def cmd_operate(args: argparse.Namespace) -> int:
     )
     with output:
         summary = run_shift(job, output, resume=args.resume, progress=None if args.quiet else say)
-        shift_figure(output.path, scenario, into=output.staging)
+        shift_figure(output.path, scenario, into=output.staging, collision_model=planner.collision_model)
     out = output.path
     print(shift_summary(summary))
     print(f"wrote {out}/{', '.join(n for n in output.files)} and manifest.json")

@@ -27,9 +27,12 @@ _STATUS_COLOR = {
 }
 
 
-def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = None) -> Figure:
+def shift_figure(
+    out: Path, scenario, *, save: bool = True, into: Path | None = None, collision_model: str = "points"
+) -> Figure:
     """Draw ``shift.png`` from the shift's ``cycles.csv`` and ``paths.csv`` in ``out`` (Figure API, no pyplot),
-    saved into ``into`` (default: ``out``; a command stages it there)."""
+    saved into ``into`` (default: ``out``; a command stages it there); the obstacles' margins of the
+    shift's ``collision_model``."""
     out = Path(out)
     rows = read_rows(out / CYCLES_NAME)
     paths = read_paths(out / PATHS_NAME)
@@ -71,7 +74,7 @@ def shift_figure(out: Path, scenario, *, save: bool = True, into: Path | None = 
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     # The site without the file's truck and poses: the trucks are drawn where they stood.
     fixed = dataclasses.replace(scenario, obstacles=[o for o in scenario.obstacles if o.name != TRUCK])
-    plot_site(fixed, ax=site_ax, poses=False, labels=True, alpha=0.35)
+    plot_site(fixed, ax=site_ax, poses=False, labels=True, alpha=0.35, collision_model=collision_model)
     for r in rows:  # each cycle's truck where it stood
         placed = _placed(scenario, TruckPose(r["truck_x"], r["truck_y"], r["truck_yaw"]))
         if placed is not None:

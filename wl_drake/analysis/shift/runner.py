@@ -170,6 +170,8 @@ def run_shift(job: ShiftJob, out: Path | OutputDir, *, resume: bool = False, pro
         "seed": job.settings.seed,
         "replan": job.settings.replan.policy,
         "supervisor": job.settings.supervisor.enabled,
+        "collision_model": job.planner.collision_model,
+        "timing": job.planner.timing,
     }
     strict_json.write_json(folder.staging / SUMMARY_NAME, strict_json.with_null_reasons(doc, NULL_REASONS))
     return summary
