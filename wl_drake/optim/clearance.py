@@ -91,12 +91,8 @@ class ClearanceChunk:
     def __init__(self, k: int, p: VehicleParams, obstacles: list[Rectangle]):
         self.k, self.p, self.obstacles = k, p, obstacles
         self.nout = 3 * len(obstacles) * k
-        self.sparsity = [
-            (row, 4 * i + c)
-            for i in range(k)
-            for row in range(3 * len(obstacles) * i, 3 * len(obstacles) * (i + 1))
-            for c in range(4)
-        ]
+        self.knot_of_row = np.repeat(np.arange(k), 3 * len(obstacles))
+        self.sparsity = [(row, 4 * int(i) + c) for row, i in enumerate(self.knot_of_row) for c in range(4)]
 
     def evaluate(self, x: np.ndarray, gradient: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """The clearances (3 M k) of float states ``x`` (4 k) and, if ``gradient``, their Jacobian (3 M k, 4 k)."""

@@ -366,8 +366,7 @@ def build_half_program(
             if clearance_floor is None:
                 lower = np.full(chunk.nout, safety_distance)
             else:  # each row its knot's floor (an outline chunk keeps its rows knot by knot)
-                knot = getattr(chunk, "knot_of_row", np.repeat(np.arange(kk), chunk.nout // kk))
-                lower = np.asarray(clearance_floor, float)[i0 + knot]
+                lower = np.asarray(clearance_floor, float)[i0 + chunk.knot_of_row]
             b = prog.AddConstraint(
                 chunk,
                 lower,

@@ -51,6 +51,11 @@ def solved_half(name: str, Ts: float, result, problem: HalfProblem, **figures) -
     )
 
 
+def add_iterations(a, b):
+    """Sum of two iteration counts, None when either is unknown."""
+    return None if a is None or b is None else a + b
+
+
 def solve_from(problem: HalfProblem, x0, u0, h0: float, cfg: PlannerOptions, extra: dict):
     """Solve a half's program from states x0, inputs u0 (the rates d from them) and interval h0:
     (result, wall time (s), iterations or None)."""
@@ -83,7 +88,7 @@ def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, 
     problem = every()
     for start, options in [(s, WARM_IPOPT) for s in starts] + [(tuple(guess), extra)]:
         result, again, more = solve_from(problem, *start, cfg, options)
-        spent, its = spent + again, None if its is None or more is None else its + more
+        spent, its = spent + again, add_iterations(its, more)
         if result.is_success():
             break
     return result, problem, spent, its

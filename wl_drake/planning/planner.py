@@ -26,7 +26,7 @@ from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
 from wl_drake.planning.free_time import cold_guess, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
-from wl_drake.planning.half_solve import WARM_IPOPT, solve_from, solve_pruned
+from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, solve_from, solve_pruned
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.outline_check import kept_clearance
 from wl_drake.planning.plan import (
@@ -129,9 +129,11 @@ def plan_half(
         c, w = tries.pop(0)
         try:
             half = _plan_half_once(*args, c, warm=w, **kw)
-            return replace(half, solve_time_s=spent + half.solve_time_s, iterations=_add(its, half.iterations))
+            return replace(
+                half, solve_time_s=spent + half.solve_time_s, iterations=add_iterations(its, half.iterations)
+            )
         except _ResampledShort as e:
-            spent, its = spent + e.half.solve_time_s, _add(its, e.half.iterations)
+            spent, its = spent + e.half.solve_time_s, add_iterations(its, e.half.iterations)
             margin = _retry_margin(c.resample_margin, e.shortfall)
             if margin is None:
                 raise
@@ -141,11 +143,6 @@ def plan_half(
             if not tries:
                 raise
     raise AssertionError("unreachable: the last try returns or raises")
-
-
-def _add(a, b):
-    """Sum of two iteration counts, None when either is unknown."""
-    return None if a is None or b is None else a + b
 
 
 def _plan_half_once(

@@ -48,7 +48,7 @@ from wl_drake.optim import (
     values,
 )
 from wl_drake.planning.half_program import build_half_program
-from wl_drake.planning.half_solve import iterations_from, solved_half
+from wl_drake.planning.half_solve import add_iterations, iterations_from, solved_half
 from wl_drake.planning.outline_check import check_outline, kept_clearance
 from wl_drake.planning.plan import PlanHalf, min_frame_clearance, point_clearances, verify_half
 
@@ -174,7 +174,7 @@ def _solve(name: str, x0, u0, Ts, p, p_plan, rects, D, floor, cfg, tail: bool, o
         first = new.iterations
         new, result, problems, _, again = _run(name, new.x, new.u, Ts, p, p_plan, rects, D, floor, cfg, True, True)
         spent += again
-        its = None if first is None or new.iterations is None else first + new.iterations
+        its = add_iterations(first, new.iterations)
         new = replace(new, solve_time_s=spent, iterations=its)
     status, iterations, n = status_text(result), new.iterations, new.N
     if not result.is_success() or problems:
