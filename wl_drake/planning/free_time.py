@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram
+from scipy import sparse
 
 from wl_drake.model import VehicleParams, f_rear_batch, jacobians_rear
 from wl_drake.planning.half_program import gears_of
@@ -144,40 +145,55 @@ def resample(x, u, h, Ts: float, p: VehicleParams, goal, u_start=None) -> tuple[
 
 def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref) -> np.ndarray | None:
     """The change of u_1..u_{n-1} (n-1, 2) that moves the linearised end state by ``error`` within the
-    limits, keeping the linearised states nearest ``x_ref`` (module docstring); None when the QP fails."""
+    limits, keeping the linearised states nearest ``x_ref`` (module docstring); None when the QP fails.
+
+    Lifted: the state changes dx_2..dx_n are variables beside du, tied by dx_{k+1} = A_k dx_k + B_k du_k
+    (dx_1 = 0: u_0 is fixed), so every matrix is banded; the condensed form's dense S^T S made each
+    Clarabel solve 25 ms of a resampling's 30 ms (quarry, 70 knots, 2026-12-24)."""
     n = len(us) - 1
     A, B = jacobians_rear(xs[:-1], us[:-1], p)
     A = np.eye(4) + Ts * A
     B = Ts * B
-    m = 2 * (n - 1)
-    G = np.zeros((n + 1, 4, m))  # d x_k / d du: forward sensitivities, u_0 fixed
-    for k in range(1, n):
-        G[k + 1] = A[k] @ G[k]
-        G[k + 1][:, 2 * (k - 1) : 2 * k] += B[k]
+    m = 2 * (n - 1)  # du_1..du_{n-1}
+    ns = 4 * (n - 1)  # dx_2..dx_n
     prog = MathematicalProgram()
     du = prog.NewContinuousVariables(m, "du")
+    dx = prog.NewContinuousVariables(ns, "dx")
+    # dx_{k+1} - A_k dx_k - B_k du_k = 0, k = 1..n-1 (row block k-1; dx_k is column block k-2).
+    rows, cols, vals = [], [], []
+    r4 = np.arange(4)
+    for k in range(1, n):
+        base = 4 * (k - 1)
+        rows += [np.repeat(base + r4, 2), base + r4]
+        cols += [np.tile(2 * (k - 1) + np.arange(2), 4), m + base + r4]
+        vals += [-B[k].ravel(), np.ones(4)]
+        if k >= 2:
+            rows.append(np.repeat(base + r4, 4))
+            cols.append(np.tile(m + 4 * (k - 2) + r4, 4))
+            vals.append(-A[k].ravel())
+    dyn = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(ns, m + ns))
+    prog.AddLinearEqualityConstraint(dyn, np.zeros(ns), np.concatenate([du, dx]))
+    prog.AddLinearEqualityConstraint(np.eye(4), np.asarray(error, float), dx[-4:])
     # Track the free-time solution: positions (m) and angles scaled by the wheelbase (rad -> m).
     w = np.array([1.0, 1.0, p.L_r + p.L_f, p.L_r + p.L_f])
-    Gw = (G[1:n] * w[None, :, None]).reshape(-1, m)
-    r = ((x_ref[1:n] - xs[1:n]) * w).ravel()
-    H = 2.0 * (Gw.T @ Gw + TRACK_REGULARISATION * np.eye(m))
-    prog.AddQuadraticCost(H, -2.0 * Gw.T @ r, du, is_convex=True)
-    prog.AddLinearEqualityConstraint(G[n], error, du)
+    q = np.tile(w**2, n - 2)
+    r = (x_ref[2:n] - xs[2:n]).ravel()
+    prog.AddQuadraticCost(np.diag(2.0 * q), -2.0 * q * r, dx[:-4], is_convex=True)
+    prog.AddQuadraticCost(2.0 * TRACK_REGULARISATION * np.eye(m), np.zeros(m), du, is_convex=True)
     limit = np.tile([p.v_max, p.gdot_max], n - 1)
     cur = us[1:n].ravel()
     prog.AddBoundingBoxConstraint(-limit - cur, limit - cur, du)
     # Rates |u_k - u_{k-1}| <= rate Ts for k = 1..n, u_0 and u_n fixed.
-    D = np.zeros((2 * n, m))  # row block k-1: d(u_k - u_{k-1}) / d du
-    for k in range(1, n + 1):
-        if k <= n - 1:
-            D[2 * (k - 1) : 2 * k, 2 * (k - 1) : 2 * k] += np.eye(2)
-        if k >= 2:
-            D[2 * (k - 1) : 2 * k, 2 * (k - 2) : 2 * (k - 1)] -= np.eye(2)
+    e = np.arange(m)
+    D = sparse.csc_matrix(
+        (np.concatenate([np.ones(m), -np.ones(m)]), (np.concatenate([e, e + 2]), np.concatenate([e, e]))),
+        shape=(2 * n, m),
+    )
     rate = np.tile(p.input_rate_max * Ts, n)
     diff = np.diff(us, axis=0).ravel()
     prog.AddLinearConstraint(D, -rate - diff, rate - diff, du)
-    # Articulation gamma_k, k = 2..n (gamma_1 is fixed by u_0): linear in gdot.
-    prog.AddLinearConstraint(G[2:, 3, :], -p.gamma_max - xs[2:, 3], p.gamma_max - xs[2:, 3], du)
+    # Articulation gamma_k, k = 2..n (gamma_1 is fixed by u_0).
+    prog.AddBoundingBoxConstraint(-p.gamma_max - xs[2:, 3], p.gamma_max - xs[2:, 3], dx[3::4])
     result = ClarabelSolver().Solve(prog)
     if not result.is_success():
         return None
