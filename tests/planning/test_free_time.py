@@ -3,6 +3,7 @@
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,9 +24,13 @@ from wl_drake.planning import (
 )
 from wl_drake.planning.free_time import resample, rollout, warm_guess
 from wl_drake.planning.half_program import DEFAULT_COLLISION_MODEL
+from wl_drake.planning.cusps import cusp_count
 from wl_drake.planning.outline_check import check_outline
+from wl_drake.site import load_scenario, resolve_scenario
 
 pytestmark = pytest.mark.loop
+
+DATA = Path(__file__).parent / "data"
 
 P = VehicleParams(L_f=1.6, L_r=1.6, v_max=2.5, gdot_max=0.25, gamma_max=0.4)
 
@@ -199,3 +204,17 @@ def test_the_cli_takes_the_collision_model_and_the_timing():
     args = parser.parse_args(["run", "--out", "x", "--collision-model", "points"])
     assert settings_from_args(args).supervisor.collision_model == "points"
     assert settings_from_args(parser.parse_args(["run", "--out", "x"])).supervisor.collision_model == "outline"
+
+
+def test_the_resampling_keeps_each_knots_speed_in_its_gear():
+    """The program's solution of the quarry's pile -> truck with the truck moved 0.5 m in +y (one cusp;
+    recorded 2026-12-24): unbounded in sign, a Gauss-Newton step took the last moving knot's speed to
+    -0.065 m/s to land on the goal, and the plan had two cusps."""
+    case = np.load(DATA / "quarry_plus_y_pile_to_truck_program.npz")
+    p = load_scenario(resolve_scenario("quarry")).vehicle
+    assert cusp_count(case["u"][:, 0]) == 1
+    xs, us = resample(case["x"], case["u"], case["t"], float(case["Ts"]), p, case["goal"])
+    np.testing.assert_allclose(xs[-1], case["goal"], atol=1e-9)
+    assert cusp_count(us[:, 0]) == 1
+    gear = driving_direction(us[:, 0])
+    assert np.all(us[:, 0] * gear >= -1e-12)  # no knot drives against its gear, however slowly

@@ -39,6 +39,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram
 from scipy import sparse
 
 from wl_drake.model import VehicleParams, f_rear_batch, jacobians_rear
+from wl_drake.planning.cusps import driving_direction
 from wl_drake.planning.half_program import gears_of
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
 
@@ -180,9 +181,14 @@ def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref) -> np.nd
     r = (x_ref[2:n] - xs[2:n]).ravel()
     prog.AddQuadraticCost(np.diag(2.0 * q), -2.0 * q * r, dx[:-4], is_convex=True)
     prog.AddQuadraticCost(2.0 * TRACK_REGULARISATION * np.eye(m), np.zeros(m), du, is_convex=True)
-    limit = np.tile([p.v_max, p.gdot_max], n - 1)
+    # Each knot's speed within its gear (a knot at rest: the next moving knot's, as the verifier counts
+    # cusps): a step that took a speed near the cusp across zero would add a cusp (the quarry's truck
+    # moved 0.5 m in +y, 2026-12-24: "2 cusps" from a solution with one).
+    gear = driving_direction(us[:, 0])[1:n]
+    lo = np.column_stack([np.where(gear > 0, 0.0, -p.v_max), np.full(n - 1, -p.gdot_max)]).ravel()
+    hi = np.column_stack([np.where(gear < 0, 0.0, p.v_max), np.full(n - 1, p.gdot_max)]).ravel()
     cur = us[1:n].ravel()
-    prog.AddBoundingBoxConstraint(-limit - cur, limit - cur, du)
+    prog.AddBoundingBoxConstraint(lo - cur, hi - cur, du)
     # Rates |u_k - u_{k-1}| <= rate Ts for k = 1..n, u_0 and u_n fixed.
     e = np.arange(m)
     D = sparse.csc_matrix(
