@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import wl_drake.planning.free_retry as free_retry
 import wl_drake.planning.half_solve as half_solve
 import wl_drake.planning.planner as planner
 from wl_drake.errors import PlanningError
@@ -86,7 +87,7 @@ def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, col
 def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkeypatch):
     """A row (knot, pair, corner) is kept where the guess brings it within the radius at its knot or a
     neighbour, and its lower bound is its own knot's floor (the regain ramp), not its chunk's first."""
-    import wl_drake.planning.half_program as half_program
+    import wl_drake.planning.half_clearance as half_clearance
     from wl_drake.optim import OutlineChunk, constrained_pairs, outline_rows
 
     made = []
@@ -95,7 +96,7 @@ def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkey
         made.append(OutlineChunk(*args, **kw))
         return made[-1]
 
-    monkeypatch.setattr(half_program, "OutlineChunk", recorded)
+    monkeypatch.setattr(half_clearance, "OutlineChunk", recorded)
     cfg = PlannerOptions(timing="free", free_knots=30, outline_pair_radius=1.5)
     start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
     near = np.linspace(start, goal, 31)
@@ -107,14 +108,18 @@ def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkey
     reach[1:] = np.minimum(reach[1:], rows[:-1])
     reach[:-1] = np.minimum(reach[:-1], rows[1:])
     bindings = [b for b in problem.prog.generic_constraints() if b.evaluator().get_description().startswith("clear")]
-    assert len(bindings) == len(made) > 0
-    for b, chunk in zip(bindings, made):
-        i0 = int(b.evaluator().get_description().split("[")[1].split(":")[0])
-        np.testing.assert_array_equal(b.evaluator().lower_bound(), floor[i0 + chunk.knot_of_row])
-        window = reach[i0 : i0 + chunk.k]
-        assert np.all(window[chunk.keep] <= cfg.outline_pair_radius)
-        assert np.all(window[~chunk.keep] > cfg.outline_pair_radius)
-    assert problem.pruned and 0 < sum(c.nout for c in made) < rows[1:-1].size
+    assert len(bindings) == len(made) == 1  # one binding over the knots that keep a row
+    (b,), (chunk,) = bindings, made
+    index = {problem.X[i, 0].get_id(): i for i in range(len(problem.X))}
+    knots = np.array([index[v.get_id()] for v in b.variables()[::4]])
+    pairs = [constrained_pairs(rects).index(pair) for pair in chunk.pairs]
+    np.testing.assert_array_equal(b.evaluator().lower_bound(), floor[knots[chunk.knot_of_row]])
+    window = reach[knots][:, pairs]
+    assert np.all(window[chunk.keep] <= cfg.outline_pair_radius)
+    assert np.all(window[~chunk.keep] > cfg.outline_pair_radius)
+    dropped = np.setdiff1d(np.arange(1, 30), knots)  # interior knots with no row kept
+    assert np.all(reach[dropped] > cfg.outline_pair_radius)
+    assert problem.pruned and 0 < chunk.nout < rows[1:-1].size
 
 
 def test_a_pruned_program_that_fails_is_solved_with_every_row_from_the_guess(site, plan, monkeypatch, outline_check):
@@ -169,13 +174,13 @@ def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin
         cfg = args[8]
         seen.append((cfg.resample_margin, warm))
         if len(seen) == 1:
-            raise planner._ResampledShort("short (test)", cold)
+            raise free_retry.ResampledShort("short (test)", cold)
         return once(*args, warm=warm, **kw)
 
     monkeypatch.setattr(planner, "_plan_half_once", spy)
     half = plan(site)
     assert seen[0] == (CFG.resample_margin, None)
-    assert seen[1] == (planner.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
+    assert seen[1] == (free_retry.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
     assert half.iterations >= cold.iterations  # the tries' sum
     assert outline_check(site, half).violations() == []
 
@@ -183,13 +188,13 @@ def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin
 def test_a_retry_s_margin_covers_the_shortfall_up_to_the_last_margin():
     """The next try's margin: the next of RESAMPLE_RETRY_MARGINS, or the try's margin plus its knots'
     shortfall and the extra where that is more, never past the last; none after the last."""
-    first, last = planner.RESAMPLE_RETRY_MARGINS[0], planner.RESAMPLE_RETRY_MARGINS[-1]
-    extra = planner.RESAMPLE_SHORTFALL_EXTRA
-    assert planner._retry_margin(CFG.resample_margin, 0.0) == first
-    assert planner._retry_margin(CFG.resample_margin, 0.05) == pytest.approx(CFG.resample_margin + 0.05 + extra)
-    assert planner._retry_margin(CFG.resample_margin, 1.0) == last
-    assert planner._retry_margin(first, 0.0) == last
-    assert planner._retry_margin(last, 0.0) is None
+    first, last = free_retry.RESAMPLE_RETRY_MARGINS[0], free_retry.RESAMPLE_RETRY_MARGINS[-1]
+    extra = free_retry.RESAMPLE_SHORTFALL_EXTRA
+    assert free_retry.retry_margin(CFG.resample_margin, 0.0) == first
+    assert free_retry.retry_margin(CFG.resample_margin, 0.05) == pytest.approx(CFG.resample_margin + 0.05 + extra)
+    assert free_retry.retry_margin(CFG.resample_margin, 1.0) == last
+    assert free_retry.retry_margin(first, 0.0) == last
+    assert free_retry.retry_margin(last, 0.0) is None
 
 
 def test_the_iteration_count_is_read_from_either_solver_s_file(tmp_path):

@@ -22,9 +22,9 @@ from wl_drake.planning import (
     load_plan,
     verify_half,
 )
+from wl_drake.planning.cusps import cusp_count
 from wl_drake.planning.free_time import resample, rollout, warm_guess
 from wl_drake.planning.half_program import DEFAULT_COLLISION_MODEL
-from wl_drake.planning.cusps import cusp_count
 from wl_drake.planning.outline_check import check_outline
 from wl_drake.site import load_scenario, resolve_scenario
 

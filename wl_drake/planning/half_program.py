@@ -43,15 +43,8 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram
 
 from wl_drake.model import Rectangle, VehicleParams, checks
-from wl_drake.optim import (
-    MAX_ITERATIONS,
-    ClearanceChunk,
-    EulerDefects,
-    FreeEulerDefects,
-    OutlineChunk,
-    constrained_pairs,
-    outline_rows,
-)
+from wl_drake.optim import MAX_ITERATIONS, EulerDefects, FreeEulerDefects
+from wl_drake.planning.half_clearance import add_clearance_rows
 from wl_drake.planning.initial_guess import GuessConfig
 from wl_drake.planning.search import SearchSettings
 
@@ -106,7 +99,7 @@ class PlannerOptions:
     """Knots of a free-time half: a resolution, not a duration (h = T / N)."""
     knot_interval_bounds: tuple[float, float] = (0.02, 0.5)
     """Bounds [h_min, h_max] (s) of a free-time half's knot interval."""
-    time_weight: float = 300.0
+    time_weight: float = 1000.0
     """w_T (cost per second of the half) of a free-time half."""
     outline_pair_radius: float = 2.5
     """Distance (m) from the guess beyond which an outline row is left out at a knot: a row (a part's corner
@@ -125,6 +118,11 @@ class PlannerOptions:
     reverse-then-forward curve (:mod:`wl_drake.planning.initial_guess`). Fixed halves use the local one."""
     search: SearchSettings = field(default_factory=SearchSettings)
     """Settings of the search of ``first_guess = 'search'``."""
+    second_search: SearchSettings | None = field(default_factory=lambda: SearchSettings(join_distance=0.75))
+    """Settings of a second search whose path a free-time half is solved from when the solve from the
+    first search's fails (None: no second try). Trees that join within 1.5 m (the first's) put the
+    quarry's cusps where the shortest halves have them (12.4 s halves against 13.6-13.8 s at 0.75 m); at
+    0.75 m the quarry's truck turned by +0.5 rad plans, where 1.5 m fails (2026-12-24)."""
     resample_margin: float = 0.02
     """Distance (m) a free-time half's program keeps beyond the safety distance: resampling at Ts moves
     the knots by up to a few centimetres, and the resampled plan is verified against the distance itself."""
@@ -151,6 +149,8 @@ class PlannerOptions:
         checks.one_of(self, "timing", ("fixed", "free"))
         checks.one_of(self, "first_guess", ("search", "local"))
         self.search.validate()
+        if self.second_search is not None:
+            self.second_search.validate()
         checks.integer_in(self, "free_knots", 4, MAX_ITERATIONS)
         checks.positive(self, "time_weight")
         checks.nonnegative(self, "resample_margin")
@@ -337,45 +337,9 @@ def build_half_program(
             b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
 
     # Obstacles at the interior knots (the endpoints are fixed and validated).
-    outline = cfg.collision_model == "outline"
-    all_pairs = constrained_pairs(obstacles) if outline else []
-    reach = None
-    if outline and near is not None and math.isfinite(cfg.outline_pair_radius) and all_pairs:
-        rows, _ = outline_rows(np.asarray(near, float), p, obstacles, all_pairs, gradient=False)
-        # Each row's least value at its knot and the two beside it (N+1, pairs, 8): a corner the guess
-        # keeps farther than the radius there is left out of that knot (the solution is checked against all).
-        reach = rows.copy()
-        reach[1:] = np.minimum(reach[1:], rows[:-1])
-        reach[:-1] = np.minimum(reach[:-1], rows[1:])
-    pruned = False
-    if obstacles:
-        for i0 in range(1, N, k):
-            kk = min(k, N - i0)
-            if not outline:
-                chunk = ClearanceChunk(kk, p, obstacles)
-            else:
-                keep = None
-                if reach is not None:
-                    keep = reach[i0 : i0 + kk] <= cfg.outline_pair_radius
-                    pruned |= not keep.all()
-                    if not keep.any():
-                        continue
-                chunk = OutlineChunk(kk, p, obstacles, all_pairs, keep=keep)
-            if not chunk.nout:
-                continue
-            if clearance_floor is None:
-                lower = np.full(chunk.nout, safety_distance)
-            else:  # each row its knot's floor (an outline chunk keeps its rows knot by knot)
-                lower = np.asarray(clearance_floor, float)[i0 + chunk.knot_of_row]
-            b = prog.AddConstraint(
-                chunk,
-                lower,
-                np.full(chunk.nout, np.inf),
-                X[i0 : i0 + kk].ravel(),
-                description=f"clearance[{i0}:{i0 + kk}]",
-            )
-            if cfg.declare_sparsity:
-                b.evaluator().SetGradientSparsityPattern(chunk.sparsity)
+    pruned = add_clearance_rows(
+        prog, X, p, obstacles, safety_distance, cfg, k=k, clearance_floor=clearance_floor, near=near
+    )
     return HalfProblem(prog, X, U, D, H, pruned, segment)
 
 

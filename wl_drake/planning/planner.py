@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, replace
+from types import SimpleNamespace
 
 import numpy as np
 from pydrake.solvers import SolutionResult
@@ -24,6 +25,7 @@ from pydrake.solvers import SolutionResult
 from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
+from wl_drake.planning.free_retry import ResampledShort, ResampleFailed, finer_knots, retry_margin
 from wl_drake.planning.free_time import cold_guess, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
 from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, solve_from, solve_pruned
@@ -42,36 +44,6 @@ from wl_drake.planning.search import search_guess
 from wl_drake.site.scenario import DEFAULT_OUTLINE_SAFETY_DISTANCE
 
 HALF_NAMES = ("pile_to_truck", "truck_to_pile")
-
-
-RESAMPLE_RETRY_MARGINS = (0.05, 0.1)
-"""The program's margins (m) beyond the safety distance of a free-time half solved again, in turn, when
-its resampling at Ts took the outline inside the distance (the first solve keeps
-:attr:`PlannerOptions.resample_margin`): each from the half before. A retry's margin is at least the
-try's margin plus its knots' shortfall and :data:`RESAMPLE_SHORTFALL_EXTRA`, up to the last of these:
-a quarry half 6.9 cm short at 0.02 m was short again at 0.05 m and planned at 0.1 m (2026-12-24), so it
-goes to 0.1 m at once."""
-
-RESAMPLE_SHORTFALL_EXTRA = 0.01
-"""Added to a resampled half's shortfall (m) when it sizes the next try's margin."""
-
-
-class _ResampledShort(PlanningError):
-    """A solved free-time half whose resampling at Ts took the outline inside the distance, ``shortfall``
-    (m) at its knots at most (0 when only between them)."""
-
-    def __init__(self, message: str, half: PlanHalf, shortfall: float = 0.0):
-        super().__init__(message)
-        self.half, self.shortfall = half, float(shortfall)
-
-
-def _retry_margin(margin: float, shortfall: float) -> float | None:
-    """The margin (m) of the try after one at ``margin`` that its resampling left ``shortfall`` short
-    (:data:`RESAMPLE_RETRY_MARGINS`); None when there is no larger one."""
-    later = [m for m in RESAMPLE_RETRY_MARGINS if m > margin + 1e-12]
-    if not later:
-        return None
-    return min(max(later[0], margin + shortfall + RESAMPLE_SHORTFALL_EXTRA), later[-1])
 
 
 def plan_half(
@@ -103,10 +75,12 @@ def plan_half(
     with the truck; :func:`~wl_drake.planning.free_time.warm_guess`); None: the cold first guess (a
     free-time half's: the search, ``cfg.first_guess``; a fixed half's: the reverse-then-forward curve).
 
-    A free-time half is tried again where a second try is cheap and can succeed: solved again with a
-    larger margin (:data:`RESAMPLE_RETRY_MARGINS`, from its own solution) when the resampling at Ts took
-    the outline inside the distance, and from the cold first guess when a warm start fails. The half's
-    ``solve_time_s`` and ``iterations`` are then the tries' sums.
+    A free-time half is tried again where a second try is cheap and can succeed
+    (:mod:`~wl_drake.planning.free_retry`): solved again with a larger margin, from its own solution,
+    when the resampling at Ts took the outline inside the distance; on finer knots, from its own
+    solution, when the resampling missed the goal on coarse ones; from the cold first guess when a warm
+    start fails, and from a second search's path (:attr:`PlannerOptions.second_search`) when that fails
+    too. The half's ``solve_time_s`` and ``iterations`` are then the tries' sums.
 
     ``min_duration_s``: the shortest a free-time half may last (s), the boom's lift time for the
     pile -> truck half of a shift (issue 29); a fixed half lasts N Ts, so it is its caller's N.
@@ -125,6 +99,8 @@ def plan_half(
         return _plan_half_once(*args, cfg, warm=warm, **kw)
     spent, its = 0.0, 0
     tries = [(cfg, warm)] + ([(cfg, None)] if warm is not None else [])
+    if cfg.first_guess == "search" and cfg.second_search is not None:
+        tries.append((replace(cfg, search=cfg.second_search, second_search=None), None))
     while tries:
         c, w = tries.pop(0)
         try:
@@ -132,12 +108,19 @@ def plan_half(
             return replace(
                 half, solve_time_s=spent + half.solve_time_s, iterations=add_iterations(its, half.iterations)
             )
-        except _ResampledShort as e:
+        except ResampledShort as e:
             spent, its = spent + e.half.solve_time_s, add_iterations(its, e.half.iterations)
-            margin = _retry_margin(c.resample_margin, e.shortfall)
+            margin = retry_margin(c.resample_margin, e.shortfall)
             if margin is None:
                 raise
             tries.insert(0, (replace(c, resample_margin=margin), e.half))
+        except ResampleFailed as e:
+            spent, its = spent + e.solve_time_s, add_iterations(its, e.iterations)
+            finer = finer_knots(e.knots, c)
+            if finer is None:
+                raise
+            t, x, u = e.knots
+            tries.insert(0, (finer, SimpleNamespace(t=t, x=x, u=u)))
         except PlanningError:
             raise_if_interrupted()
             if not tries:
@@ -161,7 +144,7 @@ def _plan_half_once(
     warm=None,
     min_duration_s: float = 0.0,
 ) -> PlanHalf:
-    """One try of :func:`plan_half` (its arguments), raising :class:`_ResampledShort` for a solved free-time
+    """One try of :func:`plan_half` (its arguments), raising :class:`ResampledShort` for a solved free-time
     half that its resampling took inside the distance."""
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     outline = cfg.collision_model == "outline"
@@ -228,10 +211,12 @@ def _plan_half_once(
         knots = (problem.step_times(h), x, u)
         sampled = resample(x, u, knots[0], Ts, p_plan, goal)
         if sampled is None:
-            raise PlanningError(
+            raise ResampleFailed(
                 f"planning {name}: the free-time solution ({n} knots of {'/'.join(f'{v:.4f}' for v in h)} s) "
-                f"could not be resampled at "
-                f"Ts = {Ts:g} s within the limits"
+                f"could not be resampled at Ts = {Ts:g} s within the limits",
+                knots,
+                solve_time,
+                iterations,
             )
         x, u = sampled
     half = PlanHalf(
@@ -291,7 +276,7 @@ def _plan_half_once(
         if free and acceptable and only_outline:
             # From a start inside D the knots' least distance is the start's: the retry goes to the last margin.
             knots = check.outline.min_knot_clearance
-            raise _ResampledShort(message, half, max(0.0, float(outline_safety_distance) - knots))
+            raise ResampledShort(message, half, max(0.0, float(outline_safety_distance) - knots))
         raise PlanningError(message)
     return half
 

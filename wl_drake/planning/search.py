@@ -93,8 +93,11 @@ class SearchSettings:
     """Most of the other tree's closed nodes the heuristic measures against (an even subsample) (-)."""
     region_margin: float = 10.0
     """The search region: the bounding box of start, goal and obstacles widened by this (m)."""
-    join_distance: float = 0.75
-    """The trees join where a node of each is within this in x_r and in y_r (m) ..."""
+    join_distance: float = 1.5
+    """The trees join where a node of each is within this in x_r and in y_r (m) ... (1.5 since 2026-12-24:
+    at 0.75 the quarry's trees met only after the start's had reversed to (4.0, 2.5), and the free-time
+    halves from that path were 13.6-13.8 s against the shortest search's 12.4-14.0 s; at 1.5 they reverse
+    to (5.6, 4.9), 12.4 s each; the default site's halves are the same.)"""
     join_heading_deg: float = 8.0
     """... and within this in theta + F(gamma) (deg), the heading an articulation at rest keeps."""
     single_direction_trees: bool = True
