@@ -83,6 +83,24 @@ def test_a_resampled_half_is_euler_consistent_at_ts_and_within_the_limits(straig
     np.testing.assert_allclose(rollout(xs[0], us, Ts, P)[:-1], xs[:-1], atol=1e-12)
 
 
+@pytest.mark.parametrize("beyond, knots_less", [(0.1, 0), (0.2, 0), (0.5, -1)])
+def test_a_half_just_past_a_whole_number_of_knots_is_resampled_onto_it(straight, beyond, knots_less):
+    """T at most ROUND_DOWN Ts past n Ts is tried on n knots (a little faster, within the limits), else
+    ceil(T / Ts). The straight slowed to last (n + beyond) Ts: eq. (3) is linear in u, so u / c at h c
+    is the same path."""
+    x, u, h = straight
+    Ts = 0.2
+    n = math.ceil(h * (len(x) - 1) / Ts) + 1
+    c = (n + beyond) * Ts / (h * (len(x) - 1))
+    xs, us = resample(x, u / c, h * c, Ts, P, x[-1])
+    assert len(xs) - 1 == n - knots_less
+    check = verify_half(
+        PlanHalf("straight", np.arange(len(xs)) * Ts, xs, us, driving_direction(us[:, 0])), x[0], x[-1], P, [], 1.0
+    )
+    assert check.dynamics_residual <= 1e-9 and check.endpoint_error <= 1e-9
+    assert check.bound_excess <= 1e-6 and check.rate_excess <= 1e-6
+
+
 @pytest.fixture(scope="module")
 def small_site(truck_only_site):
     """The reduced site (conftest's ``truck_only_site``) and 30 free knots."""

@@ -52,6 +52,10 @@ PROJECTION_STEPS = 6
 PROJECTION_TOL = 1e-10
 """End-state error (m, rad) at which the resampling stops."""
 
+ROUND_DOWN = 0.25
+"""A free-time half T at most this many Ts beyond a whole number of knots is tried on that number first
+(:func:`resample`): the quarry's pile -> truck, 12.44 s, is 62 knots, not 63 (2026-12-24)."""
+
 TRACK_REGULARISATION = 1e-6
 """Weight of ||du||^2 beside the tracking of the free-time states (m^2 per (m/s)^2): keeps the QP strictly
 convex where the states do not decide an input (u_{n-1} moves x_n only)."""
@@ -115,29 +119,44 @@ def resample(x, u, h, Ts: float, p: VehicleParams, goal, u_start=None) -> tuple[
     """The free-time solution (knots x, u; ``h`` their interval (s), or their times (N+1,) from 0 when the
     intervals differ) as knots of Ts (module docstring): states (N'+1, 4) and inputs (N'+1, 2),
     Euler-consistent at Ts, from x[0] to ``goal`` within ``p``'s limits, ``u_0 = u_start`` (0 when None),
-    ``u_N' = 0``; None when the Gauss-Newton steps do not reach the goal."""
+    ``u_N' = 0``; None when the Gauss-Newton steps do not reach the goal.
+
+    ``N' = ceil(T / Ts)``, or one knot fewer when T is at most :data:`ROUND_DOWN` Ts beyond it and the
+    steps land it (``sigma`` a little above 1: the QP's bounds bring the speeds and rates the stretch
+    took past their limits back onto them, and the time is made up where they are not at a limit)."""
     x, u = np.asarray(x, float), np.asarray(u, float)
     h = np.asarray(h, float)
     t_free = np.arange(len(x)) * float(h) if h.ndim == 0 else h
     T = float(t_free[-1])
     n = max(2, math.ceil(T / Ts - 1e-9))
-    sigma = T / (n * Ts)
+    counts = [n - 1, n] if n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
+    for count in counts:
+        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start)
+        if out is not None:
+            return out
+    return None
+
+
+def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start):
+    """:func:`resample` onto n knots of Ts; None when the Gauss-Newton steps do not reach the goal."""
+    sigma = float(t_free[-1]) / (n * Ts)
     tq = sigma * Ts * np.arange(n + 1)
     us = sigma * np.column_stack([np.interp(tq, t_free, u[:, j]) for j in range(2)])
     us[0] = 0.0 if u_start is None else np.asarray(u_start, float)
     us[-1] = 0.0
-    goal = np.asarray(goal, float)
     x_ref = np.column_stack([np.interp(tq, t_free, x[:, j]) for j in range(4)])
     xs = rollout(x[0], us, Ts, p)
+    stepped = False
     for _ in range(PROJECTION_STEPS):
         error = goal - xs[-1]
-        if np.abs(error).max() <= PROJECTION_TOL:
+        if np.abs(error).max() <= PROJECTION_TOL and (stepped or sigma <= 1.0):
             break
         du = _projection_step(xs, us, Ts, p, error, x_ref)
         if du is None:
             return None
         us[1:n] += du
         xs = rollout(x[0], us, Ts, p)
+        stepped = True
     if np.abs(goal - xs[-1]).max() > 1e-8:
         return None
     xs[-1] = goal

@@ -99,7 +99,7 @@ class PlannerOptions:
     """Knots of a free-time half: a resolution, not a duration (h = T / N)."""
     knot_interval_bounds: tuple[float, float] = (0.02, 0.5)
     """Bounds [h_min, h_max] (s) of a free-time half's knot interval."""
-    time_weight: float = 1000.0
+    time_weight: float = 300.0
     """w_T (cost per second of the half) of a free-time half."""
     outline_pair_radius: float = 2.5
     """Distance (m) from the guess beyond which an outline row is left out at a knot: a row (a part's corner
