@@ -144,6 +144,12 @@ class FreeEulerDefects:
         for i in range(K):
             J[4 * i : 4 * i + 4, 4 * (i + 1) : 4 * (i + 2)] = np.eye(4)
         self._J0 = J
+        # Where each knot's 4 x 4 and 4 x 2 blocks go, for one vectorised assignment (K a whole gear's
+        # knots: a Python loop over them was most of a call).
+        i, r, c = np.meshgrid(np.arange(K), np.arange(4), np.arange(4), indexing="ij")
+        self._x_at = (4 * i + r, 4 * i + c)
+        i, r, c = np.meshgrid(np.arange(K), np.arange(4), np.arange(2), indexing="ij")
+        self._u_at = (4 * i + r, nx + 2 * i + c)
 
     def __call__(self, z):
         zv = values(z)
@@ -157,9 +163,7 @@ class FreeEulerDefects:
             return value
         A, B = jacobians_rear(x[:-1], u, p)
         J = self._J0.copy()
-        nx = 4 * (K + 1)
-        for i in range(K):
-            J[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = -(np.eye(4) + h * A[i])
-            J[4 * i : 4 * i + 4, nx + 2 * i : nx + 2 * i + 2] = -h * B[i]
+        J[self._x_at] = -(np.eye(4) + h * A)
+        J[self._u_at] = -h * B
         J[:, -1] = -f.ravel()
         return chain(z, value, J)

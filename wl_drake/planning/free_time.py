@@ -115,21 +115,23 @@ def rollout(x0, u: np.ndarray, Ts: float, p: VehicleParams) -> np.ndarray:
     return x
 
 
-def resample(x, u, h, Ts: float, p: VehicleParams, goal, u_start=None) -> tuple[np.ndarray, np.ndarray] | None:
+def resample(
+    x, u, h, Ts: float, p: VehicleParams, goal, u_start=None, round_down: bool = True
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The free-time solution (knots x, u; ``h`` their interval (s), or their times (N+1,) from 0 when the
     intervals differ) as knots of Ts (module docstring): states (N'+1, 4) and inputs (N'+1, 2),
     Euler-consistent at Ts, from x[0] to ``goal`` within ``p``'s limits, ``u_0 = u_start`` (0 when None),
     ``u_N' = 0``; None when the Gauss-Newton steps do not reach the goal.
 
-    ``N' = ceil(T / Ts)``, or one knot fewer when T is at most :data:`ROUND_DOWN` Ts beyond it and the
-    steps land it (``sigma`` a little above 1: the QP's bounds bring the speeds and rates the stretch
+    ``N' = ceil(T / Ts)``, or (``round_down``) one knot fewer when T is at most :data:`ROUND_DOWN` Ts
+    beyond it and the steps land it (``sigma`` a little above 1: the QP's bounds bring the speeds and rates the stretch
     took past their limits back onto them, and the time is made up where they are not at a limit)."""
     x, u = np.asarray(x, float), np.asarray(u, float)
     h = np.asarray(h, float)
     t_free = np.arange(len(x)) * float(h) if h.ndim == 0 else h
     T = float(t_free[-1])
     n = max(2, math.ceil(T / Ts - 1e-9))
-    counts = [n - 1, n] if n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
+    counts = [n - 1, n] if round_down and n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
     for count in counts:
         out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start)
         if out is not None:

@@ -205,7 +205,7 @@ def _plan_half_once(
         result, solve_time, iterations = solve_from(problem, x0, u0, h0, cfg, extra)
 
     x, u = result.GetSolution(problem.X), result.GetSolution(problem.U)
-    knots = None
+    knots, sampled = None, None
     if free and result.is_success():
         h = result.GetSolution(problem.H)
         knots = (problem.step_times(h), x, u)
@@ -219,33 +219,44 @@ def _plan_half_once(
                 iterations,
             )
         x, u = sampled
-    half = PlanHalf(
-        name=name,
-        t=np.arange(len(x)) * Ts,
-        x=x,
-        u=u,
-        direction=driving_direction(u[:, 0]),
-        solver=result.get_solver_id().name(),
-        status=status_text(result),
-        solve_time_s=solve_time,
-        iterations=iterations,
-        cost=float(result.get_optimal_cost()) if np.isfinite(result.get_optimal_cost()) else float("nan"),
-        min_clearance_m=float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf"),
-        min_frame_clearance_m=min_frame_clearance(x, p, obstacles),
-        program_knots=knots,
-    )
+
+    def verified(x, u):
+        half = PlanHalf(
+            name=name,
+            t=np.arange(len(x)) * Ts,
+            x=x,
+            u=u,
+            direction=driving_direction(u[:, 0]),
+            solver=result.get_solver_id().name(),
+            status=status_text(result),
+            solve_time_s=solve_time,
+            iterations=iterations,
+            cost=float(result.get_optimal_cost()) if np.isfinite(result.get_optimal_cost()) else float("nan"),
+            min_clearance_m=float(point_clearances(x, p, obstacles).min()) if obstacles else float("inf"),
+            min_frame_clearance_m=min_frame_clearance(x, p, obstacles),
+            program_knots=knots,
+        )
+        check = verify_half(
+            half,
+            start,
+            goal,
+            p,
+            obstacles,
+            safety_distance,
+            start_clearance=start_clearance,
+            collision_model=cfg.collision_model,
+            outline_safety_distance=outline_safety_distance,
+        )
+        return half, check
+
+    half, check = verified(x, u)
+    problems = check.violations()
+    if sampled is not None and problems and check.outline is not None and set(problems) <= set(check.outline.problems):
+        # Rounded down onto one knot fewer, the faster half may pass nearer: the knots it was solved for.
+        again = resample(*knots[1:], knots[0], Ts, p_plan, goal, round_down=False)
+        if again is not None and len(again[0]) > len(x):
+            half, check = verified(*again)
     status = half.status
-    check = verify_half(
-        half,
-        start,
-        goal,
-        p,
-        obstacles,
-        safety_distance,
-        start_clearance=start_clearance,
-        collision_model=cfg.collision_model,
-        outline_safety_distance=outline_safety_distance,
-    )
     problems = check.violations()
     acceptable = result.is_success()  # Drake's SolutionResult: IPOPT's acceptable point counts as found
     if not (acceptable and not problems):
