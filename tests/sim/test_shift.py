@@ -24,6 +24,7 @@ from wl_drake.errors import PlanningError
 from wl_drake.planning import SHIFT_EXTRA_KNOTS, PlannerOptions, ShiftSettings
 from wl_drake.plants import make_highfidelity_plant, make_multibody_plant
 from wl_drake.sim import CycleSettings, build_loading_cycle
+from wl_drake.sim.builder import initial_state
 from wl_drake.sim.shift import ShiftJob, checked_job
 from wl_drake.sim.snapshot import NotCopied, load_object, restore_snapshot, take_snapshot
 from wl_drake.site.truck import TruckPose, place_truck
@@ -164,6 +165,18 @@ def test_the_second_cycle_starts_from_the_first_ones_end_state(shifts, default_s
     # Each cycle ends on its own timeline, at the truck of its row.
     assert (rows[1]["truck_x"], rows[1]["truck_y"]) == (MOVED.x, MOVED.y)
     assert all(r["payload_t"] == pytest.approx(r["fill_factor"] * FULL_T) and r["min_clearance_m"] > 0.3 for r in rows)
+
+
+def test_the_first_cycle_starts_where_the_machine_stands_before_the_shift(shifts, default_scenario):
+    """The settings' start (the loading pose 0.3 m to the left here), not the new loop's plant default (the
+    origin, which only the default site's loading pose is: the quarry's first cycle started 11 m from its
+    plan until 2026-12-24), both in the row and in the first logged sample."""
+    a, _, _ = shifts
+    row = read_rows(a / "cycles.csv")[0]
+    expected = initial_state(default_scenario, CycleSettings(lateral_offset=0.3))
+    assert np.hypot(*expected[:2]) == pytest.approx(0.3)  # a start the origin is not
+    np.testing.assert_allclose([row[f"start_{k}"] for k in ("x", "y", "theta", "gamma")], expected, atol=1e-12)
+    np.testing.assert_allclose(read_paths(a / "paths.csv")[0][0, 1:5], expected, atol=1e-9)
 
 
 def test_resume_gives_the_rows_of_an_uninterrupted_shift(shifts):

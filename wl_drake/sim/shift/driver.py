@@ -336,8 +336,11 @@ def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None,
             else:
                 knots, last = cp.knots, cp.plan
                 if loop is None:
-                    loop = ShiftLoop(job, cp.plan, cp.scenario)
+                    # Where the machine stands before there is a loop (the site's start): the new loop's
+                    # plant would report its own default, the origin, which only the default site's
+                    # loading pose is (the quarry's first cycle started 11 m from its plan until 2026-12-24).
                     _, x = measured()
+                    loop = ShiftLoop(job, cp.plan, cp.scenario)
                     loop.systems.plant.set_initial_state(loop.plant_ctx, x, 0.0)
                     loop.root.SetTime(t_start)  # it stood at rest while the first plan was made
                 else:
