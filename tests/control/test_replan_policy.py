@@ -80,6 +80,17 @@ def test_no_replan_near_the_end_of_a_half_but_the_trigger_is_remembered(src, def
     assert d.trigger == "deviation" and not d.replans and d.last_deviation_t == t
 
 
+def test_no_deviation_replan_long_past_the_plans_end(src, default_plan):
+    """A shift's machine that waits for its next cycle's plan (planned from where a safe stop left it) is
+    still under the last plan, long past its end: no trigger there (the window beside the knot was empty
+    and the decision raised, 2026-12-24)."""
+    policy = ReplanPolicy(ReplanSettings(policy="deviation"))
+    t = default_plan.end_time + 3.0
+    x = np.array(default_plan.halves[1].x[-1], float) + [4.0, 0.0, 0.0, 0.0]  # 4 m from where it ends
+    d = policy.decide(src, Measurement(x, 0.0, np.zeros(2), None), t)
+    assert not d.trigger and not d.replans
+
+
 def test_no_decision_while_a_swap_is_pending_or_from_a_non_finite_measurement(src, default_plan):
     policy = ReplanPolicy(ReplanSettings(policy="deviation"))
     t = _decision_time(default_plan, 20)

@@ -236,6 +236,11 @@ class ReplanPolicy:
         if t - src.last_deviation_t < s.min_interval_s:
             return keep
         h = plan.halves[half]
+        if k > h.N:
+            # Past the plan's end: the machine waits for the next cycle's plan (or for the planner to give
+            # it up), and the next half is not this plan's to replan (the window beside the knot is empty:
+            # the decision raised when a shift's next plan came late, 2026-12-24).
+            return keep
         lo, hi = max(0, k - DEVIATION_WINDOW_KNOTS), min(h.N, k + DEVIATION_WINDOW_KNOTS)
         error = float(np.min(np.hypot(h.x[lo : hi + 1, 0] - m.x[0], h.x[lo : hi + 1, 1] - m.x[1])))
         if error > s.deviation_m:
