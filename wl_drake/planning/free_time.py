@@ -8,7 +8,8 @@ interval ``h`` that is a decision variable (:func:`~wl_drake.planning.half_progr
 
 one IPOPT solve. Its knots are ``h`` apart; the trackers and plan files want the site's ``Ts``.
 
-Resampling at Ts (:func:`resample`): ``N' = ceil(T / Ts)`` knots of Ts, ``T' = N' Ts >= T``; the inputs
+Resampling at Ts (:func:`resample`): ``N' = ceil(T / Ts)`` knots of Ts, ``T' = N' Ts >= T`` (or one knot
+fewer when T is just past a whole number of them, :data:`ROUND_DOWN`); the inputs
 are the solution's, time-stretched by ``sigma = T / T' <= 1`` (``u'(t') = sigma u(sigma t')``: slower,
 every rate limit scaled by ``sigma^2``), and the states their Euler rollout at Ts from the start, so
 the resampled plan satisfies eq. (3) at Ts to rounding. The rollout misses the goal by the

@@ -236,8 +236,9 @@ def build_half_program(
     the offline planner's u_0 = 0. A replan from a moving machine fixes it to the command in force
     (:func:`wl_drake.planning.replan_rest`). ``clearance_floor``: the clearance of each knot 0..N
     (m) in place of ``safety_distance`` (:func:`~wl_drake.planning.plan.regain_floor`). ``near``: the
-    guess's states (N+1, 4); with the outline, a chunk keeps only the pairs the guess brings within
-    ``cfg.outline_pair_radius`` (:attr:`HalfProblem.pruned` says whether any was left out). ``gears``:
+    guess's states (N+1, 4); with the outline, a row is kept only at the knots where the guess brings it
+    within ``cfg.outline_pair_radius`` (:func:`~wl_drake.planning.half_clearance.add_clearance_rows`;
+    :attr:`HalfProblem.pruned` says whether any was left out). ``gears``:
     each knot's driving direction (N+1,), -1 reverse (v <= 0), +1 forward (v >= 0), 0 either: the cusp's
     knot fixed where the guess has it, its place and time free (:func:`gears_of`). ``min_duration_s``: a
     free-time half lasts at least this, ``sum_i h_i >= T_min`` (s; the boom's lift time of issue 29); a
