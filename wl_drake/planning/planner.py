@@ -117,10 +117,11 @@ def plan_half(
         except ResampleFailed as e:
             spent, its = spent + e.solve_time_s, add_iterations(its, e.iterations)
             finer = finer_knots(e.knots, c)
-            if finer is None:
+            if finer is not None:
+                t, x, u = e.knots
+                tries.insert(0, (finer, SimpleNamespace(t=t, x=x, u=u)))
+            elif not tries:  # else the next try (a cold start, the second search), as any failed try
                 raise
-            t, x, u = e.knots
-            tries.insert(0, (finer, SimpleNamespace(t=t, x=x, u=u)))
         except PlanningError:
             raise_if_interrupted()
             if not tries:
@@ -251,10 +252,11 @@ def _plan_half_once(
 
     half, check = verified(x, u)
     problems = check.violations()
-    if sampled is not None and problems and check.outline is not None and set(problems) <= set(check.outline.problems):
+    rounded = sampled is not None and len(x) - 1 < math.ceil(knots[0][-1] / Ts - 1e-9)
+    if rounded and problems and check.outline is not None and set(problems) <= set(check.outline.problems):
         # Rounded down onto one knot fewer, the faster half may pass nearer: the knots it was solved for.
         again = resample(*knots[1:], knots[0], Ts, p_plan, goal, round_down=False)
-        if again is not None and len(again[0]) > len(x):
+        if again is not None:
             half, check = verified(*again)
     status = half.status
     problems = check.violations()
