@@ -53,12 +53,13 @@ class NominalWindow:
 
 
 def locate(plan: Plan, t: float) -> tuple[int, int]:
-    """(half, knot) of time ``t``; knot may exceed the half's N past the end of the cycle."""
+    """(half, knot) of time ``t``; knot may exceed the last half's N past the end of the plan (a cycle's
+    two halves, a return's one)."""
     local = t - plan.t0
-    T_first = plan.halves[0].N * plan.Ts
-    half = 0 if local < T_first - _EPS else 1
-    if half:
-        local -= T_first
+    half = 0
+    while half + 1 < len(plan.halves) and local >= plan.halves[half].N * plan.Ts - _EPS:
+        local -= plan.halves[half].N * plan.Ts
+        half += 1
     return half, max(0, math.floor(local / plan.Ts + _EPS))  # never before the half, within the guard
 
 

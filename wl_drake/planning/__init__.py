@@ -34,8 +34,10 @@ __getattr__, __dir__ = lazy_exports(
             "RequestedPlan",
             "cycle_latency_s",
             "plan_requested_cycle",
+            "plan_return",
             "retimed",
         ),
+        "wl_drake.planning.shift_return": ("RETURN_NAME", "plan_return"),
         "wl_drake.planning.shift_settings": ("SHIFT_EXTRA_KNOTS", "ShiftSettings"),
     },
 )
@@ -43,6 +45,7 @@ __getattr__, __dir__ = lazy_exports(
 __all__ = [
     "HALF_NAMES",
     "MOVING_SPEED",
+    "RETURN_NAME",
     "SHIFT_EXTRA_KNOTS",
     "CyclePlan",
     "CycleRequest",
@@ -68,6 +71,7 @@ __all__ = [
     "plan_cycle",
     "plan_half",
     "plan_requested_cycle",
+    "plan_return",
     "plan_shift_cycle",
     "point_clearances",
     "replan_rest",

@@ -1,6 +1,6 @@
 """What a free-time half tries again (issue 26), and when: a solved half whose resampling at Ts took the
 outline inside the distance is solved again with a larger margin (:func:`retry_margin`), one whose
-resampling missed the goal on coarse knots is solved again on finer ones (:func:`finer_knots`), each
+resampling missed the goal on knots far from Ts is solved again on knots nearer it (:func:`matched_knots`), each
 from its own solution (:func:`~wl_drake.planning.planner.plan_half` runs the tries)."""
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class ResampleFailed(PlanningError):
 
 RESAMPLE_KNOT_INTERVAL = 0.25
 """Longest knot interval (s) of the finer program a free-time half is solved again on when its
-resampling at Ts failed with knots further apart (:func:`finer_knots`). The Euler rollout at Ts of a
+resampling at Ts failed with knots further apart (:func:`matched_knots`). The Euler rollout at Ts of a
 solution at h = 0.35-0.44 s missed the goal by more than the limits leave (the quarry's truck turned by
 -0.5 rad, a 25 s half on 60 knots, w_T = 1000, 2026-12-24)."""
 
@@ -55,17 +55,35 @@ FINER_KNOTS_SLACK = 1.1
 :data:`RESAMPLE_KNOT_INTERVAL`, so that its solution is feasible there with room to move."""
 
 
-def finer_knots(knots, cfg: PlannerOptions) -> PlannerOptions | None:
-    """The options of the finer program after a failed resampling of ``knots`` (times, states, inputs):
-    ``ceil(FINER_KNOTS_SLACK T / RESAMPLE_KNOT_INTERVAL)`` knots, their interval at most
-    :data:`RESAMPLE_KNOT_INTERVAL`; None when the knots were that fine already (once is enough: a finer
-    program whose resampling fails again is a failure)."""
+SHORT_KNOT_RATIO = 0.75
+"""A solution whose knots are all closer than this fraction of Ts and whose resampling at Ts failed is
+solved again on knots of Ts at least (:func:`matched_knots`): a short half (a return to the pile from
+4 m, 4.6 s on 60 knots of 0.076 s, 2026-12-24) uses its limits at a resolution that knots of Ts cannot
+follow."""
+
+SHORT_MIN_KNOTS = 10
+"""The fewest knots of that program (-)."""
+
+
+def matched_knots(knots, cfg: PlannerOptions, Ts: float) -> PlannerOptions | None:
+    """The options of the program after a failed resampling of ``knots`` (times, states, inputs) at
+    ``Ts`` (s), solved from its solution: on knots further apart than :data:`RESAMPLE_KNOT_INTERVAL`,
+    ``ceil(FINER_KNOTS_SLACK T / RESAMPLE_KNOT_INTERVAL)`` knots (no fewer than ``cfg``'s) of at most
+    that interval; on knots all closer than :data:`SHORT_KNOT_RATIO` Ts, ``ceil(T / Ts)`` knots (no
+    fewer than :data:`SHORT_MIN_KNOTS`) of Ts at least; None otherwise (the knots matched Ts already:
+    a program whose resampling fails again is a failure)."""
     t = np.asarray(knots[0], float)
-    if np.diff(t).max() <= RESAMPLE_KNOT_INTERVAL + 1e-9:
-        return None
+    steps, T = np.diff(t), float(t[-1] - t[0])
     lo, hi = cfg.knot_interval_bounds
-    n = math.ceil(FINER_KNOTS_SLACK * (t[-1] - t[0]) / RESAMPLE_KNOT_INTERVAL)
-    return replace(cfg, free_knots=max(n, cfg.free_knots), knot_interval_bounds=(lo, min(hi, RESAMPLE_KNOT_INTERVAL)))
+    if steps.max() > RESAMPLE_KNOT_INTERVAL + 1e-9:
+        n = math.ceil(FINER_KNOTS_SLACK * T / RESAMPLE_KNOT_INTERVAL)
+        return replace(
+            cfg, free_knots=max(n, cfg.free_knots), knot_interval_bounds=(lo, min(hi, RESAMPLE_KNOT_INTERVAL))
+        )
+    if steps.max() < SHORT_KNOT_RATIO * Ts and lo < Ts < hi:
+        n = max(SHORT_MIN_KNOTS, math.ceil(T / Ts - 1e-9))
+        return replace(cfg, free_knots=n, knot_interval_bounds=(Ts, hi))
+    return None
 
 
 def retry_margin(margin: float, shortfall: float) -> float | None:

@@ -252,9 +252,9 @@ def build_half_program(
     # A free half's knot interval: one, or one per gear when the gears are fixed (the cusp's knot is
     # then fixed, but the reverse and the forward part each last as long as they need).
     segment = np.zeros(N, int)  # step i (knot i to i+1) -> its interval
-    if free and gears is not None:
-        cusp = int(np.flatnonzero(np.asarray(gears)[1:] != np.asarray(gears)[:-1])[0]) + 1
-        segment[cusp:] = 1
+    flips = np.flatnonzero(np.asarray(gears)[1:] != np.asarray(gears)[:-1]) if gears is not None else []
+    if free and len(flips):  # one gear throughout (a forward return): one interval
+        segment[int(flips[0]) + 1 :] = 1
     H = prog.NewContinuousVariables(int(segment.max()) + 1, "h") if free else None
     R = np.asarray(cfg.R, float)
     Rd = np.asarray(cfg.R_d, float)

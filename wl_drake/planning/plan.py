@@ -282,14 +282,15 @@ class HalfCheck:
     cusps: int
     reverse_first: bool
     clearance_shortfall: float = -math.inf
-    """Largest shortfall of a knot's clearance below its floor (<= 0 when held): the safety distance,
-    or the ramp from a start inside it (:func:`regain_floor`)."""
+    """Largest shortfall of a knot's clearance below its floor, D or :func:`regain_floor` (<= 0: held)."""
     start_clearance: float | None = None
     """The start's clearance when the plan regains the safety distance from it; None otherwise."""
     collision_model: str = "points"
     """'points': the clearance fields above are checked; 'outline': :attr:`outline` instead."""
     outline: OutlineCheck | None = None
     """The outline at the knots and between them (:func:`~wl_drake.planning.outline_check.check_outline`)."""
+    forward_only: bool = False
+    """Forward without a cusp (a return to the pile); False: reverse first, one cusp (a cycle's half)."""
 
     def violations(self, tol_dyn=1e-6, tol_end=1e-6, tol_bound=1e-6, tol_clear=1e-3) -> list[str]:
         out = []
@@ -311,9 +312,11 @@ class HalfCheck:
                 f"clearance {self.clearance_shortfall:.3f} m below the ramp from the start's "
                 f"{self.start_clearance:.3f} m to the safety distance {self.safety_distance:g} m"
             )
-        if self.cusps != 1:
+        if self.forward_only and (self.cusps or self.reverse_first):
+            out.append(f"{self.cusps} cusps{', reverses first' if self.reverse_first else ''} (expected forward only)")
+        if not self.forward_only and self.cusps != 1:
             out.append(f"{self.cusps} cusps (expected exactly one)")
-        if not self.reverse_first:
+        if not self.forward_only and not self.reverse_first:
             out.append("does not reverse first")
         return out
 
@@ -323,9 +326,9 @@ REGAIN_KNOTS = 10
 
 
 def regain_floor(start_clearance: float, safety_distance: float, N: int, knots: int = REGAIN_KNOTS) -> np.ndarray:
-    """The clearance each knot 0..N must keep, from a start ``start_clearance`` (m) inside the safety
-    distance D: the start's at knots 0 and 1, a ramp to D over the next ``knots`` knots, then D. A machine that ended its last cycle a few
-    centimetres inside D (it stops where its tracker let it) could not plan otherwise: x_1 = x_0 at rest."""
+    """The clearance each knot 0..N must keep from a start ``start_clearance`` (m) inside the safety distance
+    D: the start's at knots 0 and 1, a ramp to D over the next ``knots`` knots, then D. A machine that ended
+    a few centimetres inside D could not plan otherwise: x_1 = x_0 at rest."""
     c0, D = float(start_clearance), float(safety_distance)
     # Knot 1 is knot 0 (x_1 = x_0 + Ts f(x_0, 0)): the ramp starts after it.
     ramp = np.minimum(np.maximum(np.arange(N + 1) - 1, 0) / knots, 1.0)
@@ -343,6 +346,7 @@ def verify_half(
     start_clearance: float | None = None,
     collision_model: str = "points",
     outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
+    forward_only: bool = False,
 ) -> HalfCheck:
     """Re-verify a planned half against the model and the site (no solver involved).
 
@@ -350,7 +354,7 @@ def verify_half(
     close to an obstacle (m; :func:`regain_floor`); None: every knot keeps the safety distance.
     ``collision_model``: 'points' checks the axle points' clearance against ``safety_distance``;
     'outline' the outline at the knots and between them against ``outline_safety_distance``
-    (:func:`~wl_drake.planning.outline_check.check_outline`)."""
+    (:func:`~wl_drake.planning.outline_check.check_outline`). ``forward_only``: :attr:`HalfCheck.forward_only`."""
     x, u, Ts = half.x, half.u, half.Ts
     defects = x[1:] - x[:-1] - Ts * f_rear_batch(x[:-1], u[:-1], p)
     end = max(
@@ -387,10 +391,10 @@ def verify_half(
         outline=None
         if collision_model == "points"
         else _outline(half, p, obstacles, outline_safety_distance, start_clearance),
+        forward_only=forward_only,
     )
 
 
 def _outline(half: PlanHalf, p, obstacles, distance: float, start_clearance: float | None) -> OutlineCheck:
-    n = len(half.x) - 1
-    floor = regain_floor(start_clearance, distance, n) if start_clearance is not None else None
+    floor = regain_floor(start_clearance, distance, len(half.x) - 1) if start_clearance is not None else None
     return check_outline(half.t, half.x, half.u, p, obstacles, distance, floor=floor)

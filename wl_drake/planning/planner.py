@@ -25,7 +25,8 @@ from pydrake.solvers import SolutionResult
 from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
-from wl_drake.planning.free_retry import ResampledShort, ResampleFailed, finer_knots, retry_margin
+from wl_drake.planning.failure_hint import failure_hint
+from wl_drake.planning.free_retry import ResampledShort, ResampleFailed, matched_knots, retry_margin
 from wl_drake.planning.free_time import cold_guess, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
 from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, solve_from, solve_pruned
@@ -61,6 +62,7 @@ def plan_half(
     outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
     warm=None,
     min_duration_s: float = 0.0,
+    forward_only: bool = False,
 ) -> PlanHalf:
     """Plan one half; raises :class:`PlanningError` when the solver fails.
 
@@ -77,13 +79,16 @@ def plan_half(
 
     A free-time half is tried again where a second try is cheap and can succeed
     (:mod:`~wl_drake.planning.free_retry`): solved again with a larger margin, from its own solution,
-    when the resampling at Ts took the outline inside the distance; on finer knots, from its own
-    solution, when the resampling missed the goal on coarse ones; from the cold first guess when a warm
+    when the resampling at Ts took the outline inside the distance; on knots nearer Ts, from its own
+    solution, when the resampling missed the goal on coarser or much finer ones; from the cold first guess when a warm
     start fails, and from a second search's path (:attr:`PlannerOptions.second_search`) when that fails
     too. The half's ``solve_time_s`` and ``iterations`` are then the tries' sums.
 
     ``min_duration_s``: the shortest a free-time half may last (s), the boom's lift time for the
     pile -> truck half of a shift (issue 29); a fixed half lasts N Ts, so it is its caller's N.
+    ``forward_only``: a free-time half that drives forward without a cusp (a return to the pile from
+    where a stop left the machine facing it: its guess the search's with ``start_direction`` +1);
+    False: reverse first, one cusp, as the loading cycle's halves.
     """
     cfg = cfg or PlannerOptions()
     if not (isinstance(min_duration_s, (int, float)) and 0.0 <= min_duration_s < math.inf):
@@ -95,6 +100,11 @@ def plan_half(
         )
     args = (name, start, goal, N, Ts, p, obstacles, safety_distance)
     kw = dict(regain=regain, outline_safety_distance=outline_safety_distance, min_duration_s=float(min_duration_s))
+    if forward_only:
+        if cfg.timing != "free" or cfg.first_guess != "search":
+            raise ValueError("forward_only: a free-time half with the search's first guess only")
+        cfg = replace(cfg, search=replace(cfg.search, start_direction=1), second_search=None)
+        kw["forward_only"] = True
     if cfg.timing != "free":
         return _plan_half_once(*args, cfg, warm=warm, **kw)
     spent, its = 0.0, 0
@@ -116,7 +126,7 @@ def plan_half(
             tries.insert(0, (replace(c, resample_margin=margin), e.half))
         except ResampleFailed as e:
             spent, its = spent + e.solve_time_s, add_iterations(its, e.iterations)
-            finer = finer_knots(e.knots, c)
+            finer = matched_knots(e.knots, c, Ts)
             if finer is not None:
                 t, x, u = e.knots
                 tries.insert(0, (finer, SimpleNamespace(t=t, x=x, u=u)))
@@ -144,6 +154,7 @@ def _plan_half_once(
     outline_safety_distance: float = DEFAULT_OUTLINE_SAFETY_DISTANCE,
     warm=None,
     min_duration_s: float = 0.0,
+    forward_only: bool = False,
 ) -> PlanHalf:
     """One try of :func:`plan_half` (its arguments), raising :class:`ResampledShort` for a solved free-time
     half that its resampling took inside the distance."""
@@ -166,8 +177,11 @@ def _plan_half_once(
         x0, u0, h0 = warm_guess(warm, start, goal, n)
         guess_info = {"path_length_m": float(np.sum(np.hypot(*np.diff(x0[:, :2], axis=0).T)))}
     elif free and cfg.first_guess == "search":
+        # From a start inside the distance (regain), the search keeps what the start keeps: its path
+        # regains no distance, the program's floor does (a safe stop leaves the machine inside it).
+        D_search = min(float(outline_safety_distance), c0 - 1e-3) if outline else float(outline_safety_distance)
         x0, u0, h0, guess_info = _search_or_local(
-            name, start, goal, n, p_plan, obstacles, d_guess, cfg, float(outline_safety_distance)
+            name, start, goal, n, p_plan, obstacles, d_guess, cfg, D_search, local=not forward_only
         )
     elif free:
         x0, u0, h0, guess_info = cold_guess(start, goal, n, p_plan, obstacles, d_guess, cfg.guess)
@@ -182,6 +196,8 @@ def _plan_half_once(
     # A free-time half drives in the guess's gears: reverse to its cusp's knot, forward after (the
     # search decided where the cusp goes; a second cusp is refused by the verifier anyway).
     gears = gears_of(u0[:, 0]) if free and cfg.fix_gears else None
+    if forward_only and cfg.fix_gears:
+        gears = np.ones(n + 1)
     timed = dict(min_duration_s=min_duration_s) if free else {}
     problem = build_half_program(
         start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor, near=near, gears=gears, **timed
@@ -247,6 +263,7 @@ def _plan_half_once(
             start_clearance=start_clearance,
             collision_model=cfg.collision_model,
             outline_safety_distance=outline_safety_distance,
+            forward_only=forward_only,
         )
         return half, check
 
@@ -275,7 +292,7 @@ def _plan_half_once(
         elif free:
             hint = ""
         else:
-            hint = _failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
+            hint = failure_hint(start, goal, guess_info["path_length_m"], N * Ts, p)
         if cfg.articulation_margin > 0:
             hint += (
                 f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
@@ -297,13 +314,18 @@ def _plan_half_once(
 _PART = {True: "a frame", False: "an axle point"}
 
 
-def _search_or_local(name, start, goal, n: int, p: VehicleParams, obstacles, d_guess: float, cfg, D: float):
+def _search_or_local(
+    name, start, goal, n: int, p: VehicleParams, obstacles, d_guess: float, cfg, D: float, local: bool = True
+):
     """A free-time half's cold guess: the search's path (:func:`~wl_drake.planning.search.search_guess`, the
     outline at D (m)) on n knots of its own profile's interval; where the search finds none at its
-    resolution, the local reverse-then-forward guess (``d_guess`` its axle points' distance)."""
+    resolution, the local reverse-then-forward guess (``d_guess`` its axle points' distance), unless not
+    ``local`` (a forward-only half: the search's error is the half's)."""
     try:
         path = search_guess(start, goal, p, obstacles, outline_safety_distance=D, settings=cfg.search, name=name)
     except PlanningError:
+        if not local:
+            raise
         return cold_guess(start, goal, n, p, obstacles, d_guess, cfg.guess)
     x0, u0, h0 = path.resample(n)
     return x0, u0, h0, {"path_length_m": path.length}
@@ -314,32 +336,6 @@ def _start_clearance(start, p: VehicleParams, obstacles: list[Rectangle], outlin
     if outline:
         return float(kept_clearance(start[None], p, obstacles)[0])
     return float(point_clearances(start[None], p, obstacles).min())
-
-
-def _failure_hint(start, goal, guess_length_m: float, duration_s: float, p: VehicleParams) -> str:
-    """What to change when a half is not found: the time (N Ts) or the geometry.
-
-    The straight line between the poses bounds the path from below; the reverse-then-forward
-    guess estimates it (in a cramped site the guess loops wide, so its length alone would
-    blame the time for what the geometry does).
-    """
-    geometry = (
-        f"the poses and obstacles may leave no room for a reverse-then-forward path at the "
-        f"minimum turning radius {p.min_turning_radius():.2f} m: move the poses apart or the obstacles away"
-    )
-    straight = float(np.hypot(*(np.asarray(goal[:2]) - np.asarray(start[:2]))))
-    if straight / duration_s > 0.5 * p.v_max:
-        return (
-            f"; N Ts = {duration_s:g} s is too short: even the straight line ({straight:.1f} m) needs a mean "
-            f"speed of {straight / duration_s:.2f} m/s: raise planner.N or planner.Ts"
-        )
-    if guess_length_m / duration_s > 0.5 * p.v_max:
-        return (
-            f"; the site may be too large for N Ts = {duration_s:g} s (the initial guess, ~{guess_length_m:.1f} m, "
-            f"needs a mean speed of {guess_length_m / duration_s:.2f} m/s): raise planner.N or planner.Ts; "
-            f"if that does not help, {geometry}"
-        )
-    return f"; the time is not short, so {geometry}"
 
 
 def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None, warm: Plan | None = None) -> Plan:

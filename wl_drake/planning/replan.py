@@ -74,7 +74,8 @@ def replan_rest(
         x_start: rear-axle state at the swap [x_r (m), y_r (m), theta (rad), gamma (rad)]; theta is
             taken on the branch of the plan's heading at knot k (a wrapped estimate is unwrapped).
         u_start: the command in force at the swap [v (m/s), gdot (rad/s)]: the new half's u_0.
-        scenario: the site; goal pose, obstacles, safety distance and vehicle as :func:`plan_cycle`.
+        scenario: the site; obstacles, safety distance and vehicle as :func:`plan_cycle`. The goal is
+            where the half ends (its last knot: the site's pose of a cycle's half).
         cfg: planner options (weights, tolerances, IPOPT only); default: :class:`PlannerOptions` with
             the plan's articulation margin and :data:`REPLAN_MAX_ITERATIONS` iterations per attempt.
         extra_knots: knots added, in turn, when ``N_h - k`` do not plan or are too short for the
@@ -94,8 +95,8 @@ def replan_rest(
             ``floor`` out of range or not finite, ``cfg.solver`` other than 'ipopt' or 'auto'.
     """
     t_begin = time.perf_counter()
-    if half not in (0, 1) or isinstance(half, bool):
-        raise ValueError(f"half: must be 0 or 1, got {half!r}")
+    if half not in range(len(plan.halves)) or isinstance(half, bool):
+        raise ValueError(f"half: must be one of the plan's halves 0..{len(plan.halves) - 1}, got {half!r}")
     old = plan.halves[half]
     _check_knot(k, old.N)
     x_start, u_start = _finite_vector("x_start", x_start, 4), _finite_vector("u_start", u_start, 2)
@@ -114,7 +115,8 @@ def replan_rest(
     x_start[2] += 2.0 * np.pi * round((old.x[k, 2] - x_start[2]) / (2.0 * np.pi))
     p, rects, Ts = scenario.vehicle, scenario.rectangles(), plan.Ts
     p_plan = replace(p, gamma_max=p.gamma_max - cfg.articulation_margin) if cfg.articulation_margin else p
-    goal = np.asarray((scenario.unloading_pose, scenario.loading_pose)[half], float)
+    # Where the half ends: the site's pose for a cycle's half, the loading pose for a return's one half.
+    goal = np.asarray(old.x[-1], float)
     why_not = _start_infeasible(x_start, u_start, Ts, p_plan, rects, floor, outline)
     reasons, status, iterations, attempts, n = [why_not] if why_not else [], "not solved", None, 0, None
     for n in [] if why_not else sorted({old.N - k + e for e in extras}):

@@ -119,9 +119,7 @@ def plan_shift_cycle(
                 True,
                 time.perf_counter() - wall0,
             )
-    m = settings.speed_margin
-    # The margin's limits first, then the machine's (a half that plans only at the limits still runs).
-    limits = [replace(p, v_max=(1.0 - m) * p.v_max, a_max=(1.0 - m) * p.a_max), p] if m > 0.0 else [p]
+    limits = speed_limits(p, settings.speed_margin)
     halves, attempts = [], 0
     for h, (name, (a, b)) in enumerate(zip(HALF_NAMES, ends)):
         # The half lasts N Ts: no fewer knots than cover its minimum duration (1e-9: T_min = k Ts exactly).
@@ -129,11 +127,11 @@ def plan_shift_cycle(
         try:
             if cfg.timing == "free":
                 previous = warm.halves[h] if warm is not None else None
-                found = _free(
+                found = free_half(
                     name, a, b, Ts, limits, rects, placed, search, previous, regain=h == 0, t_min=min_duration_s[h]
                 )
             else:
-                found = _shortest(
+                found = shortest_half(
                     name,
                     a,
                     b,
@@ -162,19 +160,30 @@ def plan_shift_cycle(
             return CyclePlan(None, placed, f"{where}: {e}", confirmed, time.perf_counter() - wall0, attempts)
         attempts += len(found.attempts)
         halves.append(found.half)
-    plan = Plan(
+    plan = shift_plan(placed, halves, cfg, t0)
+    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in halves))
+
+
+def speed_limits(p, margin: float) -> list:
+    """The vehicle parameters a shift's half is planned under, in turn: ``margin`` (-) of ``v_max`` and
+    ``a_max`` held back first, then the machine's own (a half that plans only at the limits still runs)."""
+    return [replace(p, v_max=(1.0 - margin) * p.v_max, a_max=(1.0 - margin) * p.a_max), p] if margin > 0.0 else [p]
+
+
+def shift_plan(placed, halves: list, cfg: PlannerOptions, t0: float) -> Plan:
+    """The :class:`Plan` of a shift's ``halves`` on the placed site, its timeline at ``t0`` (s)."""
+    return Plan(
         scenario=placed.name,
         scenario_sha256=placed.sha256(),
-        Ts=Ts,
+        Ts=placed.planner.Ts,
         N=placed.planner.N,
-        vehicle=asdict(p),
+        vehicle=asdict(placed.vehicle),
         halves=halves,
         articulation_margin=float(cfg.articulation_margin),
         t0=float(t0),
         collision_model=cfg.collision_model,
         timing="free",  # the search's halves too are as long as they need
     )
-    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in halves))
 
 
 class _Found:
@@ -184,12 +193,14 @@ class _Found:
         self.half, self.attempts = half, [half]
 
 
-def _free(name, a, b, Ts, limits, rects, placed, cfg, warm, *, regain, t_min=0.0):
+def free_half(name, a, b, Ts, limits, rects, placed, cfg, warm, *, regain, t_min=0.0, forward_only=False):
     """The free-time half under the first of ``limits`` that plans it, ``t_min`` (s) long at least; the
     last one's error. A half that plans only without ``t_min`` is kept: the machine then waits for the
     boom at the truck, and the wait is booked (the resampling at Ts can fail on a half stretched to
     h = 0.35-0.5 s, measured on the reduced test site: the time is spread unevenly over the gears)."""
-    kw = dict(regain=regain, outline_safety_distance=placed.outline_safety_distance, warm=warm)
+    kw = dict(
+        regain=regain, outline_safety_distance=placed.outline_safety_distance, warm=warm, forward_only=forward_only
+    )
     N, D = placed.planner.N, placed.safety_distance
     tries = [(p, t) for t in ((t_min, 0.0) if t_min > 0.0 else (0.0,)) for p in limits]
     for p, t in tries[:-1]:
@@ -205,7 +216,7 @@ _N_MIN = 10
 """The shortest half the search tries without a minimum duration (knots): plan_half_shortest's default."""
 
 
-def _shortest(name, a, b, Ts, limits, rects, D, cfg, n_max, n_start, *, regain, outline, n_min=_N_MIN):
+def shortest_half(name, a, b, Ts, limits, rects, D, cfg, n_max, n_start, *, regain, outline, n_min=_N_MIN):
     """The shortest half under the first of ``limits`` (vehicle parameters) that plans it; the last one's error."""
     # Half 0 starts where the machine stopped, which may be a few centimetres inside D (regain).
     kw = dict(n_max=n_max, n_start=n_start, regain=regain, outline_safety_distance=outline, n_min=n_min)

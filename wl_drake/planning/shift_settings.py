@@ -48,6 +48,14 @@ class ShiftSettings:
     """Half-width of a uniform spread added to :attr:`plan_latency_s` (s), drawn per cycle and try from the
     seeded stream ``[seed, 26, cycle]``; the latency is never below 0."""
 
+    return_distance_m: float = 0.5
+    """A cycle whose machine ends farther than this from its plan's end, the loading pose (m; a safe
+    stop left it short), is followed by a return to that pose (:mod:`wl_drake.planning.shift_return`)
+    before the next cycle, whose plan starts there; nearer, the next cycle's tracker takes the offset up."""
+    return_latency_s: float = 1.0
+    """Simulated time from a return's planning request to its plan (s), the machine standing meanwhile:
+    one half's planning at issue 26's target of 1 s; the measured wall time is booked beside."""
+
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
         checks.in_range(self, "n_max_factor", 1.0, 10.0)
@@ -59,3 +67,5 @@ class ShiftSettings:
             raise ValueError(f"plan_ahead: must be true or false, got {self.plan_ahead!r}")
         checks.in_range(self, "plan_latency_s", 0.0, 600.0)
         checks.in_range(self, "plan_latency_spread_s", 0.0, 600.0)
+        checks.positive(self, "return_distance_m")
+        checks.in_range(self, "return_latency_s", 0.0, 600.0)

@@ -187,8 +187,9 @@ def collect_result(systems: CycleSystems, ctx, *, sim_time_s: float, wall_time_s
     (a shift clears them after each cycle: this is then the cycle's record)."""
 
     def data(sink):
+        # Copies: a log's arrays are views of its buffer, which a shift clears and refills.
         lg = sink.FindLog(ctx)
-        return lg.sample_times(), lg.data().T
+        return np.array(lg.sample_times()), np.array(lg.data().T)
 
     t_log, x = data(systems.state_log)
     _, v = data(systems.speed_log)

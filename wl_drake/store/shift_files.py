@@ -70,6 +70,11 @@ COLUMNS = (
     "braking_work_kj",
     "lift_work_kj",
     "unloading_position_error_m",
+    "recovery",
+    "recovery_distance_m",
+    "recovery_s",
+    "recovery_min_frame_clearance_m",
+    "recovery_reason",
     "skip_reason",
     "confirmed_unreachable",
     "planning_attempts",
@@ -84,7 +89,9 @@ COLUMNS = (
 )
 """Columns of ``cycles.csv`` in order. The cycle's phases (issue 29, :class:`~wl_drake.model.work_cycle.CyclePhases`):
 ``cycle_time_s`` = fill + haul + boom wait + dump + return + lower wait, the lift and the lowering
-running during the haul and the return."""
+running during the haul and the return. ``recovery``: the return to the pile after a cycle that
+ended short of it (:mod:`wl_drake.sim.shift.recovery`; empty when none, else done, stopped or failed),
+its time in ``cycle_time_s``, its collisions in ``collisions``."""
 RUN_METRIC_COLUMNS = COLUMNS[COLUMNS.index("speed_command_variation_ratio") : COLUMNS.index("collisions") + 1] + (
     "solver_failures",
     "replan_failures",
@@ -92,7 +99,7 @@ RUN_METRIC_COLUMNS = COLUMNS[COLUMNS.index("speed_command_variation_ratio") : CO
 """The columns a cycle's row copies from the run's metrics (``compute_metrics``) under the same name."""
 WALL_COLUMNS = ("planning_wall_s", "plan_blocked_wall_s", "tracking_wall_s", "replan_wall_s", "rss_mb")
 """The columns that depend on the machine the shift ran on, not on the shift (a resumed shift's differ)."""
-_STR = {"status", "bucket_penetration_m", "skip_reason"}
+_STR = {"status", "bucket_penetration_m", "skip_reason", "recovery", "recovery_reason"}
 _BOOL = {"confirmed_unreachable", "plan_retried"}
 _INT = {
     "cycle",

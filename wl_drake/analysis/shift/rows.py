@@ -112,6 +112,30 @@ def cycle_row(
     }
 
 
+def with_recovery(row: dict, recovery) -> dict:
+    """A ran cycle's ``row`` with the return to the pile after it (a
+    :class:`~wl_drake.sim.shift.recovery.Recovery`, None when the cycle ended at the pile): its columns,
+    and its time, collisions and clearance in the cycle's (the cycle is over when the machine is back)."""
+    if recovery is None:
+        return {**row, "recovery": "", "recovery_distance_m": 0.0, "recovery_s": 0.0}
+    row = {
+        **row,
+        "recovery": recovery.status,
+        "recovery_distance_m": recovery.distance_m,
+        "recovery_s": recovery.duration_s,
+        "recovery_min_frame_clearance_m": recovery.min_frame_clearance_m,
+        "recovery_reason": recovery.reason,
+        "cycle_time_s": row["cycle_time_s"] + recovery.duration_s,
+        "collisions": row["collisions"] + recovery.collisions,
+        "safe_stops": row["safe_stops"] + recovery.safe_stops,
+        "planning_wall_s": row["planning_wall_s"] + recovery.planning_wall_s,
+    }
+    row["min_frame_clearance_m"] = min(row["min_frame_clearance_m"], recovery.min_frame_clearance_m)
+    if recovery.collisions:
+        row["status"] = "collided"
+    return row
+
+
 def skipped_row(cycle: int, t: float, truck, start, planning, rss_mb: float) -> dict:
     """The row of a cycle that did not plan: its reason, whether unreachability is confirmed."""
     return {
@@ -175,6 +199,9 @@ def summarize(rows: list[dict], working_hour_min: float = 60.0) -> dict:
         "collided": count["collided"],
         "collision_samples": sum(r["collisions"] or 0 for r in ran),
         "safe_stops": sum(r["safe_stops"] or 0 for r in ran),
+        "recoveries": sum(bool(r.get("recovery")) for r in ran),
+        "recoveries_done": sum(r.get("recovery") == "done" for r in ran),
+        "recovery_total_s": sum(r.get("recovery_s") or 0.0 for r in ran),
         "replans": sum(r["replans"] or 0 for r in ran),
         "replan_failures": sum(r["replan_failures"] or 0 for r in ran),
         "simulated_time_h": hours,

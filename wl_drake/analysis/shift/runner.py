@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from wl_drake import strict_json
-from wl_drake.analysis.shift.rows import PHASES, cycle_row, skipped_row, summarize
+from wl_drake.analysis.shift.rows import PHASES, cycle_row, skipped_row, summarize, with_recovery
 from wl_drake.errors import UserError
 from wl_drake.sim.shift import CycleRun, ShiftJob, ShiftState, checked_job, drive_shift
 from wl_drake.sim.snapshot import load_object, save_object
@@ -212,7 +212,7 @@ class _FolderBook:
         row.update(run.work.columns(run.work.phases(run.t_arrive - run.t_start, run.t_end - run.t_arrive)))
         row["cycle_time_s"] += planning.wait_s
         append_path(self.paths, k, result)
-        return row
+        return with_recovery(row, run.recovery)
 
     def booked(self, k, row: dict, state: ShiftState) -> None:
         write_row(self.cycles, row)
@@ -227,6 +227,12 @@ def _progress_line(k: int, n: int, row: dict) -> str:
             f"cycle {k + 1}/{n}: skipped ({'unreachable' if row['confirmed_unreachable'] else 'not confirmed'}): "
             f"{row['skip_reason'][:160]}"
         )
+    back = (
+        f"; return to the pile from {row['recovery_distance_m']:.1f} m {row['recovery']} in {row['recovery_s']:.1f} s"
+        + (f" ({row['recovery_reason'][:120]})" if row["recovery_reason"] else "")
+        if row.get("recovery")
+        else ""
+    )
     return (
         f"cycle {k + 1}/{n}: {row['status']}, {row['cycle_time_s']:.1f} s (N {row['N0']}+{row['N1']}; fill "
         f"{row['fill_s']:.1f} s, boom wait {row['boom_wait_s']:.1f} s), "
@@ -234,5 +240,5 @@ def _progress_line(k: int, n: int, row: dict) -> str:
         f"frames {row['min_frame_clearance_m']:.2f} m, {row['payload_t']:.1f} t, "
         f"stops {row['safe_stops']}, replans {row['replans']}; waited {row['plan_wait_s']:.1f} s for its plan; "
         f"wall: planning {row['planning_wall_s']:.1f} s (blocked {row['plan_blocked_wall_s']:.1f} s), "
-        f"tracking {row['tracking_wall_s']:.1f} s"
+        f"tracking {row['tracking_wall_s']:.1f} s{back}"
     )

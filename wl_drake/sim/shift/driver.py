@@ -19,7 +19,8 @@ Per cycle k (:func:`drive_shift`):
    full (its payload the cycle's fill) as the machine leaves (the plant's dump time set to
    infinity) and dumped when half 0 of the plan in force ends at the unloading pose;
 5. the Simulator advances to the end of the plan in force (replans by the source's policy,
-   ``deviation`` by default), the cycle's row is booked from the loggers (:class:`ShiftBook`:
+   ``deviation`` by default); a machine that ended short of the pile is driven back to it first
+   (:mod:`.recovery`); the cycle's row is booked from the loggers (:class:`ShiftBook`:
    what a row holds and where it is written belong to the layers above), which are then
    cleared (no whole-shift log in memory), and the run state is handed to the book to be saved.
 
@@ -47,6 +48,8 @@ from wl_drake.planning import CyclePlan, CycleRequest, Plan, PlannerOptions, Shi
 from wl_drake.sim.builder import build_loading_cycle, initial_state
 from wl_drake.sim.plants import plant_spec
 from wl_drake.sim.settings import CycleSettings
+from wl_drake.sim.shift.records import CycleRun, stops_of_cycle
+from wl_drake.sim.shift.recovery import return_if_short
 from wl_drake.sim.shift.work import CycleWork, WorkModel
 from wl_drake.sim.shift.worker import ShiftPlanner
 from wl_drake.sim.simulate import ClosedLoop, RunResult, WallClockWatch, collect_result
@@ -145,24 +148,6 @@ class ShiftState:
     """Simulated time of the shift when it was saved (s): the Context's, or the last skip's before any cycle ran."""
 
 
-@dataclass
-class CycleRun:
-    """What the simulation of one cycle logged, for its row."""
-
-    result: RunResult
-    """The cycle's logs (the loggers hold this cycle only), its stops from this cycle on."""
-    forces: np.ndarray | None
-    """(K, 2) [F_t, F_b] of the force log, None when the plant logs none."""
-    final: Plan
-    """The plan in force at the cycle's end: a replan may have lengthened it."""
-    t_start: float
-    t_end: float
-    work: CycleWork | None = None
-    """The cycle model's part of the cycle (fill, boom)."""
-    t_arrive: float = 0.0
-    """When half 0 of the plan in force ended at the unloading pose (s)."""
-
-
 class ShiftBook(Protocol):
     """What a shift books, outside the simulation: the rows and where they and the state are kept."""
 
@@ -174,23 +159,6 @@ class ShiftBook(Protocol):
 
     def booked(self, k: int, row: dict, state: ShiftState) -> None:
         """Keep ``row`` and then ``state`` (what ``--resume`` continues from)."""
-
-
-def stops_of_cycle(result: RunResult, t_c: float) -> RunResult:
-    """``result`` with only the safe stops of the cycle that began at ``t_c`` (s). A stop latched in the
-    last cycle is released at the supervisor's first check of this one, but its record in the
-    supervisor's Context stays the last cycle's: kept, this cycle's metrics would end their tracking at
-    it, before the cycle began (and find no sample)."""
-    result = replace(result, safe_stops=[st for st in result.safe_stops if st.t >= t_c - 1e-9])
-    if not (result.safe_stop_reason and result.safe_stop_t < t_c - 1e-9):
-        return result
-    return replace(
-        result,
-        safe_stop_t=math.nan,
-        safe_stop_pose=np.full(4, np.nan),
-        safe_stop_clearance_m=math.nan,
-        safe_stop_reason="",
-    )
 
 
 class ShiftLoop(ClosedLoop):
@@ -261,8 +229,25 @@ class ShiftLoop(ClosedLoop):
         s = self.systems
         result = collect_result(s, self.root, sim_time_s=t_end - t_c, wall_time_s=time.perf_counter() - wall0)
         result = stops_of_cycle(result, t_c)
-        forces = s.force_log.FindLog(self.root).data().T if s.force_log is not None else None
+        forces = np.array(s.force_log.FindLog(self.root).data().T) if s.force_log is not None else None
         return CycleRun(result, forces, s.source.plan_in_force(self.source_ctx), t_c, t_end, work, t_arrive)
+
+    def drive(self, plan: Plan, scenario) -> RunResult:
+        """Put ``plan`` (starting now: a return to the pile, :mod:`.recovery`) in force on ``scenario`` and
+        drive it to its end, as it stands (empty, the boom where it is): what the loggers held of it, which
+        are then cleared."""
+        self.drain()  # the cycle's log is in its row's result already (copies)
+        t0 = self.root.get_time()
+        self.systems.source.begin_cycle(self.source_ctx, plan, scenario)
+        self.start_cycle()
+        wall0 = time.perf_counter()
+        self.advance_while(lambda p: p.end_time)
+        s = self.systems
+        result = collect_result(
+            s, self.root, sim_time_s=self.root.get_time() - t0, wall_time_s=time.perf_counter() - wall0
+        )
+        self.drain()
+        return stops_of_cycle(result, t0)
 
     def drain(self) -> None:
         s = self.systems
@@ -354,7 +339,9 @@ def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None,
                         k + 1, job.trucks[k + 1], end, t_start, knots, False, warm_start(last), model.min_duration_s
                     )
                     planner.submit(ahead)
-                row = book.ran(k, loop.run_cycle(cp.plan, model.cycle(k)), cp, truck, x)
+                run = loop.run_cycle(cp.plan, model.cycle(k))
+                run.recovery = return_if_short(loop, job, run.final, cp.scenario)
+                row = book.ran(k, run, cp, truck, x)
                 loop.drain()
                 clock = loop.root.get_time()
             if ahead is None and k + 1 < n:

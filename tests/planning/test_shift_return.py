@@ -1,0 +1,82 @@
+"""The return to the pile after a cycle that ended short of it (wl_drake/planning/shift_return.py)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from wl_drake.planning import (
+    RETURN_NAME,
+    PlannerOptions,
+    ShiftSettings,
+    cusp_count,
+    cusp_indices,
+    plan_return,
+    verify_half,
+)
+from wl_drake.planning.plan import driving_direction, min_frame_clearance
+
+pytestmark = pytest.mark.unit
+
+FREE = PlannerOptions(collision_model="outline", timing="free")
+
+
+def _mid_return(plan) -> np.ndarray:
+    """Where a stop on the way back leaves the machine: half 1's cusp, a few metres short of the pile."""
+    h = plan.halves[1]
+    return np.array(h.x[int(cusp_indices(h.u[:, 0])[0])], float)
+
+
+def test_a_return_from_the_cusp_of_the_way_back_plans_one_verified_half_to_the_loading_pose(
+    default_scenario, default_plan
+):
+    start = _mid_return(default_plan)
+    assert np.hypot(*(start[:2] - default_scenario.loading_pose[:2])) > 2.0  # metres short, not a nudge
+    cp = plan_return(default_scenario, start, 7.0, cfg=FREE, settings=ShiftSettings())
+    assert cp.reason == "" and cp.plan is not None
+    (half,) = cp.plan.halves
+    assert half.name == RETURN_NAME and cp.plan.t0 == 7.0 and cp.knots == (half.N,)
+    np.testing.assert_allclose(half.x[0], start, atol=1e-6)
+    np.testing.assert_allclose(half.x[-1], default_scenario.loading_pose, atol=1e-6)
+    # Forward into the pile from where it stands (tried first), or reversing first with one cusp.
+    forward = cusp_count(half.u[:, 0]) == 0
+    assert forward or (cusp_count(half.u[:, 0]) == 1 and driving_direction(half.u[:, 0])[0] < 0)
+    assert not forward or np.all(half.u[:, 0] >= -1e-9)
+    # Re-verified here, not only by the planner: the machine's limits, eq. (3) at Ts, the outline.
+    check = verify_half(
+        half,
+        start,
+        default_scenario.loading_pose,
+        default_scenario.vehicle,
+        default_scenario.rectangles(),
+        default_scenario.safety_distance,
+        collision_model="outline",
+        outline_safety_distance=default_scenario.outline_safety_distance,
+        forward_only=forward,
+    )
+    assert check.violations() == []
+    # The shape is checked: the same half against the other shape fails on it alone.
+    other = replace(check, forward_only=not forward).violations()
+    assert len(other) >= 1 and all("cusp" in v or "reverse" in v for v in other)
+    frames = min_frame_clearance(half.x, default_scenario.vehicle, default_scenario.rectangles())
+    assert frames >= default_scenario.outline_safety_distance - 1e-3
+    # Under the speed margin: the trackers keep the machine's full speed to catch up.
+    v_plan = (1.0 - ShiftSettings().speed_margin) * default_scenario.vehicle.v_max
+    assert np.max(np.abs(half.u[:, 0])) <= v_plan + 1e-6
+
+
+def test_a_return_that_cannot_plan_says_why_and_raises_nothing(default_scenario):
+    pile = next(o for o in default_scenario.obstacles if o.name == "pile")
+    inside = np.array([pile.center[0], pile.center[1], 0.0, 0.0])
+    cp = plan_return(default_scenario, inside, 0.0, cfg=FREE, settings=ShiftSettings())
+    assert cp.plan is None and cp.reason.startswith("the return to the pile from (")
+    assert "inside an obstacle" in cp.reason
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [("return_distance_m", 0.0, "return_distance_m: must be > 0"), ("return_latency_s", -1.0, "return_latency_s")],
+)
+def test_the_return_settings_are_validated_by_name(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        ShiftSettings(**{field: value}).validate()

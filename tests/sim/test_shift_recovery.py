@@ -1,0 +1,69 @@
+"""A return to the pile after a cycle that ended short of it (wl_drake/sim/shift/recovery.py), driven in
+the shift's own diagram on the kinematic plant, and booked in the cycle's row."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wl_drake.analysis.shift.rows import with_recovery
+from wl_drake.planning import cusp_indices
+from wl_drake.sim.shift import ShiftJob, ShiftLoop, checked_job
+from wl_drake.sim.shift.recovery import Recovery, return_if_short
+from wl_drake.site.truck import TruckPose
+
+pytestmark = pytest.mark.loop
+
+NOMINAL = TruckPose(2.7, 12.2, math.pi)
+
+
+@pytest.fixture(scope="module")
+def stopped_short(default_scenario, default_plan):
+    """The shift's loop after the default plan ended with the machine standing at half 1's cusp (where
+    a stop on the way back leaves it), and what the return then did."""
+    job = checked_job(ShiftJob(default_scenario, [NOMINAL], plant="kinematic"))
+    loop = ShiftLoop(job, default_plan, default_scenario)
+    h = default_plan.halves[1]
+    cusp = np.array(h.x[int(cusp_indices(h.u[:, 0])[0])], float)
+    loop.systems.plant.set_initial_state(loop.plant_ctx, cusp, 0.0)
+    loop.root.SetTime(default_plan.end_time)  # the plan in force has ended
+    recovery = return_if_short(loop, job, default_plan, default_scenario)
+    return job, loop, cusp, recovery
+
+
+def test_a_machine_stopped_short_of_the_pile_is_driven_back_to_the_loading_pose(
+    stopped_short, default_scenario, default_plan
+):
+    job, loop, cusp, rec = stopped_short
+    goal = np.asarray(default_scenario.loading_pose, float)
+    assert rec is not None and rec.status == "done", rec
+    assert rec.distance_m == pytest.approx(float(np.hypot(*(cusp[:2] - goal[:2]))))
+    t, x = loop.measured()
+    assert np.hypot(*(x[:2] - goal[:2])) <= job.shift.return_distance_m
+    # Judged by the outline at every logged sample, as a cycle: clear of every obstacle, no stop.
+    assert rec.collisions == 0 and rec.min_frame_clearance_m > 0.0 and rec.safe_stops == 0
+    # Its time is simulated, from the plan's end: the stated latency, then the return's plan to its end.
+    back = loop.systems.source.plan_in_force(loop.source_ctx)
+    assert t == pytest.approx(back.end_time) and back.t0 == pytest.approx(t - back.halves[0].N * back.Ts)
+    t_end = default_plan.end_time
+    assert rec.duration_s == pytest.approx(t - t_end)
+    assert back.t0 - t_end == pytest.approx(job.shift.return_latency_s)
+
+
+def test_a_machine_at_the_pile_is_not_driven_back(stopped_short, default_scenario, default_plan):
+    job, loop, _, _ = stopped_short
+    # The return's plan ends at the loading pose, where the machine now stands.
+    assert return_if_short(loop, job, default_plan, default_scenario) is None
+
+
+def test_the_return_is_booked_in_the_cycles_row():
+    row = {"cycle_time_s": 50.0, "collisions": 0, "safe_stops": 2, "planning_wall_s": 1.0, "status": "safe_stopped"}
+    row["min_frame_clearance_m"] = 0.4
+    rec = Recovery("done", 4.6, 14.0, "", 0.3, 0, 0, 0.5)
+    booked = with_recovery(row, rec)
+    assert booked["cycle_time_s"] == 64.0 and booked["recovery"] == "done" and booked["recovery_s"] == 14.0
+    assert booked["min_frame_clearance_m"] == 0.3 and booked["status"] == "safe_stopped"
+    assert with_recovery(row, Recovery("done", 4.6, 14.0, "", -0.1, 3, 0))["status"] == "collided"
+    assert with_recovery(row, Recovery("done", 4.6, 14.0, "", -0.1, 3, 0))["collisions"] == 3
+    none = with_recovery(row, None)
+    assert none["recovery"] == "" and none["cycle_time_s"] == 50.0
