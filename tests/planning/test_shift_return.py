@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from wl_drake.planning import (
+    AHEAD_NAME,
     RETURN_NAME,
     PlannerOptions,
     ShiftSettings,
@@ -14,7 +15,10 @@ from wl_drake.planning import (
     plan_return,
     verify_half,
 )
+from wl_drake.planning.outline_check import kept_clearance
 from wl_drake.planning.plan import driving_direction, min_frame_clearance
+from wl_drake.site import load_scenario, resolve_scenario
+from wl_drake.site.truck import TruckPose, place_truck
 
 pytestmark = pytest.mark.unit
 
@@ -80,3 +84,23 @@ def test_a_return_that_cannot_plan_says_why_and_raises_nothing(default_scenario)
 def test_the_return_settings_are_validated_by_name(field, value, message):
     with pytest.raises(ValueError, match=message):
         ShiftSettings(**{field: value}).validate()
+
+
+def test_a_machine_stopped_with_its_counterweight_at_the_quarrys_rock_returns_by_a_k_turn():
+    """Where the quarry's high-fidelity shift stopped (2026-12-24): 4.6 m short of the loading pose near
+    half 1's cusp, the rock behind; forward it cannot turn into the pile, reversing it would hit the rock."""
+    site = load_scenario(resolve_scenario("quarry"))
+    placed = place_truck(site, TruckPose(16.0108, -13.7735, 0.1067))
+    start = np.array([5.42, 5.50, -0.103, 0.0])
+    cp = plan_return(placed, start, 0.0, cfg=FREE, settings=ShiftSettings())
+    assert cp.reason == "" and [h.name for h in cp.plan.halves] == [AHEAD_NAME, RETURN_NAME]
+    ahead, back = cp.plan.halves
+    mid = start + ShiftSettings().return_ahead_m * np.array([np.cos(start[2]), np.sin(start[2]), 0.0, 0.0])
+    c0 = float(kept_clearance(start[None], placed.vehicle, placed.rectangles())[0])
+    assert c0 < placed.outline_safety_distance  # it stopped inside the distance, and regains it
+    common = dict(collision_model="outline", outline_safety_distance=placed.outline_safety_distance)
+    args = (placed.vehicle, placed.rectangles(), placed.safety_distance)
+    first = verify_half(ahead, start, mid, *args, start_clearance=c0, forward_only=True, **common)
+    assert first.violations() == [] and np.all(ahead.u[:, 0] >= -1e-9)
+    second = verify_half(back, mid, placed.loading_pose, *args, **common)
+    assert second.violations() == [] and cusp_count(back.u[:, 0]) == 1

@@ -462,7 +462,8 @@ def test_a_half_that_does_not_plan_with_the_margin_is_planned_at_the_limits(defa
     monkeypatch.setattr(planning, "plan_half_shortest", fake)
     limits = [replace(p, v_max=0.8 * p.v_max, a_max=0.8 * p.a_max), p]
     assert (
-        planning.shortest_half("h", None, None, 0.2, limits, [], 1.0, None, 100, None, regain=False, outline=0.5) == "found"
+        planning.shortest_half("h", None, None, 0.2, limits, [], 1.0, None, 100, None, regain=False, outline=0.5)
+        == "found"
     )
     assert calls == [0.8 * p.v_max, p.v_max]
     with pytest.raises(PlanningError, match=f"v_max {p.v_max:g}"):  # the machine's limits' reason

@@ -37,12 +37,13 @@ __getattr__, __dir__ = lazy_exports(
             "plan_return",
             "retimed",
         ),
-        "wl_drake.planning.shift_return": ("RETURN_NAME", "plan_return"),
+        "wl_drake.planning.shift_return": ("AHEAD_NAME", "RETURN_NAME", "plan_return"),
         "wl_drake.planning.shift_settings": ("SHIFT_EXTRA_KNOTS", "ShiftSettings"),
     },
 )
 
 __all__ = [
+    "AHEAD_NAME",
     "HALF_NAMES",
     "MOVING_SPEED",
     "RETURN_NAME",

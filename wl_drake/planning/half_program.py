@@ -114,8 +114,9 @@ class PlannerOptions:
     Hybrid A* guess. False: the speed's sign is free (a second cusp is refused by the verifier)."""
     first_guess: str = "search"
     """A free-time half's cold first guess: 'search', the search over the loader's motion
-    (:mod:`wl_drake.planning.search`; the local guess where it finds no path), or 'local', the
-    reverse-then-forward curve (:mod:`wl_drake.planning.initial_guess`). Fixed halves use the local one."""
+    (:mod:`wl_drake.planning.search`; the local guess where it finds no path), 'search_only' (no path:
+    the half fails there, as a return to the pile does), or 'local', the reverse-then-forward curve
+    (:mod:`wl_drake.planning.initial_guess`). Fixed halves use the local one."""
     search: SearchSettings = field(default_factory=SearchSettings)
     """Settings of the search of ``first_guess = 'search'``."""
     second_search: SearchSettings | None = field(default_factory=lambda: SearchSettings(join_distance=0.75))
@@ -147,7 +148,7 @@ class PlannerOptions:
         checks.positive(self, "tol")
         checks.one_of(self, "collision_model", ("outline", "points"))
         checks.one_of(self, "timing", ("fixed", "free"))
-        checks.one_of(self, "first_guess", ("search", "local"))
+        checks.one_of(self, "first_guess", ("search", "search_only", "local"))
         self.search.validate()
         if self.second_search is not None:
             self.second_search.validate()

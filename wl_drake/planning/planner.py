@@ -101,15 +101,16 @@ def plan_half(
     args = (name, start, goal, N, Ts, p, obstacles, safety_distance)
     kw = dict(regain=regain, outline_safety_distance=outline_safety_distance, min_duration_s=float(min_duration_s))
     if forward_only:
-        if cfg.timing != "free" or cfg.first_guess != "search":
+        if cfg.timing != "free" or cfg.first_guess == "local":
             raise ValueError("forward_only: a free-time half with the search's first guess only")
-        cfg = replace(cfg, search=replace(cfg.search, start_direction=1), second_search=None)
+        # The local guess reverses first: where the search finds no forward path, there is none to try.
+        cfg = replace(cfg, search=replace(cfg.search, start_direction=1), second_search=None, first_guess="search_only")
         kw["forward_only"] = True
     if cfg.timing != "free":
         return _plan_half_once(*args, cfg, warm=warm, **kw)
     spent, its = 0.0, 0
     tries = [(cfg, warm)] + ([(cfg, None)] if warm is not None else [])
-    if cfg.first_guess == "search" and cfg.second_search is not None:
+    if cfg.first_guess != "local" and cfg.second_search is not None:
         tries.append((replace(cfg, search=cfg.second_search, second_search=None), None))
     while tries:
         c, w = tries.pop(0)
@@ -176,12 +177,12 @@ def _plan_half_once(
     if warm is not None:
         x0, u0, h0 = warm_guess(warm, start, goal, n)
         guess_info = {"path_length_m": float(np.sum(np.hypot(*np.diff(x0[:, :2], axis=0).T)))}
-    elif free and cfg.first_guess == "search":
+    elif free and cfg.first_guess != "local":
         # From a start inside the distance (regain), the search keeps what the start keeps: its path
         # regains no distance, the program's floor does (a safe stop leaves the machine inside it).
         D_search = min(float(outline_safety_distance), c0 - 1e-3) if outline else float(outline_safety_distance)
         x0, u0, h0, guess_info = _search_or_local(
-            name, start, goal, n, p_plan, obstacles, d_guess, cfg, D_search, local=not forward_only
+            name, start, goal, n, p_plan, obstacles, d_guess, cfg, D_search, local=cfg.first_guess == "search"
         )
     elif free:
         x0, u0, h0, guess_info = cold_guess(start, goal, n, p_plan, obstacles, d_guess, cfg.guess)

@@ -7,10 +7,16 @@ that pose (a safe stop latched on the way back: 4.6 m short on the quarry's high
 *return*: one half from the measured pose at rest (its articulation clipped to the planner's limit,
 a start inside the safety distance allowed to regain it) to the loading pose, planned as a cycle's
 halves are (``cfg.timing``: the free-time solve or the shortest-half search, under the speed margin
-first). A free-time return is tried forward first, without a cusp: a stop on the way back leaves the
-machine facing the pile near the cusp, its counterweight towards what stopped it (the quarry's rock,
-where the reverse-first return failed: 2026-12-24); then reversing first with one cusp, as a cycle's
-halves, which is what a machine facing away needs (a stop on the way to the truck).
+first). A free-time return is tried, in turn:
+
+1. forward, without a cusp: a machine stopped facing the pile drives into it;
+2. reversing first with one cusp, as a cycle's halves: what a machine facing away needs (a stop on
+   the way to the truck);
+3. a K-turn, two halves: forward ``ShiftSettings.return_ahead_m`` straight ahead (the articulation
+   straightened), then reversing first into the pile. A stop on the way back leaves the machine near
+   half 1's cusp, its counterweight towards what stopped it and too far across the pile's approach to
+   turn into it forward: the quarry's rock, 2026-12-24, where 1 and 2 failed and 3 planned (3 m: 4.2 s
+   forward, then 8.0 s).
 """
 
 from __future__ import annotations
@@ -26,40 +32,53 @@ from wl_drake.planning.shift_cycle import CyclePlan, free_half, shift_plan, shor
 from wl_drake.planning.shift_settings import ShiftSettings
 
 RETURN_NAME = "return"
-"""The name of a return's one half."""
+"""The name of a return's half into the pile (the last)."""
+AHEAD_NAME = "return_ahead"
+"""The name of a K-turn's first half, straight ahead."""
 
 
 def plan_return(placed, start, t0: float, *, cfg: PlannerOptions, settings: ShiftSettings) -> CyclePlan:
-    """A one-half plan from the measured pose ``start`` to ``placed``'s loading pose (the site with this
-    cycle's truck), its timeline at ``t0`` (s), or why there is none (``reason``; module docstring)."""
+    """A plan from the measured pose ``start`` to ``placed``'s loading pose (the site with this cycle's
+    truck; one half, two for a K-turn), its timeline at ``t0`` (s), or why there is none (``reason``;
+    module docstring)."""
     wall0 = time.perf_counter()
     a, b = start_pose(start, placed, cfg), np.asarray(placed.loading_pose, float)
     limits = speed_limits(placed.vehicle, settings.speed_margin)
     rects, Ts = placed.rectangles(), placed.planner.Ts
-    search = replace(cfg, max_iterations=settings.search_iterations)
+    # Where the search finds no path there is no return of its shape to solve for (the local guess is a
+    # cycle's, and the quarry's reverse-first return from it failed after 40 s of solves).
+    search = replace(cfg, max_iterations=settings.search_iterations, first_guess="search_only")
     try:
         if cfg.timing == "free":
-            found = _free_return(a, b, Ts, limits, rects, placed, search)
+            halves = _free_return(a, b, Ts, limits, rects, placed, search, settings.return_ahead_m)
         else:
             n_max = int(round(settings.n_max_factor * placed.planner.N))
             D, outline = placed.safety_distance, placed.outline_safety_distance
-            found = shortest_half(
-                RETURN_NAME, a, b, Ts, limits, rects, D, search, n_max, None, regain=True, outline=outline
-            )
+            halves = [
+                shortest_half(
+                    RETURN_NAME, a, b, Ts, limits, rects, D, search, n_max, None, regain=True, outline=outline
+                )
+            ]
     except PlanningError as e:
         raise_if_interrupted()  # an interrupt ends the shift, it is not a return that does not plan
         where = f"({a[0]:.2f}, {a[1]:.2f}, theta {a[2]:.3f})"
         return CyclePlan(
             None, placed, f"the return to the pile from {where}: {e}", False, time.perf_counter() - wall0, 1
         )
-    plan = shift_plan(placed, [found.half], cfg, t0)
-    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, len(found.attempts), (found.half.N,))
+    plan = shift_plan(placed, [f.half for f in halves], cfg, t0)
+    attempts = sum(len(f.attempts) for f in halves)
+    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in plan.halves))
 
 
-def _free_return(a, b, Ts, limits, rects, placed, cfg: PlannerOptions):
-    """The free-time return: forward only, else reverse first (module docstring); the last one's error."""
-    try:
-        return free_half(RETURN_NAME, a, b, Ts, limits, rects, placed, cfg, None, regain=True, forward_only=True)
-    except PlanningError:
-        raise_if_interrupted()
-    return free_half(RETURN_NAME, a, b, Ts, limits, rects, placed, cfg, None, regain=True)
+def _free_return(a, b, Ts, limits, rects, placed, cfg: PlannerOptions, ahead_m: float) -> list:
+    """The free-time return's halves (module docstring: forward, reverse first, the K-turn); the last
+    one's error."""
+    kw = dict(regain=True)
+    for forward in (True, False):
+        try:
+            return [free_half(RETURN_NAME, a, b, Ts, limits, rects, placed, cfg, None, forward_only=forward, **kw)]
+        except PlanningError:
+            raise_if_interrupted()
+    mid = np.array([a[0] + ahead_m * np.cos(a[2]), a[1] + ahead_m * np.sin(a[2]), a[2], 0.0])
+    first = free_half(AHEAD_NAME, a, mid, Ts, limits, rects, placed, cfg, None, forward_only=True, **kw)
+    return [first, free_half(RETURN_NAME, mid, b, Ts, limits, rects, placed, cfg, None, **kw)]

@@ -52,6 +52,9 @@ class ShiftSettings:
     """A cycle whose machine ends farther than this from its plan's end, the loading pose (m; a safe
     stop left it short), is followed by a return to that pose (:mod:`wl_drake.planning.shift_return`)
     before the next cycle, whose plan starts there; nearer, the next cycle's tracker takes the offset up."""
+    return_ahead_m: float = 3.0
+    """A K-turn return's first half: this far straight ahead (m), then reversing first into the pile
+    (:mod:`wl_drake.planning.shift_return`)."""
     return_latency_s: float = 1.0
     """Simulated time from a return's planning request to its plan (s), the machine standing meanwhile:
     one half's planning at issue 26's target of 1 s; the measured wall time is booked beside."""
@@ -67,5 +70,5 @@ class ShiftSettings:
             raise ValueError(f"plan_ahead: must be true or false, got {self.plan_ahead!r}")
         checks.in_range(self, "plan_latency_s", 0.0, 600.0)
         checks.in_range(self, "plan_latency_spread_s", 0.0, 600.0)
-        checks.positive(self, "return_distance_m")
+        checks.positive(self, "return_distance_m", "return_ahead_m")
         checks.in_range(self, "return_latency_s", 0.0, 600.0)
