@@ -17,6 +17,7 @@ from wl_drake.planning import (
 )
 from wl_drake.planning.outline_check import kept_clearance
 from wl_drake.planning.plan import driving_direction, min_frame_clearance
+from wl_drake.planning.shift_return import ahead_pose
 from wl_drake.site import load_scenario, resolve_scenario
 from wl_drake.site.truck import TruckPose, place_truck
 
@@ -86,16 +87,17 @@ def test_the_return_settings_are_validated_by_name(field, value, message):
         ShiftSettings(**{field: value}).validate()
 
 
+@pytest.mark.slow  # a forward and a reverse-first return fail before the K-turn plans: ~7 s
 def test_a_machine_stopped_with_its_counterweight_at_the_quarrys_rock_returns_by_a_k_turn():
     """Where the quarry's high-fidelity shift stopped (2026-12-24): 4.6 m short of the loading pose near
     half 1's cusp, the rock behind; forward it cannot turn into the pile, reversing it would hit the rock."""
     site = load_scenario(resolve_scenario("quarry"))
     placed = place_truck(site, TruckPose(16.0108, -13.7735, 0.1067))
-    start = np.array([5.42, 5.50, -0.103, 0.0])
+    start = np.array([5.4195, 5.4977, -0.1030, -0.1970])  # the logged stop
     cp = plan_return(placed, start, 0.0, cfg=FREE, settings=ShiftSettings())
     assert cp.reason == "" and [h.name for h in cp.plan.halves] == [AHEAD_NAME, RETURN_NAME]
     ahead, back = cp.plan.halves
-    mid = start + ShiftSettings().return_ahead_m * np.array([np.cos(start[2]), np.sin(start[2]), 0.0, 0.0])
+    mid = ahead_pose(start, placed.vehicle, ShiftSettings().return_ahead_m)
     c0 = float(kept_clearance(start[None], placed.vehicle, placed.rectangles())[0])
     assert c0 < placed.outline_safety_distance  # it stopped inside the distance, and regains it
     common = dict(collision_model="outline", outline_safety_distance=placed.outline_safety_distance)
@@ -104,3 +106,19 @@ def test_a_machine_stopped_with_its_counterweight_at_the_quarrys_rock_returns_by
     assert first.violations() == [] and np.all(ahead.u[:, 0] >= -1e-9)
     second = verify_half(back, mid, placed.loading_pose, *args, **common)
     assert second.violations() == [] and cusp_count(back.u[:, 0]) == 1
+
+
+@pytest.mark.parametrize("gamma", [-0.3, 0.0, 0.25])
+def test_the_k_turns_first_goal_is_ahead_straightened_and_reached_by_eq_1(default_scenario, gamma):
+    p = default_scenario.vehicle
+    start = np.array([1.0, 2.0, 0.4, gamma])
+    mid = ahead_pose(start, p, 3.0)
+    assert mid[3] == 0.0
+    travelled = np.hypot(*(mid[:2] - start[:2]))
+    assert 3.0 - 0.2 <= travelled <= 3.0 + 1e-9  # an arc of 3 m, nearly straight
+    ahead = np.array([np.cos(start[2]), np.sin(start[2])]) @ (mid[:2] - start[:2])
+    assert ahead > 2.5  # forward, not back
+    if gamma == 0.0:
+        np.testing.assert_allclose(mid, start + [3.0 * np.cos(0.4), 3.0 * np.sin(0.4), 0.0, 0.0], atol=1e-9)
+    else:  # eq. (1): straightening the articulation while driving turns the rear body
+        assert mid[2] != pytest.approx(start[2], abs=1e-3)

@@ -12,8 +12,8 @@ first). A free-time return is tried, in turn:
 1. forward, without a cusp: a machine stopped facing the pile drives into it;
 2. reversing first with one cusp, as a cycle's halves: what a machine facing away needs (a stop on
    the way to the truck);
-3. a K-turn, two halves: forward ``ShiftSettings.return_ahead_m`` straight ahead (the articulation
-   straightened), then reversing first into the pile. A stop on the way back leaves the machine near
+3. a K-turn, two halves: forward ``ShiftSettings.return_ahead_m`` (:func:`ahead_pose`: the articulation
+   straightened on the way), then reversing first into the pile. A stop on the way back leaves the machine near
    half 1's cusp, its counterweight towards what stopped it and too far across the pile's approach to
    turn into it forward: the quarry's rock, 2026-12-24, where 1 and 2 failed and 3 planned (3 m: 4.2 s
    forward, then 8.0 s).
@@ -21,12 +21,14 @@ first). A free-time return is tried, in turn:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 
 import numpy as np
 
 from wl_drake.errors import PlanningError, raise_if_interrupted
+from wl_drake.model import f_rear_batch
 from wl_drake.planning.half_program import PlannerOptions
 from wl_drake.planning.shift_cycle import CyclePlan, free_half, shift_plan, shortest_half, speed_limits, start_pose
 from wl_drake.planning.shift_settings import ShiftSettings
@@ -61,7 +63,7 @@ def plan_return(placed, start, t0: float, *, cfg: PlannerOptions, settings: Shif
             ]
     except PlanningError as e:
         raise_if_interrupted()  # an interrupt ends the shift, it is not a return that does not plan
-        where = f"({a[0]:.2f}, {a[1]:.2f}, theta {a[2]:.3f})"
+        where = f"({a[0]:.2f}, {a[1]:.2f}, theta {a[2]:.3f}, gamma {a[3]:.3f})"
         return CyclePlan(
             None, placed, f"the return to the pile from {where}: {e}", False, time.perf_counter() - wall0, 1
         )
@@ -79,6 +81,24 @@ def _free_return(a, b, Ts, limits, rects, placed, cfg: PlannerOptions, ahead_m: 
             return [free_half(RETURN_NAME, a, b, Ts, limits, rects, placed, cfg, None, forward_only=forward, **kw)]
         except PlanningError:
             raise_if_interrupted()
-    mid = np.array([a[0] + ahead_m * np.cos(a[2]), a[1] + ahead_m * np.sin(a[2]), a[2], 0.0])
+    mid = ahead_pose(a, placed.vehicle, ahead_m)
     first = free_half(AHEAD_NAME, a, mid, Ts, limits, rects, placed, cfg, None, forward_only=True, **kw)
     return [first, free_half(RETURN_NAME, mid, b, Ts, limits, rects, placed, cfg, None, **kw)]
+
+
+AHEAD_STEP_M = 0.05
+"""Arc-length step (m) of :func:`ahead_pose`'s integration of eq. (1)."""
+
+
+def ahead_pose(start, p, distance_m: float) -> np.ndarray:
+    """Where the machine stands after ``distance_m`` (m) forward from ``start`` with its articulation
+    straightened at the articulation rate limit on the way (eq. (1) at 1 m/s, steps of
+    :data:`AHEAD_STEP_M`), at rest and straight: a pose a forward half reaches as it is, from any
+    articulation (a straight line ahead would ask an articulated machine for an S-curve)."""
+    x = np.array(start, float)
+    v, dt = 1.0, AHEAD_STEP_M
+    for _ in range(int(math.ceil(distance_m / (v * dt)))):
+        gdot = float(np.clip(-x[3] / dt, -p.gdot_max, p.gdot_max))
+        x = x + dt * f_rear_batch(x[None], np.array([[v, gdot]]), p)[0]
+    x[3] = 0.0  # straight within a step's articulation (gdot_max dt)
+    return x
