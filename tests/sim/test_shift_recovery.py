@@ -6,15 +6,21 @@ import math
 import numpy as np
 import pytest
 
+import wl_drake.analysis.shift.runner as shift_runner
+from wl_drake.analysis.shift import run_shift
 from wl_drake.analysis.shift.rows import with_recovery
-from wl_drake.planning import cusp_indices
+from wl_drake.planning import RETURN_NAME, cusp_indices
 from wl_drake.sim.shift import ShiftJob, ShiftLoop, checked_job
 from wl_drake.sim.shift.recovery import Recovery, return_if_short
+from wl_drake.sim.snapshot import load_object
 from wl_drake.site.truck import TruckPose
+from wl_drake.store import STATE_NAME
+from wl_drake.store.shift_files import read_rows
 
 pytestmark = pytest.mark.loop
 
 NOMINAL = TruckPose(2.7, 12.2, math.pi)
+MOVED = TruckPose(2.2, 12.7, 3.0)
 
 
 @pytest.fixture(scope="module")
@@ -67,3 +73,46 @@ def test_the_return_is_booked_in_the_cycles_row():
     assert with_recovery(row, Recovery("done", 4.6, 14.0, "", -0.1, 3, 0))["collisions"] == 3
     none = with_recovery(row, None)
     assert none["recovery"] == "" and none["cycle_time_s"] == 50.0
+
+
+@pytest.mark.slow  # two free-time cycles planned and driven, a return between them, interrupted and resumed
+def test_a_shift_returns_after_a_cycle_that_ended_short_books_it_and_resumes_warm_from_the_cycle(
+    default_scenario, tmp_path
+):
+    """The first cycle is made to end at half 1's cusp (the machine put there after it ran, as a stop on
+    the way back leaves it): the shift drives back, books the return in the cycle's row, saves the cycle's
+    plan (not the return's, in force) as the next cycle's warm start, and the next cycle completes."""
+    job = ShiftJob(default_scenario, [NOMINAL, MOVED], plant="kinematic")
+    ran = ShiftLoop.run_cycle
+
+    def stopped_at_the_cusp(self, plan, work):
+        run = ran(self, plan, work)
+        if not self.ran_before:  # the first cycle only
+            self.ran_before.append(plan)
+            h = plan.halves[1]
+            cusp = np.array(h.x[int(cusp_indices(h.u[:, 0])[0])], float)
+            self.systems.plant.set_initial_state(self.plant_ctx, cusp, 0.0)
+        return run
+
+    booked = shift_runner._FolderBook.booked
+
+    def then_interrupted(self, k, row, state):
+        booked(self, k, row, state)
+        raise KeyboardInterrupt
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ShiftLoop, "ran_before", [], raising=False)
+        mp.setattr(ShiftLoop, "run_cycle", stopped_at_the_cusp)
+        mp.setattr(shift_runner._FolderBook, "booked", then_interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            run_shift(job, tmp_path)
+    saved = load_object(tmp_path / STATE_NAME)
+    (row,) = read_rows(tmp_path / "cycles.csv")
+    assert row["recovery"] == "done" and row["recovery_distance_m"] > 2.0 and row["collisions"] == 0
+    assert row["cycle_time_s"] >= row["recovery_s"] + 30.0  # the cycle's own time and the return's
+    assert [h.name for h in saved.last_cycle.halves] == ["pile_to_truck", "truck_to_pile"]
+    assert saved.plan.halves[-1].name == RETURN_NAME  # in force: the return
+    run_shift(job, tmp_path, resume=True)
+    rows = read_rows(tmp_path / "cycles.csv")
+    assert [r["status"] for r in rows] == ["completed", "completed"] and not rows[1]["recovery"]
+    assert rows[1]["mean_error_m"] < 0.2

@@ -146,6 +146,9 @@ class ShiftState:
     measured pose, as older files did)."""
     clock: float = 0.0
     """Simulated time of the shift when it was saved (s): the Context's, or the last skip's before any cycle ran."""
+    last_cycle: object = None
+    """The last cycle's plan, the next one's warm start (None in older files: :attr:`plan`, which a return
+    to the pile replaces in force)."""
 
 
 class ShiftBook(Protocol):
@@ -257,7 +260,7 @@ class ShiftLoop(ClosedLoop):
         s.source.drain(self.source_ctx)
         s.tracker.drop_wall_times(before=self.root.get_time())  # the side log of the steps drained
 
-    def state(self, fingerprint: str, next_cycle: int, knots, identity: dict, ahead) -> ShiftState:
+    def state(self, fingerprint: str, next_cycle: int, knots, identity: dict, ahead, last_cycle) -> ShiftState:
         source = self.systems.source
         return ShiftState(
             fingerprint,
@@ -269,6 +272,7 @@ class ShiftLoop(ClosedLoop):
             identity,
             ahead,
             self.root.get_time(),
+            last_cycle,
         )
 
 
@@ -295,7 +299,7 @@ def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None,
         # The free-time planner starts from the last cycle's plan (the search has its knot hint instead).
         return plan if getattr(job.planner, "timing", "fixed") == "free" else None
 
-    last = saved.plan if saved is not None else None
+    last = (saved.last_cycle or saved.plan) if saved is not None else None
 
     def from_here(k: int) -> CycleRequest:
         t, x = measured()
@@ -351,9 +355,9 @@ def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None,
             book.booked(
                 k,
                 row,
-                loop.state(fingerprint, k + 1, knots, identity, ahead)
+                loop.state(fingerprint, k + 1, knots, identity, ahead, last)
                 if loop is not None
-                else ShiftState(fingerprint, k + 1, knots, None, None, None, identity, ahead, clock),
+                else ShiftState(fingerprint, k + 1, knots, None, None, None, identity, ahead, clock, last),
             )
 
 
