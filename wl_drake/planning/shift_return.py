@@ -4,7 +4,7 @@ A cycle's plan ends at the pile's loading pose, and the next cycle's plan, made 
 was driven, starts there. A cycle that ends farther than ``ShiftSettings.return_distance_m`` from
 that pose (a safe stop latched on the way back: 4.6 m short on the quarry's high-fidelity shift of
 2026-12-24, whose next three cycles then diverged from a plan metres away) is followed by a
-*return*: one half from the measured pose at rest (its articulation clipped to the planner's limit,
+*return*: one half (two for a K-turn) from the measured pose at rest (its articulation clipped to the planner's limit,
 a start inside the safety distance allowed to regain it) to the loading pose, planned as a cycle's
 halves are (``cfg.timing``: the free-time solve or the shortest-half search, under the speed margin
 first). A free-time return is tried, in turn:
@@ -15,8 +15,8 @@ first). A free-time return is tried, in turn:
 3. a K-turn, two halves: forward ``ShiftSettings.return_ahead_m`` (:func:`ahead_pose`: the articulation
    straightened on the way), then reversing first into the pile. A stop on the way back leaves the machine near
    half 1's cusp, its counterweight towards what stopped it and too far across the pile's approach to
-   turn into it forward: the quarry's rock, 2026-12-24, where 1 and 2 failed and 3 planned (3 m: 4.2 s
-   forward, then 8.0 s).
+   turn into it forward: the quarry's rock, 2026-12-24, where 1 and 2 failed and 3 planned (24 knots
+   forward, then 41; driven in 14.0 s with the planning latency).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from wl_drake.planning.shift_settings import ShiftSettings
 RETURN_NAME = "return"
 """The name of a return's half into the pile (the last)."""
 AHEAD_NAME = "return_ahead"
-"""The name of a K-turn's first half, straight ahead."""
+"""The name of a K-turn's first half, ahead (:func:`ahead_pose`)."""
 
 
 def plan_return(placed, start, t0: float, *, cfg: PlannerOptions, settings: ShiftSettings) -> CyclePlan:
