@@ -205,3 +205,24 @@ def test_the_iteration_count_is_read_from_either_solver_s_file(tmp_path):
     assert half_solve.iterations_from(str(ipopt)) == 42
     assert half_solve.iterations_from(str(snopt)) == 17
     assert half_solve.iterations_from(str(tmp_path / "missing")) is None
+
+
+def test_a_warm_start_keeps_the_rows_within_the_warm_radius_and_plans_the_same_half(
+    site, cold, plan, monkeypatch, outline_check
+):
+    radii = []
+    build = planner.build_half_program
+
+    def recorded(*args, **kw):
+        radii.append(args[7].outline_pair_radius)
+        return build(*args, **kw)
+
+    monkeypatch.setattr(planner, "build_half_program", recorded)
+    again = plan(site)
+    assert radii[0] == CFG.outline_pair_radius
+    radii.clear()
+    warm = plan(site, warm=cold)
+    assert radii[0] == CFG.warm_pair_radius < CFG.outline_pair_radius
+    assert outline_check(site, warm).violations() == []
+    assert warm.N == again.N == cold.N  # the same half, to the knot
+    np.testing.assert_allclose(warm.x, cold.x, atol=0.05)

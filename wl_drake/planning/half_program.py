@@ -108,6 +108,12 @@ class PlannerOptions:
     distance to a left-out pair is solved again with every row). ``inf``: every row at every knot. Row by
     row rather than pair by pair over a ten-knot chunk since 2026-12-24: the far corners of a long frame
     are most of a near pair's rows (the quarry's cold solves 0.50 / 0.84 s against 0.89 / 1.60 s in one run)."""
+    warm_pair_radius: float = 1.5
+    """:attr:`outline_pair_radius` (m) of a warm start (the last cycle's half moved with the truck, a
+    retry from a try's solution): its guess is near the optimum, so rows nearer still suffice; fewer rows
+    change the QP's working set less (the quarry's truck -> pile after a 0.5 m truck move: 32 SNOPT major
+    iterations against 72 at 2.5 m, the same 13.0 s; 1.0 m alike, 0.6-0.75 m solved again with every row,
+    2026-12-24). The cold solves keep 2.5 m (1.0-1.5 m took as many iterations or more from the search's path)."""
     fix_gears: bool = True
     """A free-time half keeps the driving direction of its guess at each knot (:func:`gears_of`): the
     cusp's knot fixed, its place and time free, as the peers' planners fix the gears of their
@@ -155,8 +161,9 @@ class PlannerOptions:
         checks.integer_in(self, "free_knots", 4, MAX_ITERATIONS)
         checks.positive(self, "time_weight")
         checks.nonnegative(self, "resample_margin")
-        if not (self.outline_pair_radius > 0.0):
-            raise ValueError(f"outline_pair_radius: must be > 0 m (inf: every pair), got {self.outline_pair_radius!r}")
+        for name in ("outline_pair_radius", "warm_pair_radius"):
+            if not (getattr(self, name) > 0.0):
+                raise ValueError(f"{name}: must be > 0 m (inf: every pair), got {getattr(self, name)!r}")
         lo, hi = self.knot_interval_bounds
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
             raise ValueError(f"knot_interval_bounds: must be 0 < h_min < h_max (s), got {self.knot_interval_bounds!r}")

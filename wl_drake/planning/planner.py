@@ -200,8 +200,9 @@ def _plan_half_once(
     if forward_only and cfg.fix_gears:
         gears = np.ones(n + 1)
     timed = dict(min_duration_s=min_duration_s) if free else {}
+    rows = replace(cfg, outline_pair_radius=cfg.warm_pair_radius) if warm is not None else cfg
     problem = build_half_program(
-        start, goal, n, Ts, p_plan, obstacles, D_prog, cfg, clearance_floor=floor, near=near, gears=gears, **timed
+        start, goal, n, Ts, p_plan, obstacles, D_prog, rows, clearance_floor=floor, near=near, gears=gears, **timed
     )
     extra = WARM_IPOPT if warm is not None else {}
     if problem.pruned:
