@@ -23,10 +23,12 @@ from wl_drake.planning import (
     verify_half,
 )
 from wl_drake.planning.cusps import cusp_count
-from wl_drake.planning.free_time import resample, rollout, warm_guess
+from wl_drake.planning.free_time import outline_keep, resample, rollout, warm_guess
 from wl_drake.planning.half_program import DEFAULT_COLLISION_MODEL
 from wl_drake.planning.outline_check import check_outline
+from wl_drake.planning.plan import min_frame_clearance
 from wl_drake.site import load_scenario, resolve_scenario
+from wl_drake.site.truck import TruckPose, place_truck, site_truck_pose
 
 pytestmark = pytest.mark.loop
 
@@ -236,3 +238,23 @@ def test_the_resampling_keeps_each_knots_speed_in_its_gear():
     assert cusp_count(us[:, 0]) == 1
     gear = driving_direction(us[:, 0])
     assert np.all(us[:, 0] * gear >= -1e-12)  # no knot drives against its gear, however slowly
+
+
+def test_the_resampling_keeps_the_outline_rows_above_their_floor_at_the_knots():
+    """The recorded quarry half (program knots 0.550 m from every obstacle) resamples to 0.519 m at Ts; with
+    the rows kept above 0.53 m the steps take the knots there, on eq. (3) at Ts, to the goal, within the limits."""
+    case = np.load(DATA / "quarry_plus_y_pile_to_truck_program.npz")
+    site = load_scenario(resolve_scenario("quarry"))
+    truck = site_truck_pose(site)
+    rects = place_truck(site, TruckPose(truck.x, truck.y + 0.5, truck.yaw)).rectangles()
+    p, Ts = site.vehicle, float(case["Ts"])
+    args = (case["x"], case["u"], case["t"], Ts, p, case["goal"])
+    plain = resample(*args)
+    kept = resample(*args, keep=outline_keep(p, rects, 0.53))
+    assert min_frame_clearance(plain[0], p, rects) < 0.525  # the floor is above what the plain one keeps
+    xs, us = kept
+    assert min_frame_clearance(xs, p, rects) >= 0.53 - 1e-3
+    np.testing.assert_allclose(xs[-1], case["goal"], atol=1e-9)
+    np.testing.assert_allclose(rollout(xs[0], us, Ts, p)[:-1], xs[:-1], atol=1e-9)  # eq. (3) at Ts
+    assert np.abs(us[:, 0]).max() <= p.v_max + 1e-9 and np.abs(xs[:, 3]).max() <= p.gamma_max + 1e-9
+    assert (np.abs(np.diff(us, axis=0)) <= p.input_rate_max * Ts + 1e-9).all()

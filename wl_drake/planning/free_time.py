@@ -40,6 +40,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram
 from scipy import sparse
 
 from wl_drake.model import VehicleParams, f_rear_batch, jacobians_rear
+from wl_drake.optim import constrained_pairs, outline_rows
 from wl_drake.planning.cusps import driving_direction
 from wl_drake.planning.half_program import gears_of
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
@@ -56,6 +57,10 @@ PROJECTION_TOL = 1e-10
 ROUND_DOWN = 0.25
 """A free-time half T at most this many Ts beyond a whole number of knots is tried on that number first
 (:func:`resample`): the quarry's pile -> truck, 12.44 s, is 62 knots, not 63 (2026-12-24)."""
+
+KEEP_BAND = 0.05
+"""Outline rows within this (m) of their floor enter a resampling step as linear rows (:func:`resample`'s
+``keep``): the ones a step can take below it."""
 
 TRACK_REGULARISATION = 1e-6
 """Weight of ||du||^2 beside the tracking of the free-time states (m^2 per (m/s)^2): keeps the QP strictly
@@ -117,7 +122,7 @@ def rollout(x0, u: np.ndarray, Ts: float, p: VehicleParams) -> np.ndarray:
 
 
 def resample(
-    x, u, h, Ts: float, p: VehicleParams, goal, u_start=None, round_down: bool = True
+    x, u, h, Ts: float, p: VehicleParams, goal, u_start=None, round_down: bool = True, keep=None
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The free-time solution (knots x, u; ``h`` their interval (s), or their times (N+1,) from 0 when the
     intervals differ) as knots of Ts (module docstring): states (N'+1, 4) and inputs (N'+1, 2),
@@ -126,7 +131,13 @@ def resample(
 
     ``N' = ceil(T / Ts)``, or (``round_down``) one knot fewer when T is at most :data:`ROUND_DOWN` Ts
     beyond it and the steps land it (``sigma`` a little above 1: the QP's bounds bring the speeds and rates the stretch
-    took past their limits back onto them, and the time is made up where they are not at a limit)."""
+    took past their limits back onto them, and the time is made up where they are not at a limit).
+
+    ``keep``: a callable of interior states (k, 4) giving outline rows (k, R), their state gradients
+    (k, R, 4) and their floor (m); the steps then keep the rows within :data:`KEEP_BAND` of it above it,
+    linearised, and go on past the goal until they do (a step whose QP cannot is taken without them): a
+    resampled half that came inside the distance was solved again with a larger margin (the quarry's pile
+    -> truck warm after a +y truck move, 2.8 cm short, two solves)."""
     x, u = np.asarray(x, float), np.asarray(u, float)
     h = np.asarray(h, float)
     t_free = np.arange(len(x)) * float(h) if h.ndim == 0 else h
@@ -134,13 +145,13 @@ def resample(
     n = max(2, math.ceil(T / Ts - 1e-9))
     counts = [n - 1, n] if round_down and n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
     for count in counts:
-        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start)
+        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start, keep)
         if out is not None:
             return out
     return None
 
 
-def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start):
+def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start, keep=None):
     """:func:`resample` onto n knots of Ts; None when the Gauss-Newton steps do not reach the goal."""
     sigma = float(t_free[-1]) / (n * Ts)
     tq = sigma * Ts * np.arange(n + 1)
@@ -152,9 +163,12 @@ def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start
     stepped = False
     for _ in range(PROJECTION_STEPS):
         error = goal - xs[-1]
-        if np.abs(error).max() <= PROJECTION_TOL and (stepped or sigma <= 1.0):
+        inside = keep is not None and n > 2 and _short(keep, xs[2:n])
+        if np.abs(error).max() <= PROJECTION_TOL and (stepped or sigma <= 1.0) and not inside:
             break
-        du = _projection_step(xs, us, Ts, p, error, x_ref)
+        du = _projection_step(xs, us, Ts, p, error, x_ref, keep)
+        if du is None and keep is not None:
+            du = _projection_step(xs, us, Ts, p, error, x_ref)
         if du is None:
             return None
         us[1:n] += du
@@ -166,7 +180,13 @@ def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start
     return xs, us
 
 
-def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref) -> np.ndarray | None:
+def _short(keep, xs) -> bool:
+    """Whether an outline row of interior states ``xs`` is below its floor (1 mm of rounding allowed)."""
+    values, _, floor = keep(xs)
+    return bool(np.any(values < floor - 1e-3))
+
+
+def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref, keep=None) -> np.ndarray | None:
     """The change of u_1..u_{n-1} (n-1, 2) that moves the linearised end state by ``error`` within the
     limits, keeping the linearised states nearest ``x_ref`` (module docstring); None when the QP fails.
 
@@ -222,7 +242,33 @@ def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref) -> np.nd
     prog.AddLinearConstraint(D, -rate - diff, rate - diff, du)
     # Articulation gamma_k, k = 2..n (gamma_1 is fixed by u_0).
     prog.AddBoundingBoxConstraint(-p.gamma_max - xs[2:, 3], p.gamma_max - xs[2:, 3], dx[3::4])
+    if keep is not None and n > 2:
+        # Outline rows of knots 2..n-1 near their floor, linearised: value + g dx_k >= floor.
+        values, grads, floor = keep(xs[2:n])
+        kk, rr = np.nonzero(values < floor + KEEP_BAND)
+        if len(kk):
+            rows_of = np.repeat(np.arange(len(kk)), 4)
+            cols_of = (4 * kk[:, None] + np.arange(4)).ravel()
+            G = sparse.csc_matrix((grads[kk, rr].ravel(), (rows_of, cols_of)), shape=(len(kk), ns))
+            prog.AddLinearConstraint(G, floor - values[kk, rr], np.full(len(kk), np.inf), dx)
     result = ClarabelSolver().Solve(prog)
     if not result.is_success():
         return None
     return result.GetSolution(du).reshape(n - 1, 2)
+
+
+RESAMPLE_KEEP_MARGIN = 0.005
+"""The resampling keeps the outline rows this far (m) beyond the distance at the knots (between them the
+verifier's check may find them nearer)."""
+
+
+def outline_keep(p: VehicleParams, obstacles, floor: float):
+    """The resampling's ``keep`` (:func:`~wl_drake.planning.free_time.resample`): every outline row of
+    states (k, 4), their gradients, ``floor`` (m)."""
+    pairs = constrained_pairs(obstacles)
+
+    def keep(xs):
+        values, grads = outline_rows(xs, p, obstacles, pairs)
+        return values.reshape(len(xs), -1), grads.reshape(len(xs), -1, 4), floor
+
+    return keep if obstacles else None

@@ -27,7 +27,7 @@ from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
 from wl_drake.planning.failure_hint import failure_hint
 from wl_drake.planning.free_retry import ResampledShort, ResampleFailed, matched_knots, retry_margin
-from wl_drake.planning.free_time import cold_guess, resample, warm_guess
+from wl_drake.planning.free_time import RESAMPLE_KEEP_MARGIN, cold_guess, outline_keep, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
 from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, solve_from, solve_pruned
 from wl_drake.planning.initial_guess import initial_guess
@@ -228,7 +228,9 @@ def _plan_half_once(
     if free and result.is_success():
         h = result.GetSolution(problem.H)
         knots = (problem.step_times(h), x, u)
-        sampled = resample(x, u, knots[0], Ts, p_plan, goal)
+        # The steps keep the frames out of D at the knots (a plan from a start inside D has its ramp: none).
+        keep = outline_keep(p_plan, obstacles, D + RESAMPLE_KEEP_MARGIN) if outline and floor is None else None
+        sampled = resample(x, u, knots[0], Ts, p_plan, goal, keep=keep)
         if sampled is None:
             raise ResampleFailed(
                 f"planning {name}: the free-time solution ({n} knots of {'/'.join(f'{v:.4f}' for v in h)} s) "
@@ -274,7 +276,7 @@ def _plan_half_once(
     rounded = sampled is not None and len(x) - 1 < math.ceil(knots[0][-1] / Ts - 1e-9)
     if rounded and problems and check.outline is not None and set(problems) <= set(check.outline.problems):
         # Rounded down onto one knot fewer, the faster half may pass nearer: the knots it was solved for.
-        again = resample(*knots[1:], knots[0], Ts, p_plan, goal, round_down=False)
+        again = resample(*knots[1:], knots[0], Ts, p_plan, goal, round_down=False, keep=keep)
         if again is not None:
             half, check = verified(*again)
     status = half.status
