@@ -70,6 +70,16 @@ def test_a_return_from_the_cusp_of_the_way_back_plans_one_verified_half_to_the_l
     assert np.max(np.abs(half.u[:, 0])) <= v_plan + 1e-6
 
 
+def test_a_return_is_one_free_time_solve_in_a_shift_of_the_shortest_half_search_too(default_scenario, default_plan):
+    """The search's halves reverse first with one cusp: from half 1's cusp it found only cuspless ones."""
+    start = _mid_return(default_plan)
+    fixed = PlannerOptions(collision_model="outline", timing="fixed")
+    cp = plan_return(default_scenario, start, 0.0, cfg=fixed, settings=ShiftSettings())
+    free = plan_return(default_scenario, start, 0.0, cfg=FREE, settings=ShiftSettings())
+    assert cp.reason == "" and [h.N for h in cp.plan.halves] == [h.N for h in free.plan.halves]
+    np.testing.assert_allclose(cp.plan.halves[-1].x, free.plan.halves[-1].x)
+
+
 def test_a_return_that_cannot_plan_says_why_and_raises_nothing(default_scenario):
     pile = next(o for o in default_scenario.obstacles if o.name == "pile")
     inside = np.array([pile.center[0], pile.center[1], 0.0, 0.0])

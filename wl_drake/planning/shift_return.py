@@ -6,8 +6,7 @@ that pose (a safe stop latched on the way back: 4.6 m short on the quarry's high
 2026-12-24, whose next three cycles then diverged from a plan metres away) is followed by a
 *return*: one half (two for a K-turn) from the measured pose at rest (its articulation clipped to the planner's limit,
 a start inside the safety distance allowed to regain it) to the loading pose, planned as a cycle's
-halves are (``cfg.timing``: the free-time solve or the shortest-half search, under the speed margin
-first). A free-time return is tried, in turn:
+halves are, one free-time solve (whatever ``cfg.timing``) under the speed margin first, tried in turn:
 
 1. forward, without a cusp: a machine stopped facing the pile drives into it;
 2. reversing first with one cusp, as a cycle's halves: what a machine facing away needs (a stop on
@@ -30,7 +29,7 @@ import numpy as np
 from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import f_rear_batch
 from wl_drake.planning.half_program import PlannerOptions
-from wl_drake.planning.shift_cycle import CyclePlan, free_half, shift_plan, shortest_half, speed_limits, start_pose
+from wl_drake.planning.shift_cycle import CyclePlan, free_half, shift_plan, speed_limits, start_pose
 from wl_drake.planning.shift_settings import ShiftSettings
 
 RETURN_NAME = "return"
@@ -49,18 +48,12 @@ def plan_return(placed, start, t0: float, *, cfg: PlannerOptions, settings: Shif
     rects, Ts = placed.rectangles(), placed.planner.Ts
     # Where the search finds no path there is no return of its shape to solve for (the local guess is a
     # cycle's, and the quarry's reverse-first return from it failed after 40 s of solves).
-    search = replace(cfg, max_iterations=settings.search_iterations, first_guess="search_only")
+    # Free-time whatever the shift's timing: the shortest-half search's Y-shaped guess and one-cusp check
+    # cannot drive forward into the pile (from the default plan's cusp it found only cuspless halves,
+    # refused up to N = 150, 2026-12-24).
+    search = replace(cfg, timing="free", max_iterations=settings.search_iterations, first_guess="search_only")
     try:
-        if cfg.timing == "free":
-            halves = _free_return(a, b, Ts, limits, rects, placed, search, settings.return_ahead_m)
-        else:
-            n_max = int(round(settings.n_max_factor * placed.planner.N))
-            D, outline = placed.safety_distance, placed.outline_safety_distance
-            halves = [
-                shortest_half(
-                    RETURN_NAME, a, b, Ts, limits, rects, D, search, n_max, None, regain=True, outline=outline
-                )
-            ]
+        halves = _free_return(a, b, Ts, limits, rects, placed, search, settings.return_ahead_m)
     except PlanningError as e:
         raise_if_interrupted()  # an interrupt ends the shift, it is not a return that does not plan
         where = f"({a[0]:.2f}, {a[1]:.2f}, theta {a[2]:.3f}, gamma {a[3]:.3f})"
