@@ -163,11 +163,13 @@ def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start
     stepped = False
     for _ in range(PROJECTION_STEPS):
         error = goal - xs[-1]
-        inside = keep is not None and n > 2 and _short(keep, xs[2:n])
+        # The rows of knots 2..n-1 (knot 1 is fixed by u_0), evaluated once for the check and the step.
+        kept = keep(xs[2:n]) if keep is not None and n > 2 else None
+        inside = kept is not None and bool(np.any(kept[0] < kept[2] - 1e-3))  # 1 mm of rounding allowed
         if np.abs(error).max() <= PROJECTION_TOL and (stepped or sigma <= 1.0) and not inside:
             break
-        du = _projection_step(xs, us, Ts, p, error, x_ref, keep)
-        if du is None and keep is not None:
+        du = _projection_step(xs, us, Ts, p, error, x_ref, kept)
+        if du is None and kept is not None:
             du = _projection_step(xs, us, Ts, p, error, x_ref)
         if du is None:
             return None
@@ -180,13 +182,7 @@ def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start
     return xs, us
 
 
-def _short(keep, xs) -> bool:
-    """Whether an outline row of interior states ``xs`` is below its floor (1 mm of rounding allowed)."""
-    values, _, floor = keep(xs)
-    return bool(np.any(values < floor - 1e-3))
-
-
-def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref, keep=None) -> np.ndarray | None:
+def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref, kept=None) -> np.ndarray | None:
     """The change of u_1..u_{n-1} (n-1, 2) that moves the linearised end state by ``error`` within the
     limits, keeping the linearised states nearest ``x_ref`` (module docstring); None when the QP fails.
 
@@ -242,9 +238,10 @@ def _projection_step(xs, us, Ts: float, p: VehicleParams, error, x_ref, keep=Non
     prog.AddLinearConstraint(D, -rate - diff, rate - diff, du)
     # Articulation gamma_k, k = 2..n (gamma_1 is fixed by u_0).
     prog.AddBoundingBoxConstraint(-p.gamma_max - xs[2:, 3], p.gamma_max - xs[2:, 3], dx[3::4])
-    if keep is not None and n > 2:
-        # Outline rows of knots 2..n-1 near their floor, linearised: value + g dx_k >= floor.
-        values, grads, floor = keep(xs[2:n])
+    if kept is not None:
+        # Outline rows of knots 2..n-1 (``keep``'s values, gradients, floor) near their floor, linearised:
+        # value + g dx_k >= floor.
+        values, grads, floor = kept
         kk, rr = np.nonzero(values < floor + KEEP_BAND)
         if len(kk):
             rows_of = np.repeat(np.arange(len(kk)), 4)
