@@ -202,6 +202,13 @@ def test_the_shift_figure_and_summary(shifts, default_scenario):
     assert summary["tonnes_per_working_hour"] == pytest.approx(summary["tonnes_per_hour"] * 50.0 / 60.0)
     assert summary["lift_energy_per_tonne_kj"] > 0
     assert summary["traction_energy_per_tonne_kj"] > 0
+    # The driving cycle (the cycle's time without the fill and the dump) is the sum of the driven phases
+    # and the waits: what a cycle was before issue 29.
+    done = [r for r in rows if r["status"] == "completed"]
+    driven = ("haul_s", "return_s", "boom_wait_s", "lower_wait_s", "plan_wait_s", "recovery_s")
+    assert summary["mean_driving_cycle_s"] == pytest.approx(np.mean([sum(r[k] or 0.0 for k in driven) for r in done]))
+    assert 0.0 < summary["mean_driving_cycle_s"] < summary["mean_cycle_time_s"] - summary["mean_fill_s"]
+    assert summary["driving_cycles_per_hour"] == pytest.approx(3600.0 / summary["mean_driving_cycle_s"])
     fig = shift_figure(a, default_scenario)
     assert (a / "shift.png").stat().st_size > 10_000
     assert len(fig.axes) == 4

@@ -27,6 +27,11 @@ The shift: cycles done (completed) / skipped / safe-stopped / collided / diverge
 cycles and tonnes per hour of the cycles' time and per working hour (``working_hour_min`` productive
 minutes: the handbook's 50-minute hour, t/h x 50 / 60), the mean phase times, energy per tonne
 (traction, braking, lifting), direction changes per cycle.
+
+The driving cycle: a completed cycle's time without its fill and its dump (its haul, return, boom and
+lower waits, waits for plans and a return to the pile), a cycle as shifts booked it before issue 29, so
+that their cycles per hour compare (``mean_driving_cycle_s``, ``driving_cycles_per_hour`` = 3600 s over
+it).
 """
 
 from __future__ import annotations
@@ -171,6 +176,12 @@ PHASES = ("fill_s", "haul_s", "lift_s", "boom_wait_s", "dump_s", "return_s", "lo
 """The phase columns of ``cycles.csv`` whose means ``shift.json`` holds (``mean_<phase>``)."""
 
 
+def driving_cycle_s(row: dict) -> float:
+    """A cycle's driving cycle (s, module docstring): ``cycle_time_s - fill_s - dump_s`` (a phase missing
+    from an older file counts 0)."""
+    return float(row["cycle_time_s"] - (row.get("fill_s") or 0.0) - (row.get("dump_s") or 0.0))
+
+
 def summarize(rows: list[dict], working_hour_min: float = 60.0) -> dict:
     """The ``shift.json`` figures of the module docstring, from the cycle rows; ``working_hour_min`` (min)."""
     ran = [r for r in rows if r["status"] != "skipped"]
@@ -187,6 +198,8 @@ def summarize(rows: list[dict], working_hour_min: float = 60.0) -> dict:
     efficiency = working_hour_min / 60.0
     per_hour = (lambda x: x / hours) if hours > 0 else (lambda x: 0.0)
     errors = [r["mean_error_m"] for r in ran if r["mean_error_m"] is not None]
+    driving = [driving_cycle_s(r) for r in rows if r["status"] == "completed"]
+    mean_driving = float(np.mean(driving)) if driving else math.nan
     return {
         "cycles": len(rows),
         "done": count["completed"],
@@ -210,6 +223,8 @@ def summarize(rows: list[dict], working_hour_min: float = 60.0) -> dict:
         "tonnes_per_hour": per_hour(tonnes),
         "mean_cycle_time_s": float(np.mean([r["cycle_time_s"] for r in ran])) if ran else 0.0,
         **{f"mean_{k}": _mean([r.get(k) for r in ran]) for k in PHASES},
+        "mean_driving_cycle_s": mean_driving,
+        "driving_cycles_per_hour": 3600.0 / mean_driving if driving and mean_driving > 0 else math.nan,
         "mean_fill_factor": _mean([r.get("fill_factor") for r in ran]),
         "boom_wait_total_s": sum(r.get("boom_wait_s") or 0.0 for r in ran),
         "working_hour_min": working_hour_min,
@@ -254,7 +269,7 @@ def shift_table(shifts: dict[str, dict]) -> str:
         "| shift | done / cycles | skipped (confirmed unreachable) | safe-stopped | collided | cycles/h | t/h | "
         "traction kJ/t | braking kJ/t | mean error (m) | min axle clearance (m) | min frame clearance (m) | "
         "safe stops | replans (failed) | "
-        "direction changes / cycle |"
+        "direction changes / cycle | driving cycles/h |"
     )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for label, s in shifts.items():
@@ -264,6 +279,7 @@ def shift_table(shifts: dict[str, dict]) -> str:
             f"{_fmt(s['traction_energy_per_tonne_kj'], '.1f')} | {_fmt(s['braking_energy_per_tonne_kj'], '.1f')} | "
             f"{_fmt(s['mean_tracking_error_m'], '.3f')} | {_fmt(s['min_clearance_m'], '.2f')} | "
             f"{_fmt(s.get('min_frame_clearance_m'), '.2f')} | {s['safe_stops']} | "
-            f"{s['replans']} ({s['replan_failures']}) | {s['direction_changes_per_cycle']:.1f} |"
+            f"{s['replans']} ({s['replan_failures']}) | {s['direction_changes_per_cycle']:.1f} | "
+            f"{_fmt(s.get('driving_cycles_per_hour'), '.1f')} |"
         )
     return "\n".join(lines)

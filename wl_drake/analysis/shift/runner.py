@@ -53,6 +53,8 @@ NULL_REASONS = {
     "min_tipping_margin": _NO_CYCLE,
     **{f"mean_{k}": _NO_CYCLE for k in PHASES},
     "mean_fill_factor": _NO_CYCLE,
+    "mean_driving_cycle_s": "no cycle completed",
+    "driving_cycles_per_hour": "no cycle completed",
 }
 """Why a figure of ``shift.json`` is null."""
 
