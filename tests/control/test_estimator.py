@@ -3,6 +3,7 @@ constant disturbance, along a straight planned segment."""
 
 import numpy as np
 import pytest
+from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
 from wl_drake.control import DisturbanceEstimator, EstimatorSettings, MpcSettings, SupervisorSettings
@@ -191,3 +192,25 @@ def test_cli_runs_with_a_model_json_of_identify(tmp_path, default_plan_file, cap
     assert metrics["prediction_model"] == str(model)
     assert metrics["estimator"] == "kf" and metrics["weights"] == "smooth"
     assert metrics["mean_abs_tracking_error_m"] < 0.2
+
+
+def test_the_filter_predicts_a_return_to_the_pile_with_the_empty_model():
+    """A return after a cycle is half 0 of its own plan and is driven empty: the filter's model is the
+    empty one there, the loaded one on a cycle's haul (the plan in force on the ``plan`` port)."""
+    from dataclasses import replace
+
+    from wl_drake.planning import HALF_NAMES, RETURN_NAME
+
+    loaded, empty = ActuatorModel.lag(0.5, TS), ActuatorModel.lag(0.2, TS)
+    est = DisturbanceEstimator((loaded, empty), VehicleParams(), TS, 20.0)
+    cycle = _straight_plan()
+    cycle = replace(cycle, halves=[replace(h, name=n) for h, n in zip(cycle.halves, HALF_NAMES)])
+    ctx = est.CreateDefaultContext()
+    for plan, t, model in [
+        (cycle, 1.0, loaded),
+        (cycle, N * TS + 1.0, empty),
+        (replace(cycle, halves=[replace(cycle.halves[0], name=RETURN_NAME)]), 1.0, empty),
+    ]:
+        est.GetInputPort("plan").FixValue(ctx, AbstractValue.Make(plan))
+        ctx.SetTime(t)
+        assert est._model(ctx) is model

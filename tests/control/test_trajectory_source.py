@@ -1,10 +1,12 @@
 """PlanSource and the nominal window the trackers preview."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from wl_drake.control import PlanPreview, PlanSource, nominal_window, reference_at
-from wl_drake.planning import Plan, PlanHalf, driving_direction
+from wl_drake.control import PlanPreview, PlanSource, nominal_window, payload_index, reference_at
+from wl_drake.planning import AHEAD_NAME, HALF_NAMES, RETURN_NAME, Plan, PlanHalf, driving_direction
 
 pytestmark = pytest.mark.unit
 
@@ -101,3 +103,37 @@ def test_error_frame_is_the_same_from_a_preview():
         for name in ("x_nom", "x_meas", "x_e0", "u_nom", "u_lin"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-12, err_msg=f"{name} t={t}")
     assert fronts == {True, False}  # both representations were compared
+
+
+def _named(names, N=10, Ts=0.2):
+    plan = _plan(N, Ts)
+    halves = [replace(plan.halves[i % 2], name=n) for i, n in enumerate(names)]
+    return replace(plan, halves=halves)
+
+
+@pytest.mark.parametrize(
+    "names, payloads",
+    [
+        (HALF_NAMES, [0, 1]),  # a cycle: loaded to the truck, empty back
+        ([RETURN_NAME], [1]),  # a return to the pile: one half, empty
+        ([AHEAD_NAME, RETURN_NAME], [1, 1]),  # its K-turn: both empty
+        (["h0", "h1"], [0, 1]),  # halves of other names: by their index
+    ],
+)
+def test_each_half_is_tracked_with_its_own_payload(names, payloads):
+    """The payload is the half's, not its index's: a return after a cycle is driven empty, though it is
+    half 0 of its plan; the preview's nominal commands are of the model of that payload."""
+    from wl_drake.model import ActuatorModel, VehicleParams
+
+    plan = _named(names)
+    assert [payload_index(plan, h) for h in range(len(names))] == payloads
+    loaded, empty = ActuatorModel.lag(0.5, plan.Ts), ActuatorModel.lag(0.2, plan.Ts)
+    preview = PlanPreview(plan, 4, VehicleParams(), (loaded, empty))
+    for h, payload in enumerate(payloads):
+        t = plan.half_start(h) + 0.4
+        assert nominal_window(plan, t, 4).payload == preview.window(t).payload == payload
+        model = (loaded, empty)[payload]
+        w = preview.window(t)
+        v_next = np.append(w.u[1:, 0], w.u_end[0])
+        alpha = model.speed.b[0]
+        np.testing.assert_allclose(w.u_ref[:, 0], w.u[:, 0] + (v_next - w.u[:, 0]) / alpha, rtol=0, atol=1e-12)

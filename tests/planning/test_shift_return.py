@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from wl_drake.model import f_rear_batch
 from wl_drake.planning import (
     AHEAD_NAME,
     RETURN_NAME,
@@ -97,7 +98,7 @@ def test_the_return_settings_are_validated_by_name(field, value, message):
         ShiftSettings(**{field: value}).validate()
 
 
-@pytest.mark.slow  # a forward and a reverse-first return fail before the K-turn plans: ~7 s
+@pytest.mark.slow  # a forward and a reverse-first return fail before the K-turn plans: 7-17 s here
 def test_a_machine_stopped_with_its_counterweight_at_the_quarrys_rock_returns_by_a_k_turn():
     """Where the quarry's high-fidelity shift stopped (2026-12-24): 4.6 m short of the loading pose near
     half 1's cusp, the rock behind; forward it cannot turn into the pile, reversing it would hit the rock."""
@@ -132,3 +133,20 @@ def test_the_k_turns_first_goal_is_ahead_straightened_and_reached_by_eq_1(defaul
         np.testing.assert_allclose(mid, start + [3.0 * np.cos(0.4), 3.0 * np.sin(0.4), 0.0, 0.0], atol=1e-9)
     else:  # eq. (1): straightening the articulation while driving turns the rear body
         assert mid[2] != pytest.approx(start[2], abs=1e-3)
+
+
+def test_a_short_k_turn_drives_on_until_its_articulation_is_straight(default_scenario):
+    """From the articulation limit, 0.3 m is too short to straighten it at the rate limit: the goal is
+    as far ahead as that takes, and eq. (1) from the start reaches it (its articulation within a step)."""
+    p = default_scenario.vehicle
+    start = np.array([0.0, 0.0, 0.0, p.gamma_max])
+    mid = ahead_pose(start, p, 0.3)
+    needed = p.gamma_max / p.gdot_max  # s at 1 m/s: m
+    travelled = np.hypot(*mid[:2])
+    assert needed - 0.1 <= travelled <= needed + 0.1
+    # The same drive, integrated here at a tenth of the step, ends where ahead_pose says.
+    x, dt = start.copy(), 0.005
+    for _ in range(int(round(travelled / dt))):
+        x = x + dt * f_rear_batch(x[None], np.array([[1.0, np.clip(-x[3] / dt, -p.gdot_max, p.gdot_max)]]), p)[0]
+    np.testing.assert_allclose(x[:3], mid[:3], atol=0.06)
+    assert abs(x[3]) < 0.02

@@ -48,12 +48,26 @@ def test_a_machine_stopped_short_of_the_pile_is_driven_back_to_the_loading_pose(
     assert np.hypot(*(x[:2] - goal[:2])) <= job.shift.return_distance_m
     # Judged by the outline at every logged sample, as a cycle: clear of every obstacle, no stop.
     assert rec.collisions == 0 and rec.min_frame_clearance_m > 0.0 and rec.safe_stops == 0
-    # Its time is simulated, from the plan's end: the stated latency, then the return's plan to its end.
+    # Its time is simulated, from the plan's end: the stated latency per half tried, then the return's
+    # plan to its end.
     back = loop.systems.source.plan_in_force(loop.source_ctx)
     assert t == pytest.approx(back.end_time) and back.t0 == pytest.approx(t - back.halves[0].N * back.Ts)
     t_end = default_plan.end_time
     assert rec.duration_s == pytest.approx(t - t_end)
-    assert back.t0 - t_end == pytest.approx(job.shift.return_latency_s)
+    tries = (back.t0 - t_end) / job.shift.return_latency_s
+    assert tries == pytest.approx(round(tries)) and 1 <= round(tries) <= 4
+
+
+def test_the_machine_is_held_where_its_return_is_planned_from(stopped_short):
+    """While the return is planned the machine stands where it was measured (the cycle's plan ended
+    elsewhere: tracked on, it drove 0.29 m towards its end during the wait, 2026-12-24), its wait logged
+    and judged with the return, and the return starts where it stands."""
+    job, loop, cusp, rec = stopped_short
+    (wait, _), (back, _) = rec.driven
+    assert np.abs(wait.x - cusp).max() < 0.01 and np.abs(wait.speed).max() < 0.01
+    assert wait.t[-1] == pytest.approx(back.t[0], abs=1e-6)
+    np.testing.assert_allclose(back.x[0], cusp, atol=0.01)
+    assert [h.name for h in loop.systems.source.plan_in_force(loop.source_ctx).halves][-1] == RETURN_NAME
 
 
 def test_a_machine_at_the_pile_is_not_driven_back(stopped_short, default_scenario, default_plan):
@@ -62,17 +76,31 @@ def test_a_machine_at_the_pile_is_not_driven_back(stopped_short, default_scenari
     assert return_if_short(loop, job, default_plan, default_scenario) is None
 
 
-def test_the_return_is_booked_in_the_cycles_row():
+def test_the_return_is_booked_in_the_cycles_row(stopped_short):
     row = {"cycle_time_s": 50.0, "collisions": 0, "safe_stops": 2, "planning_wall_s": 1.0, "status": "safe_stopped"}
-    row["min_frame_clearance_m"] = 0.4
+    row.update(min_frame_clearance_m=0.4, replans=1, replan_failures=0, traction_work_kj=100.0, braking_work_kj=80.0)
     rec = Recovery("done", 4.6, 14.0, "", 0.3, 0, 0, 0.5)
     booked = with_recovery(row, rec)
     assert booked["cycle_time_s"] == 64.0 and booked["recovery"] == "done" and booked["recovery_s"] == 14.0
     assert booked["min_frame_clearance_m"] == 0.3 and booked["status"] == "safe_stopped"
     assert with_recovery(row, Recovery("done", 4.6, 14.0, "", -0.1, 3, 0))["status"] == "collided"
     assert with_recovery(row, Recovery("done", 4.6, 14.0, "", -0.1, 3, 0))["collisions"] == 3
+    # A completed cycle whose return stopped short again has not brought the machine back.
+    done = {**row, "status": "completed"}
+    assert with_recovery(done, Recovery("stopped", 4.6, 14.0, "ended 3 m ...", 0.3, 0, 1))["status"] == "safe_stopped"
+    assert with_recovery(done, Recovery("done", 4.6, 14.0, "", 0.3, 0, 0))["status"] == "completed"
     none = with_recovery(row, None)
     assert none["recovery"] == "" and none["cycle_time_s"] == 50.0
+    # What the machine did after the cycle (the wait, the return) is the cycle's energy and replans: on the
+    # kinematic plant, the point mass's work, its traction at least the kinetic energy it reached.
+    job, _, _, driven = stopped_short
+    mass = job.settings.highfidelity.mass.operating_mass
+    booked = with_recovery(row, driven, mass)
+    v_top = max(float(np.abs(r.speed).max()) for r, _ in driven.driven)
+    assert booked["traction_work_kj"] - 100.0 >= 0.5 * mass * v_top**2 / 1e3 * 0.99
+    assert booked["braking_work_kj"] > 80.0
+    replans = [r for result, _ in driven.driven for r in result.replans]
+    assert booked["replans"] == 1 + sum(r.success for r in replans)
 
 
 @pytest.mark.slow  # two free-time cycles planned and driven, a return between them, interrupted and resumed

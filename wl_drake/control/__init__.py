@@ -46,7 +46,14 @@ __getattr__, __dir__ = lazy_exports(
         "wl_drake.control.lpv": ("LpvMpc",),
         "wl_drake.control.lti": ("LtiMpc",),
         "wl_drake.control.nl": ("NlMpc",),
-        "wl_drake.control.preview": ("NominalWindow", "PlanPreview", "locate", "nominal_window", "reference_at"),
+        "wl_drake.control.preview": (
+            "NominalWindow",
+            "PlanPreview",
+            "locate",
+            "nominal_window",
+            "payload_index",
+            "reference_at",
+        ),
         "wl_drake.control.replan_policy": (
             "REPLAN_POLICIES",
             "Decision",
@@ -167,6 +174,7 @@ __all__ = [
     "locate",
     "make_tracker",
     "nominal_window",
+    "payload_index",
     "ordered",
     "reference_at",
     "step_records",

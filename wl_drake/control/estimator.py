@@ -34,7 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from wl_drake.control.disturbance import ND, rear_disturbance_rates
-from wl_drake.control.preview import locate
+from wl_drake.control.preview import locate, payload_index
 from wl_drake.model import ActuatorModel, VehicleParams, checks, f_rear_batch, jacobians_rear, wrap_angle
 
 ESTIMATORS = ("auto", "none", "kf")
@@ -126,7 +126,8 @@ class DisturbanceEstimator(LeafSystem):
     def _model(self, context) -> ActuatorModel:
         t = context.get_time()
         if self._plan_port.HasValue(context):  # the half of the plan in force tells the payload state
-            return self.actuators[locate(self._plan_port.Eval(context), t)[0]]
+            plan = self._plan_port.Eval(context)
+            return self.actuators[payload_index(plan, locate(plan, t)[0])]
         return self.actuators[0 if t < self.half_duration - 1e-9 else 1]
 
     def _calc(self, context, value) -> None:

@@ -51,11 +51,11 @@ class LinearMpc(TrackerCore):
         estimate: np.ndarray | None = None,
     ) -> StepOutcome:
         # A convex QP needs no warm start: ``warm_start`` is ignored.
-        actuator = self.actuators[window.half]
+        actuator = self.actuators[window.payload]
         z_est, dist = self.split_estimate(estimate, actuator)
         frame = error_frame(window, x_meas, self.settings, self.vehicle, self.Ts, v_meas, actuator, z_est)
         x_lin, u_lin = self.linearisation_points(frame, np.asarray(u_last, float))
-        key = (frame.front, len(x_lin), window.half)
+        key = (frame.front, len(x_lin), window.payload)
         dynamics = self._dynamics.get(key)
         if dynamics is None:
             dynamics = self._dynamics[key] = ErrorDynamics(len(x_lin), self.Ts, actuator)

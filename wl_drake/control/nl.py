@@ -167,11 +167,11 @@ class NlMpc(TrackerCore):
     ):
         super().__init__(settings, vehicle, Ts, obstacles=obstacles, actuators=actuators)
         rows = self.obstacles if settings.obstacle_rows else []
-        # One program per representation and half (the halves' prediction models differ).
+        # One program per representation and payload (the loaded and empty prediction models differ).
         self.programs = {
-            (front, half): _Program(settings, vehicle, Ts, front, self.actuators[half], rows)
+            (front, payload): _Program(settings, vehicle, Ts, front, self.actuators[payload], rows)
             for front in (False, True)
-            for half in (0, 1)
+            for payload in (0, 1)
         }
         self.solver = SnoptSolver() if settings.nl.solver == "snopt" else IpoptSolver()
 
@@ -186,11 +186,11 @@ class NlMpc(TrackerCore):
         estimate: np.ndarray | None = None,
     ) -> StepOutcome:
         s, p, N = self.settings, self.vehicle, self.settings.horizon
-        actuator = self.actuators[window.half]
+        actuator = self.actuators[window.payload]
         n = 4 + actuator.m
         z_est, dist = self.split_estimate(estimate, actuator)
         frame = error_frame(window, x_meas, s, p, self.Ts, v_meas, actuator, z_est)
-        P = self.programs[(frame.front, window.half)]
+        P = self.programs[(frame.front, window.payload)]
         x_nom = frame.x_nom
         x_start = frame.x_meas
         if actuator.m:

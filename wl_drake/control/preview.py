@@ -6,6 +6,12 @@ knot count; ``t0 = 0`` and ``N_0 = N_1 = N`` for the offline plan); after that t
 at the loading pose. Knot values are held over each ``Ts``. While tracking a half the
 horizon never looks into the next one: past a half's last knot the nominal is that
 half's final pose with zero input (the machine comes to rest at the unloading pose).
+
+The payload a half is driven with (:func:`payload_index`) is the half's own: loaded on the haul
+(pile -> truck, :data:`~wl_drake.planning.HALF_NAMES` [0]), empty on the way back and on a return to
+the pile, its K-turn and the standstill while it is planned (:data:`~wl_drake.planning.RETURN_NAME`,
+:data:`~wl_drake.planning.AHEAD_NAME`, :data:`~wl_drake.planning.HOLD_NAME`: plans of their own, whose
+first half is not the haul); a half of another name by its index (the first loaded).
 """
 
 from __future__ import annotations
@@ -16,7 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wl_drake.model import rear_to_front
-from wl_drake.planning import Plan
+from wl_drake.planning import AHEAD_NAME, HALF_NAMES, HOLD_NAME, RETURN_NAME, Plan
+
+_EMPTY_HALVES = frozenset((*HALF_NAMES[1:], RETURN_NAME, AHEAD_NAME, HOLD_NAME))
 
 _EPS = 1e-9  # guards floor(t / Ts) against round-off at update instants t = k Ts
 
@@ -50,6 +58,18 @@ class NominalWindow:
     w_offset: np.ndarray | None = None
     """The model's output under ``u_ref`` minus the plan's inputs, (H, 2); None where it is zero (an
     exact inversion): a known input offset of the prediction."""
+    payload: int = 0
+    """The half's payload as an index into the trackers' actuator models (:func:`payload_index`): 0
+    loaded, 1 empty."""
+
+
+def payload_index(plan: Plan, half: int) -> int:
+    """0 when half ``half`` of ``plan`` is driven loaded, 1 when empty (module docstring): the order of
+    :data:`~wl_drake.control.prediction_model.HALF_LOADED` and of the trackers' actuator models."""
+    name = plan.halves[half].name
+    if name == HALF_NAMES[0]:
+        return 0
+    return 1 if name in _EMPTY_HALVES else min(half, 1)
 
 
 def locate(plan: Plan, t: float) -> tuple[int, int]:
@@ -76,13 +96,16 @@ def nominal_window(plan: Plan, t: float, horizon: int) -> NominalWindow:
             u=h.u[k : k + horizon],
             direction=h.direction[k : k + horizon],
             u_end=h.u[k + horizon],
+            payload=payload_index(plan, half),
         )
     idx = np.minimum(np.arange(k, k + horizon + 1), N)
     x = h.x[idx]
     u = h.u[idx[:-1]].copy()
     u[idx[:-1] >= N] = 0.0  # at rest past the end of the half
     direction = h.direction[idx[:-1]]
-    return NominalWindow(half=half, knot=min(k, N), x=x, u=u, direction=direction, u_end=np.zeros(2))
+    return NominalWindow(
+        half=half, knot=min(k, N), x=x, u=u, direction=direction, u_end=np.zeros(2), payload=payload_index(plan, half)
+    )
 
 
 class PlanPreview:
@@ -107,14 +130,15 @@ class PlanPreview:
             u = np.vstack([h.u[:N], np.zeros((H + 1, 2))])
             d = np.concatenate([h.direction, np.repeat(h.direction[N : N + 1], H)])
             xf = rear_to_front(x.T, vehicle).T.copy() if vehicle is not None else None
-            model = actuators[len(self._halves)] if actuators is not None else None
+            payload = payload_index(plan, len(self._halves))
+            model = actuators[payload] if actuators is not None else None
             ur = z = offset = None
             if model is not None and model.m > 0:
                 ur, z, w = model.nominal(u)
                 offset = w - u[:-1]
                 if not np.any(offset):
                     offset = None
-            self._halves.append((x, u, d, xf, ur, z, offset))
+            self._halves.append((x, u, d, xf, ur, z, offset, payload))
 
     def previews(self, plan: Plan) -> bool:
         """Whether this preview is of ``plan``: the same object, or a copy with the same timeline and knots
@@ -136,7 +160,7 @@ class PlanPreview:
         """The window at time ``t`` (equal to ``nominal_window(plan, t, horizon)``)."""
         half, k = locate(self.plan, t)
         k = min(k, self.plan.halves[half].N)
-        x, u, d, xf, ur, z, offset = self._halves[half]
+        x, u, d, xf, ur, z, offset, payload = self._halves[half]
         H = self.horizon
         return NominalWindow(
             half=half,
@@ -149,6 +173,7 @@ class PlanPreview:
             u_ref=None if ur is None else ur[k : k + H],
             z_nom=None if z is None else z[k : k + H + 1],
             w_offset=None if offset is None else offset[k : k + H],
+            payload=payload,
         )
 
 

@@ -34,16 +34,16 @@ __getattr__, __dir__ = lazy_exports(
             "RequestedPlan",
             "cycle_latency_s",
             "plan_requested_cycle",
-            "plan_return",
             "retimed",
         ),
-        "wl_drake.planning.shift_return": ("AHEAD_NAME", "RETURN_NAME", "plan_return"),
+        "wl_drake.planning.shift_return": ("AHEAD_NAME", "HOLD_NAME", "RETURN_NAME", "hold_plan", "plan_return"),
         "wl_drake.planning.shift_settings": ("SHIFT_EXTRA_KNOTS", "ShiftSettings"),
     },
 )
 
 __all__ = [
     "AHEAD_NAME",
+    "HOLD_NAME",
     "HALF_NAMES",
     "MOVING_SPEED",
     "RETURN_NAME",
@@ -66,6 +66,7 @@ __all__ = [
     "cycle_latency_s",
     "cusp_indices",
     "driving_direction",
+    "hold_plan",
     "initial_guess",
     "load_plan",
     "min_frame_clearance",

@@ -52,12 +52,16 @@ class ShiftSettings:
     """A cycle whose machine ends farther than this from its plan's end, the loading pose (m; a safe
     stop left it short), is followed by a return to that pose (:mod:`wl_drake.planning.shift_return`)
     before the next cycle, whose plan starts there; nearer, the next cycle's tracker takes the offset up."""
+    return_heading_rad: float = 0.5
+    """As :attr:`return_distance_m`, for the heading: a machine turned farther than this from the loading
+    pose's heading (rad) is returned too, however near it stands."""
     return_ahead_m: float = 3.0
     """A K-turn return's first half: this far straight ahead (m), then reversing first into the pile
     (:mod:`wl_drake.planning.shift_return`)."""
     return_latency_s: float = 1.0
-    """Simulated time from a return's planning request to its plan (s), the machine standing meanwhile:
-    one half's planning at issue 26's target of 1 s; the measured wall time is booked beside."""
+    """Simulated time a return's planning takes per half planned or tried (s; forward, reversing first,
+    the K-turn's two halves: 1 to 4 of them), the machine held at rest meanwhile: one half's planning at
+    issue 26's target of 1 s; the measured wall time is booked beside."""
 
     def validate(self) -> None:
         """Raise ``ValueError("<field>: <problem>")`` for the first invalid field."""
@@ -70,5 +74,5 @@ class ShiftSettings:
             raise ValueError(f"plan_ahead: must be true or false, got {self.plan_ahead!r}")
         checks.in_range(self, "plan_latency_s", 0.0, 600.0)
         checks.in_range(self, "plan_latency_spread_s", 0.0, 600.0)
-        checks.positive(self, "return_distance_m", "return_ahead_m")
+        checks.positive(self, "return_distance_m", "return_ahead_m", "return_heading_rad")
         checks.in_range(self, "return_latency_s", 0.0, 600.0)

@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from wl_drake.analysis.metrics import compute_metrics, penetration_text, tracking_errors
+from wl_drake.analysis.metrics import STATUSES, compute_metrics, penetration_text, tracking_errors
 from wl_drake.store.shift_files import RUN_METRIC_COLUMNS
 
 
@@ -117,12 +117,20 @@ def cycle_row(
     }
 
 
-def with_recovery(row: dict, recovery) -> dict:
+def with_recovery(row: dict, recovery, empty_mass_kg: float = math.nan) -> dict:
     """A ran cycle's ``row`` with the return to the pile after it (a
     :class:`~wl_drake.sim.shift.recovery.Recovery`, None when the cycle ended at the pile): its columns,
-    and its time, collisions and clearance in the cycle's (the cycle is over when the machine is back)."""
+    and its time, collisions, stops, replans, energy (of the empty machine, ``empty_mass_kg`` for the
+    point mass) and clearance in the cycle's (the cycle is over when the machine is back). A collided
+    return makes the cycle ``collided``; one that ended short again (a stop on the way) leaves it
+    ``safe_stopped`` at best (:data:`~wl_drake.analysis.metrics.STATUSES`)."""
     if recovery is None:
         return {**row, "recovery": "", "recovery_distance_m": 0.0, "recovery_s": 0.0}
+    replans = [r for result, _ in recovery.driven for r in result.replans]
+    work = [
+        energy_kj(result.t, result.speed, forces, np.full(len(result.t), empty_mass_kg))
+        for result, forces in recovery.driven
+    ]
     row = {
         **row,
         "recovery": recovery.status,
@@ -133,11 +141,15 @@ def with_recovery(row: dict, recovery) -> dict:
         "cycle_time_s": row["cycle_time_s"] + recovery.duration_s,
         "collisions": row["collisions"] + recovery.collisions,
         "safe_stops": row["safe_stops"] + recovery.safe_stops,
+        "replans": row["replans"] + sum(1 for r in replans if r.success),
+        "replan_failures": row["replan_failures"] + sum(1 for r in replans if not r.success),
+        "traction_work_kj": row["traction_work_kj"] + sum(w for w, _ in work),
+        "braking_work_kj": row["braking_work_kj"] + sum(b for _, b in work),
         "planning_wall_s": row["planning_wall_s"] + recovery.planning_wall_s,
     }
     row["min_frame_clearance_m"] = min(row["min_frame_clearance_m"], recovery.min_frame_clearance_m)
-    if recovery.collisions:
-        row["status"] = "collided"
+    status = "collided" if recovery.collisions else ("safe_stopped" if recovery.status == "stopped" else "completed")
+    row["status"] = min(row["status"], status, key=STATUSES.index)
     return row
 
 

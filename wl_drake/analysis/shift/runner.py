@@ -214,7 +214,10 @@ class _FolderBook:
         row.update(run.work.columns(run.work.phases(run.t_arrive - run.t_start, run.t_end - run.t_arrive)))
         row["cycle_time_s"] += planning.wait_s
         append_path(self.paths, k, result)
-        return with_recovery(row, run.recovery)
+        if run.recovery is not None:  # the wait for the return's plan and the return: the same cycle's path
+            for driven, _ in run.recovery.driven:
+                append_path(self.paths, k, driven)
+        return with_recovery(row, run.recovery, mass.operating_mass)
 
     def booked(self, k, row: dict, state: ShiftState) -> None:
         write_row(self.cycles, row)

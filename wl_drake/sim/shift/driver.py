@@ -20,7 +20,8 @@ Per cycle k (:func:`drive_shift`):
    infinity) and dumped when half 0 of the plan in force ends at the unloading pose;
 5. the Simulator advances to the end of the plan in force (replans by the source's policy,
    ``deviation`` by default); a machine that ended short of the pile is driven back to it first
-   (:mod:`.recovery`); the cycle's row is booked from the loggers (:class:`ShiftBook`:
+   (:mod:`.recovery`; one that does not get back has the next cycle planned from where it stands, the
+   plan made ahead dropped); the cycle's row is booked from the loggers (:class:`ShiftBook`:
    what a row holds and where it is written belong to the layers above), which are then
    cleared (no whole-shift log in memory), and the run state is handed to the book to be saved.
 
@@ -235,10 +236,11 @@ class ShiftLoop(ClosedLoop):
         forces = np.array(s.force_log.FindLog(self.root).data().T) if s.force_log is not None else None
         return CycleRun(result, forces, s.source.plan_in_force(self.source_ctx), t_c, t_end, work, t_arrive)
 
-    def drive(self, plan: Plan, scenario) -> RunResult:
-        """Put ``plan`` (starting now: a return to the pile, :mod:`.recovery`) in force on ``scenario`` and
-        drive it to its end, as it stands (empty, the boom where it is): what the loggers held of it, which
-        are then cleared."""
+    def drive(self, plan: Plan, scenario) -> tuple[RunResult, np.ndarray | None]:
+        """Put ``plan`` (starting now: a return to the pile or the standstill while it is planned,
+        :mod:`.recovery`) in force on ``scenario`` and drive it to its end, as it stands (empty, the boom
+        where it is): what the loggers held of it and its forces (as :attr:`CycleRun.forces`), which are
+        then cleared."""
         self.drain()  # the cycle's log is in its row's result already (copies)
         t0 = self.root.get_time()
         self.systems.source.begin_cycle(self.source_ctx, plan, scenario)
@@ -249,8 +251,9 @@ class ShiftLoop(ClosedLoop):
         result = collect_result(
             s, self.root, sim_time_s=self.root.get_time() - t0, wall_time_s=time.perf_counter() - wall0
         )
+        forces = np.array(s.force_log.FindLog(self.root).data().T) if s.force_log is not None else None
         self.drain()
-        return stops_of_cycle(result, t0)
+        return stops_of_cycle(result, t0), forces
 
     def drain(self) -> None:
         s = self.systems
@@ -348,6 +351,11 @@ def drive_shift(job: ShiftJob, book: ShiftBook, saved: ShiftState | None = None,
                 row = book.ran(k, run, cp, truck, x)
                 loop.drain()
                 clock = loop.root.get_time()
+                if ahead is not None and run.recovery is not None and run.recovery.status != "done":
+                    # The plan made ahead starts at the loading pose, which the machine did not get back
+                    # to: the next cycle is planned from where it stands (the plan ahead is dropped).
+                    planner.result()
+                    ahead = None
             if ahead is None and k + 1 < n:
                 ahead = from_here(k + 1)
                 planner.submit(ahead)
