@@ -19,6 +19,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("dirs", nargs="+", help="compare output directories")
     args = parser.parse_args(argv)
+    missing = [str(Path(d) / "comparison.json") for d in args.dirs if not (Path(d) / "comparison.json").is_file()]
+    if missing:  # before the table: a wrong folder is named, not a traceback after the header
+        print(f"results_table: error: {missing[0]} does not exist (not a `wl-drake compare` folder)", file=sys.stderr)
+        return 2
     print(
         "| plant | site | formulation | offset | seeds | NL-MPC | LPV-MPC | LTI-MPC | ordering NL <= LPV < LTI | failures (NL/LPV/LTI) | collisions |"
     )

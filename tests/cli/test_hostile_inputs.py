@@ -343,8 +343,10 @@ def test_bad_scenario_is_a_one_line_scenario_error(tmp_path, document, message):
     assert "\n" not in str(info.value)
 
 
-def _run_cli(*args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "wl_drake", *args], capture_output=True, text=True, timeout=timeout)
+def _run_cli(*args: str, timeout: float = 1800, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "wl_drake", *args], capture_output=True, text=True, timeout=timeout, cwd=cwd
+    )
 
 
 def _assert_clean_exit_2(r: subprocess.CompletedProcess, *, argparse_error: bool = False) -> None:
@@ -551,6 +553,13 @@ def test_unwritable_out_is_one_line(tmp_path, command):
     r = _run_cli(*OUT_COMMANDS[command], "--out", str(blocker / "sub"))
     _assert_clean_exit_2(r)
     assert "cannot write there" in r.stderr
+
+
+@pytest.mark.parametrize("command", sorted(OUT_COMMANDS))
+def test_an_empty_out_is_refused_not_the_working_folder(tmp_path, command):
+    r = _run_cli(*OUT_COMMANDS[command], "--out", "", cwd=tmp_path)
+    _assert_clean_exit_2(r)
+    assert "--out: an empty path" in r.stderr and list(tmp_path.iterdir()) == []
 
 
 # (case id, plan.json content): files that are not plans.

@@ -20,6 +20,7 @@ from wl_drake.planning import (
     build_half_program,
     driving_direction,
     load_plan,
+    plan_half,
     verify_half,
 )
 from wl_drake.planning.cusps import cusp_count
@@ -258,3 +259,21 @@ def test_the_resampling_keeps_the_outline_rows_above_their_floor_at_the_knots():
     np.testing.assert_allclose(rollout(xs[0], us, Ts, p)[:-1], xs[:-1], atol=1e-9)  # eq. (3) at Ts
     assert np.abs(us[:, 0]).max() <= p.v_max + 1e-9 and np.abs(xs[:, 3]).max() <= p.gamma_max + 1e-9
     assert (np.abs(np.diff(us, axis=0)) <= p.input_rate_max * Ts + 1e-9).all()
+
+
+def test_a_speed_margin_plans_the_half_within_the_reduced_limits_on_a_spare_knot_where_it_must():
+    """``PlannerOptions.speed_margin`` (``wl-drake plan --speed-margin``): the default site's truck -> pile
+    under 0.2, whose time-optimal solution at 2.0 m/s left the resampling no room on 63 knots of Ts
+    (2026-12-24), lands on one knot more, verified against the machine's limits and within the reduced ones."""
+    site = load_scenario("default")
+    cfg = PlannerOptions(timing="free", speed_margin=0.2)
+    args = ("truck_to_pile", site.unloading_pose, site.loading_pose, site.planner.N, site.planner.Ts, site.vehicle)
+    half = plan_half(*args, site.rectangles(), site.safety_distance, cfg, outline_safety_distance=0.5)
+    assert np.abs(half.u[:, 0]).max() <= 0.8 * site.vehicle.v_max + 1e-6
+    assert np.abs(np.diff(half.u[:, 0])).max() <= 0.8 * site.vehicle.a_max * site.planner.Ts + 1e-6
+    fast = plan_half(
+        *args, site.rectangles(), site.safety_distance, replace(cfg, speed_margin=0.0), outline_safety_distance=0.5
+    )
+    assert half.N > fast.N  # slower than at the machine's limits
+    with pytest.raises(ValueError, match="speed_margin: must be in"):
+        PlannerOptions(speed_margin=0.6).validate(site.vehicle)

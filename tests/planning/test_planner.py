@@ -11,6 +11,7 @@ import pytest
 
 from wl_drake.errors import PlanningError
 from wl_drake.planning import PlannerOptions, cusp_count, load_plan, plan_cycle, point_clearances, verify_half
+from wl_drake.planning.failure_hint import option_hints
 from wl_drake.site import load_scenario, shipped_scenarios
 
 pytestmark = pytest.mark.loop
@@ -129,6 +130,17 @@ UNPLANNABLE = [
 def test_unplannable_site_fails_with_a_clear_message(default_scenario, change, options, message):
     with pytest.raises(PlanningError, match=message):
         plan_cycle(change(default_scenario), options)
+
+
+def test_a_failed_fixed_half_by_the_outline_names_the_options_that_may_plan_it(default_scenario):
+    """The paper's site plans only by its points, and a fixed half starts from a local guess: a failure
+    says so (a new user planned the paper's site by the default outline and was told to move the poses)."""
+    with pytest.raises(PlanningError) as info:
+        plan_cycle(_short_horizon(default_scenario), PlannerOptions())
+    text = str(info.value)
+    assert "`--timing free`" in text and "`--collision-model points`" in text and "keeps 0.5 m" in text
+    assert option_hints(True, False, 0.5) == ""  # free and by the points: nothing more to offer
+    assert "--timing" not in option_hints(True, True, 0.4) and "keeps 0.4 m" in option_hints(True, True, 0.4)
 
 
 @pytest.mark.slow  # 4 s

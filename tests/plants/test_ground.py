@@ -104,8 +104,8 @@ def test_bad_ground_values_are_refused_naming_the_field(tmp_path, ground, where,
 
 def _hash_without_ground(scenario) -> str:
     """The hash as computed before the ground section existed: the same canonical JSON, no ``ground``
-    (nor ``truck_placement``, which came later and is left out in the same way when absent, a default
-    ``outline_safety_distance``, nor ``work_cycle``, which is never in the hash)."""
+    (nor a default ``outline_safety_distance``, which came later and is left out in the same way, nor
+    ``work_cycle`` and ``truck_placement``, which are never in the hash)."""
     content = scenario.to_dict()
     del content["ground"], content["truck_placement"], content["work_cycle"], content["outline_safety_distance"]
     return hashlib.sha256(json.dumps(content, sort_keys=True, separators=(",", ":")).encode("utf-8")).hexdigest()

@@ -350,7 +350,7 @@ def test_the_point_mass_energy_of_a_speed_up_and_stop_is_its_kinetic_energy():
         (["--speed-margin", "0.7", "--truck-region", "0", "3", "10", "13"], "--speed-margin: speed_margin: must be in"),
         (["--truck-region", "0", "1", "5", "4", "--truck-yaw-range", "0.5"], "--truck-region: region: must be"),
         (["--truck-region", "0", "3", "10", "13", "--truck-yaw-range", "4"], "--truck-yaw-range"),
-        ([], "no truck_placement region"),
+        (["--scenario", "paper"], "no truck_placement region"),
         (["--resume", "--truck-region", "2", "5", "11", "14"], "holds no shift to resume"),
     ],
 )
@@ -384,9 +384,10 @@ def test_validate_prints_the_truck_placement(default_scenario):
     from wl_drake.site import describe_scenario
     from wl_drake.site.scenario import TruckPlacement
 
-    assert "truck placement" not in describe_scenario(default_scenario)
-    placed = dataclasses.replace(default_scenario, truck_placement=TruckPlacement([-1.5, 1.5, 16.5, 19.5], 0.5))
-    assert "truck placement: centre in x [-1.5, 1.5] m, y [16.5, 19.5] m, yaw +-0.5 rad" in describe_scenario(placed)
+    bare = dataclasses.replace(default_scenario, truck_placement=TruckPlacement())
+    assert "truck placement" not in describe_scenario(bare)
+    placed = dataclasses.replace(default_scenario, truck_placement=TruckPlacement([-1.5, 2.5, 16.5, 19.5], 0.4))
+    assert "truck placement: centre in x [-1.5, 2.5] m, y [16.5, 19.5] m, yaw +-0.4 rad" in describe_scenario(placed)
 
 
 @pytest.mark.slow  # two halves of N = 100 planned

@@ -85,8 +85,9 @@ def _write(tmp_path: pathlib.Path, data, suffix: str = ".json") -> pathlib.Path:
 @pytest.mark.parametrize("name, spec", [("default", SPEC_DEFAULT), ("paper", SPEC_PAPER)])
 def test_shipped_default_and_paper_are_the_specified_sites(name, spec):
     shipped = json.loads(shipped_scenarios()[name].read_text())
-    # The cycle model's section (issue 29) spelled out with its defaults.
+    # The cycle model's section (issue 29) spelled out with its defaults, and where a shift draws the truck.
     assert shipped.pop("work_cycle") == {"material": "mixed_aggregate", "truck_side_height": 2.5}
+    shipped.pop("truck_placement", None)
     assert shipped == spec
 
 
@@ -194,7 +195,7 @@ vehicle:
 def test_json_and_equivalent_yaml_hash_the_same(tmp_path):
     from_json = load_scenario(default_scenario_path())
     from_yaml = load_scenario(_write(tmp_path, EQUIVALENT_YAML, ".yaml"))
-    assert from_yaml == from_json
+    assert from_yaml == dataclasses.replace(from_json, truck_placement=from_yaml.truck_placement)
     assert from_yaml.sha256() == from_json.sha256()
 
 
@@ -586,6 +587,14 @@ def test_cli_unparsable_file_one_line_exit_2(tmp_path, text):
     assert result.returncode == 2
     assert len(result.stderr.splitlines()) == 1 and "Traceback" not in result.stderr
     assert result.stderr.startswith(f"wl-drake: error: {path}: ")
+
+
+@pytest.mark.parametrize("name", ["nosuch", "Default"])
+def test_an_unknown_site_name_lists_the_shipped_ones(name):
+    with pytest.raises(
+        ScenarioError, match=rf"^{name}: not a scenario file, nor a shipped site \(default, paper, quarry\)$"
+    ):
+        load_scenario(name)
 
 
 def test_cli_missing_file_one_line_exit_2(tmp_path):

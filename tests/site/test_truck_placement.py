@@ -21,14 +21,23 @@ def _truck(scenario):
     return next(o for o in scenario.obstacles if o.name == "truck")
 
 
-def test_the_section_is_optional_and_leaves_the_hash():
-    scenario = load_scenario()
+def test_the_section_is_optional_and_not_in_the_hash():
+    """Where a shift draws its trucks is no plan's business: a site's plans match it with or without the
+    section (a shift's identity holds the trucks drawn)."""
+    scenario = load_scenario("paper")
     assert not scenario.truck_placement.given()
     data = scenario.to_dict()
     with_section = scenario_from_dict({**data, "truck_placement": {"region": [2.2, 5.2, 11.0, 14.0], "yaw_range": 0.5}})
     assert with_section.truck_placement == REGION
-    assert with_section.sha256() != scenario.sha256()
+    assert with_section.sha256() == scenario.sha256()
     assert scenario_from_dict({**data, "truck_placement": {}}).sha256() == scenario.sha256()
+    nearer = scenario_from_dict({**data, "safety_distance": 0.9})
+    assert nearer.sha256() != scenario.sha256()  # what a plan depends on is in it
+
+
+def test_the_shipped_sites_place_their_trucks_where_the_documented_shifts_did():
+    assert load_scenario("default").truck_placement == TruckPlacement([-1.5, 1.5, 16.5, 19.5], 0.5)
+    assert load_scenario("quarry").truck_placement == TruckPlacement([13.6, 16.6, -14.5, -11.5], 0.5)
 
 
 @pytest.mark.parametrize(
@@ -94,7 +103,7 @@ def test_draws_are_seeded_inside_the_region_and_independent_of_n():
     assert np.abs(yaws - site_truck_pose(scenario).yaw).max() <= 0.5
     assert xs.max() - xs.min() > 2.0  # spread over the region, not one point
     with pytest.raises(ValueError, match="no truck_placement region"):
-        draw_truck_poses(scenario, 3, seed=0)
+        draw_truck_poses(load_scenario("paper"), 3, seed=0)
 
 
 def test_the_poses_file(tmp_path):

@@ -45,9 +45,11 @@ def save_plan_outputs(scenario, plan: Plan, out: Path) -> None:
 
 
 def plan_summary(plan: Plan, scenario) -> str:
-    """One line per half (status, iterations, time, cost, clearances) and what the clearances mean."""
+    """One line per half (status, iterations, solve time, cost, the half's duration and steps of Ts,
+    clearances) and what the clearances mean."""
     lines = [
         f"{h.name}: {h.status}, {h.iterations} iterations, {h.solve_time_s:.2f} s, cost {h.cost:.2f}, "
+        f"{h.N * plan.Ts:.1f} s long ({h.N} steps of Ts = {plan.Ts:g} s), "
         f"min clearance {h.min_clearance_m:.3f} m, frames {h.min_frame_clearance_m:.3f} m"
         for h in plan.halves
     ]

@@ -137,6 +137,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         solver=args.planner_solver,
         max_iterations=args.max_iterations,
         articulation_margin=args.articulation_margin,
+        speed_margin=args.speed_margin,
     )
     try:
         options.validate_for(scenario)
@@ -144,6 +145,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         field, _, problem = str(e).partition(": ")
         flag = {
             "articulation_margin": "--articulation-margin",
+            "speed_margin": "--speed-margin",
             "max_iterations": "--max-iterations",
             "solver": "--planner-solver",
         }.get(field, field)

@@ -109,6 +109,15 @@ def _add_plan(subparsers) -> None:
         help="plan with |gamma| <= gamma_max - RAD, leaving the trackers articulation for feedback "
         "(default: 0, the paper's planner; docs/results.md measures 0.03)",
     )
+    parser.add_argument(
+        "--speed-margin",
+        type=float,
+        default=0.0,
+        metavar="F",
+        help="fraction of the top speed and speed rate held back when planning, in [0, 0.5], leaving the "
+        "trackers speed for feedback (default: 0, the paper's planner; a free-time half rides the limits "
+        "otherwise: operate plans under 0.2)",
+    )
     add_planner_model_args(parser)
     add_quiet_arg(parser)
     parser.set_defaults(handler=command_handler(COMMANDS, "cmd_plan"))

@@ -1,4 +1,4 @@
-"""What to change when a fixed-time half is not found: the time (N Ts) or the geometry."""
+"""What to change when a half is not found: the time (N Ts), the geometry, or the planner's options."""
 
 from __future__ import annotations
 
@@ -31,3 +31,18 @@ def failure_hint(start, goal, guess_length_m: float, duration_s: float, p: Vehic
             f"if that does not help, {geometry}"
         )
     return f"; the time is not short, so {geometry}"
+
+
+def option_hints(free: bool, outline: bool, distance_m: float) -> str:
+    """The planner's options that may plan a half that failed: the free-time planner for a fixed half
+    (it starts from a search over the site, the fixed one from a local guess), and what the outline
+    asks (``distance_m`` of every frame) against the paper's point model (its own site plans only so)."""
+    hint = (
+        "" if free else "; the free-time planner (`--timing free`) starts from a search over the site and may plan it"
+    )
+    if outline:
+        hint += (
+            f"; by the outline every frame keeps {distance_m:g} m from the obstacles (the paper's own site "
+            f"plans only by its axle points, `--collision-model points`)"
+        )
+    return hint

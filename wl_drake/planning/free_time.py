@@ -122,7 +122,7 @@ def rollout(x0, u: np.ndarray, Ts: float, p: VehicleParams) -> np.ndarray:
 
 
 def resample(
-    x, u, h, Ts: float, p: VehicleParams, goal, u_start=None, round_down: bool = True, keep=None
+    x, u, h, Ts: float, p: VehicleParams, goal, u_start=None, round_down: bool = True, keep=None, spare: bool = False
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The free-time solution (knots x, u; ``h`` their interval (s), or their times (N+1,) from 0 when the
     intervals differ) as knots of Ts (module docstring): states (N'+1, 4) and inputs (N'+1, 2),
@@ -137,13 +137,18 @@ def resample(
     (k, R, 4) and their floor (m); the steps then keep the rows within :data:`KEEP_BAND` of it above it,
     linearised, and go on past the goal until they do (a step whose QP cannot is taken without them): a
     resampled half that came inside the distance was solved again with a larger margin (the quarry's pile
-    -> truck warm after a +y truck move, 2.8 cm short, two solves)."""
+    -> truck warm after a +y truck move, 2.8 cm short, two solves).
+
+    ``spare``: on ``N' + 1`` knots too when those fail, a slower last resort (the default site's truck ->
+    pile under a speed margin of 0.2: its time-optimal solution at the reduced limits left the steps no
+    room to land the last 6 mm on 63 knots, and landed on 64, 2026-12-24)."""
     x, u = np.asarray(x, float), np.asarray(u, float)
     h = np.asarray(h, float)
     t_free = np.arange(len(x)) * float(h) if h.ndim == 0 else h
     T = float(t_free[-1])
     n = max(2, math.ceil(T / Ts - 1e-9))
     counts = [n - 1, n] if round_down and n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
+    counts += [n + 1] if spare else []
     for count in counts:
         out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start, keep)
         if out is not None:

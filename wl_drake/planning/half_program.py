@@ -87,6 +87,11 @@ class PlannerOptions:
     """Plan with ``|gamma| <= gamma_max - articulation_margin`` (rad); the trackers keep
     ``gamma_max``, so the margin is articulation authority left for feedback. 0 is the
     paper's planner. docs/results.md measures 0.03 rad on the high-fidelity plant."""
+    speed_margin: float = 0.0
+    """Fraction (-) of ``v_max`` and ``a_max`` held back when planning, in [0, 0.5]; the trackers keep the
+    machine's, so the margin is speed authority left for feedback (``wl-drake plan --speed-margin``). 0 is
+    the paper's planner. A shift's halves are planned under ``ShiftSettings.speed_margin`` instead (the two
+    multiply)."""
     collision_model: str = DEFAULT_COLLISION_MODEL
     """'outline': the frames (and the bucket, for obstacles it may not enter) kept the site's
     ``outline_safety_distance`` from every obstacle by their vertices (:mod:`wl_drake.optim.outline_rows`);
@@ -167,6 +172,7 @@ class PlannerOptions:
         lo, hi = self.knot_interval_bounds
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
             raise ValueError(f"knot_interval_bounds: must be 0 < h_min < h_max (s), got {self.knot_interval_bounds!r}")
+        checks.in_range(self, "speed_margin", 0.0, 0.5)
         m = self.articulation_margin
         if not (math.isfinite(m) and 0.0 <= m < p.gamma_max):
             raise ValueError(f"articulation_margin: must be in [0, gamma_max = {p.gamma_max:g}) rad, got {m!r}")

@@ -25,7 +25,7 @@ from pydrake.solvers import SolutionResult
 from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
-from wl_drake.planning.failure_hint import failure_hint
+from wl_drake.planning.failure_hint import failure_hint, option_hints
 from wl_drake.planning.free_retry import ResampledShort, ResampleFailed, matched_knots, retry_margin
 from wl_drake.planning.free_time import RESAMPLE_KEEP_MARGIN, cold_guess, outline_keep, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
@@ -164,6 +164,8 @@ def _plan_half_once(
     D = float(outline_safety_distance if outline else safety_distance)
     # The program and its guess see the planning limit; the plan is verified against the machine's.
     p_plan = replace(p, gamma_max=p.gamma_max - cfg.articulation_margin) if cfg.articulation_margin else p
+    if cfg.speed_margin:
+        p_plan = replace(p_plan, v_max=(1.0 - cfg.speed_margin) * p.v_max, a_max=(1.0 - cfg.speed_margin) * p.a_max)
     c0 = _start_clearance(start, p, obstacles, outline) if (regain and obstacles) else math.inf
     if c0 <= 0.0:
         raise PlanningError(f"planning {name}: the start has {_PART[outline]} inside an obstacle ({c0:.3f} m)")
@@ -230,7 +232,8 @@ def _plan_half_once(
         knots = (problem.step_times(h), x, u)
         # The steps keep the frames out of D at the knots (a plan from a start inside D has its ramp: none).
         keep = outline_keep(p_plan, obstacles, D + RESAMPLE_KEEP_MARGIN) if outline and floor is None else None
-        sampled = resample(x, u, knots[0], Ts, p_plan, goal, keep=keep)
+        # A knot more as the last resort where no re-solve on other knots would follow (free_retry).
+        sampled = resample(x, u, knots[0], Ts, p_plan, goal, keep=keep, spare=matched_knots(knots, cfg, Ts) is None)
         if sampled is None:
             raise ResampleFailed(
                 f"planning {name}: the free-time solution ({n} knots of {'/'.join(f'{v:.4f}' for v in h)} s) "
@@ -302,9 +305,12 @@ def _plan_half_once(
                 f"; the articulation margin ({cfg.articulation_margin:g} rad) widens every turn, so a smaller "
                 f"one may plan this site"
             )
+        hint += option_hints(free, outline, float(outline_safety_distance))
+        ran = f"solver {half.solver} status '{status}' after {iterations if iterations is not None else '?'} iterations"
         message = (
-            f"planning {name} failed: solver {half.solver} status '{status}' after "
-            f"{iterations if iterations is not None else '?'} iterations; most violated: {worst}{hint}"
+            f"planning {name} failed: {ran}, but the half it found fails a check: {worst}{hint}"
+            if acceptable
+            else f"planning {name} failed: {ran}; most violated: {worst}{hint}"
         )
         only_outline = check.outline is not None and set(problems) <= set(check.outline.problems)
         if free and acceptable and only_outline:
@@ -355,7 +361,7 @@ def plan_cycle(scenario, cfg: PlannerOptions | None = None, *, progress=None, wa
     N, Ts = scenario.planner.N, scenario.planner.Ts
     ends = [(scenario.loading_pose, scenario.unloading_pose), (scenario.unloading_pose, scenario.loading_pose)]
     halves = []
-    timing = f"N = {N}, Ts = {Ts:g} s" if cfg.timing == "fixed" else f"free time, {cfg.free_knots} knots"
+    timing = f"N = {N}, Ts = {Ts:g} s" if cfg.timing == "fixed" else f"free time on {cfg.free_knots} knots, then Ts"
     for name, (a, b) in zip(HALF_NAMES, ends):
         if progress:
             progress(f"planning {name} ({timing}, {cfg.collision_model}) with {cfg.solver_name().upper()} ...")

@@ -232,17 +232,18 @@ class Scenario:
         The canonical form is the sorted-key compact JSON of :meth:`to_dict`. Values there
         have their field's type (``1`` in a float field is ``1.0``) and Python writes floats
         as their shortest round-trip repr, so equal content always gives equal text. A flat
-        ``ground``, an absent ``truck_placement`` and the default ``outline_safety_distance`` are left out, so
-        that sites (and the plans made for them) keep the hash they had before the fields existed. The
-        ``work_cycle`` section is left out always: it sets a shift's phases (the fill, the dump height) and
-        no plan or run depends on it, so a site's plans and runs match it whatever its material; a shift's
-        identity (:meth:`~wl_drake.sim.shift.ShiftJob.identity`) holds the section itself.
+        ``ground`` and the default ``outline_safety_distance`` are left out, so that sites (and the plans
+        made for them) keep the hash they had before the fields existed. The ``work_cycle`` and
+        ``truck_placement`` sections are left out always: they set a shift's phases (the fill, the dump
+        height) and where it draws its trucks, and no plan or run depends on them, so a site's plans and
+        runs match it whatever its material and placement region (the shipped sites gained theirs on
+        2026-12-24); a shift's identity (:meth:`~wl_drake.sim.shift.ShiftJob.identity`) holds the work
+        section and the trucks drawn.
         """
         content = self.to_dict()
-        del content["work_cycle"]
-        for name, absent in (("ground", Ground()), ("truck_placement", TruckPlacement())):
-            if content[name] == _plain(absent):
-                del content[name]
+        del content["work_cycle"], content["truck_placement"]
+        if content["ground"] == _plain(Ground()):
+            del content["ground"]
         if content["outline_safety_distance"] == DEFAULT_OUTLINE_SAFETY_DISTANCE:
             del content["outline_safety_distance"]
         text = strict_json.dumps(content, sort_keys=True, separators=(",", ":"))
@@ -307,7 +308,10 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
 
 def load_scenario(path: str | os.PathLike | None = None) -> Scenario:
     """Load and validate a site file (YAML or JSON), or a shipped site by name; ``None``: the default."""
-    path = resolve_scenario(path)
+    given, path = path, resolve_scenario(path)
+    if not path.exists() and not path.suffix and len(path.parts) == 1:  # a name, not a path: which are there
+        names = ", ".join(sorted(shipped_scenarios()))
+        raise ScenarioError(str(given), "", f"not a scenario file, nor a shipped site ({names})")
     try:
         return load_file(Scenario, path, max_magnitude=MAX_MAGNITUDE, what="scenario file")
     except ConfigError as e:

@@ -120,6 +120,8 @@ def _folder_problem(path: Path) -> str | None:
 
 def check_folder_target(path, option: str = "--out") -> Path:
     """Refuse (UserError, exit 2) a folder target that cannot be written; creates nothing."""
+    if not str(path).strip():  # Path("") is the working folder: an empty option is a slip, not a choice
+        raise UserError(f"{option}: an empty path (give the folder to write into)")
     path = Path(path)
     problem = _folder_problem(path)
     if problem:
@@ -129,6 +131,8 @@ def check_folder_target(path, option: str = "--out") -> Path:
 
 def check_file_target(path, option: str) -> Path:
     """Refuse (UserError, exit 2) a file target that cannot be written; creates nothing."""
+    if not str(path).strip():
+        raise UserError(f"{option}: an empty path (give the file to write)")
     path = Path(path)
     if path.is_dir():
         problem = "it is a folder"

@@ -1,4 +1,4 @@
-# Quarry site: the second shipped layout (load with `--scenario quarry.yaml` or
+# Quarry site: the second shipped layout (load with `--scenario quarry` or
 # `shipped_scenarios()["quarry"]`).
 #
 # Compared with the default site the whole working area is rotated by 0.35 rad (~20 deg)
@@ -61,3 +61,7 @@ planner:
 work_cycle:         # the cycle's phases (wl-drake operate): the pile's material and the truck's side
   material: blasted_rock   # the fill model (wl_drake/model/work_cycle.py: MATERIALS)
   truck_side_height: 2.5   # m; the bucket's lip clears it by 0.3 m to dump
+
+truck_placement:    # where a working shift (wl-drake operate) draws the truck's centre, per cycle
+  region: [13.6, 16.6, -14.5, -11.5]   # [x0, x1, y0, y1] (m): the trucks of docs/operation.md's shifts
+  yaw_range: 0.5                       # rad about the truck's yaw above
