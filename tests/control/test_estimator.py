@@ -138,6 +138,7 @@ def test_estimator_settings_are_validated():
         ),
         ("{tmp}/missing.json", "missing.json: identified model not found"),
         ("{tmp}/bad.json", "empty.speed.damping: must be > 0, got -1.0"),
+        ("{plan}", "plan.json: not an identified model (`wl-drake identify`'s model.json): it has none of"),
     ],
 )
 def test_cli_refuses_a_bad_prediction_model(value, message, tmp_path, default_plan_file, capsys):
@@ -150,7 +151,7 @@ def test_cli_refuses_a_bad_prediction_model(value, message, tmp_path, default_pl
             "--plan",
             default_plan_file,
             "--prediction-model",
-            value.format(tmp=tmp_path),
+            value.format(tmp=tmp_path, plan=default_plan_file),
             "--out",
             str(tmp_path / "out"),
             "--quiet",

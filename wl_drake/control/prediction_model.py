@@ -15,11 +15,13 @@ trackers: loaded from the pile to the truck (half 0), empty back (half 1).
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from pathlib import Path
 
 from wl_drake.control.settings import MpcSettings
 from wl_drake.model import ActuatorModel, IdentifiedModel
-from wl_drake.site import SETTINGS_MAX_MAGNITUDE, load_file
+from wl_drake.site import SETTINGS_MAX_MAGNITUDE, ConfigError, load_file
 
 SHIPPED_MODEL = Path(__file__).parent / "data" / "highfidelity_model.json"
 """The identified model of the default high-fidelity plant (seed 0), shipped with the package."""
@@ -30,8 +32,24 @@ HALF_LOADED = (True, False)
 
 
 def load_model(path) -> IdentifiedModel:
-    """An :class:`~wl_drake.model.IdentifiedModel` from a ``model.json`` (the strict loader; a bad file is a ConfigError)."""
-    return load_file(IdentifiedModel, path, what="identified model", max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
+    """An :class:`~wl_drake.model.IdentifiedModel` from a ``model.json`` (the strict loader; a bad file is a
+    ConfigError; a file of another kind, a plan or a site, is named as not a model)."""
+    try:
+        return load_file(IdentifiedModel, path, what="identified model", max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
+    except ConfigError as e:
+        own = {f.name for f in dataclasses.fields(IdentifiedModel)}
+        if e.path and "." not in e.path and "[" not in e.path and "unknown field" in e.problem:
+            try:
+                keys = set(json.loads(Path(path).read_text()))
+            except (OSError, ValueError, TypeError):
+                keys = set()
+            if keys and not keys & own:  # none of a model's fields: another kind of file
+                raise ConfigError(
+                    str(path),
+                    "",
+                    f"not an identified model (`wl-drake identify`'s model.json): it has none of {sorted(own)}",
+                ) from None
+        raise
 
 
 def shipped_model() -> IdentifiedModel:
