@@ -101,7 +101,10 @@ def test_an_absurd_horizon_is_refused_with_its_range(tmp_path, default_plan):
     """Item 1: `run --horizon 100000` asked numpy for 298 GiB."""
     path = default_plan.save(tmp_path / "plan.json")
     r = wl_drake("run", "--plan", path, "--horizon", "100000", "--out", tmp_path / "run", cwd=tmp_path)
-    assert_one_line_error(r, 2, "mpc.horizon", "must be <= 200")
+    # Named as typed: the option, not the settings field it sets (a new user's walk, 2026-12-24).
+    assert_one_line_error(r, 2, "--horizon: must be <= 200")
+    r = wl_drake("run", "--plan", path, "--lateral-offset", "50", "--out", tmp_path / "run", cwd=tmp_path)
+    assert_one_line_error(r, 2, "--lateral-offset: must be in [-10, 10]")
 
 
 # (id, settings file text, words): item 3, plant parameters go through the one strict loader

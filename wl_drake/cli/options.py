@@ -14,6 +14,7 @@ from wl_drake.model.checks import INT32_MAX
 from wl_drake.sim import CycleSettings, check_settings_for_site, plant_names
 from wl_drake.site import (
     SETTINGS_MAX_MAGNITUDE,
+    ConfigError,
     Scenario,
     check_document,
     load_scenario,
@@ -284,10 +285,12 @@ def settings_from_args(args, scenario: Scenario | None = None) -> CycleSettings:
     with ``scenario``, also the checks that need its vehicle (:func:`~wl_drake.sim.check_settings_for_site`)."""
     file = getattr(args, "settings", None)
     data = parse_document(read_text(file, "settings file"), str(file), empty={}) if file else {}
+    given = {}  # field path -> the flag that set it, so that its error names what the user typed
     for dest, path in _SETTING_FLAGS.items():
         value = getattr(args, dest, None)
         if value is None:
             continue
+        given[".".join(path)] = "--" + dest.replace("_", "-")
         value = {"on": True, "off": False}.get(value, value) if dest == "supervisor" else value
         node = data
         for key in path[:-1]:
@@ -295,11 +298,16 @@ def settings_from_args(args, scenario: Scenario | None = None) -> CycleSettings:
         if isinstance(node, dict):
             node[path[-1]] = value
     source = str(file) if file else "settings"
-    settings = load_typed(CycleSettings, data, source=source)
-    # The fields' own ranges first (their messages say more), then the cap on every other number.
-    check_document(CycleSettings, data, source=source, max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
-    if scenario is not None:
-        check_settings_for_site(settings, scenario.vehicle, source)
+    try:
+        settings = load_typed(CycleSettings, data, source=source)
+        # The fields' own ranges first (their messages say more), then the cap on every other number.
+        check_document(CycleSettings, data, source=source, max_magnitude=SETTINGS_MAX_MAGNITUDE, units="")
+        if scenario is not None:
+            check_settings_for_site(settings, scenario.vehicle, source)
+    except ConfigError as e:
+        if e.path not in given:
+            raise
+        raise ConfigError(given[e.path], "", e.problem) from None
     return settings
 
 
