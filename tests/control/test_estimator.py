@@ -132,10 +132,7 @@ def test_estimator_settings_are_validated():
 @pytest.mark.parametrize(
     "value,message",
     [
-        (
-            "foo",
-            "mpc.prediction_model: must be one of auto, lag, none, identified or a path to a model.json, got 'foo'",
-        ),
+        ("foo", "--prediction-model: must be one of auto, lag, none, identified or a path to a model.json, got 'foo'"),
         ("{tmp}/missing.json", "missing.json: identified model not found"),
         ("{tmp}/bad.json", "empty.speed.damping: must be > 0, got -1.0"),
         ("{plan}", "plan.json: not an identified model (`wl-drake identify`'s model.json): it has none of"),

@@ -11,6 +11,7 @@ from wl_drake.control import MpcSettings
 from wl_drake.control.error_frame import ErrorDynamics
 from wl_drake.control.linear_qp import LinearMpcQp
 from wl_drake.model import ActuatorModel, Rectangle, VehicleParams, euler_step, jacobians_rear, rear_to_front
+from wl_drake.optim import machine_clearances
 from wl_drake.optim.clearance import axle_clearances
 from wl_drake.sim import CycleSettings
 
@@ -212,3 +213,156 @@ def test_nl_clearance_moves_the_solution_away_from_a_wall_and_is_inactive_far_fr
             results[(name, rows)] = (out.u_seq, axle_clearances(np.array(xs[1:]), p, wall, gradient=False)[0].min())
     assert results[("near", True)][1] > results[("near", False)][1] + 0.02
     np.testing.assert_allclose(results[("far", True)][0], results[("far", False)][0], atol=1e-4)
+
+
+# ---------------------------------------------------------------------------
+# The rows by the machine's outline (mpc.obstacle_rows_model: outline)
+# ---------------------------------------------------------------------------
+
+OUTLINE = dict(obstacle_rows_model="outline")
+
+
+def test_the_outline_rows_agree_in_both_representations_and_with_their_gradients():
+    """The rows of one pose are the same from its front- and rear-axle states; their gradients match
+    central differences in each; 'points' is the axle points' distances, reshaped."""
+    p = VehicleParams()
+    rng = np.random.default_rng(3)
+    x = np.column_stack([rng.uniform(-6, 6, (8, 2)), rng.uniform(-3, 3, 8), rng.uniform(-0.6, 0.6, 8)])
+    obstacles = [
+        Rectangle((1.0, 2.0), (3.0, 1.0), 0.3),
+        Rectangle((-2.0, -1.0), (2.0, 4.0), -0.7, bucket_may_enter=True),
+    ]
+    xf = rear_to_front(x.T, p).T
+    sd_r, _ = machine_clearances(x, p, obstacles, "outline")
+    assert sd_r.shape == (8, 8 * 5)  # both frames from both obstacles, the bucket from the first only
+    np.testing.assert_allclose(machine_clearances(xf, p, obstacles, "outline", front=True)[0], sd_r, atol=1e-12)
+    h = 1e-6
+    for front, xs in ((False, x), (True, xf)):
+        _, grad = machine_clearances(xs, p, obstacles, "outline", front=front)
+        for c in range(4):
+            dx = h * np.eye(4)[c]
+            fd = (
+                machine_clearances(xs + dx, p, obstacles, "outline", front=front)[0]
+                - machine_clearances(xs - dx, p, obstacles, "outline", front=front)[0]
+            ) / (2 * h)
+            np.testing.assert_allclose(grad[..., c], fd, atol=1e-6)
+    points, _ = machine_clearances(x, p, obstacles, "points")
+    np.testing.assert_array_equal(points, axle_clearances(x, p, obstacles)[0].reshape(8, -1))
+    with pytest.raises(ValueError, match="model"):
+        machine_clearances(x, p, obstacles, "frames")
+
+
+def _outline_linearised(p, x_nom, A, B, x_e0, u_e, obstacles):
+    x_e = [x_e0]
+    for i in range(len(A)):
+        x_e.append(A[i] @ x_e[-1] + B[i] @ u_e[i])
+    sd, grad = machine_clearances(x_nom[1:], p, obstacles, "outline")
+    return (sd + np.einsum("irk,ik->ir", grad, np.array(x_e[1:]))).min(axis=1)
+
+
+def _outline_true(p, x_nom, x_e0, u_nom, u_e, obstacles):
+    x = [x_nom[0] + x_e0]
+    for u in u_nom + u_e:
+        x.append(euler_step(x[-1], u, TS, p))
+    return machine_clearances(np.array(x[1:]), p, obstacles, "outline", gradient=False)[0].min()
+
+
+def test_outline_rows_move_the_solution_away_from_a_wall_beside_the_path():
+    """A wall 0.6 m beside the straight nominal's bucket (its lower face at y = 2.0, the bucket's side
+    at 1.4), the machine 0.55 m towards it (0.05 m left): unconstrained, the QP predicts the outline
+    within the 0.3 m margin; with the rows it keeps it up to the slack from step 2 on, larger at every
+    step, and the nonlinear roll-out of its inputs keeps the machine's outline farther too."""
+    N = 10
+    wall = [Rectangle((2.0, 3.0), (40.0, 2.0))]
+    st = MpcSettings(horizon=N, prediction_model="none", obstacle_rows=True, **OUTLINE)
+    p, x_nom, u_nom, A, B, qp = _straight_problem(N, st, wall)
+    _, _, _, _, _, free = _straight_problem(N, replace(st, obstacle_rows=False), wall)
+    x_e0 = np.array([0.0, 0.55, 0.0, 0.0])
+    args = (x_e0, A, B, u_nom, x_nom[:, 3], u_nom[0])
+    with_rows, without = qp.solve(*args, x_nom=x_nom), free.solve(*args, x_nom=x_nom)
+    assert with_rows.success and without.success and qp.active is qp.with_clearance
+    d_free = _outline_linearised(p, x_nom, A, B, x_e0, without.u_e, wall)
+    d_rows = _outline_linearised(p, x_nom, A, B, x_e0, with_rows.u_e, wall)
+    margin = st.rows_margin()
+    assert margin == st.outline_obstacle_margin == 0.3
+    assert d_free[2:].min() < margin - 0.1  # the premise
+    assert np.all(d_rows[1:] >= margin - with_rows.clearance_slack_max - 1e-6)
+    assert np.all(d_rows >= d_free - 1e-9) and d_rows[2:].min() > d_free[2:].min() + 0.1
+    assert _outline_true(p, x_nom, x_e0, u_nom, with_rows.u_e, wall) > _outline_true(
+        p, x_nom, x_e0, u_nom, without.u_e, wall
+    )
+
+
+def test_the_outline_rows_presolve_is_exact_and_drops_a_far_obstacle():
+    N = 10
+    wall = [Rectangle((2.0, 3.0), (40.0, 2.0)), Rectangle((2.0, -30.0), (4.0, 4.0))]
+    st = MpcSettings(horizon=N, prediction_model="none", obstacle_rows=True, **OUTLINE)
+    _, x_nom, u_nom, A, B, qp = _straight_problem(N, st, wall)
+    _, _, _, _, _, full = _straight_problem(N, st, wall)
+    full.presolve = False
+    args = (np.array([0.0, 0.55, 0.0, 0.0]), A, B, u_nom, x_nom[:, 3], u_nom[0])
+    a, b = qp.solve(*args, x_nom=x_nom), full.solve(*args, x_nom=x_nom)
+    assert len(qp.active.clearance.evaluator().lower_bound()) < len(full.active.clearance.evaluator().lower_bound())
+    np.testing.assert_allclose(a.u_e, b.u_e, atol=1e-6)
+    _, _, _, _, _, far = _straight_problem(N, st, wall[1:])
+    far.solve(*args, x_nom=x_nom)
+    assert far.active is not far.with_clearance  # the far obstacle alone: no row kept, the plain QP
+
+
+def test_nl_outline_clearance_moves_the_solution_away_from_a_wall_and_its_gradient_is_exact():
+    from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
+
+    from wl_drake.control import NlMpc, NominalWindow
+    from wl_drake.control.nl_clearance import ClearanceConstraint
+
+    p = VehicleParams()
+    N = 10
+    con = ClearanceConstraint(4, p, [Rectangle((5.0, 3.0), (3.0, 2.0))], front=True, model="outline")
+    rng = np.random.default_rng(7)
+    x = np.column_stack(
+        [rng.uniform(-2, 6, 4), rng.uniform(-1, 1.5, 4), rng.uniform(-1, 1, 4), rng.uniform(-0.3, 0.3, 4)]
+    )
+    z = np.concatenate([x.ravel(), rng.uniform(0, 0.2, 4)])
+    J = ExtractGradient(con(InitializeAutoDiff(z)))
+    h = 1e-6
+    J_fd = np.column_stack([(con(z + h * e) - con(z - h * e)) / (2 * h) for e in np.eye(len(z))])
+    np.testing.assert_allclose(J, J_fd, rtol=0, atol=1e-6)
+    x_nom = np.zeros((N + 1, 4))
+    x_nom[:, 0] = np.arange(N + 1) * TS
+    u_nom = np.tile([1.0, 0.0], (N, 1))
+    window = NominalWindow(half=0, knot=5, x=x_nom, u=u_nom, direction=np.ones(N), u_end=np.array([1.0, 0.0]))
+    x_meas = np.array([0.0, 0.55, 0.0, 0.0])
+    wall = [Rectangle((20.0, 3.0), (40.0, 2.0))]
+    clear = {}
+    for rows in (True, False):
+        st = MpcSettings(horizon=N, prediction_model="none", obstacle_rows=rows, representation="rear", **OUTLINE)
+        out = NlMpc(st, p, TS, obstacles=wall).step(window, x_meas, np.array([1.0, 0.0]), 1.0)
+        assert out.success, out.status
+        xs = [x_meas]
+        for u in out.u_seq:
+            xs.append(euler_step(xs[-1], u, TS, p))
+        clear[rows] = machine_clearances(np.array(xs[1:]), p, wall, "outline", gradient=False)[0].min()
+    assert clear[True] > clear[False] + 0.02, clear
+
+
+@pytest.mark.parametrize("controller", ["lpv", "lti"])
+def test_outline_rows_raise_the_closed_loop_frame_clearance(controller, default_scenario, default_plan):
+    """Kinematic plant, the default site and its plan, +1.0 m lateral offset, the supervisor off (the
+    trackers' own clearance). Measured (2026-12-24, the frames' least clearance): LPV-MPC 0.195 m
+    without rows, 0.195 m with the axle points' rows, 0.253 m with the outline's; LTI-MPC -1.432,
+    -1.239 and -1.062 m. Asserted: the outline's rows raise the frames' clearance by 0.03 m at least."""
+    frames = {}
+    for rows in (False, True):
+        st = CycleSettings()
+        st = replace(
+            st,
+            lateral_offset=1.0,
+            mpc=replace(st.mpc, obstacle_rows=rows, obstacle_rows_model="outline"),
+            supervisor=replace(st.supervisor, enabled=False),
+        )
+        _, metrics = run_cycle(
+            default_scenario, default_plan, controller=controller, plant="kinematic", settings=st, quiet=True
+        )
+        assert metrics["solver_failures"] == 0
+        frames[rows] = metrics["min_frame_clearance_m"]
+    assert frames[True] > frames[False] + 0.03, frames

@@ -26,7 +26,10 @@ def _one_line_error(capsys, argv, code=2):
         (["machine", "--duration", "1", "--inject-latency", "5", "--lcm-url", "memq://"], "--inject-latency: must be"),
         (["machine", "--duration", "1", "--inject-loss", "1.5"], "--inject-loss: must be a probability"),
         (["machine", "--duration", "1", "--lcm-url", "bogus://x"], "--lcm-url bogus://x: LCM cannot open it"),
-        (["machine", "--duration", "1", "--lateral-offset", "40", "--lcm-url", "memq://"], "lateral_offset"),
+        (
+            ["machine", "--duration", "1", "--lateral-offset", "40", "--lcm-url", "memq://"],
+            "--lateral-offset: must be in",
+        ),
     ],
     ids=["duration", "latency", "loss", "url", "offset"],
 )

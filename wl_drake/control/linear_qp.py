@@ -263,10 +263,11 @@ class LinearMpcQp:
                 front,
                 self.obstacles,
                 self.vehicle,
-                self.settings.obstacle_margin,
+                self.settings.rows_margin(),
                 lo,
                 hi,
                 presolve=self.presolve,
+                model=self.settings.obstacle_rows_model,
             )
         self.set_bounds(x_e0, u_nom, gamma_nom, u_last, clearance=rows)
         if target is not None:  # after the clearance rows, which need the predicted error itself

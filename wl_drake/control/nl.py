@@ -35,8 +35,7 @@ from wl_drake.control.nl_clearance import ClearanceConstraint
 from wl_drake.control.preview import NominalWindow
 from wl_drake.control.settings import MpcSettings
 from wl_drake.model import ActuatorModel, Rectangle, VehicleParams, jacobians_front, jacobians_rear
-from wl_drake.optim import EulerDefects, ipopt_options, snopt_options, solve
-from wl_drake.optim.clearance import axle_clearances
+from wl_drake.optim import EulerDefects, ipopt_options, machine_clearances, snopt_options, solve
 
 
 class _Program:
@@ -68,10 +67,10 @@ class _Program:
                 self.C,
                 is_convex=True,
             )
-            clear = ClearanceConstraint(N, p, obstacles, front=front)
+            clear = ClearanceConstraint(N, p, obstacles, front=front, model=s.obstacle_rows_model)
             b = prog.AddConstraint(
                 clear,
-                np.full(clear.nout, s.obstacle_margin),
+                np.full(clear.nout, s.rows_margin()),
                 np.full(clear.nout, np.inf),
                 np.concatenate([self.X[1:, :4].ravel(), self.C]),
                 description="clearance",
@@ -244,10 +243,10 @@ class NlMpc(TrackerCore):
         if P.D is not None:
             P.prog.SetDecisionVariableValueInVector(P.D, np.diff(np.vstack([u_last, u_guess]), axis=0), guess)
         if P.C is not None:
-            sd, _ = axle_clearances(x_guess[1:, :4], p, self.obstacles, front=frame.front, gradient=False)
-            P.prog.SetDecisionVariableValueInVector(
-                P.C, np.maximum(s.obstacle_margin - sd.min(axis=(1, 2)), 0.0), guess
+            sd, _ = machine_clearances(
+                x_guess[1:, :4], p, self.obstacles, s.obstacle_rows_model, front=frame.front, gradient=False
             )
+            P.prog.SetDecisionVariableValueInVector(P.C, np.maximum(s.rows_margin() - sd.min(axis=1), 0.0), guess)
         # The solve ends on its iteration cap (``nl.max_iterations``), never on the wall clock: a step's
         # outcome is a function of its inputs, whatever the machine's load.
         result = solve(self.solver, P.prog, guess, P.options)

@@ -1,13 +1,15 @@
 r"""NL-MPC's clearance constraints (issue 13): the planner's obstacle constraints in their nonlinear form.
 
-For each step i = 1..N, axle point j (rear axle, joint, front axle) and obstacle m::
+For each step i = 1..N and row j of ``MpcSettings.obstacle_rows_model`` ('points': each axle point to
+each obstacle; 'outline': the corners of each part against each obstacle and the obstacles' corners
+against each part)::
 
-    sd_jm(x_i) + c_i >= margin,   c_i >= 0
+    sd_j(x_i) + c_i >= margin,   c_i >= 0
 
-with the signed distances of :func:`~wl_drake.optim.clearance.axle_clearances` (the planner's and
-the LPV/LTI rows' own), in the representation of the program, one slack per step penalised like
-the QP's (``obstacle_slack_linear`` sum(c) + ``obstacle_slack_quadratic`` ||c||^2): the same margin
-and the same exact-penalty form in all three trackers.
+with the signed distances of :func:`~wl_drake.optim.machine_clearances` (the planner's and the
+LPV/LTI rows' own), in the representation of the program, one slack per step penalised like the QP's
+(``obstacle_slack_linear`` sum(c) + ``obstacle_slack_quadratic`` ||c||^2): the same rows, margin
+(``MpcSettings.rows_margin``) and exact-penalty form in all three trackers.
 """
 
 from __future__ import annotations
@@ -15,17 +17,16 @@ from __future__ import annotations
 import numpy as np
 
 from wl_drake.model import Rectangle, VehicleParams
-from wl_drake.optim import chain, values
-from wl_drake.optim.clearance import axle_clearances
+from wl_drake.optim import chain, machine_clearances, values
 
 
 class ClearanceConstraint:
-    """``sd_jm(x_i) + c_i`` over the variables ``[x_1..x_N (4 each, the pose part), c_1..c_N]``; a Drake
-    constraint evaluator with analytic gradients (rows step-major, then point, then obstacle)."""
+    """``sd_j(x_i) + c_i`` over the variables ``[x_1..x_N (4 each, the pose part), c_1..c_N]``; a Drake
+    constraint evaluator with analytic gradients (rows step-major, then the model's rows in order)."""
 
-    def __init__(self, N: int, p: VehicleParams, obstacles: list[Rectangle], *, front: bool):
-        self.N, self.p, self.obstacles, self.front = N, p, list(obstacles), front
-        self.rows_per_step = 3 * len(self.obstacles)
+    def __init__(self, N: int, p: VehicleParams, obstacles: list[Rectangle], *, front: bool, model: str = "points"):
+        self.N, self.p, self.obstacles, self.front, self.model = N, p, list(obstacles), front, model
+        self.rows_per_step = machine_clearances(np.zeros((1, 4)), p, self.obstacles, model, gradient=False)[0].shape[1]
         self.nout = N * self.rows_per_step
         self.nvar = 4 * N + N
         r = self.rows_per_step
@@ -41,8 +42,10 @@ class ClearanceConstraint:
         N, r = self.N, self.rows_per_step
         x = zv[: 4 * N].reshape(N, 4)
         c = zv[4 * N :]
-        sd, grad = axle_clearances(x, self.p, self.obstacles, front=self.front, gradient=z.dtype == object)
-        value = (sd.reshape(N, r) + c[:, None]).ravel()
+        sd, grad = machine_clearances(
+            x, self.p, self.obstacles, self.model, front=self.front, gradient=z.dtype == object
+        )
+        value = (sd + c[:, None]).ravel()
         if z.dtype != object:
             return value
         J = np.zeros((self.nout, self.nvar))

@@ -120,15 +120,30 @@ class MpcSettings:
     u(-1) the command in force (the planner's R_d idea), in all three trackers; used with
     ``weights: smooth``."""
     obstacle_rows: bool = False
-    """Soft clearance rows in LPV-/LTI-MPC (:mod:`wl_drake.control.linear_qp`): the signed distance of
-    rear axle, joint and front axle to each obstacle, linearised about the plan, kept above
-    ``obstacle_margin`` (rows that cannot come within the margin over the horizon are dropped);
+    """Soft clearance rows in LPV-/LTI-MPC (:mod:`wl_drake.control.linear_qp`): the signed distances of
+    :attr:`obstacle_rows_model` (rear axle, joint and front axle, or the machine's outline) to each
+    obstacle, linearised about the plan, kept above :meth:`rows_margin` (rows that cannot come within
+    the margin over the horizon are dropped);
     NL-MPC keeps the same distances in their nonlinear form (:mod:`wl_drake.control.nl_clearance`).
     Off by default until their cost per step is brought down and their sweeps are measured
     (docs/safety.md)."""
     obstacle_margin: float = 0.6
     """Clearance (m) the rows keep; below the planner's safety distance (1.0 m on the shipped
     sites), so that on the plan the rows are inactive."""
+    obstacle_rows_model: str = "points"
+    """What the rows keep from the obstacles: 'points', the rear axle, joint and front axle by
+    ``obstacle_margin``; 'outline', the machine's frames (and the bucket from the obstacles it may not
+    enter) by ``outline_obstacle_margin``, as the planner's and the supervisor's outline
+    (:func:`~wl_drake.optim.machine_clearances`)."""
+    outline_obstacle_margin: float = 0.3
+    """Clearance (m) the outline's rows keep: below the planner's ``outline_safety_distance`` (0.5 m on
+    the shipped sites), so that on the plan they are inactive, and above the supervisor's stop margin
+    (0.15 m), so that they bend the machine away before it must stop."""
+
+    def rows_margin(self) -> float:
+        """The clearance (m) the rows of :attr:`obstacle_rows_model` keep."""
+        return self.outline_obstacle_margin if self.obstacle_rows_model == "outline" else self.obstacle_margin
+
     obstacle_slack_quadratic: float = 1e5
     """Quadratic penalty on the clearance slack (1/m^2)."""
     obstacle_slack_linear: float = 1e4
@@ -176,7 +191,8 @@ class MpcSettings:
                 f"prediction_model: must be one of {', '.join(PREDICTION_MODELS)} or a path to a "
                 f"model.json, got {self.prediction_model!r}"
             )
-        checks.nonnegative(self, "lag_time_constant_s", "obstacle_margin")
+        checks.nonnegative(self, "lag_time_constant_s", "obstacle_margin", "outline_obstacle_margin")
+        checks.one_of(self, "obstacle_rows_model", ("points", "outline"))
         checks.positive(
             self,
             "Qf_factor",

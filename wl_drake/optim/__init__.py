@@ -10,7 +10,7 @@ __getattr__, __dir__ = lazy_exports(
         "wl_drake.optim.autodiff": ("chain", "values"),
         "wl_drake.optim.clearance": ("ClearanceChunk", "axle_clearances", "axle_positions"),
         "wl_drake.optim.defects": ("EulerDefects", "FreeEulerDefects", "augment", "offset_jacobian"),
-        "wl_drake.optim.outline_rows": ("OutlineChunk", "constrained_pairs", "outline_rows"),
+        "wl_drake.optim.outline_rows": ("OutlineChunk", "constrained_pairs", "machine_clearances", "outline_rows"),
         "wl_drake.optim.solvers": (
             "MAX_ITERATIONS",
             "TUNED_IPOPT",
@@ -39,6 +39,7 @@ __all__ = [
     "drake_warnings_silenced",
     "ipopt_options",
     "offset_jacobian",
+    "machine_clearances",
     "outline_rows",
     "snopt_options",
     "solve",

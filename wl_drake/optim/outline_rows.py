@@ -35,10 +35,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from wl_drake.model import Rectangle, VehicleParams, signed_distances_and_gradients
+from wl_drake.model import Rectangle, VehicleParams, front_to_rear, signed_distances_and_gradients
 from wl_drake.model.geometry import box_frame_distance
 from wl_drake.model.outline import BUCKET, FRAMES, PARTS
 from wl_drake.optim.autodiff import chain, values
+from wl_drake.optim.clearance import axle_clearances
 
 _SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 """The corners of a box in its own frame, counter-clockwise, as multiples of its half extents."""
@@ -167,4 +168,54 @@ class OutlineChunk:
         return value if J is None else chain(z, value, J)
 
 
-__all__ = ["PARTS", "OutlineChunk", "ROWS_PER_PAIR", "constrained_pairs", "outline_rows", "part_geometry"]
+def machine_clearances(
+    x: np.ndarray,
+    p: VehicleParams,
+    obstacles: list[Rectangle],
+    model: str,
+    *,
+    front: bool = False,
+    gradient: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The trackers' clearance rows of float states ``x`` (k, 4) in either representation (``front``):
+    values (k, R) (m) and, if ``gradient``, their gradients (k, R, 4) in that representation.
+
+    ``model`` 'points': the signed distances of rear axle, joint and front axle to every obstacle
+    (:func:`~wl_drake.optim.clearance.axle_clearances`, R = 3 M); 'outline': the rows of the module
+    docstring for :func:`constrained_pairs` (R = 8 per pair: the frames from every obstacle, the bucket
+    from those it may not enter). In the front-axle representation ``r = f - L_r e(theta) - L_f e(theta +
+    gamma)``, so a row's gradient gains ``g_r . (-L_r n(theta) - L_f n(theta + gamma))`` in theta and
+    ``g_r . (-L_f n(theta + gamma))`` in gamma, ``g_r`` its gradient in the rear axle's position."""
+    x = np.asarray(x, dtype=float)
+    if model == "points":
+        sd, grad = axle_clearances(x, p, obstacles, front=front, gradient=gradient)
+        k = len(x)
+        return sd.reshape(k, -1), None if grad is None else grad.reshape(k, -1, 4)
+    if model != "outline":
+        raise ValueError(f"model: must be 'points' or 'outline', got {model!r}")
+    rear = front_to_rear(x.T, p).T if front else x
+    value, g = outline_rows(rear, p, obstacles, constrained_pairs(obstacles), gradient)
+    k = len(x)
+    value = value.reshape(k, -1)
+    if g is None:
+        return value, None
+    g = g.reshape(k, -1, 4).copy()
+    if front:
+        th, ga = x[:, 2], x[:, 3]
+        n_r = np.stack([-np.sin(th), np.cos(th)], axis=-1)
+        n_f = np.stack([-np.sin(th + ga), np.cos(th + ga)], axis=-1)
+        g_xy = g[..., :2]
+        g[..., 2] += np.einsum("krc,kc->kr", g_xy, -p.L_r * n_r - p.L_f * n_f)
+        g[..., 3] += np.einsum("krc,kc->kr", g_xy, -p.L_f * n_f)
+    return value, g
+
+
+__all__ = [
+    "PARTS",
+    "OutlineChunk",
+    "ROWS_PER_PAIR",
+    "constrained_pairs",
+    "machine_clearances",
+    "outline_rows",
+    "part_geometry",
+]
