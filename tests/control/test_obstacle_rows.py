@@ -117,19 +117,24 @@ def test_far_from_obstacles_the_solution_is_unchanged(formulation):
     assert np.array_equal(a.u_e, b.u_e)
 
 
-def test_clearance_presolve_is_exact():
+@pytest.mark.parametrize("model, wall_y, offset", [("points", 2.0, 0.7), ("outline", 3.0, 0.55)])
+def test_clearance_presolve_is_exact(model, wall_y, offset):
     """Near the wall, the QP with the presolve and with every row gives the same solution
-    (1e-6: Clarabel's tolerance; the presolve drops only rows that cannot be active)."""
+    (1e-6: Clarabel's tolerance; the presolve drops only rows that cannot be active); the far
+    obstacle alone keeps no row (the plain QP is solved)."""
     N = 10
-    wall = [Rectangle((2.0, 2.0), (40.0, 2.0)), Rectangle((2.0, -30.0), (4.0, 4.0))]
-    st = MpcSettings(horizon=N, prediction_model="none", obstacle_rows=True)
+    wall = [Rectangle((2.0, wall_y), (40.0, 2.0)), Rectangle((2.0, -30.0), (4.0, 4.0))]
+    st = MpcSettings(horizon=N, prediction_model="none", obstacle_rows=True, obstacle_rows_model=model)
     _, x_nom, u_nom, A, B, qp = _straight_problem(N, st, wall)
     _, _, _, _, _, full = _straight_problem(N, st, wall)
     full.presolve = False
-    args = (np.array([0.0, 0.7, 0.0, 0.0]), A, B, u_nom, x_nom[:, 3], u_nom[0])
+    args = (np.array([0.0, offset, 0.0, 0.0]), A, B, u_nom, x_nom[:, 3], u_nom[0])
     a, b = qp.solve(*args, x_nom=x_nom), full.solve(*args, x_nom=x_nom)
     assert len(qp.active.clearance.evaluator().lower_bound()) < len(full.active.clearance.evaluator().lower_bound())
     np.testing.assert_allclose(a.u_e, b.u_e, atol=1e-6)
+    _, _, _, _, _, far = _straight_problem(N, st, wall[1:])
+    far.solve(*args, x_nom=x_nom)
+    assert far.active is not far.with_clearance
 
 
 @pytest.mark.parametrize("controller", ["lpv", "lti"])
@@ -139,21 +144,22 @@ def test_rows_raise_the_closed_loop_clearance(controller, paper_scenario, paper_
     LPV 0.566 m without rows, 0.593 m with (about the 0.6 m margin); LTI -0.805 m without, -0.544 m
     with. Asserted: an improvement of at least 0.01 m (LPV's is 0.027 m). The supervisor is off: this
     is the trackers' own clearance (with it, LTI-MPC is stopped before it comes close)."""
-    clearance = {}
-    for rows in (False, True):
-        st = CycleSettings()
-        st = replace(
-            st,
-            lateral_offset=1.0,
-            mpc=replace(st.mpc, obstacle_rows=rows),
-            supervisor=replace(st.supervisor, enabled=False),
-        )
-        _, metrics = run_cycle(
-            paper_scenario, paper_plan, controller=controller, plant="kinematic", settings=st, quiet=True
-        )
-        assert metrics["solver_failures"] == 0
-        clearance[rows] = metrics["min_clearance_m"]
+    clearance = {rows: _offset_run(paper_scenario, paper_plan, controller, rows)["min_clearance_m"] for rows in (0, 1)}
     assert clearance[True] > clearance[False] + 0.01, clearance
+
+
+def _offset_run(scenario, plan, controller: str, rows: bool, model: str = "points") -> dict:
+    """The metrics of a kinematic run 1.0 m left of ``plan``, the supervisor off, with or without rows."""
+    st = CycleSettings()
+    st = replace(
+        st,
+        lateral_offset=1.0,
+        mpc=replace(st.mpc, obstacle_rows=bool(rows), obstacle_rows_model=model),
+        supervisor=replace(st.supervisor, enabled=False),
+    )
+    _, metrics = run_cycle(scenario, plan, controller=controller, plant="kinematic", settings=st, quiet=True)
+    assert metrics["solver_failures"] == 0
+    return metrics
 
 
 # ---------------------------------------------------------------------------
@@ -293,22 +299,6 @@ def test_outline_rows_move_the_solution_away_from_a_wall_beside_the_path():
     )
 
 
-def test_the_outline_rows_presolve_is_exact_and_drops_a_far_obstacle():
-    N = 10
-    wall = [Rectangle((2.0, 3.0), (40.0, 2.0)), Rectangle((2.0, -30.0), (4.0, 4.0))]
-    st = MpcSettings(horizon=N, prediction_model="none", obstacle_rows=True, **OUTLINE)
-    _, x_nom, u_nom, A, B, qp = _straight_problem(N, st, wall)
-    _, _, _, _, _, full = _straight_problem(N, st, wall)
-    full.presolve = False
-    args = (np.array([0.0, 0.55, 0.0, 0.0]), A, B, u_nom, x_nom[:, 3], u_nom[0])
-    a, b = qp.solve(*args, x_nom=x_nom), full.solve(*args, x_nom=x_nom)
-    assert len(qp.active.clearance.evaluator().lower_bound()) < len(full.active.clearance.evaluator().lower_bound())
-    np.testing.assert_allclose(a.u_e, b.u_e, atol=1e-6)
-    _, _, _, _, _, far = _straight_problem(N, st, wall[1:])
-    far.solve(*args, x_nom=x_nom)
-    assert far.active is not far.with_clearance  # the far obstacle alone: no row kept, the plain QP
-
-
 def test_nl_outline_clearance_moves_the_solution_away_from_a_wall_and_its_gradient_is_exact():
     from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
@@ -351,18 +341,8 @@ def test_outline_rows_raise_the_closed_loop_frame_clearance(controller, default_
     trackers' own clearance). Measured (2026-12-24, the frames' least clearance): LPV-MPC 0.195 m
     without rows, 0.195 m with the axle points' rows, 0.253 m with the outline's; LTI-MPC -1.432,
     -1.239 and -1.062 m. Asserted: the outline's rows raise the frames' clearance by 0.03 m at least."""
-    frames = {}
-    for rows in (False, True):
-        st = CycleSettings()
-        st = replace(
-            st,
-            lateral_offset=1.0,
-            mpc=replace(st.mpc, obstacle_rows=rows, obstacle_rows_model="outline"),
-            supervisor=replace(st.supervisor, enabled=False),
-        )
-        _, metrics = run_cycle(
-            default_scenario, default_plan, controller=controller, plant="kinematic", settings=st, quiet=True
-        )
-        assert metrics["solver_failures"] == 0
-        frames[rows] = metrics["min_frame_clearance_m"]
+    frames = {
+        rows: _offset_run(default_scenario, default_plan, controller, rows, "outline")["min_frame_clearance_m"]
+        for rows in (0, 1)
+    }
     assert frames[True] > frames[False] + 0.03, frames
