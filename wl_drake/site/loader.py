@@ -66,7 +66,8 @@ class ConfigError(UserError, ValueError):
 
 
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that also reads JSON floats such as ``1e3`` and ``2.5E-1`` as floats.
+    """SafeLoader that also reads JSON floats such as ``1e3`` and ``2.5E-1`` as floats, and the bare
+    ``NaN`` / ``Infinity`` that Python's json writes as the non-finite floats they mean.
 
     PyYAML implements YAML 1.1, whose float pattern needs a dot and a signed exponent,
     so it would read those valid JSON numbers as strings.
@@ -76,6 +77,10 @@ class _StrictLoader(yaml.SafeLoader):
 _StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789")
 )
+# The bare NaN and Infinity of Python's json (not JSON, and YAML 1.1 reads them as strings) as the numbers
+# they mean, so that a file carrying one is told it is not finite rather than that it is a string; quoted,
+# they stay strings.
+_StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(r"^(?:NaN|[-+]?Infinity)$"), list("NI-+"))
 
 
 def child_path(path: str, key) -> str:
