@@ -56,3 +56,17 @@ def test_committed_diagrams_are_current(tmp_path, path, default_scenario, defaul
         f"{path.name} is stale: regenerate with `wl-drake diagram --controller {controller} --plant {plant} "
         f"--out diagrams`"
     )
+
+
+@pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.dot")), ids=lambda p: p.stem)
+def test_committed_svgs_show_their_graphs_ports(path):
+    """Each committed .svg is rendered from its .dot (`wl-drake diagram` writes both where Graphviz is
+    installed): every port of the graph is drawn in it, at least as often (the .svg files were left stale for nine
+    regenerations of the .dot files, 2026-12-23)."""
+    ports = re.findall(r'PORT="[uy]\d+"[^>]*>([^<]+)</TD>', path.read_text())
+    svg = path.with_suffix(".svg").read_text()
+    drawn = re.findall(r">([^<>]+)</text>", svg)
+    for name in sorted(set(ports)):
+        assert drawn.count(name) >= ports.count(name), (
+            f"{path.with_suffix('.svg').name} is stale ({name}): regenerate with Graphviz installed"
+        )

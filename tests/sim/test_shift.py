@@ -19,7 +19,7 @@ import wl_drake.planning.shift_cycle as planning
 from wl_drake.analysis.shift import energy_kj, run_shift
 from wl_drake.analysis.shift.figure import shift_figure, shift_html
 from wl_drake.cli import main
-from wl_drake.control import ReplanSettings, SafetySupervisor
+from wl_drake.control import MpcSettings, ReplanSettings, SafetySupervisor
 from wl_drake.errors import PlanningError
 from wl_drake.planning import SHIFT_EXTRA_KNOTS, PlannerOptions, ShiftSettings
 from wl_drake.plants import make_highfidelity_plant, make_multibody_plant
@@ -302,6 +302,27 @@ def test_a_new_cycle_puts_the_moved_truck_in_force_for_the_supervisor(default_sc
     assert systems.source.GetOutputPort("revision").Eval(source_ctx)[0] == before + 1  # releases a latched stop
     with pytest.raises(ValueError, match="t0"):
         systems.source.begin_cycle(source_ctx, default_plan.__class__(**{**default_plan.__dict__, "t0": 4.0}), placed)
+
+
+def test_the_trackers_clearance_rows_follow_the_moved_truck_in_a_shift(default_scenario, default_plan):
+    """With ``mpc.obstacle_rows`` a shift runs (it was refused) and the tracker's ``obstacles`` input is
+    the site in force, the truck a new cycle placed; without the rows the input is left unconnected
+    (the core's own, unused)."""
+    rows = CycleSettings(mpc=MpcSettings(obstacle_rows=True, obstacle_rows_model="outline"))
+    assert checked_job(
+        ShiftJob(default_scenario, [NOMINAL], plant="kinematic", settings=rows)
+    ).settings.mpc.obstacle_rows
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, plant="kinematic", settings=rows)
+    context = diagram.CreateDefaultContext()
+    systems.source.begin_cycle(
+        systems.source.GetMyMutableContextFromRoot(context), default_plan, place_truck(default_scenario, MOVED)
+    )
+    port = systems.tracker.GetInputPort("obstacles")
+    truck = [r for r in port.Eval(systems.tracker.GetMyContextFromRoot(context)) if r.name == "truck"]
+    assert [tuple(truck[0].center), truck[0].yaw] == [(MOVED.x, MOVED.y), MOVED.yaw]
+    diagram, systems = build_loading_cycle(default_scenario, default_plan, plant="kinematic")
+    tracker_context = systems.tracker.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    assert not systems.tracker.GetInputPort("obstacles").HasValue(tracker_context)
 
 
 def test_an_unconnected_supervisor_keeps_its_constructor_obstacles(default_scenario):

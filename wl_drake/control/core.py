@@ -81,6 +81,11 @@ class TrackerCore(ABC):
         self.actuators = tuple(actuators)
         """The prediction model of each half (:func:`~wl_drake.control.prediction_model.actuator_models`)."""
 
+    def obstacles_of(self, window: NominalWindow) -> list[Rectangle]:
+        """The rectangles a step's clearance rows keep from: the window's (the site in force), else
+        :attr:`obstacles`."""
+        return self.obstacles if window.obstacles is None else window.obstacles
+
     @property
     def estimate_dim(self) -> int:
         """Length of the ``estimate`` a :class:`~wl_drake.control.estimator.DisturbanceEstimator` gives:

@@ -77,5 +77,6 @@ class LinearMpc(TrackerCore):
             front=frame.front,
             c=c,
             target=target,
+            obstacles=self.obstacles_of(window),
         )
         return StepOutcome(frame.u_nom + sol.u_e, sol.success, sol.status, frame.front)

@@ -122,8 +122,9 @@ class LinearMpcQp:
             self._Gg[i - 1, 1 : 2 * i : 2] = Ts
         self.soft = self._build(slack=True)
         self.plain = self._build(slack=False)
-        # With obstacles: the soft program plus the clearance slacks and rows, used when a row is kept.
-        self.with_clearance = self._build(slack=True, clearance=True) if self.obstacles else None
+        # With the rows on: the soft program plus the clearance slacks and rows, used when a row is kept (a
+        # step may bring its own obstacles: the site in force).
+        self.with_clearance = self._build(slack=True, clearance=True) if settings.obstacle_rows else None
         self.active = self.soft
         self._rate_step = np.tile(vehicle.input_rate_max * Ts, N)
         self._umax = np.tile(vehicle.input_max, N)
@@ -243,6 +244,7 @@ class LinearMpcQp:
         front: bool = False,
         c: np.ndarray | None = None,
         target: np.ndarray | None = None,
+        obstacles: list[Rectangle] | None = None,
     ) -> QpSolution:
         """Solve for the corrections.
 
@@ -251,7 +253,9 @@ class LinearMpcQp:
         step (zero at the start of a run: the machine is at rest); ``x_nom`` (N+1, 4): the nominal
         states in the representation of ``x_e0`` (``front``), for the clearance rows (None: none);
         ``c`` (N, n): a known affine term of the dynamics (input offsets, estimated disturbances);
-        ``target`` (N, n): the error the cost pulls x_e(1..N) to (offset-free targets; None: zero).
+        ``target`` (N, n): the error the cost pulls x_e(1..N) to (offset-free targets; None: zero);
+        ``obstacles``: the rectangles of the clearance rows this step (None: those it was built with; with
+        ``settings.obstacle_rows`` off there are no rows either way).
         """
         E = self._predictions(x_e0, A, B, c)
         rows = None
@@ -261,7 +265,7 @@ class LinearMpcQp:
                 E,
                 x_nom,
                 front,
-                self.obstacles,
+                self.obstacles if obstacles is None else obstacles,
                 self.vehicle,
                 self.settings.rows_margin(),
                 lo,

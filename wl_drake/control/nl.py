@@ -56,7 +56,7 @@ class _Program:
         self.X = prog.NewContinuousVariables(N + 1, n, "x")
         self.U = prog.NewContinuousVariables(N, 2, "u")
         self.S = prog.NewContinuousVariables(N, "s")
-        self.C = None
+        self.C, self.clear = None, None
         if obstacles:
             # The clearance constraints and their slacks (nl_clearance.py): the same margin and penalty as the QP's.
             self.C = prog.NewContinuousVariables(N, "c")
@@ -67,7 +67,7 @@ class _Program:
                 self.C,
                 is_convex=True,
             )
-            clear = ClearanceConstraint(N, p, obstacles, front=front, model=s.obstacle_rows_model)
+            clear = self.clear = ClearanceConstraint(N, p, obstacles, front=front, model=s.obstacle_rows_model)
             b = prog.AddConstraint(
                 clear,
                 np.full(clear.nout, s.rows_margin()),
@@ -190,6 +190,8 @@ class NlMpc(TrackerCore):
         z_est, dist = self.split_estimate(estimate, actuator)
         frame = error_frame(window, x_meas, s, p, self.Ts, v_meas, actuator, z_est)
         P = self.programs[(frame.front, window.payload)]
+        if P.clear is not None and P.clear.obstacles is not (obstacles := self.obstacles_of(window)):
+            P.clear.set_obstacles(obstacles)  # the site in force (a shift's moved truck), as many rows
         x_nom = frame.x_nom
         x_start = frame.x_meas
         if actuator.m:
@@ -244,7 +246,7 @@ class NlMpc(TrackerCore):
             P.prog.SetDecisionVariableValueInVector(P.D, np.diff(np.vstack([u_last, u_guess]), axis=0), guess)
         if P.C is not None:
             sd, _ = machine_clearances(
-                x_guess[1:, :4], p, self.obstacles, s.obstacle_rows_model, front=frame.front, gradient=False
+                x_guess[1:, :4], p, P.clear.obstacles, s.obstacle_rows_model, front=frame.front, gradient=False
             )
             P.prog.SetDecisionVariableValueInVector(P.C, np.maximum(s.rows_margin() - sd.min(axis=1), 0.0), guess)
         # The solve ends on its iteration cap (``nl.max_iterations``), never on the wall clock: a step's

@@ -37,6 +37,16 @@ class ClearanceConstraint:
             for c in [4 * i, 4 * i + 1, 4 * i + 2, 4 * i + 3, 4 * N + i]
         ]
 
+    def set_obstacles(self, obstacles: list[Rectangle]) -> None:
+        """Keep the rows from ``obstacles`` from now on (a working shift's truck placed anew), a parameter
+        of the program built once, as a bound is; ``ValueError`` when they give another number of rows."""
+        rows = machine_clearances(np.zeros((1, 4)), self.p, obstacles, self.model, gradient=False)[0].shape[1]
+        if rows != self.rows_per_step:
+            raise ValueError(
+                f"obstacles: {rows} clearance rows a step where the NL-MPC program was built for {self.rows_per_step}"
+            )
+        self.obstacles = obstacles
+
     def __call__(self, z):
         zv = values(z)
         N, r = self.N, self.rows_per_step

@@ -61,6 +61,9 @@ class NominalWindow:
     payload: int = 0
     """The half's payload as an index into the trackers' actuator models (:func:`payload_index`): 0
     loaded, 1 empty."""
+    obstacles: list | None = None
+    """The site's rectangles in force, when the tracker's ``obstacles`` input is connected (a working
+    shift moves the truck every cycle); None: the core's own, given when it was built."""
 
 
 def payload_index(plan: Plan, half: int) -> int:

@@ -116,9 +116,11 @@ class MpcTracker(LeafSystem):
 
     Inputs: ``state`` (measured [x_r, y_r, theta, gamma]), ``speed`` (measured, m/s),
     ``plan`` (abstract :class:`~wl_drake.planning.Plan`), optionally ``estimate`` (a
-    :class:`~wl_drake.control.estimator.DisturbanceEstimator`'s). Outputs: ``u_cmd`` = [v_ref, gdot_cmd]
-    and the same split into ``v_ref`` and ``articulation_rate_cmd``, held between updates, and
-    ``step_info`` (:data:`STEP_INFO_FIELDS` of the latest step).
+    :class:`~wl_drake.control.estimator.DisturbanceEstimator`'s) and ``obstacles`` (the rectangles of the
+    site in force, a plan source's: the window's :attr:`~wl_drake.control.preview.NominalWindow.obstacles`
+    for the core's clearance rows; unconnected, the core keeps the ones it was built with). Outputs:
+    ``u_cmd`` = [v_ref, gdot_cmd] and the same split into ``v_ref`` and ``articulation_rate_cmd``, held
+    between updates, and ``step_info`` (:data:`STEP_INFO_FIELDS` of the latest step).
     """
 
     def __init__(self, core: TrackerCore, *, faults: FaultInjection | None = None):
@@ -136,6 +138,8 @@ class MpcTracker(LeafSystem):
         self._step = self.DeclareDiscreteState(BasicVector(np.zeros(len(STEP_INFO_FIELDS))))
         # Optional: a disturbance estimator's actuator states and disturbances (unconnected: none).
         self._estimate_port = self.DeclareVectorInputPort("estimate", core.estimate_dim)
+        # Optional: the site in force (a shift moves the truck every cycle; unconnected: the core's own).
+        self._obstacles_port = self.DeclareAbstractInputPort("obstacles", AbstractValue.Make([]))
         self._preview = self.DeclareCacheEntry(
             "plan preview",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._calc_preview),
@@ -191,6 +195,8 @@ class MpcTracker(LeafSystem):
         warm = prev_seq if xd[-1] > 0.5 else None
         x_meas = self._state_port.Eval(context)
         window = self._preview.Eval(context).window(t)
+        if self._obstacles_port.HasValue(context):
+            window.obstacles = self._obstacles_port.Eval(context)
         injected = self.faults.injected(round(t / core.Ts))
         failed = np.full((N, 2), np.nan)
         if not math.isfinite(x_meas.sum()):  # NaN and inf propagate into the sum

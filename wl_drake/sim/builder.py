@@ -179,6 +179,9 @@ def feed_controller(
         measured_state, measured_speed = dropout.GetOutputPort("state"), dropout.GetOutputPort("speed")
     c(measured_state, tracker.GetInputPort("state"))
     c(measured_speed, tracker.GetInputPort("speed"))
+    if settings.mpc.obstacle_rows and tracker.HasInputPort("obstacles"):
+        # The clearance rows keep from the site in force (a shift places the truck anew every cycle).
+        c(source.GetOutputPort("obstacles"), tracker.GetInputPort("obstacles"))
     # The command the machine gets: the tracker's, or the supervisor's approval of it.
     commands = tracker
     supervisor = None

@@ -117,11 +117,6 @@ def checked_job(job: ShiftJob) -> ShiftJob:
     # A shift runs on every installed plant: it loads and dumps through the plant's set_payload_until.
     plant_spec(job.plant, "--plant")
     WorkModel(job.scenario, job.settings)  # the truck reachable by the bucket, no bucket that tips the machine
-    if job.settings.mpc.obstacle_rows:
-        raise UserError(
-            "mpc.obstacle_rows: the trackers' clearance rows are built for a fixed obstacle set; a shift "
-            "moves the truck every cycle (the supervisor guards it): turn them off"
-        )
     if job.settings.replan.policy == "start":
         raise UserError(
             "--replan start: every cycle of a shift is planned from the measured pose already; "
