@@ -71,8 +71,15 @@ def _update(tracker, plan, t, x_meas, u_last=(0.0, 0.0), speed=0.0):
 # Port contract
 # ---------------------------------------------------------------------------
 
-EXPECTED_INPUTS = [("state", 4, True), ("speed", 1, True), ("plan", None, False), ("estimate", 4, True)]
-"""The estimate port: the lag model's speed state and the three disturbances (kinematic default)."""
+EXPECTED_INPUTS = [
+    ("state", 4, True),
+    ("speed", 1, True),
+    ("plan", None, False),
+    ("estimate", 4, True),
+    ("obstacles", None, False),
+]
+"""The estimate port: the lag model's speed state and the three disturbances (kinematic default); the
+obstacles port: the site in force, for the clearance rows."""
 EXPECTED_OUTPUTS = [("u_cmd", 2), ("v_ref", 1), ("articulation_rate_cmd", 1), ("step_info", 7)]
 
 
