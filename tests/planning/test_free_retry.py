@@ -9,8 +9,11 @@ from wl_drake.planning.free_retry import (
     RESAMPLE_KNOT_INTERVAL,
     SHORT_KNOT_RATIO,
     SHORT_MIN_KNOTS,
+    clearance_shortfall,
     matched_knots,
 )
+from wl_drake.planning.outline_check import OutlineCheck
+from wl_drake.planning.plan import HalfCheck
 
 pytestmark = pytest.mark.unit
 
@@ -53,3 +56,26 @@ def test_a_failed_resampling_of_a_short_half_on_fine_knots_is_solved_again_on_kn
     assert matched_knots(_knots([SHORT_KNOT_RATIO * TS + 1e-3] * 60), CFG, TS) is None
     # Once on knots of Ts, a second failure is a failure.
     assert matched_knots(_knots([TS] * 23), again, TS) is None
+
+
+def _check(min_clearance=1.2, rate_excess=-1.0, outline=None):
+    """A verified half's check: one cusp, reverse first, on eq. (3) at its ends; the points kept 1 m."""
+    model = "points" if outline is None else "outline"
+    return HalfCheck(0.0, 0.0, -1.0, rate_excess, min_clearance, 1.0, 1, True, collision_model=model, outline=outline)
+
+
+def test_a_half_short_only_of_its_clearance_is_retried_by_either_model():
+    """The points' clearance alone (a free-time half resampled 3.9 cm inside the points' 1 m: the quarry's
+    first shift cycle by the points, 2026-12-24, which fell back to 30 s halves before) gives its
+    shortfall, as the outline's problems alone do; another problem beside it, or none, gives None."""
+    short = _check(min_clearance=0.961)
+    assert clearance_shortfall(short, short.violations(), 0.5) == pytest.approx(0.039)
+    also = _check(min_clearance=0.961, rate_excess=1e-3)
+    assert len(also.violations()) == 2 and clearance_shortfall(also, also.violations(), 0.5) is None
+    assert clearance_shortfall(_check(), _check().violations(), 0.5) is None
+    inside = OutlineCheck(0.47, 0.45, ["t = 3.2 s: front frame 0.47 m from pile"])
+    out = _check(outline=inside)
+    assert clearance_shortfall(out, out.violations(), 0.5) == pytest.approx(0.03)
+    between = OutlineCheck(0.52, 0.45, ["between knots: front frame 0.45 m from pile"])
+    assert clearance_shortfall(_check(outline=between), between.problems, 0.5) == 0.0
+    assert clearance_shortfall(_check(outline=between), [*between.problems, "cusps 2"], 0.5) is None

@@ -27,12 +27,27 @@ RESAMPLE_SHORTFALL_EXTRA = 0.01
 
 
 class ResampledShort(PlanningError):
-    """A solved free-time half whose resampling at Ts took the outline inside the distance, ``shortfall``
-    (m) at its knots at most (0 when only between them)."""
+    """A solved free-time half whose resampling at Ts took the outline (or the axle points) inside the
+    distance, ``shortfall`` (m) at its knots at most (0 when only between them)."""
 
     def __init__(self, message: str, half: PlanHalf, shortfall: float = 0.0):
         super().__init__(message)
         self.half, self.shortfall = half, float(shortfall)
+
+
+def clearance_shortfall(check, problems: list[str], outline_distance: float) -> float | None:
+    """How far (m, >= 0) a verified half's knots come inside the distance when every one of its
+    ``problems`` is its collision model's clearance (the outline's, kept ``outline_distance``, or the axle
+    points', kept the site's ``safety_distance``), else None: what a retry at a larger margin can mend.
+    From a start inside the distance the knots' least value is the start's: the retry then goes to the
+    last margin."""
+    if check.outline is not None:
+        if not problems or not set(problems) <= set(check.outline.problems):
+            return None
+        return max(0.0, float(outline_distance) - check.outline.min_knot_clearance)
+    if len(problems) != 1 or not problems[0].startswith("clearance "):
+        return None  # the points' clearance is one problem (HalfCheck.violations)
+    return max(0.0, check.safety_distance - check.min_clearance)
 
 
 class ResampleFailed(PlanningError):

@@ -26,7 +26,13 @@ from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import constrained_pairs, outline_rows, status_text
 from wl_drake.planning.failure_hint import failure_hint, option_hints
-from wl_drake.planning.free_retry import ResampledShort, ResampleFailed, matched_knots, retry_margin
+from wl_drake.planning.free_retry import (
+    ResampledShort,
+    ResampleFailed,
+    clearance_shortfall,
+    matched_knots,
+    retry_margin,
+)
 from wl_drake.planning.free_time import RESAMPLE_KEEP_MARGIN, cold_guess, outline_keep, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
 from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, solve_from, solve_pruned
@@ -282,7 +288,6 @@ def _plan_half_once(
         again = resample(*knots[1:], knots[0], Ts, p_plan, goal, round_down=False, keep=keep)
         if again is not None:
             half, check = verified(*again)
-    status = half.status
     problems = check.violations()
     acceptable = result.is_success()  # Drake's SolutionResult: IPOPT's acceptable point counts as found
     if not (acceptable and not problems):
@@ -306,17 +311,15 @@ def _plan_half_once(
                 f"one may plan this site"
             )
         hint += option_hints(free, outline, float(outline_safety_distance))
-        ran = f"solver {half.solver} status '{status}' after {iterations if iterations is not None else '?'} iterations"
+        ran = f"solver {half.solver} status '{half.status}' after {iterations if iterations is not None else '?'} iterations"
         message = (
             f"planning {name} failed: {ran}, but the half it found fails a check: {worst}{hint}"
             if acceptable
             else f"planning {name} failed: {ran}; most violated: {worst}{hint}"
         )
-        only_outline = check.outline is not None and set(problems) <= set(check.outline.problems)
-        if free and acceptable and only_outline:
-            # From a start inside D the knots' least distance is the start's: the retry goes to the last margin.
-            knots = check.outline.min_knot_clearance
-            raise ResampledShort(message, half, max(0.0, float(outline_safety_distance) - knots))
+        shortfall = clearance_shortfall(check, problems, outline_safety_distance) if free and acceptable else None
+        if shortfall is not None:
+            raise ResampledShort(message, half, shortfall)
         raise PlanningError(message)
     return half
 
