@@ -79,9 +79,70 @@ def test_rows_far_from_the_guess_are_left_out_and_the_plan_is_the_same(site, col
     assert few.pruned and not full.pruned
     rows = [sum(b.evaluator().num_outputs() for b in P.prog.generic_constraints()) for P in (few, full)]
     assert rows[0] < rows[1]
-    tight = plan(site, far)  # a radius the solution crosses: solved again with every row
+    tight = plan(site, far)  # at a radius near the solution
     assert outline_check(site, tight).violations() == []
     assert abs(tight.N - cold.N) <= 1
+
+
+def test_rows_near_either_of_two_paths_are_those_near_one_or_the_other(site, monkeypatch):
+    """The program a pruned solution that met a left-out pair is solved again in keeps the rows near the
+    guess or near that solution (half_solve.solve_pruned): built near both paths, its rows (knot, pair,
+    corner) are those near one path or the other."""
+    import wl_drake.planning.half_clearance as half_clearance
+    from wl_drake.optim import OutlineChunk, constrained_pairs
+
+    made = []
+    monkeypatch.setattr(
+        half_clearance, "OutlineChunk", lambda *a, **kw: made.append(OutlineChunk(*a, **kw)) or made[-1]
+    )
+    cfg = PlannerOptions(timing="free", free_knots=30, outline_pair_radius=1.0)
+    start, goal = np.asarray(site.loading_pose), np.asarray(site.unloading_pose)
+    a = np.linspace(start, goal, 31)
+    b = a + np.array([0.0, 2.0, 0.0, 0.0]) * np.sin(np.linspace(0.0, np.pi, 31))[:, None]
+    rects = site.rectangles()
+
+    def kept(near):  # {(knot, pair, corner)} of the outline rows the program keeps
+        problem = build_half_program(start, goal, 30, 0.2, site.vehicle, rects, 0.5, cfg, near=near)
+        (b_,) = [c for c in problem.prog.generic_constraints() if "clearance" in c.evaluator().get_description()]
+        index = {problem.X[i, 0].get_id(): i for i in range(len(problem.X))}
+        knots = [index[v.get_id()] for v in b_.variables()[::4]]
+        pairs = [constrained_pairs(rects).index(pair) for pair in made[-1].pairs]
+        return {(knots[i], pairs[j], c) for i, j, c in zip(*np.nonzero(made[-1].keep))}
+
+    near_a, near_b, near_both = kept(a), kept(b), kept(np.stack([a, b]))
+    assert near_a != near_b
+    assert near_both == near_a | near_b
+
+
+def test_a_pruned_solution_that_meets_a_left_out_pair_is_solved_again_from_the_guess(
+    site, plan, monkeypatch, outline_check
+):
+    """A pruned solution that comes nearer than D to a left-out pair (forced: the first check says so) is
+    solved again from the guess in a program that keeps the rows near the guess and near the solution, at
+    least the first program's and still not every row; the half verifies."""
+    calls, real_solve, real_pruned = [], half_solve.solve_from, planner.solve_pruned
+
+    def spy(problem, x0, u0, h0, cfg, extra):
+        rows = sum(b.evaluator().num_outputs() for b in problem.prog.generic_constraints())
+        calls.append((problem.pruned, rows, np.array(x0)))
+        return real_solve(problem, x0, u0, h0, cfg, extra)
+
+    def pruned(problem, guess, cfg, extra, every, keeps):
+        checks = []
+
+        def keeps_after_the_first(result, problem):
+            checks.append(problem)
+            return len(checks) > 1 and keeps(result, problem)
+
+        return real_pruned(problem, guess, cfg, extra, every, keeps_after_the_first)
+
+    monkeypatch.setattr(half_solve, "solve_from", spy)
+    monkeypatch.setattr(planner, "solve_pruned", pruned)
+    half = plan(site, replace(CFG, outline_pair_radius=0.6))
+    assert len(calls) == 2 and calls[0][0] and calls[1][0]  # two solves, both of programs that leave rows out
+    assert calls[1][1] >= calls[0][1]  # the second keeps the rows near the first's solution too
+    np.testing.assert_array_equal(calls[1][2], calls[0][2])  # from the guess
+    assert outline_check(site, half).violations() == []
 
 
 def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkeypatch):

@@ -74,17 +74,28 @@ def solve_from(problem: HalfProblem, x0, u0, h0: float, cfg: PlannerOptions, ext
 
 
 def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, every, keeps):
-    """Solve a program with rows left out (``problem.pruned``) from ``guess`` (x0, u0, h0), and again with
-    every row (``every()`` builds that program) where that falls short: from its solution when it came
-    nearer than the distance to a left-out pair (``keeps(result, problem)`` is False), and from the
-    guess when that fails or the pruned program did (the rows left out may be what the solver lacked on
-    its way: the quarry's truck at (-3, -4, +0.5) plans so, 2026-12-24). (result, the program it is of,
-    wall time (s) and iterations summed over the solves, None when one is unknown)."""
+    """Solve a program with rows left out (``problem.pruned``) from ``guess`` (x0, u0, h0), and again where
+    that falls short. A solution that came nearer than the distance to a left-out pair (``keeps(result,
+    problem)`` is False) is solved again from the guess with the rows near the guess or near it
+    (``every(paths)`` builds that program, the rows kept by the same radius about the states ``paths``,
+    (k, N+1, 4)): the pair it met is then in, and the rows far from both stay out (the quarry's first
+    shift cycle: from the solution, with every row or with the rows near it, SNOPT ended infeasible after
+    35 and 51 iterations; from the guess with every row it took 23, 2026-12-24). Then with every row
+    (``every()``): from the last solution, and from the guess when that fails or the pruned program did
+    (the rows left out may be what the solver lacked on its way: the quarry's truck at (-3, -4, +0.5)
+    plans so, 2026-12-24). (result, the program it is of, wall time (s) and iterations summed over the
+    solves, None when one is unknown)."""
     result, spent, its = solve_from(problem, *guess, cfg, extra)
     if result.is_success() and keeps(result, problem):
         return result, problem, spent, its
-    h = result.GetSolution(problem.H) if problem.H is not None else guess[2]
-    starts = [(result.GetSolution(problem.X), result.GetSolution(problem.U), h)] if result.is_success() else []
+    if result.is_success():
+        near = every(np.stack([guess[0], result.GetSolution(problem.X)]))
+        again, more_s, more = solve_from(near, *guess, cfg, extra)
+        spent, its = spent + more_s, add_iterations(its, more)
+        if again.is_success() and keeps(again, near):
+            return again, near, spent, its
+        result, problem = (again, near) if again.is_success() else (result, problem)
+    starts = [_solution_of(result, problem, guess[2])] if result.is_success() else []
     problem = every()
     for start, options in [(s, WARM_IPOPT) for s in starts] + [(tuple(guess), extra)]:
         result, again, more = solve_from(problem, *start, cfg, options)
@@ -92,6 +103,12 @@ def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, 
         if result.is_success():
             break
     return result, problem, spent, its
+
+
+def _solution_of(result, problem: HalfProblem, h0):
+    """(states, inputs, interval) of a solved half's program, to start another solve from."""
+    h = result.GetSolution(problem.H) if problem.H is not None else h0
+    return result.GetSolution(problem.X), result.GetSolution(problem.U), h
 
 
 def run_solver(prog, guess, cfg: PlannerOptions, extra: dict):

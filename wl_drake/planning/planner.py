@@ -215,11 +215,10 @@ def _plan_half_once(
     extra = WARM_IPOPT if warm is not None else {}
     if problem.pruned:
 
-        def every():
-            every_row = replace(cfg, outline_pair_radius=math.inf)
-            return build_half_program(
-                start, goal, n, Ts, p_plan, obstacles, D_prog, every_row, clearance_floor=floor, gears=gears, **timed
-            )
+        def every(near=None):  # every row, or those near the paths ``near`` (k, n+1, 4) by the guess's radius
+            wide = rows if near is not None else replace(cfg, outline_pair_radius=math.inf)
+            kept = dict(clearance_floor=floor, near=near, gears=gears, **timed)
+            return build_half_program(start, goal, n, Ts, p_plan, obstacles, D_prog, wide, **kept)
 
         def keeps(result, problem):  # no interior knot nearer than the distance to a left-out pair
             rows, _ = outline_rows(
