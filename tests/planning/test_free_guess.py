@@ -114,11 +114,11 @@ def test_rows_near_either_of_two_paths_are_those_near_one_or_the_other(site, mon
     assert near_both == near_a | near_b
 
 
-def test_a_pruned_solution_that_meets_a_left_out_pair_is_solved_again_from_the_guess(
+def test_a_pruned_solution_that_meets_a_left_out_pair_is_solved_again_with_the_rows_near_it(
     site, plan, monkeypatch, outline_check
 ):
     """A pruned solution that comes nearer than D to a left-out pair (forced: the first check says so) is
-    solved again from the guess in a program that keeps the rows near the guess and near the solution, at
+    solved again, from itself, in a program that keeps the rows near the guess and near the solution, at
     least the first program's and still not every row; the half verifies."""
     calls, real_solve, real_pruned = [], half_solve.solve_from, planner.solve_pruned
 
@@ -141,7 +141,7 @@ def test_a_pruned_solution_that_meets_a_left_out_pair_is_solved_again_from_the_g
     half = plan(site, replace(CFG, outline_pair_radius=0.6))
     assert len(calls) == 2 and calls[0][0] and calls[1][0]  # two solves, both of programs that leave rows out
     assert calls[1][1] >= calls[0][1]  # the second keeps the rows near the first's solution too
-    np.testing.assert_array_equal(calls[1][2], calls[0][2])  # from the guess
+    assert not np.array_equal(calls[1][2], calls[0][2])  # from the first solution, not the guess
     assert outline_check(site, half).violations() == []
 
 

@@ -76,11 +76,11 @@ def solve_from(problem: HalfProblem, x0, u0, h0: float, cfg: PlannerOptions, ext
 def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, every, keeps):
     """Solve a program with rows left out (``problem.pruned``) from ``guess`` (x0, u0, h0), and again where
     that falls short. A solution that came nearer than the distance to a left-out pair (``keeps(result,
-    problem)`` is False) is solved again from the guess with the rows near the guess or near it
-    (``every(paths)`` builds that program, the rows kept by the same radius about the states ``paths``,
-    (k, N+1, 4)): the pair it met is then in, and the rows far from both stay out (the quarry's first
-    shift cycle: from the solution, with every row or with the rows near it, SNOPT ended infeasible after
-    35 and 51 iterations; from the guess with every row it took 23, 2026-12-24). Then with every row
+    problem)`` is False) is solved again with the rows near the guess or near it (``every(paths)`` builds
+    that program, the rows kept by the same radius about the states ``paths``, (k, N+1, 4)): the pair it
+    met is then in, and the rows far from both stay out; from itself (the local optimum it is near), then
+    from the guess (the quarry's first shift cycle: from the solution SNOPT ended infeasible after 51
+    iterations, and after 35 with every row; from the guess it took 24, 2026-12-24). Then with every row
     (``every()``): from the last solution, and from the guess when that fails or the pruned program did
     (the rows left out may be what the solver lacked on its way: the quarry's truck at (-3, -4, +0.5)
     plans so, 2026-12-24). (result, the program it is of, wall time (s) and iterations summed over the
@@ -90,11 +90,12 @@ def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, 
         return result, problem, spent, its
     if result.is_success():
         near = every(np.stack([guess[0], result.GetSolution(problem.X)]))
-        again, more_s, more = solve_from(near, *guess, cfg, extra)
-        spent, its = spent + more_s, add_iterations(its, more)
-        if again.is_success() and keeps(again, near):
-            return again, near, spent, its
-        result, problem = (again, near) if again.is_success() else (result, problem)
+        for start, options in [(_solution_of(result, problem, guess[2]), WARM_IPOPT), (tuple(guess), extra)]:
+            again, more_s, more = solve_from(near, *start, cfg, options)
+            spent, its = spent + more_s, add_iterations(its, more)
+            if again.is_success() and keeps(again, near):
+                return again, near, spent, its
+            result, problem = (again, near) if again.is_success() else (result, problem)
     starts = [_solution_of(result, problem, guess[2])] if result.is_success() else []
     problem = every()
     for start, options in [(s, WARM_IPOPT) for s in starts] + [(tuple(guess), extra)]:
