@@ -10,6 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
 from wl_drake.control import LpvMpc, LtiMpc, MpcSettings, MpcTracker, NlMpc, NominalWindow
+from wl_drake.errors import UserError
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.planning import Plan, PlanHalf
 
@@ -53,6 +54,19 @@ def test_a_windows_obstacles_are_the_ones_the_rows_keep_from(core_class, model):
     np.testing.assert_allclose(moved.u_seq, near.u_seq, atol=1e-6)
     np.testing.assert_allclose(again.u_seq, own.u_seq, atol=1e-6)
     assert np.abs(own.u_seq - near.u_seq).max() > 1e-3  # the near wall's rows act
+
+
+def test_nl_mpc_refuses_obstacles_its_programs_have_no_rows_for():
+    """NL-MPC's programs are built once with rows for the obstacles it was given: another count, or rows on
+    and none built, is the caller's mistake (a UserError the tracker does not take for a failed step, which
+    it would fall back on at every step), not a silent step without the rows."""
+    p, st = VehicleParams(), _settings("outline")
+    window, x_meas, u_last = _straight_window(), np.array([0.0, 0.7, 0.0, 0.0]), np.array([1.0, 0.0])
+    with pytest.raises(UserError, match="clearance rows a step where the NL-MPC program was built for"):
+        NlMpc(st, p, TS, obstacles=FAR).step(replace(window, obstacles=NEAR + FAR), x_meas, u_last, 1.0)
+    with pytest.raises(UserError, match="built without obstacles"):
+        NlMpc(st, p, TS).step(replace(window, obstacles=NEAR), x_meas, u_last, 1.0)
+    assert NlMpc(st, p, TS).step(replace(window, obstacles=[]), x_meas, u_last, 1.0).success  # none to keep
 
 
 def test_the_trackers_obstacles_input_reaches_the_core():

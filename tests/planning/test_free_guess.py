@@ -145,6 +145,41 @@ def test_a_pruned_solution_that_meets_a_left_out_pair_is_solved_again_with_the_r
     assert outline_check(site, half).violations() == []
 
 
+def test_a_pruned_solution_that_keeps_meeting_left_out_pairs_ends_with_every_row(
+    site, plan, monkeypatch, outline_check
+):
+    """Forced to fail the check three times: the pruned program from the guess, the program near the guess
+    and the solution from that solution and then from the guess, and at last every row from the last
+    solution; the half's iterations are the solves' sum, and it verifies."""
+    calls, real_solve, real_pruned = [], half_solve.solve_from, planner.solve_pruned
+
+    def spy(problem, x0, u0, h0, cfg, extra):
+        out = real_solve(problem, x0, u0, h0, cfg, extra)
+        rows = sum(b.evaluator().num_outputs() for b in problem.prog.generic_constraints())
+        calls.append((problem.pruned, rows, np.array(x0), out[2]))
+        return out
+
+    def pruned(problem, guess, cfg, extra, every, keeps):
+        checks = []
+
+        def keeps_after_three(result, problem):
+            checks.append(problem)
+            return len(checks) > 3 and keeps(result, problem)
+
+        return real_pruned(problem, guess, cfg, extra, every, keeps_after_three)
+
+    monkeypatch.setattr(half_solve, "solve_from", spy)
+    monkeypatch.setattr(planner, "solve_pruned", pruned)
+    half = plan(site, replace(CFG, outline_pair_radius=0.6))
+    assert [c[0] for c in calls] == [True, True, True, False]  # pruned, near both (twice), every row
+    guess = calls[0][2]
+    assert not np.array_equal(calls[1][2], guess) and np.array_equal(calls[2][2], guess)
+    assert calls[1][1] == calls[2][1] < calls[3][1]  # the same program twice, then every row
+    assert not np.array_equal(calls[3][2], guess)  # every row from the last solution
+    assert half.iterations == sum(c[3] for c in calls)
+    assert outline_check(site, half).violations() == []
+
+
 def test_rows_are_left_out_knot_by_knot_and_keep_their_knots_floors(site, monkeypatch):
     """A row (knot, pair, corner) is kept where the guess brings it within the radius at its knot or a
     neighbour, and its lower bound is its own knot's floor (the regain ramp), not its chunk's first."""
@@ -243,6 +278,26 @@ def test_a_resampling_short_of_the_distance_is_solved_again_with_a_larger_margin
     assert seen[0] == (CFG.resample_margin, None)
     assert seen[1] == (free_retry.RESAMPLE_RETRY_MARGINS[0], cold)  # from the short half itself
     assert half.iterations >= cold.iterations  # the tries' sum
+    assert outline_check(site, half).violations() == []
+
+
+def test_a_half_short_at_the_last_margin_goes_on_to_the_next_start(site, cold, plan, monkeypatch, outline_check):
+    """A warm start whose half stays short at the last margin too is planned from the cold first guess
+    next, as any failed try is; before, the short half ended the tries (the points' clearance, retried
+    only since 2026-12-24, lost its cold start so)."""
+    seen = []
+    once = planner._plan_half_once
+
+    def spy(*args, warm=None, **kw):
+        seen.append((args[8].resample_margin, warm))
+        if len(seen) <= 2:  # short, and short again at the margin that covers its shortfall (the last)
+            raise free_retry.ResampledShort("short (test)", cold, shortfall=1.0)
+        return once(*args, warm=warm, **kw)
+
+    monkeypatch.setattr(planner, "_plan_half_once", spy)
+    half = plan(site, warm=cold)
+    last = free_retry.RESAMPLE_RETRY_MARGINS[-1]
+    assert seen == [(CFG.resample_margin, cold), (last, cold), (CFG.resample_margin, None)]  # then the cold start
     assert outline_check(site, half).violations() == []
 
 

@@ -34,6 +34,7 @@ from wl_drake.control.error_frame import error_frame
 from wl_drake.control.nl_clearance import ClearanceConstraint
 from wl_drake.control.preview import NominalWindow
 from wl_drake.control.settings import MpcSettings
+from wl_drake.errors import UserError
 from wl_drake.model import ActuatorModel, Rectangle, VehicleParams, jacobians_front, jacobians_rear
 from wl_drake.optim import EulerDefects, ipopt_options, machine_clearances, snopt_options, solve
 
@@ -192,6 +193,11 @@ class NlMpc(TrackerCore):
         P = self.programs[(frame.front, window.payload)]
         if P.clear is not None and P.clear.obstacles is not (obstacles := self.obstacles_of(window)):
             P.clear.set_obstacles(obstacles)  # the site in force (a shift's moved truck), as many rows
+        elif P.clear is None and s.obstacle_rows and window.obstacles:
+            raise UserError(  # not a failed step (the tracker would fall back on every one): a wrong build
+                "mpc.obstacle_rows: NL-MPC was built without obstacles, so its programs have no clearance rows "
+                "for the site in force; build it with the site's obstacles"
+            )
         x_nom = frame.x_nom
         x_start = frame.x_meas
         if actuator.m:

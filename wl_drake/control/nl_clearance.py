@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wl_drake.errors import UserError
 from wl_drake.model import Rectangle, VehicleParams
 from wl_drake.optim import chain, machine_clearances, values
 
@@ -39,10 +40,12 @@ class ClearanceConstraint:
 
     def set_obstacles(self, obstacles: list[Rectangle]) -> None:
         """Keep the rows from ``obstacles`` from now on (a working shift's truck placed anew), a parameter
-        of the program built once, as a bound is; ``ValueError`` when they give another number of rows."""
+        of the program built once, as a bound is. :class:`~wl_drake.errors.UserError` when they give another
+        number of rows: the caller's mistake, which a tracker must not take for a failed step (it catches
+        ``ValueError``) and fall back on every step."""
         rows = machine_clearances(np.zeros((1, 4)), self.p, obstacles, self.model, gradient=False)[0].shape[1]
         if rows != self.rows_per_step:
-            raise ValueError(
+            raise UserError(
                 f"obstacles: {rows} clearance rows a step where the NL-MPC program was built for {self.rows_per_step}"
             )
         self.obstacles = obstacles

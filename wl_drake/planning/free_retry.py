@@ -1,5 +1,6 @@
 """What a free-time half tries again (issue 26), and when: a solved half whose resampling at Ts took the
-outline inside the distance is solved again with a larger margin (:func:`retry_margin`), one whose
+outline (or the axle points) inside the distance is solved again with a larger margin (:func:`retry_margin`,
+:func:`clearance_shortfall`), one whose
 resampling missed the goal on knots far from Ts is solved again on knots nearer it (:func:`matched_knots`), each
 from its own solution (:func:`~wl_drake.planning.planner.plan_half` runs the tries)."""
 
@@ -16,7 +17,7 @@ from wl_drake.planning.plan import PlanHalf
 
 RESAMPLE_RETRY_MARGINS = (0.05, 0.1)
 """The program's margins (m) beyond the safety distance of a free-time half solved again, in turn, when
-its resampling at Ts took the outline inside the distance (the first solve keeps
+its resampling at Ts took the outline (or the axle points) inside the distance (the first solve keeps
 :attr:`PlannerOptions.resample_margin`): each from the half before. A retry's margin is at least the
 try's margin plus its knots' shortfall and :data:`RESAMPLE_SHORTFALL_EXTRA`, up to the last of these:
 a quarry half 6.9 cm short at 0.02 m was short again at 0.05 m and planned at 0.1 m (2026-12-24), so it

@@ -26,7 +26,7 @@ def add_clearance_rows(
 ) -> bool:
     """Add the rows of ``cfg.collision_model`` for the knots 1..N-1 of ``X`` (N+1, 4) to ``prog``, each
     at least ``safety_distance`` (m) or its knot's ``clearance_floor``; with the outline and a guess
-    ``near`` (N+1, 4), or several (k, N+1, 4), a row only where one brings it within ``cfg.outline_pair_radius``
+    ``near`` (N+1, 4), or several (m, N+1, 4), a row only where one brings it within ``cfg.outline_pair_radius``
     (:func:`~wl_drake.planning.half_program.build_half_program`). ``k``: knots per binding of the rows
     kept at every knot. True when a row was left out."""
     N = len(X) - 1
@@ -34,7 +34,7 @@ def add_clearance_rows(
     all_pairs = constrained_pairs(obstacles) if outline else []
     reach = None
     if outline and near is not None and math.isfinite(cfg.outline_pair_radius) and all_pairs:
-        # Near one path (N+1, 4) or any of several (k, N+1, 4): a row's least value over them.
+        # Near one path (N+1, 4) or any of several (m, N+1, 4): a row's least value over them.
         paths = np.asarray(near, float).reshape(-1, N + 1, 4)
         rows = np.min([outline_rows(x, p, obstacles, all_pairs, gradient=False)[0] for x in paths], axis=0)
         # Each row's least value at its knot and the two beside it (N+1, pairs, 8): a corner the guess

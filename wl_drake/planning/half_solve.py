@@ -77,14 +77,15 @@ def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, 
     """Solve a program with rows left out (``problem.pruned``) from ``guess`` (x0, u0, h0), and again where
     that falls short. A solution that came nearer than the distance to a left-out pair (``keeps(result,
     problem)`` is False) is solved again with the rows near the guess or near it (``every(paths)`` builds
-    that program, the rows kept by the same radius about the states ``paths``, (k, N+1, 4)): the pair it
-    met is then in, and the rows far from both stay out; from itself (the local optimum it is near), then
-    from the guess (the quarry's first shift cycle: from the solution SNOPT ended infeasible after 51
-    iterations, and after 35 with every row; from the guess it took 24, 2026-12-24). Then with every row
-    (``every()``): from the last solution, and from the guess when that fails or the pruned program did
-    (the rows left out may be what the solver lacked on its way: the quarry's truck at (-3, -4, +0.5)
-    plans so, 2026-12-24). (result, the program it is of, wall time (s) and iterations summed over the
-    solves, None when one is unknown)."""
+    that program, the rows kept by the same radius about the states ``paths``, (m, N+1, 4)): the pair it
+    met is then in, and the rows far from both stay out. From itself first, the local optimum it is near
+    (from the guess, two quarry placements of the reachability grid landed in other optima, 89 + 87 and
+    84 + 82 knots against 80 + 79 and 84 + 72), then from the guess (the quarry's first shift cycle: from
+    its solution SNOPT ended infeasible, from the guess it solved in 24 iterations, 2.4 s in all where
+    every row took 3.5 s, 2026-12-24). Then with every row (``every()``): from the last solution, and
+    from the guess when that fails or the pruned program did (the rows left out may be what the solver
+    lacked on its way: the quarry's truck at (-3, -4, +0.5) plans so, 2026-12-24). (result, the program
+    it is of, wall time (s) and iterations summed over the solves, None when one is unknown)."""
     result, spent, its = solve_from(problem, *guess, cfg, extra)
     if result.is_success() and keeps(result, problem):
         return result, problem, spent, its
@@ -99,8 +100,8 @@ def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, 
     starts = [_solution_of(result, problem, guess[2])] if result.is_success() else []
     problem = every()
     for start, options in [(s, WARM_IPOPT) for s in starts] + [(tuple(guess), extra)]:
-        result, again, more = solve_from(problem, *start, cfg, options)
-        spent, its = spent + again, add_iterations(its, more)
+        result, more_s, more = solve_from(problem, *start, cfg, options)
+        spent, its = spent + more_s, add_iterations(its, more)
         if result.is_success():
             break
     return result, problem, spent, its

@@ -83,12 +83,12 @@ def plan_half(
     with the truck; :func:`~wl_drake.planning.free_time.warm_guess`); None: the cold first guess (a
     free-time half's: the search, ``cfg.first_guess``; a fixed half's: the reverse-then-forward curve).
 
-    A free-time half is tried again where a second try is cheap and can succeed
-    (:mod:`~wl_drake.planning.free_retry`): solved again with a larger margin, from its own solution,
-    when the resampling at Ts took the outline inside the distance; on knots nearer Ts, from its own
-    solution, when the resampling missed the goal on coarser or much finer ones; from the cold first guess when a warm
-    start fails, and from a second search's path (:attr:`PlannerOptions.second_search`) when that fails
-    too. The half's ``solve_time_s`` and ``iterations`` are then the tries' sums.
+    A free-time half is tried again where a second try is cheap and can succeed (:mod:`~wl_drake.planning.free_retry`):
+    solved again with a larger margin, from its own solution, when the resampling at Ts took the outline
+    (or the axle points) inside the distance (short at the last margin: from the next start); on knots
+    nearer Ts, from its own solution, when the resampling missed the goal on coarser or much finer ones;
+    from the cold first guess when a warm start fails, and from a second search's path
+    (:attr:`PlannerOptions.second_search`) when that fails too. ``solve_time_s`` and ``iterations``: the tries' sums.
 
     ``min_duration_s``: the shortest a free-time half may last (s), the boom's lift time for the
     pile -> truck half of a shift (issue 29); a fixed half lasts N Ts, so it is its caller's N.
@@ -128,9 +128,10 @@ def plan_half(
         except ResampledShort as e:
             spent, its = spent + e.half.solve_time_s, add_iterations(its, e.half.iterations)
             margin = retry_margin(c.resample_margin, e.shortfall)
-            if margin is None:
+            if margin is not None:
+                tries.insert(0, (replace(c, resample_margin=margin), e.half))
+            elif not tries:  # short at the last margin: the next try (a cold start, the second search)
                 raise
-            tries.insert(0, (replace(c, resample_margin=margin), e.half))
         except ResampleFailed as e:
             spent, its = spent + e.solve_time_s, add_iterations(its, e.iterations)
             finer = matched_knots(e.knots, c, Ts)
@@ -215,7 +216,7 @@ def _plan_half_once(
     extra = WARM_IPOPT if warm is not None else {}
     if problem.pruned:
 
-        def every(near=None):  # every row, or those near the paths ``near`` (k, n+1, 4) by the guess's radius
+        def every(near=None):  # every row, or those near the paths ``near`` (m, n+1, 4) by the guess's radius
             wide = rows if near is not None else replace(cfg, outline_pair_radius=math.inf)
             kept = dict(clearance_floor=floor, near=near, gears=gears, **timed)
             return build_half_program(start, goal, n, Ts, p_plan, obstacles, D_prog, wide, **kept)
