@@ -114,31 +114,38 @@ def test_rows_near_either_of_two_paths_are_those_near_one_or_the_other(site, mon
     assert near_both == near_a | near_b
 
 
+def _pruned_solves(site, plan, monkeypatch, failed_checks: int):
+    """Plan the site's half at a 0.6 m radius with the first ``failed_checks`` checks against the left-out
+    pairs forced to fail: (the half, each solve's (pruned, rows, start states, iterations))."""
+    calls, real_solve, real_pruned = [], half_solve.solve_from, planner.solve_pruned
+
+    def spy(problem, x0, u0, h0, cfg, extra):
+        out = real_solve(problem, x0, u0, h0, cfg, extra)
+        rows = sum(b.evaluator().num_outputs() for b in problem.prog.generic_constraints())
+        calls.append((problem.pruned, rows, np.array(x0), out[2]))
+        return out
+
+    def pruned(problem, guess, cfg, extra, every, keeps):
+        checks = []
+
+        def keeps_after_the_forced(result, problem):
+            checks.append(problem)
+            return len(checks) > failed_checks and keeps(result, problem)
+
+        return real_pruned(problem, guess, cfg, extra, every, keeps_after_the_forced)
+
+    monkeypatch.setattr(half_solve, "solve_from", spy)
+    monkeypatch.setattr(planner, "solve_pruned", pruned)
+    return plan(site, replace(CFG, outline_pair_radius=0.6)), calls
+
+
 def test_a_pruned_solution_that_meets_a_left_out_pair_is_solved_again_with_the_rows_near_it(
     site, plan, monkeypatch, outline_check
 ):
     """A pruned solution that comes nearer than D to a left-out pair (forced: the first check says so) is
     solved again, from itself, in a program that keeps the rows near the guess and near the solution, at
     least the first program's and still not every row; the half verifies."""
-    calls, real_solve, real_pruned = [], half_solve.solve_from, planner.solve_pruned
-
-    def spy(problem, x0, u0, h0, cfg, extra):
-        rows = sum(b.evaluator().num_outputs() for b in problem.prog.generic_constraints())
-        calls.append((problem.pruned, rows, np.array(x0)))
-        return real_solve(problem, x0, u0, h0, cfg, extra)
-
-    def pruned(problem, guess, cfg, extra, every, keeps):
-        checks = []
-
-        def keeps_after_the_first(result, problem):
-            checks.append(problem)
-            return len(checks) > 1 and keeps(result, problem)
-
-        return real_pruned(problem, guess, cfg, extra, every, keeps_after_the_first)
-
-    monkeypatch.setattr(half_solve, "solve_from", spy)
-    monkeypatch.setattr(planner, "solve_pruned", pruned)
-    half = plan(site, replace(CFG, outline_pair_radius=0.6))
+    half, calls = _pruned_solves(site, plan, monkeypatch, 1)
     assert len(calls) == 2 and calls[0][0] and calls[1][0]  # two solves, both of programs that leave rows out
     assert calls[1][1] >= calls[0][1]  # the second keeps the rows near the first's solution too
     assert not np.array_equal(calls[1][2], calls[0][2])  # from the first solution, not the guess
@@ -151,26 +158,7 @@ def test_a_pruned_solution_that_keeps_meeting_left_out_pairs_ends_with_every_row
     """Forced to fail the check three times: the pruned program from the guess, the program near the guess
     and the solution from that solution and then from the guess, and at last every row from the last
     solution; the half's iterations are the solves' sum, and it verifies."""
-    calls, real_solve, real_pruned = [], half_solve.solve_from, planner.solve_pruned
-
-    def spy(problem, x0, u0, h0, cfg, extra):
-        out = real_solve(problem, x0, u0, h0, cfg, extra)
-        rows = sum(b.evaluator().num_outputs() for b in problem.prog.generic_constraints())
-        calls.append((problem.pruned, rows, np.array(x0), out[2]))
-        return out
-
-    def pruned(problem, guess, cfg, extra, every, keeps):
-        checks = []
-
-        def keeps_after_three(result, problem):
-            checks.append(problem)
-            return len(checks) > 3 and keeps(result, problem)
-
-        return real_pruned(problem, guess, cfg, extra, every, keeps_after_three)
-
-    monkeypatch.setattr(half_solve, "solve_from", spy)
-    monkeypatch.setattr(planner, "solve_pruned", pruned)
-    half = plan(site, replace(CFG, outline_pair_radius=0.6))
+    half, calls = _pruned_solves(site, plan, monkeypatch, 3)
     assert [c[0] for c in calls] == [True, True, True, False]  # pruned, near both (twice), every row
     guess = calls[0][2]
     assert not np.array_equal(calls[1][2], guess) and np.array_equal(calls[2][2], guess)
