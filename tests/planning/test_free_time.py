@@ -177,9 +177,24 @@ def test_a_warm_guess_moves_with_the_goal():
     xw, uw, h = warm_guess(old, x[0], goal, 20)
     np.testing.assert_array_equal(xw[0], x[0])
     np.testing.assert_array_equal(xw[-1], goal)
-    assert h == pytest.approx(0.5)
+    assert h == pytest.approx(0.5 * np.hypot(10.5, 0.2) / 10.0)  # the speeds kept over the longer path
     np.testing.assert_allclose(xw[10, :2], [5.25, 0.1])  # half the goal's offset halfway
     assert uw[0].tolist() == [0.0, 0.0] and uw[-1].tolist() == [0.0, 0.0]
+
+
+def test_a_warm_guess_moves_the_leg_of_the_moved_end_and_keeps_the_cusp():
+    # 5 m in reverse along -x, then 5 m forward along +y: the cusp at knot 25 (t = 5 s).
+    t = np.linspace(0.0, 10.0, 51)
+    first = t <= 5.0
+    x = np.column_stack([np.where(first, -t, -5.0), np.where(first, 0.0, t - 5.0), np.zeros(51), np.zeros(51)])
+    u = np.column_stack([np.where(t < 5.0, -1.0, 1.0), np.zeros(51)])
+    old = PlanHalf("h", t, x, u, np.where(t < 5.0, -1, 1), program_knots=(t, x, u))
+    start = x[0] + [0.0, 0.3, 0.0, 0.0]
+    xw, uw, h = warm_guess(old, start, x[-1], 50)
+    np.testing.assert_allclose(xw[:26, 1], 0.3 * (1.0 - t[:26] / 5.0), atol=1e-12)  # the first leg fades it out
+    np.testing.assert_array_equal(xw[25:], x[25:])  # the cusp and the goal's leg stay
+    # each leg's interval at its speeds: the first 0.3 m across its 5 m, the second as it was
+    np.testing.assert_allclose(h, [0.2 * np.hypot(5.0, 0.3) / 5.0, 0.2])
 
 
 def test_the_outline_check_catches_a_collision_between_knots_naming_time_part_and_obstacle():

@@ -24,8 +24,9 @@ The result is verified as every plan (:func:`~wl_drake.planning.plan.verify_half
 between its knots).
 
 Warm starts (:func:`warm_guess`): a previous half (the last cycle's, the plan in force) resampled to
-the program's knots, its start and goal offsets to the new ones blended along it (moved with the truck).
-A half that carries its program's own knots (:attr:`~wl_drake.planning.plan.PlanHalf.program_knots`, as
+the program's knots, its start and goal offsets to the new ones blended along it (moved with the truck):
+the start's over the first gear, the goal's over the second, the cusp where it was (a leg moves with its
+own end). A half that carries its program's own knots (:attr:`~wl_drake.planning.plan.PlanHalf.program_knots`, as
 many as the program has) starts from those, with each gear's interval: the program's optimum itself,
 where the resampled half is a point the solver had to polish from (12 SNOPT iterations warm against 9
 cold on the reduced test site; 0 from the knots).
@@ -82,17 +83,20 @@ def warm_guess(half, start, goal, N: int, u_start=None):
     program knots) from a previous half (anything with knot times ``t``, states ``x`` and inputs ``u``,
     and optionally ``program_knots``): its program's N knots as they are, else resampled to N knots over
     its duration; the offsets of its ends to ``start`` and ``goal`` blended linearly in time (a truck
-    moved by a few decimetres moves the path with it), ``u_0 = u_start`` (0 when None) and ``u_N = 0``."""
+    moved by a few decimetres moves the path with it), ``u_0 = u_start`` (0 when None) and ``u_N = 0``.
+
+    With a cusp at knot time t_c the start's offset fades out by t_c and the goal's fades in from it
+    (weights ``max(0, 1 - t / t_c)`` and ``max(0, (t - t_c) / (T - t_c))``): the leg that leaves the moved
+    end moves with it, the cusp and the leg at the other end stay. Blended over the whole half instead,
+    the quarry's truck -> pile after a 0.5 m +y move took 32 SNOPT major iterations against 17, and
+    moved the reversing arc's middle 0.3 m up where the optimum lies 0.3 m below it (docs/planner.md).
+    Without a cusp: over the whole half."""
     knots = getattr(half, "program_knots", None)
-    h_out = None
-    if knots is not None and len(knots[0]) == N + 1:
+    own_knots = knots is not None and len(knots[0]) == N + 1
+    if own_knots:
         tn, xn, un = (np.array(a, dtype=float) for a in knots)
         tn = tn - tn[0]
         T = float(tn[-1])
-        steps = np.diff(tn)
-        gears = gears_of(un[:, 0])
-        cusp = int(np.flatnonzero(gears[1:] != gears[:-1])[0]) + 1 if gears is not None else N
-        h_out = np.array([steps[:cusp].mean(), steps[cusp:].mean()]) if 0 < cusp < N else steps.mean()
     else:
         t, x, u = np.asarray(half.t, float), np.asarray(half.x, float), np.asarray(half.u, float)
         t = t - t[0]
@@ -104,12 +108,38 @@ def warm_guess(half, start, goal, N: int, u_start=None):
     # theta on the start's branch: a wrapped heading 2 pi off would ask for a full turn.
     shift = 2.0 * np.pi * round((start[2] - xn[0, 2]) / (2.0 * np.pi))
     xn[:, 2] += shift
-    tau = (tn / T)[:, None]
-    xn += (1.0 - tau) * (start - xn[0]) + tau * (goal - xn[-1])
+    gears = gears_of(un[:, 0])
+    cusp = int(np.flatnonzero(gears[1:] != gears[:-1])[0]) + 1 if gears is not None else N
+    t_c = tn[cusp] if 0 < cusp < N else None
+    legs = [slice(0, N)] if t_c is None else [slice(0, cusp), slice(cusp, N)]
+    w_start = 1.0 - tn / T if t_c is None else np.clip(1.0 - tn / t_c, 0.0, 1.0)
+    w_goal = tn / T if t_c is None else np.clip((tn - t_c) / (T - t_c), 0.0, 1.0)
+    before = _leg_lengths(xn, legs)
+    xn += w_start[:, None] * (start - xn[0]) + w_goal[:, None] * (goal - xn[-1])
     xn[0], xn[-1] = start, goal
+    # Each leg at the speeds it had: its knot interval scaled with its length (one interval for the
+    # whole half when the previous one had no program knots).
+    after = _leg_lengths(xn, legs)
+    steps = np.diff(tn)
+    if own_knots and t_c is not None:
+        h = np.array([steps[g].mean() for g in legs]) * _ratio(after, before)
+    else:
+        h = float(steps.mean() * _ratio(after.sum(), before.sum()))
     un[0] = 0.0 if u_start is None else np.asarray(u_start, float)
     un[-1] = 0.0
-    return xn, un, (T / N if h_out is None else h_out)
+    return xn, un, h
+
+
+def _leg_lengths(x: np.ndarray, legs: list[slice]) -> np.ndarray:
+    """Path length (m) of each leg's steps (``legs``: slices of step indices) of states ``x`` (N+1, 4)."""
+    step = np.hypot(*np.diff(x[:, :2], axis=0).T)
+    return np.array([step[g].sum() for g in legs])
+
+
+def _ratio(a, b):
+    """a / b, 1 where b is (nearly) 0 (a leg that did not move)."""
+    b = np.asarray(b, float)
+    return np.where(b > 1e-9, np.asarray(a, float) / np.maximum(b, 1e-9), 1.0)
 
 
 def rollout(x0, u: np.ndarray, Ts: float, p: VehicleParams) -> np.ndarray:
