@@ -11,13 +11,29 @@ import time
 import numpy as np
 from pydrake.solvers import CommonSolverOption, IpoptSolver, SnoptSolver
 
-from wl_drake.optim import drake_warnings_silenced, ipopt_options, snopt_options, solve, status_text
+from wl_drake.model import Rectangle, VehicleParams
+from wl_drake.optim import (
+    constrained_pairs,
+    drake_warnings_silenced,
+    ipopt_options,
+    outline_rows,
+    snopt_options,
+    solve,
+    status_text,
+)
 from wl_drake.planning.half_program import HalfProblem, PlannerOptions
 from wl_drake.planning.plan import PlanHalf, driving_direction
 
 WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-3}
 """IPOPT options of a warm start: the adaptive barrier opens at mu = 0.1, off the previous solution's
 active bounds (a free-time half warm from its own solution: 53 iterations with these, 146-168 without)."""
+
+PAIR_MET_TOLERANCE = 1e-4
+"""How far (m) below its distance a row of a pruned solution may lie and the pair still count as kept
+(:func:`solve_pruned`'s ``keeps``). SNOPT's feasibility tolerance is relative (1e-6 of the row's size):
+with 1e-6 here a row the program kept, at D - 1.6e-6, was counted as a pair met and the quarry's truck ->
+pile after a -y move solved three more times, 0.35 s of its 0.73 s (2026-12-24). The resampling keeps
+``resample_margin`` (2 cm) beyond D and the verifier 1e-3 m."""
 
 _ITER_RE = re.compile(r"Number of Iterations\.*:\s*(\d+)|No\. of major iterations\s+(\d+)")
 """IPOPT's iteration count, or SNOPT's major iterations, in the solver's output file."""
@@ -105,6 +121,14 @@ def solve_pruned(problem: HalfProblem, guess, cfg: PlannerOptions, extra: dict, 
         if result.is_success():
             break
     return result, problem, spent, its
+
+
+def pairs_kept(x: np.ndarray, p: VehicleParams, obstacles: list[Rectangle], lower) -> bool:
+    """No interior knot of the states ``x`` (N+1, 4) has a frame or a kept bucket nearer an obstacle than
+    ``lower`` (m; a number, or per interior knot (N-1, 1, 1)) by more than :data:`PAIR_MET_TOLERANCE`:
+    :func:`solve_pruned`'s ``keeps`` for the outline's rows."""
+    rows, _ = outline_rows(x[1:-1], p, obstacles, constrained_pairs(obstacles), gradient=False)
+    return not np.any(rows < np.asarray(lower, float) - PAIR_MET_TOLERANCE)
 
 
 def _solution_of(result, problem: HalfProblem, h0):

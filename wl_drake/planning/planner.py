@@ -24,7 +24,7 @@ from pydrake.solvers import SolutionResult
 
 from wl_drake.errors import PlanningError, raise_if_interrupted
 from wl_drake.model import Rectangle, VehicleParams
-from wl_drake.optim import constrained_pairs, outline_rows, status_text
+from wl_drake.optim import status_text
 from wl_drake.planning.failure_hint import failure_hint, option_hints
 from wl_drake.planning.free_retry import (
     ResampledShort,
@@ -35,7 +35,7 @@ from wl_drake.planning.free_retry import (
 )
 from wl_drake.planning.free_time import RESAMPLE_KEEP_MARGIN, cold_guess, outline_keep, resample, warm_guess
 from wl_drake.planning.half_program import PlannerOptions, build_half_program, gears_of
-from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, solve_from, solve_pruned
+from wl_drake.planning.half_solve import WARM_IPOPT, add_iterations, pairs_kept, solve_from, solve_pruned
 from wl_drake.planning.initial_guess import initial_guess
 from wl_drake.planning.outline_check import kept_clearance
 from wl_drake.planning.plan import (
@@ -222,10 +222,8 @@ def _plan_half_once(
             return build_half_program(start, goal, n, Ts, p_plan, obstacles, D_prog, wide, **kept)
 
         def keeps(result, problem):  # no interior knot nearer than the distance to a left-out pair
-            rows, _ = outline_rows(
-                result.GetSolution(problem.X)[1:-1], p_plan, obstacles, constrained_pairs(obstacles), gradient=False
-            )
-            return not np.any(rows < (D_prog if floor is None else np.asarray(floor)[1:-1, None, None]) - 1e-6)
+            lower = D_prog if floor is None else np.asarray(floor)[1:-1, None, None]
+            return pairs_kept(result.GetSolution(problem.X), p_plan, obstacles, lower)
 
         result, problem, solve_time, iterations = solve_pruned(problem, (x0, u0, h0), cfg, extra, every, keeps)
     else:
