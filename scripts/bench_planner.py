@@ -9,6 +9,11 @@ shortest-half search (reference): wall medians, durations, a warm start after th
 
     python scripts/bench_planner.py --free --collision-model outline --sites default quarry
     python scripts/bench_planner.py --free --no-reference --moves all    # the edit loop: no search
+    python scripts/bench_planner.py --free --no-reference --moves all --perturb 6   # the spread of iterations
+
+``--perturb K``: each warm start K times, from the previous half's program knots moved by 1e-9 (seeded):
+one warm start's SNOPT iteration count is chaotic (a 1e-16 change of the guess moved one from 17 to 45,
+docs/planner.md), so the column ``it`` is then the median over the K, with the range after the row.
 """
 
 import argparse
@@ -61,7 +66,16 @@ def main(argv=None) -> int:
         default="+y",
         help="--free's truck moves of 0.5 m for the warm start: +y (issue 26's), or all of +-x, +-y (default +y)",
     )
+    parser.add_argument(
+        "--perturb",
+        type=int,
+        default=0,
+        metavar="K",
+        help="--free's warm starts K times each, from the last half moved by 1e-9 (seeded): the median iterations",
+    )
     args = parser.parse_args(argv)
+    if args.perturb < 0:
+        parser.error(f"--perturb must be at least 0 (got {args.perturb})")
     if args.free:
         return bench_free(args)
     s = load_scenario(resolve_scenario(args.scenario))
@@ -150,6 +164,23 @@ def _timed(fn, *args, **kw):
         return None, time.perf_counter() - t0, str(e)
 
 
+PERTURBATION = 1e-9
+"""Size of ``--perturb``'s moves of the program knots' states (m, rad): far below any tolerance."""
+
+
+def _perturbed(half, seed: int):
+    """``half`` with its program knots' states moved by :data:`PERTURBATION` times a seeded normal draw."""
+    t, x, u = half.program_knots
+    x = np.asarray(x) + PERTURBATION * np.random.default_rng(seed).standard_normal(np.shape(x))
+    return replace(half, program_knots=(t, x, u))
+
+
+def _spread(values) -> str:
+    """'a' when all are equal (to 1e-9), else 'min-max'."""
+    lo, hi = min(values), max(values)
+    return f"{lo:.2f}" if hi - lo < 1e-9 else f"{lo:.2f}-{hi:.2f}"
+
+
 MOVES = {"+y": (0.0, 0.5), "-y": (0.0, -0.5), "+x": (0.5, 0.0), "-x": (-0.5, 0.0)}
 """Truck moves (m, in the site's frame) after which a warm start is timed."""
 
@@ -163,7 +194,8 @@ def bench_free(args) -> int:
     print(
         f"collision model {cfg.collision_model}, free time ({cfg.solver_name().upper()}, first guess {cfg.first_guess}): "
         f"{cfg.free_knots} knots, w_T = {cfg.time_weight:g}, "
-        f"{args.repeats} repeats, unloading pose moved {args.move_unloading:g} m in x; warm after the truck moved "
+        f"{args.repeats} repeats{f' (warm: {args.perturb} guesses moved by {PERTURBATION:g})' if args.perturb else ''}, "
+        f"unloading pose moved {args.move_unloading:g} m in x; warm after the truck moved "
         f"0.5 m {', '.join(moves)}"
     )
     head = (
@@ -215,11 +247,13 @@ def bench_free(args) -> int:
                 moved = place_truck(s, TruckPose(truck.x + dx, truck.y + dy, truck.yaw))
                 ends_moved = [(moved.loading_pose, moved.unloading_pose), (moved.unloading_pose, moved.loading_pose)][h]
                 after = (s.planner.N, Ts, p, moved.rectangles(), s.safety_distance, cfg)
-                warm = [
-                    _timed(plan_half, name, *ends_moved, *after, warm=ok[0][0], **common)
-                    for _ in range(args.repeats if ok else 0)
-                ]
+                if args.perturb and ok and ok[0][0].program_knots is not None:
+                    starts = [_perturbed(ok[0][0], seed) for seed in range(args.perturb)]
+                else:
+                    starts = [ok[0][0]] * args.repeats if ok else []
+                warm = [_timed(plan_half, name, *ends_moved, *after, warm=w, **common) for w in starts]
                 warm_ok = [r for r in warm if r[0] is not None]
+                its = [r[0].iterations for r in warm_ok if isinstance(r[0].iterations, int)]
                 warm_all += [r[1] for r in warm_ok]
                 fails.append((f"warm {move}", warm))
                 lead = (
@@ -231,9 +265,14 @@ def bench_free(args) -> int:
                 print(
                     f"{lead} {move:>4} "
                     f"{np.median([r[1] for r in warm_ok]) if warm_ok else float('nan'):7.2f} "
-                    f"{warm_ok[0][0].iterations if warm_ok else '-':>4} "
+                    f"{(f'{np.median(its):g}' if args.perturb else its[0]) if its else '-':>4} "
                     f"{warm_ok[0][0].N * Ts if warm_ok else float('nan'):6.2f}"
                     + (f" {np.median(guess_times):8.3f}" if k == 0 else "")
+                    + (
+                        f"  it {min(its)}-{max(its)}, T {_spread([r[0].N * Ts for r in warm_ok])}"
+                        if args.perturb and its
+                        else ""
+                    )
                 )
             if len(moves) > 1:
                 print(

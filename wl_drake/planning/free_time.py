@@ -82,8 +82,8 @@ def warm_guess(half, start, goal, N: int, u_start=None):
     """States (N+1, 4), inputs (N+1, 2) and interval h (s; per gear, first then second, from a half's
     program knots) from a previous half (anything with knot times ``t``, states ``x`` and inputs ``u``,
     and optionally ``program_knots``): its program's N knots as they are, else resampled to N knots over
-    its duration; the offsets of its ends to ``start`` and ``goal`` blended linearly in time (a truck
-    moved by a few decimetres moves the path with it), ``u_0 = u_start`` (0 when None) and ``u_N = 0``.
+    its duration; the offsets of its ends to ``start`` and ``goal`` blended in time (a truck moved by
+    a few decimetres moves the path with it), ``u_0 = u_start`` (0 when None) and ``u_N = 0``.
 
     With a cusp at knot time t_c the start's offset fades out by t_c and the goal's fades in from it
     (weights ``max(0, 1 - t / t_c)`` and ``max(0, (t - t_c) / (T - t_c))``): the leg that leaves the moved
