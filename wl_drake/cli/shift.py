@@ -70,10 +70,12 @@ def cmd_operate(args: argparse.Namespace) -> int:
         shift.plan_ahead = args.plan_ahead == "on"
     if args.plan_latency is not None:
         shift.plan_latency_s = args.plan_latency
+    if args.plan_starts is not None:
+        shift.free_starts = tuple(args.plan_starts)
     try:
         shift.validate()
     except ValueError as e:
-        flags = {"speed_margin": "--speed-margin", "plan_latency_s": "--plan-latency"}
+        flags = {"speed_margin": "--speed-margin", "plan_latency_s": "--plan-latency", "free_starts": "--plan-starts"}
         raise UserError(f"{flags.get(str(e).split(':')[0], '--max-iterations')}: {e}") from None
     output = OutputDir(args.out, command_line=getattr(args, "command_line", None), scenario=scenario, kind=SHIFT_KIND)
     check_shift_folder(output.path, args.resume)

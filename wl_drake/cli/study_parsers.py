@@ -25,7 +25,7 @@ from wl_drake.cli.options import (
     nonneg_int,
     positive_int,
 )
-from wl_drake.planning.shift_settings import ShiftSettings
+from wl_drake.planning.shift_settings import FREE_STARTS, ShiftSettings
 
 DEFAULT_HORIZONS = [5, 10, 15, 20, 30, 40]
 """The horizons ``burden`` times by default (the paper's Fig. 8 spans 5-40)."""
@@ -247,6 +247,16 @@ def add_operate(subparsers) -> None:
         metavar="S",
         help="simulated seconds from a cycle's planning request to its plan, the machine waiting when it is "
         f"later than due (default: {ShiftSettings().plan_latency_s:g}; never the measured wall time)",
+    )
+    parser.add_argument(
+        "--plan-starts",
+        nargs="+",
+        choices=FREE_STARTS,
+        default=None,
+        metavar="START",
+        help="where each free-time half's solve starts, the shortest kept: warm (the last cycle's), cold "
+        "(the search's guess), relaxed (the points' solution, then the outline's) "
+        f"(default: {' '.join(ShiftSettings().free_starts)})",
     )
     parser.add_argument(
         "--plan-workers",

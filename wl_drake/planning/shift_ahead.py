@@ -6,8 +6,9 @@ process and in a worker (:mod:`wl_drake.sim.shift.worker`): a shift repeats whet
 a worker or not.
 
 :func:`plan_requested_cycle` plans it (:func:`~wl_drake.planning.shift_cycle.plan_shift_cycle`); a
-cycle that does not plan and is not confirmed unreachable is **retried** before it is skipped: cold
-when it was warm started (the last cycle's path may lead the guess to the wrong side), then both
+cycle that does not plan and is not confirmed unreachable is **retried** before it is skipped (a
+free-time half has fallen back to the search's guess already when its starts failed, the last cycle's
+path may lead the guess to the wrong side: ``ShiftSettings.free_starts``): both
 halves once at the longest knot count ``n_max`` with the confirming iteration limit, from the
 request's own poses (a search gives up at 300 iterations, and a longer half has more room). A
 skipped cycle's reason then says what each try found.
@@ -69,7 +70,8 @@ class RequestedPlan:
     request: CycleRequest
     planning: CyclePlan
     tries: int
-    """Plans tried: 1; 2 or 3 when the cycle was retried (cold after a warm start, then the longest halves)."""
+    """Plans tried, each taking the stated latency: a free-time cycle's starts (``ShiftSettings.free_starts``
+    and the fallback to the search's guess; 1 for the search), then 1 for the retry at the longest halves."""
 
 
 def cycle_latency_s(settings: ShiftSettings, seed: int, k: int, tries: int) -> float:
@@ -91,15 +93,9 @@ def plan_requested_cycle(
     free = getattr(cfg, "timing", "fixed") == "free"
     # attempts 0: refused before any solve (the truck beyond the machine's reach), nothing to retry.
     if cp.plan is not None or (cp.confirmed_unreachable and not free) or cp.scenario is None or not cp.attempts:
-        return RequestedPlan(request, cp, 1)
-    if warm:
-        # Warm from the last cycle, the guess may hold the path to the wrong side: cold, once more.
-        cold = plan_shift_cycle(scenario, request.truck, start, 0.0, **kw)
-        cold = replace(cold, wall_time_s=cp.wall_time_s + cold.wall_time_s, attempts=cp.attempts + cold.attempts)
-        if cold.plan is not None or (cold.confirmed_unreachable and not free):
-            return RequestedPlan(request, replace(cold, retried=True, reason=_both(cp.reason, cold.reason)), 2)
-        cp = replace(cold, reason=_both(cp.reason, cold.reason))
-    tries = 3 if warm else 2
+        return RequestedPlan(request, cp, cp.starts)
+    # Each half fell back to the search's guess already (best_free_half): the longest fixed halves, once.
+    tries = cp.starts + 1
     wall0 = time.perf_counter()
     try:
         plan = _longest_cycle(cp.scenario, start, cfg, settings)
@@ -127,10 +123,6 @@ def plan_requested_cycle(
         retried=True,
     )
     return RequestedPlan(request, retried, tries)
-
-
-def _both(warm: str, cold: str) -> str:
-    return cold if not cold else f"warm from the last cycle: {warm}; cold: {cold}"
 
 
 def _longest_cycle(placed, start, cfg: PlannerOptions, settings: ShiftSettings) -> Plan:

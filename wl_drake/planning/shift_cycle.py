@@ -55,6 +55,8 @@ class CyclePlan:
     """Whether the cycle was retried after the shortest-half search failed."""
     blocked_wall_s: float = 0.0
     """Wall time the shift's process waited for this plan from the worker (s): a measurement, not in the result."""
+    starts: int = 1
+    """Starts a free-time half was solved from, the most over the cycle's halves (``ShiftSettings.free_starts``)."""
 
 
 def start_pose(x, scenario, cfg: PlannerOptions) -> np.ndarray:
@@ -120,16 +122,28 @@ def plan_shift_cycle(
                 time.perf_counter() - wall0,
             )
     limits = speed_limits(p, settings.speed_margin)
-    halves, attempts = [], 0
+    halves, attempts, starts = [], 0, 1
     for h, (name, (a, b)) in enumerate(zip(HALF_NAMES, ends)):
         # The half lasts N Ts: no fewer knots than cover its minimum duration (1e-9: T_min = k Ts exactly).
         n_min = min(n_max, max(_N_MIN, math.ceil(min_duration_s[h] / Ts - 1e-9)))
         try:
             if cfg.timing == "free":
                 previous = warm.halves[h] if warm is not None else None
-                found = free_half(
-                    name, a, b, Ts, limits, rects, placed, search, previous, regain=h == 0, t_min=min_duration_s[h]
+                found = best_free_half(
+                    name,
+                    a,
+                    b,
+                    Ts,
+                    limits,
+                    rects,
+                    placed,
+                    search,
+                    previous,
+                    settings.free_starts,
+                    regain=h == 0,
+                    t_min=min_duration_s[h],
                 )
+                starts = max(starts, found.starts)
             else:
                 found = shortest_half(
                     name,
@@ -157,11 +171,16 @@ def plan_shift_cycle(
                 f"truck at ({truck.x:.2f}, {truck.y:.2f}, yaw {truck.yaw:.3f}), unloading pose ({u[0]:.2f}, "
                 f"{u[1]:.2f}, theta {u[2]:.3f})"
             )
-            return CyclePlan(None, placed, f"{where}: {e}", confirmed, time.perf_counter() - wall0, attempts)
+            if cfg.timing == "free":
+                applying = starts_applying(settings.free_starts, previous, cfg)
+                starts = max(starts, len(applying) + ("cold" not in applying))
+            wall = time.perf_counter() - wall0
+            return CyclePlan(None, placed, f"{where}: {e}", confirmed, wall, attempts, starts=starts)
         attempts += len(found.attempts)
         halves.append(found.half)
     plan = shift_plan(placed, halves, cfg, t0)
-    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, tuple(h.N for h in halves))
+    knots = tuple(h.N for h in halves)
+    return CyclePlan(plan, placed, "", False, time.perf_counter() - wall0, attempts, knots, starts=starts)
 
 
 def speed_limits(p, margin: float) -> list:
@@ -187,10 +206,47 @@ def shift_plan(placed, halves: list, cfg: PlannerOptions, t0: float) -> Plan:
 
 
 class _Found:
-    """A free-time half in the search's shape (one attempt)."""
+    """A free-time half in the search's shape (one attempt per start)."""
 
-    def __init__(self, half):
-        self.half, self.attempts = half, [half]
+    def __init__(self, half, starts: int = 1):
+        self.half, self.attempts, self.starts = half, [half] * starts, starts
+
+
+def starts_applying(starts, warm, cfg: PlannerOptions) -> list[str]:
+    """The ``starts`` a half is solved from: ``warm`` only with a last half, ``relaxed`` only by the outline;
+    ``cold`` when none of them applies."""
+    applies = [s for s in starts if not (s == "warm" and warm is None)]
+    return [s for s in applies if s != "relaxed" or cfg.collision_model == "outline"] or ["cold"]
+
+
+def best_free_half(name, a, b, Ts, limits, rects, placed, cfg, warm, starts, *, regain, t_min=0.0):
+    """The fewest-knot free-time half over ``starts`` (``ShiftSettings.free_starts``, in that order; a tie
+    keeps the earlier): ``warm`` from the last cycle's half (skipped without one), ``cold`` from the
+    search's guess, ``relaxed`` by the points first (their clearance, eq. 4) and then by the outline from
+    that solution (only when ``cfg`` is the outline's). IPOPT is local: in the quarry's 20-cycle shift the
+    warm chain planned 7 of the 20 trucks' halves 7-11 knots longer than the relaxed start did, where the
+    points' solution keeps the frames clear anyway (docs/operation.md, eighth stop). When none plans and
+    ``cold`` was not one of them, the search's guess is tried last (the last cycle's path may hold the
+    guess on the wrong side of an obstacle); raises the first start's :class:`PlanningError` when that
+    fails too."""
+    kw = dict(regain=regain, t_min=t_min)
+    found, errors = [], []
+    applying = starts_applying(starts, warm, cfg)
+    for start in applying + ([] if "cold" in applying else ["cold"]):
+        if found and start not in applying:
+            break  # the fallback only when none planned
+        try:
+            guess = warm if start == "warm" else None
+            if start == "relaxed":
+                points = replace(cfg, collision_model="points")
+                guess = free_half(name, a, b, Ts, limits, rects, placed, points, None, **kw).half
+            found.append(free_half(name, a, b, Ts, limits, rects, placed, cfg, guess, **kw).half)
+        except PlanningError as e:
+            raise_if_interrupted()  # the next start is tried, an interrupt is not
+            errors.append(e)
+    if not found:
+        raise errors[0]
+    return _Found(min(found, key=lambda half: half.N), len(found) + len(errors))
 
 
 def free_half(name, a, b, Ts, limits, rects, placed, cfg, warm, *, regain, t_min=0.0, forward_only=False):

@@ -9,6 +9,9 @@ SHIFT_EXTRA_KNOTS = (25, 50)
 """Knots a shift's replan may add to a half, in turn (5 s, 10 s at Ts = 0.2 s): a shift's halves are as
 short as they plan, so a deviation late in a half leaves too little time to plan the rest in its own knots."""
 
+FREE_STARTS = ("warm", "cold", "relaxed")
+"""The starts a shift's free-time half may be solved from (:attr:`ShiftSettings.free_starts`)."""
+
 
 @dataclass
 class ShiftSettings:
@@ -38,12 +41,19 @@ class ShiftSettings:
     the few decimetres between where it stopped and that pose. False: plan each cycle from the measured
     pose once the machine has stopped, the machine standing while it is planned. The first cycle, and a
     cycle after a skipped one, are planned from the measured pose either way (the machine is at rest)."""
+    free_starts: tuple[str, ...] = ("warm", "relaxed")
+    """Where a free-time half's solve starts, each solved and the half of fewest knots kept
+    (:func:`~wl_drake.planning.shift_cycle.best_free_half`): ``warm`` the last cycle's half moved with the
+    truck, ``cold`` the search's guess, ``relaxed`` the points' solution from the search's guess, then
+    solved by the outline. IPOPT is local: in the quarry's 20-cycle shift the warm chain alone planned
+    3700 knots, warm and relaxed 3571, all three 3569; on the default site all plan 3244
+    (docs/operation.md, eighth stop). Each start costs :attr:`plan_latency_s`."""
     plan_latency_s: float = 2.0
     """Simulated time from a cycle's planning request to its plan (s): the on-board planner's time for the
     cycle's two halves, a stated parameter so that a shift repeats (never the measured wall time; the
     wall times are booked beside, ``planning_wall_s``). A plan later than the cycle is due makes the
     machine wait, and the wait is in the cycle's time. 2.0: twice issue 26's target of 1 s per half
-    for the free-time planner. A retried cycle takes it once more."""
+    for the free-time planner. It is taken once per start (:attr:`free_starts`) and once more per retry."""
     plan_latency_spread_s: float = 0.0
     """Half-width of a uniform spread added to :attr:`plan_latency_s` (s), drawn per cycle and try from the
     seeded stream ``[seed, 26, cycle]``; the latency is never below 0."""
@@ -72,6 +82,9 @@ class ShiftSettings:
         checks.in_range(self, "speed_margin", 0.0, 0.5)
         if not isinstance(self.plan_ahead, bool):
             raise ValueError(f"plan_ahead: must be true or false, got {self.plan_ahead!r}")
+        starts = tuple(self.free_starts)
+        if not starts or any(s not in FREE_STARTS for s in starts) or len(set(starts)) != len(starts):
+            raise ValueError(f"free_starts: must be distinct names of {', '.join(FREE_STARTS)}, got {starts!r}")
         checks.in_range(self, "plan_latency_s", 0.0, 600.0)
         checks.in_range(self, "plan_latency_spread_s", 0.0, 600.0)
         checks.positive(self, "return_distance_m", "return_ahead_m", "return_heading_rad")
