@@ -104,6 +104,25 @@ def test_a_half_just_past_a_whole_number_of_knots_is_resampled_onto_it(straight,
     assert check.bound_excess <= 1e-6 and check.rate_excess <= 1e-6
 
 
+def test_a_round_down_that_cannot_keep_the_outline_gives_way_to_the_next_count(straight):
+    """Rows below the verifier's distance that no step can lift (a zero gradient: the QP with them is
+    infeasible) refuse the round-down count at once; the last count is stepped without them, as before."""
+    x, u, h = straight
+    Ts = 0.2
+    n = math.ceil(h * (len(x) - 1) / Ts) + 1
+    c = (n + 0.1) * Ts / (h * (len(x) - 1))  # 0.1 Ts past n knots: n is tried first
+
+    def unliftable(xs):
+        return np.zeros((len(xs), 1)), np.zeros((len(xs), 1, 4)), 1.0
+
+    xs, us = resample(x, u / c, h * c, Ts, P, x[-1], keep=unliftable)
+    assert len(xs) - 1 == n + 1  # not the round-down's n: its steps would keep nothing
+    np.testing.assert_allclose(rollout(xs[0], us, Ts, P)[:-1], xs[:-1], atol=1e-12)
+    np.testing.assert_allclose(xs[-1], x[-1], atol=1e-9)
+    xs, _ = resample(x, u / c, h * c, Ts, P, x[-1], keep=unliftable, round_down=False)
+    assert len(xs) - 1 == n + 1  # one count only: stepped without the rows, not refused
+
+
 @pytest.fixture(scope="module")
 def small_site(truck_only_site):
     """The reduced site (conftest's ``truck_only_site``) and 30 free knots."""

@@ -45,6 +45,7 @@ from wl_drake.optim import constrained_pairs, outline_rows
 from wl_drake.planning.cusps import driving_direction
 from wl_drake.planning.half_program import gears_of
 from wl_drake.planning.initial_guess import GuessConfig, initial_guess
+from wl_drake.planning.outline_check import TOL as OUTLINE_TOL
 
 GUESS_SPEED = 0.6
 """Mean speed of a cold guess as a fraction of v_max (the default site's shortest halves' mean speed)."""
@@ -179,15 +180,20 @@ def resample(
     n = max(2, math.ceil(T / Ts - 1e-9))
     counts = [n - 1, n] if round_down and n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
     counts += [n + 1] if spare else []
-    for count in counts:
-        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start, keep)
+    for i, count in enumerate(counts):
+        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start, keep, i < len(counts) - 1)
         if out is not None:
             return out
     return None
 
 
-def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start, keep=None):
-    """:func:`resample` onto n knots of Ts; None when the Gauss-Newton steps do not reach the goal."""
+def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start, keep=None, more=False):
+    """:func:`resample` onto n knots of Ts; None when the Gauss-Newton steps do not reach the goal.
+
+    ``more``: another knot count follows. Then a step whose QP cannot keep the rows, taken from states
+    with a row below the verifier's distance (``floor`` less :data:`RESAMPLE_KEEP_MARGIN` and its
+    tolerance: the half would be refused), gives this count up at once: on the quarry's truck -> pile
+    warm after a -y truck move the round-down's five steps more were 0.2 s of a 0.4 s plan."""
     sigma = float(t_free[-1]) / (n * Ts)
     tq = sigma * Ts * np.arange(n + 1)
     us = sigma * np.column_stack([np.interp(tq, t_free, u[:, j]) for j in range(2)])
@@ -205,6 +211,8 @@ def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start
             break
         du = _projection_step(xs, us, Ts, p, error, x_ref, kept)
         if du is None and kept is not None:
+            if more and bool(np.any(kept[0] < kept[2] - RESAMPLE_KEEP_MARGIN - OUTLINE_TOL)):
+                return None
             du = _projection_step(xs, us, Ts, p, error, x_ref)
         if du is None:
             return None

@@ -7,7 +7,9 @@ so a cycle takes as long as the machine needs; with ``ShiftSettings.speed_margin
 under ``(1 - m) v_max`` and ``(1 - m) a_max`` (the machine's own limits when that does not plan),
 which leaves the trackers speed to catch up. A cycle that does not plan is refused with the
 planner's reason; a skipped cycle is then *confirmed*: planned once more from the nominal loading
-pose with the iteration limit raised, and unreachable only when that fails too.
+pose with the iteration limit raised, and unreachable only when that fails too. With free time
+(``cfg.timing == 'free'``) each half is one free-time solve per start of ``ShiftSettings.free_starts``
+(:func:`best_free_half`), the fewest knots kept.
 
 ``min_duration_s``: each half no shorter than this (s). The pile -> truck half's is the boom's lift
 time (issue 29, :mod:`wl_drake.model.work_cycle`): the machine does not reach the unloading pose
