@@ -226,8 +226,8 @@ def best_free_half(name, a, b, Ts, limits, rects, placed, cfg, warm, starts, *, 
     keeps the earlier): ``warm`` from the last cycle's half (skipped without one), ``cold`` from the
     search's guess, ``relaxed`` by the points first (their clearance, eq. 4) and then by the outline from
     that solution (only when ``cfg`` is the outline's). IPOPT is local: in the quarry's 20-cycle shift the
-    warm chain planned 7 of the 20 trucks' halves 7-11 knots longer than the relaxed start did, where the
-    points' solution keeps the frames clear anyway (docs/operation.md, eighth stop). When none plans and
+    warm chain alone planned 8 of the 20 cycles 13-17 knots longer than with the relaxed start beside it
+    (docs/operation.md, eighth stop). When none plans and
     ``cold`` was not one of them, the search's guess is tried last (the last cycle's path may hold the
     guess on the wrong side of an obstacle); raises the first start's :class:`PlanningError` when that
     fails too."""
