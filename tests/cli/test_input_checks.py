@@ -73,6 +73,27 @@ def test_every_integer_option_is_within_int32(argv, tmp_path, capsys):
     assert "must be <= 2147483647 (a 32-bit integer)" in _parser_error([*argv, "--out", str(tmp_path / "o")], capsys)
 
 
+@pytest.mark.parametrize(
+    "starts, message",
+    [(["hot"], "invalid choice: 'hot'"), (["cold", "cold"], "--plan-starts: free_starts: must be distinct")],
+)
+def test_a_shifts_starts_are_named(starts, message, tmp_path, capsys):
+    argv = ["operate", "--cycles", "1", "--plan-starts", *starts, "--out", str(tmp_path / "o")]
+    if starts == ["hot"]:
+        assert message in _parser_error(argv, capsys)
+    else:
+        code, line = run_main(argv, capsys)
+        assert code == 2 and message in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_starts_with_the_fixed_planner_are_refused(tmp_path, capsys):
+    argv = ["operate", "--cycles", "1", "--timing", "fixed", "--plan-starts", "cold", "--out", str(tmp_path / "o")]
+    code, line = run_main(argv, capsys)
+    assert code == 2 and "--plan-starts: the starts are the free-time planner's" in line
+    assert not (tmp_path / "o").exists()
+
+
 def test_planner_options_and_solver_options_name_an_integer_beyond_int32(default_scenario):
     with pytest.raises(ValueError, match=r"^max_iterations: must be <= 1000000"):
         PlannerOptions(max_iterations=3_000_000_000).validate_for(default_scenario)

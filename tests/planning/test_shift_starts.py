@@ -5,11 +5,13 @@ behaviour is tested in test_free_time.py); one slow test solves the relaxed star
 
 import dataclasses
 import math
+import signal
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from wl_drake import errors
 from wl_drake.errors import PlanningError
 from wl_drake.planning import PlannerOptions, ShiftSettings, plan_shift_cycle
 from wl_drake.planning import shift_ahead as ahead
@@ -72,30 +74,45 @@ def test_warm_needs_a_last_half_and_relaxed_the_outline(monkeypatch):
     assert found.starts == 1 and calls == [("points", "cold")]
 
 
-def test_a_failed_start_is_passed_over_and_all_failing_falls_back_to_the_search(monkeypatch):
-    calls = _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle")})
+def test_a_failed_start_is_passed_over_and_all_failing_raises_the_first(monkeypatch):
+    _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle")})
     found = _best(("warm", "relaxed"))
     assert found.half.N == 82 and found.starts == 2  # a failed start counts: it took its solve
-    assert ("outline", "cold") not in calls  # the search's guess only when no start planned
-    calls = _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle"), ("points", "cold")})
-    found = _best(("warm", "relaxed"))
-    assert found.half.N == 95 and found.starts == 3 and calls[-1] == ("outline", "cold")
-    _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle"), ("points", "cold"), ("outline", "cold")})
+    _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle"), ("outline", "points")})
     with pytest.raises(PlanningError, match="from last cycle failed"):  # the first start's reason
         _best(("warm", "relaxed"))
-    calls = _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle"), ("outline", "cold")})
-    with pytest.raises(PlanningError):
-        _best(("warm", "cold"))
-    assert calls == [("outline", "last cycle"), ("outline", "cold")]  # cold was a start: not tried twice
+
+
+def test_a_relaxed_start_whose_points_fail_is_the_outlines_from_the_search(monkeypatch):
+    calls = _stand_in(monkeypatch, KNOTS, fail={("points", "cold")})
+    found = _best(("warm", "relaxed"))
+    assert found.half.N == 90 and found.starts == 2  # the warm half (90) beats the search's (95)
+    assert calls == [("outline", "last cycle"), ("points", "cold"), ("outline", "cold")]
+    calls = _stand_in(monkeypatch, KNOTS, fail={("points", "cold")})
+    _best(("warm", "cold", "relaxed"))
+    assert calls.count(("outline", "cold")) == 1  # cold is a start of its own: not solved twice
 
 
 def test_an_interrupt_is_not_passed_over(monkeypatch):
-    def free_half(*args, **kw):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(sc, "free_half", free_half)
-    with pytest.raises(KeyboardInterrupt):
+    # An interrupt inside a solver's callback may come back as a failure (Drake's SNOPT wrapper turns it
+    # into a RuntimeError, booked as a PlanningError): the pending interrupt, not the next start.
+    calls = _stand_in(monkeypatch, KNOTS, fail={("outline", "last cycle"), ("points", "cold")})
+    monkeypatch.setattr(errors, "_pending", [int(signal.SIGINT)])
+    with pytest.raises(errors.Interrupted):
         _best(("warm", "relaxed"))
+    assert calls == [("outline", "last cycle")]
+
+
+def test_a_cycle_whose_halves_do_not_plan_counts_every_start_it_solved(monkeypatch):
+    _stand_in(monkeypatch, KNOTS, fail=set(KNOTS))
+    monkeypatch.setattr(sc, "_plans_from_nominal", lambda *a: True)
+    site = load_scenario("default")
+    truck, start = TruckPose(2.7, 12.2, math.pi), np.asarray(site.loading_pose, float)
+    settings = ShiftSettings(free_starts=("warm", "cold", "relaxed"))
+    last = SimpleNamespace(halves=[WARM, WARM])
+    for warm, starts in ((last, 3), (None, 2)):
+        cp = plan_shift_cycle(site, truck, start, 0.0, cfg=OUTLINE, settings=settings, warm=warm)
+        assert cp.plan is None and not cp.confirmed_unreachable and cp.starts == starts
 
 
 @pytest.mark.parametrize(

@@ -84,6 +84,10 @@ def cmd_operate(args: argparse.Namespace) -> int:
     # The free-time planner by default (issue 26): one solve per half, warm from the last cycle.
     given = {k: getattr(args, k) for k in ("collision_model", "timing") if getattr(args, k, None) is not None}
     planner = PlannerOptions(**{"collision_model": SHIFT_COLLISION_MODEL, "timing": SHIFT_TIMING, **given})
+    if args.plan_starts is not None and planner.timing != "free":
+        raise UserError(
+            "--plan-starts: the starts are the free-time planner's; --timing fixed plans the shortest-half search"
+        )
     job = ShiftJob(
         scenario, trucks, args.controller, args.plant, settings, shift, planner, plan_workers=args.plan_workers
     )

@@ -245,8 +245,9 @@ def add_operate(subparsers) -> None:
         type=finite_float,
         default=None,
         metavar="S",
-        help="simulated seconds from a cycle's planning request to its plan, the machine waiting when it is "
-        f"later than due (default: {ShiftSettings().plan_latency_s:g}; never the measured wall time)",
+        help="simulated seconds from a cycle's planning request to its plan, per start solved (--plan-starts), "
+        f"the machine waiting when it is later than due (default: {ShiftSettings().plan_latency_s:g}; never "
+        "the measured wall time)",
     )
     parser.add_argument(
         "--plan-starts",

@@ -180,8 +180,8 @@ def resample(
     n = max(2, math.ceil(T / Ts - 1e-9))
     counts = [n - 1, n] if round_down and n > 2 and T / Ts - (n - 1) <= ROUND_DOWN else [n]
     counts += [n + 1] if spare else []
-    for i, count in enumerate(counts):
-        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start, keep, i < len(counts) - 1)
+    for count in counts:
+        out = _onto_knots(x, u, t_free, count, Ts, p, np.asarray(goal, float), u_start, keep, count < n)
         if out is not None:
             return out
     return None
@@ -190,10 +190,12 @@ def resample(
 def _onto_knots(x, u, t_free, n: int, Ts: float, p: VehicleParams, goal, u_start, keep=None, more=False):
     """:func:`resample` onto n knots of Ts; None when the Gauss-Newton steps do not reach the goal.
 
-    ``more``: another knot count follows. Then a step whose QP cannot keep the rows, taken from states
-    with a row below the verifier's distance (``floor`` less :data:`RESAMPLE_KEEP_MARGIN` and its
-    tolerance: the half would be refused), gives this count up at once: on the quarry's truck -> pile
-    warm after a -y truck move the round-down's five steps more were 0.2 s of a 0.4 s plan."""
+    ``more``: the round-down count, ``ceil(T / Ts)`` follows. Then a step whose QP cannot keep the rows,
+    taken from states with a row below the verifier's distance (``floor`` less
+    :data:`RESAMPLE_KEEP_MARGIN` and its tolerance), gives this count up at once: on the quarry's truck
+    -> pile warm after a -y truck move the round-down's five steps more were 0.2 s of a 0.4 s plan, and
+    the verifier refused their half. (A later step could keep the rows again; in the halves and shifts
+    compared none did, docs/planner.md.)"""
     sigma = float(t_free[-1]) / (n * Ts)
     tq = sigma * Ts * np.arange(n + 1)
     us = sigma * np.column_stack([np.interp(tq, t_free, u[:, j]) for j in range(2)])

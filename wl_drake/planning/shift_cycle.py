@@ -174,8 +174,7 @@ def plan_shift_cycle(
                 f"{u[1]:.2f}, theta {u[2]:.3f})"
             )
             if cfg.timing == "free":
-                applying = starts_applying(settings.free_starts, previous, cfg)
-                starts = max(starts, len(applying) + ("cold" not in applying))
+                starts = max(starts, len(starts_applying(settings.free_starts, previous, cfg)))
             wall = time.perf_counter() - wall0
             return CyclePlan(None, placed, f"{where}: {e}", confirmed, wall, attempts, starts=starts)
         attempts += len(found.attempts)
@@ -227,28 +226,31 @@ def best_free_half(name, a, b, Ts, limits, rects, placed, cfg, warm, starts, *, 
     search's guess, ``relaxed`` by the points first (their clearance, eq. 4) and then by the outline from
     that solution (only when ``cfg`` is the outline's). IPOPT is local: in the quarry's 20-cycle shift the
     warm chain alone planned 8 of the 20 cycles 13-17 knots longer than with the relaxed start beside it
-    (docs/operation.md, eighth stop). When none plans and
-    ``cold`` was not one of them, the search's guess is tried last (the last cycle's path may hold the
-    guess on the wrong side of an obstacle); raises the first start's :class:`PlanningError` when that
-    fails too."""
+    (docs/operation.md, eighth stop). A start whose guess does not plan goes on, within
+    :func:`~wl_drake.planning.planner.plan_half`, from the search's guess and a second search; the relaxed
+    start whose points' solve fails is the outline's from the search's guess (unless ``cold`` is a start
+    already). Raises the first start's :class:`PlanningError` when none plans."""
     kw = dict(regain=regain, t_min=t_min)
     found, errors = [], []
     applying = starts_applying(starts, warm, cfg)
-    for start in applying + ([] if "cold" in applying else ["cold"]):
-        if found and start not in applying:
-            break  # the fallback only when none planned
+    for start in applying:
         try:
             guess = warm if start == "warm" else None
             if start == "relaxed":
                 points = replace(cfg, collision_model="points")
-                guess = free_half(name, a, b, Ts, limits, rects, placed, points, None, **kw).half
+                try:
+                    guess = free_half(name, a, b, Ts, limits, rects, placed, points, None, **kw).half
+                except PlanningError:
+                    raise_if_interrupted()
+                    if "cold" in applying:
+                        continue  # the outline's solve from the search's guess is a start of its own
             found.append(free_half(name, a, b, Ts, limits, rects, placed, cfg, guess, **kw).half)
         except PlanningError as e:
             raise_if_interrupted()  # the next start is tried, an interrupt is not
             errors.append(e)
     if not found:
         raise errors[0]
-    return _Found(min(found, key=lambda half: half.N), len(found) + len(errors))
+    return _Found(min(found, key=lambda half: half.N), len(applying))
 
 
 def free_half(name, a, b, Ts, limits, rects, placed, cfg, warm, *, regain, t_min=0.0, forward_only=False):

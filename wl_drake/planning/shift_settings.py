@@ -46,7 +46,7 @@ class ShiftSettings:
     (:func:`~wl_drake.planning.shift_cycle.best_free_half`): ``warm`` the last cycle's half moved with the
     truck, ``cold`` the search's guess, ``relaxed`` the points' solution from the search's guess, then
     solved by the outline. IPOPT is local: in the quarry's 20-cycle shift the warm chain alone planned
-    3700 knots, warm and relaxed 3571, all three 3569; on the default site all plan 3244
+    3700 knots, warm and relaxed 3571, all three 3569; on the default site all three settings plan 3244
     (docs/operation.md, eighth stop). Each start costs :attr:`plan_latency_s`."""
     plan_latency_s: float = 2.0
     """Simulated time from a cycle's planning request to its plan (s): the on-board planner's time for the
